@@ -1,0 +1,77 @@
+//! Precise ray/sphere intersection (Haines, Guenther and Akenine-Moller, "Precision
+//! Improvements for Ray/Sphere Intersection", Ray Tracing Gems ch. 7): the discriminant is
+//! computed from the ray's closest approach, not `b^2 - 4ac`, and the second root from
+//! `c / q`, avoiding the catastrophic cancellation of the textbook formula the paper uses.
+
+use crate::math::float::gamma;
+use glam::Vec3;
+
+/// The nearest root of the ray (unit `d`) with the sphere in (t_min_bound, t_max), where
+/// roots within the rounding error of 0 are rejected so that a ray leaving the surface does
+/// not re-hit it ("the right root for rays leaving the surface").
+#[inline]
+pub fn intersect_sphere(o: Vec3, d: Vec3, center: Vec3, radius: f32, t_max: f32) -> Option<f32> {
+    let f = o - center;
+    let a = d.length_squared();
+    let b = f.dot(d);
+    // Closest-approach form of the discriminant, divided through by a.
+    let l = f - (b / a) * d;
+    let r2 = radius * radius;
+    let disc = r2 - l.length_squared();
+    if disc < 0.0 {
+        return None;
+    }
+    let c = f.length_squared() - r2;
+    let sqrt_term = (a * disc).sqrt();
+    let q = -(b + sqrt_term.copysign(b));
+    if q == 0.0 {
+        return None;
+    }
+    let (mut t0, mut t1) = (c / q, q / a);
+    if t0 > t1 {
+        std::mem::swap(&mut t0, &mut t1);
+    }
+    // Rounding bound on a root: c carries about gamma(4) (|f|^2 + r^2) absolute error.
+    let t_eps = gamma(6) * (f.length_squared() + r2) / q.abs() + gamma(3) * t1.abs();
+    if t0 > t_eps && t0 < t_max {
+        Some(t0)
+    } else if t1 > t_eps && t1 < t_max {
+        Some(t1)
+    } else {
+        None
+    }
+}
+
+/// The hit point re-projected onto the sphere, its error bound, and the outward normal.
+#[inline]
+pub fn sphere_hit_point(o: Vec3, d: Vec3, t: f32, center: Vec3, radius: f32) -> (Vec3, Vec3, Vec3) {
+    let v = o + t * d - center;
+    let len = v.length();
+    let n = if len > 0.0 { v / len } else { Vec3::Y };
+    let local = radius * n;
+    let p = center + local;
+    let err = gamma(5) * (local.abs() + p.abs());
+    (p, err, n)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn head_on_hit_distance() {
+        let t = intersect_sphere(Vec3::new(0.0, 0.0, -5.0), Vec3::Z, Vec3::ZERO, 1.0, 1e30).expect("hit");
+        assert!((t - 4.0).abs() < 1e-6);
+        // From inside: the far root.
+        let t = intersect_sphere(Vec3::ZERO, Vec3::Z, Vec3::ZERO, 1.0, 1e30).expect("hit");
+        assert!((t - 1.0).abs() < 1e-6);
+        assert!(intersect_sphere(Vec3::new(0.0, 2.0, -5.0), Vec3::Z, Vec3::ZERO, 1.0, 1e30).is_none());
+    }
+
+    #[test]
+    fn tiny_sphere_far_away_is_hit_precisely() {
+        let c = Vec3::new(0.0, 0.0, 1e5);
+        let t = intersect_sphere(Vec3::ZERO, Vec3::Z, c, 1e-2, 1e30).expect("no false miss");
+        assert!(((t as f64) - (1e5 - 1e-2)).abs() < 0.02);
+    }
+}

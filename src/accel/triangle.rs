@@ -1,0 +1,183 @@
+//! Watertight ray/triangle intersection (Woop, Benthin and Wald, JCGT 2013), in the form of
+//! pbrt-v4 (section 6.5.3): edge functions computed after a per-ray shear, a double-precision
+//! retry when an edge function is exactly zero, and a conservative lower bound on t so a ray
+//! leaving a surface cannot hit it again through rounding.
+
+use crate::math::float::gamma;
+use glam::Vec3;
+
+/// Per-ray constants of the watertight test: the dominant axis permutation and the shear.
+#[derive(Clone, Copy, Debug)]
+pub struct TriRay {
+    pub o: Vec3,
+    kx: usize,
+    ky: usize,
+    kz: usize,
+    sx: f32,
+    sy: f32,
+    sz: f32,
+}
+
+impl TriRay {
+    pub fn new(o: Vec3, d: Vec3) -> Self {
+        let a = d.abs();
+        let kz = if a.x > a.y {
+            if a.x > a.z { 0 } else { 2 }
+        } else if a.y > a.z {
+            1
+        } else {
+            2
+        };
+        let kx = (kz + 1) % 3;
+        let ky = (kx + 1) % 3;
+        // A zero direction (rejected at scene build for cameras, guarded in spawners) would
+        // make sz infinite; every edge test then fails and the ray hits nothing.
+        let sz = 1.0 / d[kz];
+        Self {
+            o,
+            kx,
+            ky,
+            kz,
+            sx: -d[kx] * sz,
+            sy: -d[ky] * sz,
+            sz,
+        }
+    }
+}
+
+/// A hit on a triangle: distance and barycentrics (`b0` weights vertex 0).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct TriHit {
+    pub t: f32,
+    pub b0: f32,
+    pub b1: f32,
+    pub b2: f32,
+}
+
+#[inline(always)]
+fn difference_of_products(a: f32, b: f32, c: f32, d: f32) -> f32 {
+    let cd = c * d;
+    let err = (-c).mul_add(d, cd);
+    let dop = a.mul_add(b, -cd);
+    dop + err
+}
+
+/// Intersects the triangle (p0, p1, p2) with the ray in (0, t_max).
+#[inline(always)]
+pub fn intersect_triangle(r: &TriRay, p0: Vec3, p1: Vec3, p2: Vec3, t_max: f32) -> Option<TriHit> {
+    let (kx, ky, kz) = (r.kx, r.ky, r.kz);
+    let a = p0 - r.o;
+    let b = p1 - r.o;
+    let c = p2 - r.o;
+    let (az, bz, cz) = (a[kz], b[kz], c[kz]);
+    let ax = a[kx] + r.sx * az;
+    let ay = a[ky] + r.sy * az;
+    let bx = b[kx] + r.sx * bz;
+    let by = b[ky] + r.sy * bz;
+    let cx = c[kx] + r.sx * cz;
+    let cy = c[ky] + r.sy * cz;
+
+    let mut e0 = difference_of_products(bx, cy, by, cx);
+    let mut e1 = difference_of_products(cx, ay, cy, ax);
+    let mut e2 = difference_of_products(ax, by, ay, bx);
+    if e0 == 0.0 || e1 == 0.0 || e2 == 0.0 {
+        // Exactly on an edge in single precision: decide in double precision so that of two
+        // triangles sharing the edge, exactly one reports the hit.
+        e0 = (bx as f64 * cy as f64 - by as f64 * cx as f64) as f32;
+        e1 = (cx as f64 * ay as f64 - cy as f64 * ax as f64) as f32;
+        e2 = (ax as f64 * by as f64 - ay as f64 * bx as f64) as f32;
+    }
+    if (e0 < 0.0 || e1 < 0.0 || e2 < 0.0) && (e0 > 0.0 || e1 > 0.0 || e2 > 0.0) {
+        return None;
+    }
+    let det = e0 + e1 + e2;
+    if det == 0.0 {
+        return None;
+    }
+    let az = az * r.sz;
+    let bz = bz * r.sz;
+    let cz = cz * r.sz;
+    let t_scaled = e0 * az + e1 * bz + e2 * cz;
+    if det < 0.0 && (t_scaled >= 0.0 || t_scaled < t_max * det) {
+        return None;
+    }
+    if det > 0.0 && (t_scaled <= 0.0 || t_scaled > t_max * det) {
+        return None;
+    }
+    let inv_det = 1.0 / det;
+    let t = t_scaled * inv_det;
+
+    // Conservative bound on t's rounding error (pbrt-v4 6.8.4): reject hits indistinguishable
+    // from t = 0, which is what makes spawned rays safe from self-intersection.
+    let max_zt = az.abs().max(bz.abs()).max(cz.abs());
+    let max_xt = ax.abs().max(bx.abs()).max(cx.abs());
+    let max_yt = ay.abs().max(by.abs()).max(cy.abs());
+    let delta_z = gamma(3) * max_zt;
+    let delta_x = gamma(5) * (max_xt + max_zt);
+    let delta_y = gamma(5) * (max_yt + max_zt);
+    let delta_e = 2.0 * (gamma(2) * max_xt * max_yt + delta_y * max_xt + delta_x * max_yt);
+    let max_e = e0.abs().max(e1.abs()).max(e2.abs());
+    let delta_t = 3.0 * (gamma(3) * max_e * max_zt + delta_e * max_zt + delta_z * max_e) * inv_det.abs();
+    if t <= delta_t {
+        return None;
+    }
+    Some(TriHit {
+        t,
+        b0: e0 * inv_det,
+        b1: e1 * inv_det,
+        b2: e2 * inv_det,
+    })
+}
+
+/// The hit point rebuilt from barycentrics (more accurate than `o + t d`) and its absolute
+/// error bound per axis (pbrt-v4 6.8.5).
+#[inline]
+pub fn hit_point(p0: Vec3, p1: Vec3, p2: Vec3, h: &TriHit) -> (Vec3, Vec3) {
+    let p = h.b0 * p0 + h.b1 * p1 + h.b2 * p2;
+    let err = gamma(7) * ((h.b0 * p0).abs() + (h.b1 * p1).abs() + (h.b2 * p2).abs());
+    (p, err)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn tri() -> (Vec3, Vec3, Vec3) {
+        (
+            Vec3::new(-1.0, -1.0, 0.0),
+            Vec3::new(1.0, -1.0, 0.0),
+            Vec3::new(0.0, 1.0, 0.0),
+        )
+    }
+
+    #[test]
+    fn hits_inside_misses_outside() {
+        let (a, b, c) = tri();
+        let r = TriRay::new(Vec3::new(0.0, 0.0, -3.0), Vec3::Z);
+        let h = intersect_triangle(&r, a, b, c, 10.0).expect("hit");
+        assert!((h.t - 3.0).abs() < 1e-6);
+        assert!((h.b0 + h.b1 + h.b2 - 1.0).abs() < 1e-6);
+        let r = TriRay::new(Vec3::new(2.0, 0.0, -3.0), Vec3::Z);
+        assert!(intersect_triangle(&r, a, b, c, 10.0).is_none());
+        // Behind the origin and beyond t_max are misses.
+        let r = TriRay::new(Vec3::new(0.0, 0.0, 3.0), Vec3::Z);
+        assert!(intersect_triangle(&r, a, b, c, 10.0).is_none());
+        let r = TriRay::new(Vec3::new(0.0, 0.0, -3.0), Vec3::Z);
+        assert!(intersect_triangle(&r, a, b, c, 2.0).is_none());
+    }
+
+    #[test]
+    fn shared_edge_is_hit_exactly_once_or_more_never_zero() {
+        // Two triangles sharing the edge x = 0; rays aimed exactly at the edge.
+        let (p, q) = (Vec3::new(0.0, -1.0, 0.0), Vec3::new(0.0, 1.0, 0.0));
+        let l = Vec3::new(-1.0, 0.0, 0.0);
+        let rgt = Vec3::new(1.0, 0.0, 0.0);
+        for i in 0..200 {
+            let y = -0.99 + i as f32 * 0.0099;
+            let r = TriRay::new(Vec3::new(0.0, y, -1.0), Vec3::new(0.0, 0.0, 1.0));
+            let hits = intersect_triangle(&r, p, q, l, 10.0).is_some() as u32
+                + intersect_triangle(&r, q, p, rgt, 10.0).is_some() as u32;
+            assert!(hits >= 1, "ray at y={y} leaked through the shared edge");
+        }
+    }
+}

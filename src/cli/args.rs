@@ -1,0 +1,156 @@
+//! Argument parsing for `glint`.
+
+use super::CliError;
+use std::path::PathBuf;
+
+pub const USAGE: &str = "usage:
+  glint [SCENE.toml]                      open the viewer (default: scenes/default.toml)
+  glint render SCENE.toml -o OUT.png|OUT.exr [options]
+options for render:
+  -o, --output FILE     output image; .png (sRGB 8-bit) or .exr (linear float)
+  --width W --height H  image size in pixels (default: the scene's [render])
+  --spp N               samples per pixel
+  --threads T           render threads (default: all cores; the image is the same)
+  --seed S              sample sequence seed
+  --exposure EV         display exposure in stops (PNG and EXR)
+  --adaptive T          adaptive sampling threshold (relative error; 0 = off)
+  --stats FILE.json     write render statistics as JSON
+  --quiet               no progress bar or summary";
+
+/// What to do.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Command {
+    Viewer { scene: Option<PathBuf> },
+    Render(RenderArgs),
+    Help,
+}
+
+/// Options of `glint render`.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct RenderArgs {
+    pub scene: PathBuf,
+    pub output: PathBuf,
+    pub width: Option<u32>,
+    pub height: Option<u32>,
+    pub spp: Option<u32>,
+    pub threads: Option<usize>,
+    pub seed: Option<u64>,
+    pub exposure_ev: Option<f32>,
+    pub adaptive_threshold: Option<f32>,
+    pub stats: Option<PathBuf>,
+    pub quiet: bool,
+}
+
+fn usage(msg: impl Into<String>) -> CliError {
+    CliError::Usage(msg.into())
+}
+
+fn number<T: std::str::FromStr>(
+    flag: &str,
+    v: Option<String>,
+    what: &str,
+    ok: impl Fn(&T) -> bool,
+) -> Result<T, CliError> {
+    let v = v.ok_or_else(|| usage(format!("{flag}: missing value (expected {what})")))?;
+    match v.parse::<T>() {
+        Ok(n) if ok(&n) => Ok(n),
+        _ => Err(usage(format!("{flag}: expected {what}, got '{v}'"))),
+    }
+}
+
+/// Parses the arguments after the program name.
+pub fn parse_args(args: impl IntoIterator<Item = String>) -> Result<Command, CliError> {
+    let mut it = args.into_iter();
+    let Some(first) = it.next() else {
+        return Ok(Command::Viewer { scene: None });
+    };
+    match first.as_str() {
+        "-h" | "--help" | "help" => return Ok(Command::Help),
+        "render" => {}
+        f if f.starts_with('-') => return Err(usage(format!("unknown option '{f}'"))),
+        _ => {
+            if let Some(extra) = it.next() {
+                return Err(usage(format!("unexpected argument '{extra}'")));
+            }
+            return Ok(Command::Viewer {
+                scene: Some(PathBuf::from(first)),
+            });
+        }
+    }
+    let mut a = RenderArgs::default();
+    let mut scene = None;
+    let mut output = None;
+    while let Some(arg) = it.next() {
+        match arg.as_str() {
+            "-o" | "--output" => {
+                output = Some(PathBuf::from(
+                    it.next().ok_or_else(|| usage("-o: missing output file"))?,
+                ))
+            }
+            "--width" => a.width = Some(number(&arg, it.next(), "a width in pixels >= 1", |&n: &u32| n >= 1)?),
+            "--height" => a.height = Some(number(&arg, it.next(), "a height in pixels >= 1", |&n: &u32| n >= 1)?),
+            "--spp" => a.spp = Some(number(&arg, it.next(), "a whole number >= 1", |&n: &u32| n >= 1)?),
+            "--threads" => {
+                a.threads = Some(number(&arg, it.next(), "a thread count >= 1", |&n: &usize| {
+                    (1..=1024).contains(&n)
+                })?)
+            }
+            "--seed" => a.seed = Some(number(&arg, it.next(), "a whole number", |_: &u64| true)?),
+            "--exposure" => {
+                a.exposure_ev = Some(number(&arg, it.next(), "stops in [-40, 40]", |v: &f32| {
+                    v.is_finite() && v.abs() <= 40.0
+                })?)
+            }
+            "--adaptive" => {
+                a.adaptive_threshold = Some(number(&arg, it.next(), "a threshold >= 0", |v: &f32| {
+                    v.is_finite() && *v >= 0.0
+                })?)
+            }
+            "--stats" => a.stats = Some(PathBuf::from(it.next().ok_or_else(|| usage("--stats: missing file"))?)),
+            "--quiet" | "-q" => a.quiet = true,
+            "-h" | "--help" => return Ok(Command::Help),
+            f if f.starts_with('-') => return Err(usage(format!("unknown option '{f}'"))),
+            _ if scene.is_none() => scene = Some(PathBuf::from(arg)),
+            _ => return Err(usage(format!("unexpected argument '{arg}'"))),
+        }
+    }
+    a.scene = scene.ok_or_else(|| usage("render: missing SCENE.toml"))?;
+    a.output = output.ok_or_else(|| usage("render: missing -o OUT.png|OUT.exr"))?;
+    if crate::image_io::ImageFormat::from_path(&a.output).is_none() {
+        return Err(usage(format!(
+            "-o {}: unknown extension; use .png or .exr",
+            a.output.display()
+        )));
+    }
+    Ok(Command::Render(a))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn parse(s: &str) -> Result<Command, CliError> {
+        parse_args(s.split_whitespace().map(String::from))
+    }
+
+    #[test]
+    fn parses_render_flags() {
+        let Ok(Command::Render(a)) = parse("render s.toml -o out.png --spp 4 --threads 2 --seed 9 --stats s.json")
+        else {
+            panic!("should parse");
+        };
+        assert_eq!((a.spp, a.threads, a.seed), (Some(4), Some(2), Some(9)));
+        assert_eq!(a.stats, Some(PathBuf::from("s.json")));
+    }
+
+    #[test]
+    fn bad_values_are_named() {
+        let e = parse("render s.toml -o out.png --spp zero").expect_err("bad");
+        assert!(e.to_string().contains("--spp") && e.to_string().contains("zero"));
+        let e = parse("render s.toml -o out.jpg").expect_err("ext");
+        assert!(e.to_string().contains("unknown extension"));
+        assert!(parse("render s.toml").is_err());
+        assert!(parse("--bogus").is_err());
+        assert_eq!(parse("").expect("viewer"), Command::Viewer { scene: None });
+    }
+}

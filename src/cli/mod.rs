@@ -1,0 +1,40 @@
+//! The command line: `glint render SCENE -o OUT.png|OUT.exr [options]`, which runs the same
+//! tracer code as the viewer, headless. Parsing is hand-written to keep errors specific
+//! ("--spp: expected a whole number >= 1, got 'x'").
+
+mod args;
+mod render_cmd;
+
+pub use args::{Command, RenderArgs, USAGE, parse_args};
+pub use render_cmd::{RenderStatsJson, run_render};
+
+use std::fmt;
+
+/// A command-line failure; the binary prints it and exits with status 2 (usage) or 1.
+#[derive(Debug)]
+pub enum CliError {
+    Usage(String),
+    Scene(crate::scene_desc::SceneError),
+    Output(String),
+}
+
+impl fmt::Display for CliError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            CliError::Usage(m) => write!(f, "{m}\n\n{USAGE}"),
+            CliError::Scene(e) => write!(f, "{e}"),
+            CliError::Output(m) => write!(f, "{m}"),
+        }
+    }
+}
+
+impl std::error::Error for CliError {}
+
+impl CliError {
+    pub fn exit_code(&self) -> i32 {
+        match self {
+            CliError::Usage(_) => 2,
+            _ => 1,
+        }
+    }
+}

@@ -1,0 +1,160 @@
+//! `glint render`: load, build, trace, write the image and optional statistics.
+
+use super::{CliError, RenderArgs};
+use crate::scene::{SceneBuilder, SceneSource};
+use crate::tracer::RayCounters;
+use crate::tracer::render::{RenderOptions, render_image};
+use serde::Serialize;
+use std::io::{IsTerminal, Write};
+use std::time::Instant;
+
+/// The `--stats` JSON document.
+#[derive(Clone, Debug, Serialize)]
+pub struct RenderStatsJson {
+    pub scene: String,
+    pub width: u32,
+    pub height: u32,
+    pub spp: u32,
+    pub threads: usize,
+    pub seed: u64,
+    /// Tracing only.
+    pub render_seconds: f64,
+    /// Reading the scene and its meshes.
+    pub load_seconds: f64,
+    pub accel_build_seconds: f64,
+    pub triangles: usize,
+    pub rays: RaysJson,
+    pub total_rays: u64,
+    pub mrays_per_second: f64,
+    pub nonfinite_samples: u64,
+    pub wrong_side_fixes: u64,
+    pub samples: u64,
+    pub warnings: Vec<String>,
+}
+
+#[derive(Clone, Debug, Serialize)]
+pub struct RaysJson {
+    pub primary: u64,
+    pub shadow: u64,
+    pub reflection: u64,
+    pub refraction: u64,
+}
+
+impl From<&RayCounters> for RaysJson {
+    fn from(c: &RayCounters) -> Self {
+        Self {
+            primary: c.primary,
+            shadow: c.shadow,
+            reflection: c.reflection,
+            refraction: c.refraction,
+        }
+    }
+}
+
+/// Runs `glint render`; returns the statistics it printed or wrote.
+pub fn run_render(a: &RenderArgs) -> Result<RenderStatsJson, CliError> {
+    let load_start = Instant::now();
+    let (mut desc, source) = SceneSource::read(&a.scene).map_err(CliError::Scene)?;
+    if let Some(w) = a.width {
+        desc.render.width = w;
+    }
+    if let Some(h) = a.height {
+        desc.render.height = h;
+    }
+    if let Some(s) = a.spp {
+        desc.render.spp = s;
+    }
+    if let Some(s) = a.seed {
+        desc.render.seed = s;
+    }
+    if let Some(e) = a.exposure_ev {
+        desc.render.exposure_ev = e;
+    }
+    if let Some(t) = a.adaptive_threshold {
+        desc.render.adaptive_threshold = t;
+    }
+    let scene = SceneBuilder::default().build(&desc, &source).map_err(CliError::Scene)?;
+    let load_seconds = load_start.elapsed().as_secs_f64() - scene.geometry.build_seconds;
+    for w in &scene.warnings {
+        eprintln!("warning: {w}");
+    }
+    // Fail before tracing if the output cannot be written.
+    if let Some(dir) = a.output.parent().filter(|d| !d.as_os_str().is_empty()) {
+        if !dir.is_dir() {
+            return Err(CliError::Output(format!(
+                "{}: the folder {} does not exist",
+                a.output.display(),
+                dir.display()
+            )));
+        }
+    }
+    let show_progress = !a.quiet && std::io::stderr().is_terminal();
+    let last = std::sync::Mutex::new(-1i64);
+    let progress = |f: f64| {
+        if !show_progress {
+            return;
+        }
+        let pct = (f * 100.0) as i64;
+        if let Ok(mut l) = last.lock() {
+            if pct != *l {
+                *l = pct;
+                let bar = "#".repeat((pct / 2) as usize);
+                eprint!("\rrendering [{bar:<50}] {pct:3}%");
+                let _ = std::io::stderr().flush();
+            }
+        }
+    };
+    let opts = RenderOptions {
+        threads: a.threads.unwrap_or(0),
+        ..Default::default()
+    };
+    let out = render_image(&scene, &opts, &progress);
+    if show_progress {
+        eprintln!();
+    }
+    let s = &scene.settings;
+    crate::image_io::save_image(&a.output, &out.film.linear_image(), s.width, s.height, s.exposure_ev)
+        .map_err(|e| CliError::Output(e.to_string()))?;
+    let c = &out.counters;
+    let stats = RenderStatsJson {
+        scene: a.scene.display().to_string(),
+        width: s.width,
+        height: s.height,
+        spp: s.spp,
+        threads: out.threads,
+        seed: s.seed,
+        render_seconds: out.seconds,
+        load_seconds: load_seconds.max(0.0),
+        accel_build_seconds: scene.geometry.build_seconds,
+        triangles: scene.triangle_count(),
+        rays: RaysJson::from(c),
+        total_rays: c.total_rays(),
+        mrays_per_second: c.total_rays() as f64 / out.seconds.max(1e-9) / 1e6,
+        nonfinite_samples: c.nonfinite_samples,
+        wrong_side_fixes: c.wrong_side_fixes,
+        samples: out.film.sample_counts().1,
+        warnings: scene.warnings.clone(),
+    };
+    if !a.quiet {
+        eprintln!(
+            "{}: {}x{} {} spp in {:.3} s on {} threads; rays: {} primary, {} shadow, {} reflection, {} refraction; {:.2} Mrays/s",
+            a.output.display(),
+            s.width,
+            s.height,
+            s.spp,
+            out.seconds,
+            out.threads,
+            c.primary,
+            c.shadow,
+            c.reflection,
+            c.refraction,
+            stats.mrays_per_second
+        );
+    }
+    if let Some(path) = &a.stats {
+        let json = serde_json::to_string_pretty(&stats).map_err(|e| CliError::Output(e.to_string()))?;
+        crate::image_io::write_atomically(path, json.as_bytes())
+            .map_err(|e| CliError::Output(format!("{}: cannot write statistics: {e}", path.display())))?;
+    }
+    Ok(stats)
+}

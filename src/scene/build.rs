@@ -1,0 +1,509 @@
+//! Building a [`Scene`] from a [`SceneDesc`]: the single place where descriptions are
+//! validated (finite numbers, ranges, resolvable names, normalisable vectors), so that every
+//! later stage is infallible. Meshes are cached by path and modification time, and the whole
+//! geometry is reused when no object's shape changed.
+
+use super::geometry::{Geometry, ObjectShape};
+use super::obj::{ObjMesh, load_obj_bytes, load_obj_file};
+use super::transform::Transform;
+use super::{Camera, Light, Material, RenderSettings, Scene};
+use crate::scene_desc::{
+    LightKind, NormalWeighting, ObjectDesc, ObjectKind, Scale, SceneDesc, SceneError, Shading, ShadingOverride,
+    load_scene_file,
+};
+use glam::Vec3;
+use std::collections::{HashMap, HashSet};
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+use std::time::SystemTime;
+
+/// Largest image side, and largest pixel count, Glint accepts.
+pub const MAX_IMAGE_SIDE: u32 = 16384;
+pub const MAX_PIXELS: u64 = 8192 * 8192;
+/// Bytes of film per pixel (accumulated sums and statistics), for the memory message.
+const FILM_BYTES_PER_PIXEL: u64 = 40;
+
+/// Where a description came from: the file named in messages, the folder relative paths are
+/// resolved against, and the text (to find line numbers of validation errors).
+#[derive(Clone, Debug, Default)]
+pub struct SceneSource {
+    pub file: PathBuf,
+    pub base_dir: PathBuf,
+    pub text: Option<String>,
+}
+
+impl SceneSource {
+    /// Reads and parses a scene file.
+    pub fn read(path: &Path) -> Result<(SceneDesc, SceneSource), SceneError> {
+        let desc = load_scene_file(path)?;
+        let text = std::fs::read_to_string(path).ok();
+        Ok((desc, SceneSource::for_file(path, text)))
+    }
+
+    pub fn for_file(path: &Path, text: Option<String>) -> Self {
+        let base_dir = path.parent().map(Path::to_path_buf).unwrap_or_default();
+        Self {
+            file: path.to_path_buf(),
+            base_dir,
+            text,
+        }
+    }
+
+    fn err(&self, field: &str, message: impl Into<String>) -> SceneError {
+        SceneError::Field {
+            path: self.file.clone(),
+            at: self
+                .text
+                .as_deref()
+                .and_then(|t| crate::scene_desc::locate_field(t, field)),
+            field: field.to_string(),
+            message: message.into(),
+        }
+    }
+}
+
+/// Builds scenes, caching loaded meshes and the last geometry between builds.
+#[derive(Default)]
+pub struct SceneBuilder {
+    meshes: HashMap<PathBuf, (Option<SystemTime>, Arc<ObjMesh>)>,
+    last_geometry: Option<(Vec<String>, Arc<Geometry>)>,
+    /// Whether small sphere sets skip the BVH (on by default; off only to test the skip).
+    pub disable_sphere_linear: bool,
+}
+
+impl SceneBuilder {
+    /// Validates `desc` and builds the scene, reusing cached meshes and geometry.
+    pub fn build(&mut self, desc: &SceneDesc, src: &SceneSource) -> Result<Scene, SceneError> {
+        let settings = validate_render(desc, src)?;
+        let camera = validate_camera(desc, src, settings.width, settings.height)?;
+        let mut materials = validate_materials(desc, src)?;
+        let lights = validate_lights(desc, src)?;
+        let material_index: HashMap<&str, u32> = desc
+            .materials
+            .iter()
+            .enumerate()
+            .map(|(i, m)| (m.name.as_str(), i as u32))
+            .collect();
+        check_unique_names(desc, src)?;
+
+        let load_start = std::time::Instant::now();
+        let mut shapes = Vec::with_capacity(desc.objects.len());
+        let mut keys = Vec::with_capacity(desc.objects.len());
+        let mut object_material = Vec::with_capacity(desc.objects.len());
+        let mut meshes_of_objects = Vec::with_capacity(desc.objects.len());
+        let mut warnings = Vec::new();
+        let mut object_smooth = Vec::with_capacity(desc.objects.len());
+        for (i, o) in desc.objects.iter().enumerate() {
+            let field = format!("objects[{i}]");
+            let mat = match &o.material {
+                Some(name) => Some(*material_index.get(name.as_str()).ok_or_else(|| {
+                    src.err(
+                        &format!("{field}.material"),
+                        format!("no material named \"{name}\" (materials: {})", list_names(desc)),
+                    )
+                })?),
+                None => None,
+            };
+            object_material.push(mat);
+            let (shape, key, mesh) = self.validate_object(o, &field, src, &mut warnings)?;
+            shapes.push(shape);
+            keys.push(key);
+            meshes_of_objects.push(mesh);
+            let own = o.shading.unwrap_or_default() == Shading::Smooth;
+            object_smooth.push(match settings.shading {
+                ShadingOverride::Auto => own,
+                ShadingOverride::Flat => false,
+                ShadingOverride::Smooth => true,
+            });
+        }
+        let load_seconds = load_start.elapsed().as_secs_f64();
+
+        let geometry = match &self.last_geometry {
+            Some((k, g)) if *k == keys && g.spheres_linear != self.disable_sphere_linear => g.clone(),
+            _ => {
+                let mut g = Geometry::build(&shapes);
+                g.spheres_linear = !self.disable_sphere_linear;
+                let g = Arc::new(g);
+                self.last_geometry = Some((keys, g.clone()));
+                g
+            }
+        };
+
+        // Resolve material slots: the object's scene material, else its MTL material, else
+        // the default grey (added once, only if needed).
+        let mut mtl_index: HashMap<(u32, u32), u32> = HashMap::new();
+        let mut default_index = None;
+        let mut slot_material = Vec::with_capacity(geometry.slots.len());
+        for slot in &geometry.slots {
+            let oi = slot.object as usize;
+            let m = match (object_material[oi], slot.mtl, &meshes_of_objects[oi]) {
+                (Some(m), _, _) => m,
+                (None, Some(k), Some(mesh)) => *mtl_index.entry((slot.object, k)).or_insert_with(|| {
+                    let mut mat = Material::from_desc(&mesh.materials[k as usize]);
+                    mat.name = format!("{}:{}", desc.objects[oi].display_name(oi), mat.name);
+                    materials.push(mat);
+                    (materials.len() - 1) as u32
+                }),
+                _ => *default_index.get_or_insert_with(|| {
+                    materials.push(Material::default_grey());
+                    (materials.len() - 1) as u32
+                }),
+            };
+            slot_material.push(m);
+        }
+
+        Ok(Scene {
+            camera,
+            settings,
+            materials,
+            slot_material,
+            object_smooth,
+            lights,
+            geometry,
+            load_seconds,
+            warnings,
+        })
+    }
+
+    fn validate_object(
+        &mut self,
+        o: &ObjectDesc,
+        field: &str,
+        src: &SceneSource,
+        warnings: &mut Vec<String>,
+    ) -> Result<(ObjectShape, String, Option<Arc<ObjMesh>>), SceneError> {
+        let forbid = |present: bool, key: &str, kind: &str| -> Result<(), SceneError> {
+            if present {
+                Err(src.err(
+                    &format!("{field}.{key}"),
+                    format!("`{key}` is not used by a {kind}; remove it"),
+                ))
+            } else {
+                Ok(())
+            }
+        };
+        let translate = finite3(o.translate.unwrap_or([0.0; 3]), &format!("{field}.translate"), src)?;
+        let rotate = finite3(o.rotate_deg.unwrap_or([0.0; 3]), &format!("{field}.rotate_deg"), src)?;
+        let scale = o.scale.unwrap_or(Scale::Uniform(1.0)).as_vec();
+        let scale_field = format!("{field}.scale");
+        let scale = finite3(scale, &scale_field, src)?;
+        if scale
+            .to_array()
+            .iter()
+            .any(|&s| s == 0.0 || s.abs() < 1e-12 || s.abs() > 1e12)
+        {
+            return Err(src.err(
+                &scale_field,
+                "each scale factor must be non-zero (magnitude within 1e-12..1e12)",
+            ));
+        }
+        let transform = Transform::from_parts(scale, rotate, translate);
+        match o.kind {
+            ObjectKind::Sphere => {
+                forbid(o.path.is_some(), "path", "sphere")?;
+                forbid(o.shading.is_some(), "shading", "sphere")?;
+                forbid(o.normal_weighting.is_some(), "normal_weighting", "sphere")?;
+                if o.material.is_none() {
+                    return Err(src.err(&format!("{field}.material"), "a sphere needs a `material`"));
+                }
+                let center = finite3(
+                    o.center
+                        .ok_or_else(|| src.err(&format!("{field}.center"), "a sphere needs a `center`"))?,
+                    &format!("{field}.center"),
+                    src,
+                )?;
+                let rf = format!("{field}.radius");
+                let radius = o.radius.ok_or_else(|| src.err(&rf, "a sphere needs a `radius`"))?;
+                if !radius.is_finite() || radius <= 0.0 {
+                    return Err(src.err(&rf, format!("radius must be a finite number > 0, got {radius}")));
+                }
+                if (scale.x.abs() - scale.y.abs()).abs() > 1e-6 * scale.x.abs()
+                    || (scale.x.abs() - scale.z.abs()).abs() > 1e-6 * scale.x.abs()
+                {
+                    return Err(src.err(
+                        &scale_field,
+                        "a sphere takes a uniform scale only (a non-uniformly scaled sphere is an ellipsoid; use a mesh)",
+                    ));
+                }
+                let world_center = transform.point(center);
+                let world_radius = radius * scale.x.abs();
+                if !world_center.is_finite() || !world_radius.is_finite() || world_radius <= 0.0 {
+                    return Err(src.err(field, "the transformed sphere is not finite"));
+                }
+                let key = format!("sphere {world_center:?} {world_radius:?}");
+                Ok((
+                    ObjectShape::Sphere {
+                        center: world_center,
+                        radius: world_radius,
+                    },
+                    key,
+                    None,
+                ))
+            }
+            ObjectKind::Mesh => {
+                forbid(o.center.is_some(), "center", "mesh")?;
+                forbid(o.radius.is_some(), "radius", "mesh")?;
+                let pf = format!("{field}.path");
+                let rel = o
+                    .path
+                    .as_deref()
+                    .ok_or_else(|| src.err(&pf, "a mesh needs a `path` to an OBJ file"))?;
+                if rel.trim().is_empty() {
+                    return Err(src.err(&pf, "the mesh path is empty"));
+                }
+                let path = src.base_dir.join(rel);
+                let mesh = self.load_mesh(&path, src, &pf)?;
+                for w in &mesh.warnings {
+                    warnings.push(format!("{}: {w}", path.display()));
+                }
+                let weighting = o.normal_weighting.unwrap_or(NormalWeighting::Angle);
+                let mtime = std::fs::metadata(&path).and_then(|m| m.modified()).ok();
+                let key = format!(
+                    "mesh {} {mtime:?} {weighting:?} {:?}",
+                    path.display(),
+                    transform.world_from_object
+                );
+                Ok((
+                    ObjectShape::Mesh {
+                        mesh: mesh.clone(),
+                        transform,
+                        weighting,
+                    },
+                    key,
+                    Some(mesh),
+                ))
+            }
+        }
+    }
+
+    fn load_mesh(&mut self, path: &Path, src: &SceneSource, field: &str) -> Result<Arc<ObjMesh>, SceneError> {
+        let mtime = std::fs::metadata(path).and_then(|m| m.modified()).ok();
+        if let Some((t, m)) = self.meshes.get(path) {
+            if *t == mtime {
+                return Ok(m.clone());
+            }
+        }
+        let mesh_err = |line, message| SceneError::Mesh {
+            path: src.file.clone(),
+            field: field.to_string(),
+            mesh_path: path.to_path_buf(),
+            line,
+            message,
+        };
+        let loaded = if path.exists() {
+            load_obj_file(path)
+        } else if let Some(bytes) = super::assets::embedded_asset(path) {
+            load_obj_bytes(bytes, &|_| None)
+        } else {
+            return Err(mesh_err(None, "file not found".into()));
+        };
+        let mesh = Arc::new(loaded.map_err(|e| mesh_err(e.line, e.message))?);
+        self.meshes.insert(path.to_path_buf(), (mtime, mesh.clone()));
+        Ok(mesh)
+    }
+}
+
+fn list_names(desc: &SceneDesc) -> String {
+    if desc.materials.is_empty() {
+        return "none defined".into();
+    }
+    desc.materials
+        .iter()
+        .map(|m| m.name.as_str())
+        .collect::<Vec<_>>()
+        .join(", ")
+}
+
+fn finite3(v: [f32; 3], field: &str, src: &SceneSource) -> Result<Vec3, SceneError> {
+    if let Some(k) = v.iter().position(|c| !c.is_finite()) {
+        return Err(src.err(field, format!("component {k} is {}; every number must be finite", v[k])));
+    }
+    Ok(Vec3::from(v))
+}
+
+fn in_range(v: f32, lo: f32, hi: f32, field: &str, src: &SceneSource) -> Result<f32, SceneError> {
+    if !v.is_finite() || v < lo || v > hi {
+        return Err(src.err(field, format!("must be a number in [{lo}, {hi}], got {v}")));
+    }
+    Ok(v)
+}
+
+fn color(v: [f32; 3], max: f32, field: &str, src: &SceneSource) -> Result<Vec3, SceneError> {
+    let c = finite3(v, field, src)?;
+    if c.min_element() < 0.0 || c.max_element() > max {
+        return Err(src.err(field, format!("each component must be in [0, {max}], got {v:?}")));
+    }
+    Ok(c)
+}
+
+fn validate_render(desc: &SceneDesc, src: &SceneSource) -> Result<RenderSettings, SceneError> {
+    let r = &desc.render;
+    for (v, name) in [(r.width, "width"), (r.height, "height")] {
+        if v == 0 || v > MAX_IMAGE_SIDE {
+            return Err(src.err(
+                &format!("render.{name}"),
+                format!("must be 1..={MAX_IMAGE_SIDE} pixels, got {v}"),
+            ));
+        }
+    }
+    let pixels = r.width as u64 * r.height as u64;
+    if pixels > MAX_PIXELS {
+        let gib = (pixels * FILM_BYTES_PER_PIXEL) as f64 / (1u64 << 30) as f64;
+        return Err(src.err(
+            "render.width",
+            format!(
+                "{}x{} would need {gib:.1} GiB of film; the limit is {MAX_PIXELS} pixels",
+                r.width, r.height
+            ),
+        ));
+    }
+    if r.spp == 0 || r.spp > 1 << 20 {
+        return Err(src.err("render.spp", format!("must be 1..={}, got {}", 1 << 20, r.spp)));
+    }
+    if r.max_depth > 64 {
+        return Err(src.err("render.max_depth", format!("must be 0..=64, got {}", r.max_depth)));
+    }
+    if r.adaptive_min_spp == 0 {
+        return Err(src.err("render.adaptive_min_spp", "must be at least 1"));
+    }
+    Ok(RenderSettings {
+        width: r.width,
+        height: r.height,
+        spp: r.spp,
+        max_depth: r.max_depth,
+        background: color(r.background, 1e6, "render.background", src)?,
+        shading: r.shading,
+        seed: r.seed,
+        min_contribution: in_range(r.min_contribution, 0.0, 1.0, "render.min_contribution", src)?,
+        adaptive_threshold: in_range(r.adaptive_threshold, 0.0, 1e3, "render.adaptive_threshold", src)?,
+        adaptive_min_spp: r.adaptive_min_spp,
+        exposure_ev: in_range(r.exposure_ev, -40.0, 40.0, "render.exposure_ev", src)?,
+    })
+}
+
+fn validate_camera(desc: &SceneDesc, src: &SceneSource, width: u32, height: u32) -> Result<Camera, SceneError> {
+    let c = &desc.camera;
+    let position = finite3(c.position, "camera.position", src)?;
+    let look_at = finite3(c.look_at, "camera.look_at", src)?;
+    let up = finite3(c.up, "camera.up", src)?;
+    let forward = look_at - position;
+    if forward.length_squared() == 0.0 || !forward.normalize_or_zero().is_normalized() {
+        return Err(src.err("camera.look_at", "look_at must differ from position"));
+    }
+    if up.length_squared() == 0.0 {
+        return Err(src.err("camera.up", "up must be a non-zero vector"));
+    }
+    if forward.normalize().cross(up.normalize()).length() < 1e-4 {
+        return Err(src.err("camera.up", "up is parallel to the view direction (look_at - position)"));
+    }
+    let vfov = c.vfov_deg;
+    if !vfov.is_finite() || vfov <= 0.0 || vfov >= 180.0 || !(0.01..=179.0).contains(&vfov) {
+        return Err(src.err("camera.vfov_deg", format!("must be in [0.01, 179] degrees, got {vfov}")));
+    }
+    let mut cam = Camera::new(position, look_at, up, vfov, width, height);
+    cam.aperture_radius = in_range(c.aperture_radius, 0.0, 1e9, "camera.aperture_radius", src)?;
+    if let Some(f) = c.focus_distance {
+        if !f.is_finite() || f <= 0.0 {
+            return Err(src.err(
+                "camera.focus_distance",
+                format!("must be a finite distance > 0, got {f}"),
+            ));
+        }
+        cam.focus_distance = f;
+    }
+    Ok(cam)
+}
+
+fn validate_materials(desc: &SceneDesc, src: &SceneSource) -> Result<Vec<Material>, SceneError> {
+    let mut seen = HashSet::new();
+    let mut out = Vec::with_capacity(desc.materials.len());
+    for (i, m) in desc.materials.iter().enumerate() {
+        let f = |k: &str| format!("materials[{i}].{k}");
+        if m.name.trim().is_empty() {
+            return Err(src.err(&f("name"), "a material needs a non-empty name"));
+        }
+        if !seen.insert(m.name.as_str()) {
+            return Err(src.err(&f("name"), format!("duplicate material name \"{}\"", m.name)));
+        }
+        color(m.albedo, 1.0, &f("albedo"), src)?;
+        color(m.specular, 1.0, &f("specular"), src)?;
+        in_range(m.shininess, 0.0, 1e6, &f("shininess"), src)?;
+        let r = in_range(m.reflectivity, 0.0, 1.0, &f("reflectivity"), src)?;
+        let t = in_range(m.transparency, 0.0, 1.0, &f("transparency"), src)?;
+        if r + t > 1.0 + 1e-6 {
+            return Err(src.err(
+                &f("transparency"),
+                format!("reflectivity + transparency must be <= 1, got {r} + {t}"),
+            ));
+        }
+        if !m.ior.is_finite() || m.ior <= 0.0 || m.ior > 100.0 {
+            return Err(src.err(&f("ior"), format!("must be a number in (0, 100], got {}", m.ior)));
+        }
+        out.push(Material::from_desc(m));
+    }
+    Ok(out)
+}
+
+fn validate_lights(desc: &SceneDesc, src: &SceneSource) -> Result<Vec<Light>, SceneError> {
+    let mut out = Vec::with_capacity(desc.lights.len());
+    for (i, l) in desc.lights.iter().enumerate() {
+        let f = |k: &str| format!("lights[{i}].{k}");
+        let tint = color(l.color, 1e6, &f("color"), src)?;
+        let intensity = in_range(l.intensity, 0.0, 1e12, &f("intensity"), src)?;
+        out.push(match l.kind {
+            LightKind::Point => {
+                if l.direction.is_some() {
+                    return Err(src.err(&f("direction"), "a point light has a `position`, not a `direction`"));
+                }
+                let p = l
+                    .position
+                    .ok_or_else(|| src.err(&f("position"), "a point light needs a `position`"))?;
+                Light::Point {
+                    position: finite3(p, &f("position"), src)?,
+                    intensity: tint * intensity,
+                }
+            }
+            LightKind::Directional => {
+                if l.position.is_some() {
+                    return Err(src.err(
+                        &f("position"),
+                        "a directional light has a `direction`, not a `position`",
+                    ));
+                }
+                let d = l
+                    .direction
+                    .ok_or_else(|| src.err(&f("direction"), "a directional light needs a `direction`"))?;
+                let d = finite3(d, &f("direction"), src)?;
+                let n = d.normalize_or_zero();
+                if n == Vec3::ZERO {
+                    return Err(src.err(&f("direction"), "the direction must be a non-zero vector"));
+                }
+                Light::Directional {
+                    direction: n,
+                    irradiance: tint * intensity,
+                }
+            }
+        });
+    }
+    Ok(out)
+}
+
+fn check_unique_names(desc: &SceneDesc, src: &SceneSource) -> Result<(), SceneError> {
+    let mut seen = HashSet::new();
+    for (i, o) in desc.objects.iter().enumerate() {
+        if let Some(n) = &o.name {
+            if !seen.insert(n.as_str()) {
+                return Err(src.err(&format!("objects[{i}].name"), format!("duplicate object name \"{n}\"")));
+            }
+        }
+    }
+    let mut seen = HashSet::new();
+    for (i, l) in desc.lights.iter().enumerate() {
+        if let Some(n) = &l.name {
+            if !seen.insert(n.as_str()) {
+                return Err(src.err(&format!("lights[{i}].name"), format!("duplicate light name \"{n}\"")));
+            }
+        }
+    }
+    Ok(())
+}

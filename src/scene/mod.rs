@@ -1,0 +1,99 @@
+//! The built scene: an immutable, render-ready snapshot of a [`SceneDesc`], validated once so
+//! the tracer's hot path needs no error handling. Cheap to rebuild for material, light, camera
+//! and shading edits: the geometry (transformed triangles and BVHs) is shared through `Arc`
+//! and reused whenever the objects' shapes are unchanged.
+
+pub mod assets;
+mod build;
+pub mod camera;
+pub mod geometry;
+pub mod light;
+pub mod material;
+pub mod normals;
+pub mod obj;
+pub mod transform;
+
+pub use build::{SceneBuilder, SceneSource};
+pub use camera::Camera;
+pub use geometry::{Geometry, Hit, PrimRef, SurfaceHit};
+pub use light::Light;
+pub use material::Material;
+
+use crate::scene_desc::{SceneError, ShadingOverride};
+use glam::Vec3;
+use std::path::Path;
+use std::sync::Arc;
+
+/// Validated render settings (see `RenderDesc` for meanings and defaults).
+#[derive(Clone, Debug, PartialEq)]
+pub struct RenderSettings {
+    pub width: u32,
+    pub height: u32,
+    pub spp: u32,
+    pub max_depth: u32,
+    pub background: Vec3,
+    pub shading: ShadingOverride,
+    pub seed: u64,
+    pub min_contribution: f32,
+    pub adaptive_threshold: f32,
+    pub adaptive_min_spp: u32,
+    pub exposure_ev: f32,
+}
+
+/// A render-ready scene.
+#[derive(Clone, Debug)]
+pub struct Scene {
+    pub camera: Camera,
+    pub settings: RenderSettings,
+    /// The scene's materials, then one per OBJ material in use.
+    pub materials: Vec<Material>,
+    /// Material index of each geometry material slot.
+    pub slot_material: Vec<u32>,
+    /// Per object: whether shading interpolates vertex normals (after the global override).
+    pub object_smooth: Vec<bool>,
+    pub lights: Vec<Light>,
+    pub geometry: Arc<Geometry>,
+    /// Seconds spent reading files for this build (0 when everything came from the cache).
+    pub load_seconds: f64,
+    /// Non-fatal problems found while building (missing MTL, skipped faces, ...).
+    pub warnings: Vec<String>,
+}
+
+impl Scene {
+    /// Loads and builds a scene file.
+    pub fn load(path: &Path) -> Result<Scene, SceneError> {
+        let (desc, source) = SceneSource::read(path)?;
+        SceneBuilder::default().build(&desc, &source)
+    }
+
+    /// The material at a surface hit.
+    #[inline]
+    pub fn material_of(&self, slot: u32) -> &Material {
+        &self.materials[self.slot_material[slot as usize] as usize]
+    }
+
+    #[inline]
+    pub fn is_smooth(&self, object: u32) -> bool {
+        self.object_smooth.get(object as usize).copied().unwrap_or(false)
+    }
+
+    pub fn triangle_count(&self) -> usize {
+        self.geometry.triangle_count()
+    }
+
+    /// The same scene with another camera (used by the viewer while orbiting).
+    pub fn with_camera(&self, camera: Camera) -> Scene {
+        let mut s = self.clone();
+        s.camera = camera;
+        s
+    }
+
+    /// The same scene rendered at another resolution (camera aspect follows).
+    pub fn with_resolution(&self, width: u32, height: u32) -> Scene {
+        let mut s = self.clone();
+        s.settings.width = width;
+        s.settings.height = height;
+        s.camera = s.camera.with_resolution(width, height);
+        s
+    }
+}

@@ -1,0 +1,364 @@
+//! The scene description: the TOML format exactly as users write it, every field documented
+//! in `docs/scene-format.md`. Parsing checks syntax and types only; meaning (ranges, names,
+//! finite numbers) is validated once, when a [`crate::scene::Scene`] is built from it.
+
+mod error;
+mod locate;
+mod parse;
+
+pub use error::SceneError;
+pub use locate::locate_field;
+pub use parse::{load_scene_file, parse_scene_str, save_scene_file, scene_to_toml};
+
+use serde::{Deserialize, Serialize};
+
+/// A whole scene file.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SceneDesc {
+    pub camera: CameraDesc,
+    #[serde(default)]
+    pub render: RenderDesc,
+    #[serde(default)]
+    pub materials: Vec<MaterialDesc>,
+    #[serde(default)]
+    pub lights: Vec<LightDesc>,
+    #[serde(default)]
+    pub objects: Vec<ObjectDesc>,
+}
+
+/// `[camera]`: a pinhole (or thin-lens) perspective camera.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CameraDesc {
+    /// Eye position, world units.
+    pub position: [f32; 3],
+    /// The point the camera looks at; `look_at - position` must be non-zero.
+    pub look_at: [f32; 3],
+    /// Up hint; must not be parallel to the view direction. Default `[0, 1, 0]`.
+    #[serde(default = "default_up")]
+    pub up: [f32; 3],
+    /// Vertical field of view in degrees, in (0, 180). Default 40.
+    #[serde(default = "default_vfov")]
+    pub vfov_deg: f32,
+    /// Thin-lens aperture radius, world units; 0 (default) is a pinhole.
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub aperture_radius: f32,
+    /// Distance from the eye to the plane in focus; default: distance to `look_at`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub focus_distance: Option<f32>,
+}
+
+fn default_up() -> [f32; 3] {
+    [0.0, 1.0, 0.0]
+}
+fn default_vfov() -> f32 {
+    40.0
+}
+fn is_zero(v: &f32) -> bool {
+    *v == 0.0
+}
+
+/// Global shading override: `auto` uses each mesh's own `shading`.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ShadingOverride {
+    #[default]
+    Auto,
+    Flat,
+    Smooth,
+}
+
+/// A mesh's shading normal: the geometric normal, or the interpolated vertex normals.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Shading {
+    #[default]
+    Flat,
+    Smooth,
+}
+
+/// How computed vertex normals weight the faces around a vertex.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum NormalWeighting {
+    /// By the face's corner angle at the vertex (independent of tessellation; default).
+    #[default]
+    Angle,
+    /// By face area (the paper's "linear combination of face normals").
+    Area,
+}
+
+/// `[render]`: image size, sampling and recursion settings.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct RenderDesc {
+    /// Image width in pixels, 1..=16384. Default 640.
+    pub width: u32,
+    /// Image height in pixels, 1..=16384. Default 480.
+    pub height: u32,
+    /// Target samples per pixel of the finished image, >= 1. Default 16.
+    pub spp: u32,
+    /// Reflection/refraction bounces after the primary hit; 0 = direct light only. Default 8.
+    pub max_depth: u32,
+    /// Linear RGB radiance seen by rays that miss everything; lights nothing. Default black.
+    pub background: [f32; 3],
+    /// Global flat/smooth override. Default `auto`.
+    pub shading: ShadingOverride,
+    /// Seed of the sample sequences. Default 0.
+    pub seed: u64,
+    /// A branch of the ray tree whose throughput falls below this is not traced. Default 1e-4;
+    /// 0 traces every branch to `max_depth`.
+    pub min_contribution: f32,
+    /// Adaptive sampling: a pixel stops taking samples once its estimated relative error is
+    /// below this (after `adaptive_min_spp`). 0 (default) samples every pixel uniformly.
+    pub adaptive_threshold: f32,
+    /// Minimum samples before adaptive sampling may stop a pixel. Default 8.
+    pub adaptive_min_spp: u32,
+    /// Display exposure in stops (multiplies radiance by 2^ev before sRGB). Default 0.
+    pub exposure_ev: f32,
+}
+
+impl Default for RenderDesc {
+    fn default() -> Self {
+        Self {
+            width: 640,
+            height: 480,
+            spp: 16,
+            max_depth: 8,
+            background: [0.0; 3],
+            shading: ShadingOverride::Auto,
+            seed: 0,
+            min_contribution: 1e-4,
+            adaptive_threshold: 0.0,
+            adaptive_min_spp: 8,
+            exposure_ev: 0.0,
+        }
+    }
+}
+
+/// The local shading model of a material.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum MaterialKind {
+    #[default]
+    Lambert,
+    BlinnPhong,
+}
+
+/// `[[materials]]`: a named material.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct MaterialDesc {
+    /// Unique name objects refer to.
+    pub name: String,
+    /// `lambert` (default) or `blinn_phong`.
+    #[serde(default)]
+    pub kind: MaterialKind,
+    /// Diffuse reflectance, linear RGB, each in [0, 1]. Default 0.8 grey.
+    #[serde(default = "default_albedo")]
+    pub albedo: [f32; 3],
+    /// Blinn-Phong specular colour, linear RGB in [0, 1]. Default 0.04.
+    #[serde(default = "default_specular")]
+    pub specular: [f32; 3],
+    /// Blinn-Phong exponent, in [0, 1e6]. Default 32.
+    #[serde(default = "default_shininess")]
+    pub shininess: f32,
+    /// Weight of the perfect mirror, in [0, 1]. Default 0.
+    #[serde(default)]
+    pub reflectivity: f32,
+    /// Weight of the smooth dielectric, in [0, 1]; `reflectivity + transparency <= 1`. Default 0.
+    #[serde(default)]
+    pub transparency: f32,
+    /// Index of refraction of the inside relative to the outside, > 0. Default 1.5.
+    #[serde(default = "default_ior")]
+    pub ior: f32,
+    /// Exact Fresnel split of the dielectric (true, default), or the paper's F = 0.
+    #[serde(default = "default_true")]
+    pub fresnel: bool,
+}
+
+impl MaterialDesc {
+    /// A grey Lambert material called `name`.
+    pub fn lambert(name: &str, albedo: [f32; 3]) -> Self {
+        Self {
+            name: name.to_string(),
+            kind: MaterialKind::Lambert,
+            albedo,
+            specular: default_specular(),
+            shininess: default_shininess(),
+            reflectivity: 0.0,
+            transparency: 0.0,
+            ior: default_ior(),
+            fresnel: true,
+        }
+    }
+}
+
+fn default_albedo() -> [f32; 3] {
+    [0.8; 3]
+}
+fn default_specular() -> [f32; 3] {
+    [0.04; 3]
+}
+fn default_shininess() -> f32 {
+    32.0
+}
+fn default_ior() -> f32 {
+    1.5
+}
+fn default_true() -> bool {
+    true
+}
+
+/// The kind of a light.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum LightKind {
+    Point,
+    Directional,
+}
+
+/// `[[lights]]`. A point light uses `position`, a directional one `direction`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LightDesc {
+    pub kind: LightKind,
+    /// Optional display name.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub name: Option<String>,
+    /// Point light position, world units.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub position: Option<[f32; 3]>,
+    /// Directional light: the direction the light travels (need not be unit length).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub direction: Option<[f32; 3]>,
+    /// Linear RGB tint, each >= 0. Default white.
+    #[serde(default = "default_color")]
+    pub color: [f32; 3],
+    /// Radiant intensity in W/sr (point) or irradiance in W/m^2 (directional), >= 0, times
+    /// `color`.
+    pub intensity: f32,
+}
+
+fn default_color() -> [f32; 3] {
+    [1.0; 3]
+}
+
+/// The kind of an object.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ObjectKind {
+    Sphere,
+    Mesh,
+}
+
+/// A uniform or per-axis scale.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(untagged)]
+pub enum Scale {
+    Uniform(f32),
+    PerAxis([f32; 3]),
+}
+
+impl Scale {
+    pub fn as_vec(&self) -> [f32; 3] {
+        match *self {
+            Scale::Uniform(s) => [s; 3],
+            Scale::PerAxis(v) => v,
+        }
+    }
+}
+
+/// `[[objects]]`: a sphere (`center`, `radius`) or an OBJ mesh (`path`), with an optional
+/// transform applied as scale, then rotation about x, y, z (degrees), then translation.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ObjectDesc {
+    pub kind: ObjectKind,
+    /// Optional display name.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub name: Option<String>,
+    /// Material name; required for spheres, optional for meshes (overrides the MTL).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub material: Option<String>,
+    /// Sphere centre (object space), world units.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub center: Option<[f32; 3]>,
+    /// Sphere radius, > 0.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub radius: Option<f32>,
+    /// Mesh OBJ path, relative to the scene file or absolute.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub path: Option<String>,
+    /// Mesh shading, `flat` (default) or `smooth`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub shading: Option<Shading>,
+    /// Computed vertex normals: `angle` (default) or `area` weighting.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub normal_weighting: Option<NormalWeighting>,
+    /// Translation, applied last.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub translate: Option<[f32; 3]>,
+    /// Rotation in degrees about x, then y, then z.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub rotate_deg: Option<[f32; 3]>,
+    /// Scale, applied first; each factor non-zero. Spheres accept uniform scale only.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub scale: Option<Scale>,
+}
+
+impl ObjectDesc {
+    /// A sphere object with no transform.
+    pub fn sphere(center: [f32; 3], radius: f32, material: &str) -> Self {
+        Self {
+            kind: ObjectKind::Sphere,
+            name: None,
+            material: Some(material.to_string()),
+            center: Some(center),
+            radius: Some(radius),
+            path: None,
+            shading: None,
+            normal_weighting: None,
+            translate: None,
+            rotate_deg: None,
+            scale: None,
+        }
+    }
+
+    /// A mesh object loaded from `path`, with no transform.
+    pub fn mesh(path: &str, material: Option<&str>, shading: Shading) -> Self {
+        Self {
+            kind: ObjectKind::Mesh,
+            name: None,
+            material: material.map(str::to_string),
+            center: None,
+            radius: None,
+            path: Some(path.to_string()),
+            shading: Some(shading),
+            normal_weighting: None,
+            translate: None,
+            rotate_deg: None,
+            scale: None,
+        }
+    }
+
+    /// A name to show for object number `index`.
+    pub fn display_name(&self, index: usize) -> String {
+        if let Some(n) = &self.name {
+            return n.clone();
+        }
+        match self.kind {
+            ObjectKind::Sphere => format!("sphere {index}"),
+            ObjectKind::Mesh => {
+                let file = self
+                    .path
+                    .as_deref()
+                    .and_then(|p| std::path::Path::new(p).file_stem())
+                    .map(|s| s.to_string_lossy().into_owned())
+                    .unwrap_or_else(|| "mesh".into());
+                format!("{file} {index}")
+            }
+        }
+    }
+}

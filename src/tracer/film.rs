@@ -1,0 +1,181 @@
+//! The film: per-pixel accumulation of samples (f64 sums, in sample order, so results are
+//! bit-identical whatever the thread count), per-pixel error estimates for adaptive sampling,
+//! and the resolve to display values.
+
+use glam::{DVec3, Vec3};
+
+/// One pixel's accumulated samples.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct PixelAccum {
+    /// Sum of the finite sample radiances.
+    pub sum: DVec3,
+    /// Sum of squared sample luminances (for the variance estimate).
+    pub sum_lum_sq: f64,
+    /// Finite samples accumulated.
+    pub valid: u32,
+    /// Samples taken, finite or not: the index of this pixel's next sample.
+    pub taken: u32,
+}
+
+/// Rec. 709 luminance of linear RGB.
+#[inline]
+pub fn luminance(c: Vec3) -> f32 {
+    0.2126 * c.x + 0.7152 * c.y + 0.0722 * c.z
+}
+
+impl PixelAccum {
+    #[inline]
+    pub fn add(&mut self, l: Vec3) {
+        let y = luminance(l) as f64;
+        self.sum += l.as_dvec3();
+        self.sum_lum_sq += y * y;
+        self.valid += 1;
+    }
+
+    #[inline]
+    pub fn mean(&self) -> Option<Vec3> {
+        (self.valid > 0).then(|| (self.sum / self.valid as f64).as_vec3())
+    }
+
+    /// Estimated relative standard error of the pixel's mean luminance, with a floor on the
+    /// denominator so black pixels converge on absolute error (values are in display range,
+    /// where 1.0 is white).
+    pub fn relative_error(&self) -> f64 {
+        if self.valid < 2 {
+            return f64::INFINITY;
+        }
+        let n = self.valid as f64;
+        let mean = (0.2126 * self.sum.x + 0.7152 * self.sum.y + 0.0722 * self.sum.z) / n;
+        let var = ((self.sum_lum_sq / n - mean * mean) * n / (n - 1.0)).max(0.0);
+        (var / n).sqrt() / mean.abs().max(0.1)
+    }
+}
+
+/// The accumulated image.
+#[derive(Clone, Debug)]
+pub struct Film {
+    pub width: u32,
+    pub height: u32,
+    pub pixels: Vec<PixelAccum>,
+}
+
+impl Film {
+    pub fn new(width: u32, height: u32) -> Self {
+        Self {
+            width,
+            height,
+            pixels: vec![PixelAccum::default(); width as usize * height as usize],
+        }
+    }
+
+    #[inline]
+    pub fn index(&self, x: u32, y: u32) -> usize {
+        y as usize * self.width as usize + x as usize
+    }
+
+    pub fn pixel(&self, x: u32, y: u32) -> &PixelAccum {
+        &self.pixels[self.index(x, y)]
+    }
+
+    /// The pixel's mean, or during coarse passes the mean of the nearest already-sampled
+    /// anchor pixel of its 2x2, 4x4 or 8x8 block (black if none yet).
+    pub fn display_value(&self, x: u32, y: u32) -> Vec3 {
+        for block in [1u32, 2, 4, 8] {
+            let (ax, ay) = (x & !(block - 1), y & !(block - 1));
+            if let Some(m) = self.pixel(ax, ay).mean() {
+                return m;
+            }
+        }
+        Vec3::ZERO
+    }
+
+    /// Linear display values of every pixel (row-major).
+    pub fn linear_image(&self) -> Vec<Vec3> {
+        let mut out = Vec::with_capacity(self.pixels.len());
+        for y in 0..self.height {
+            for x in 0..self.width {
+                out.push(self.display_value(x, y));
+            }
+        }
+        out
+    }
+
+    /// Minimum and total samples taken.
+    pub fn sample_counts(&self) -> (u32, u64) {
+        let min = self.pixels.iter().map(|p| p.taken).min().unwrap_or(0);
+        let total = self.pixels.iter().map(|p| p.taken as u64).sum();
+        (min, total)
+    }
+}
+
+/// sRGB transfer function of a linear value in [0, 1].
+#[inline]
+pub fn srgb_encode(v: f32) -> f32 {
+    if v <= 0.003_130_8 {
+        12.92 * v
+    } else {
+        1.055 * v.powf(1.0 / 2.4) - 0.055
+    }
+}
+
+/// sRGB decode to linear.
+#[inline]
+pub fn srgb_decode(v: f32) -> f32 {
+    if v <= 0.04045 {
+        v / 12.92
+    } else {
+        ((v + 0.055) / 1.055).powf(2.4)
+    }
+}
+
+/// A linear radiance scaled by 2^exposure_ev, clamped and sRGB-encoded to 8 bits.
+#[inline]
+pub fn to_srgb8(c: Vec3, exposure_scale: f32) -> [u8; 3] {
+    let q = |v: f32| {
+        let v = if v.is_finite() {
+            (v * exposure_scale).clamp(0.0, 1.0)
+        } else {
+            0.0
+        };
+        (srgb_encode(v) * 255.0 + 0.5) as u8
+    };
+    [q(c.x), q(c.y), q(c.z)]
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn srgb_round_trips_and_hits_known_points() {
+        assert_eq!(to_srgb8(Vec3::splat(1.0), 1.0), [255; 3]);
+        assert_eq!(to_srgb8(Vec3::ZERO, 1.0), [0; 3]);
+        // Linear 0.2140 is sRGB 128/255.
+        assert_eq!(to_srgb8(Vec3::splat(0.2140), 1.0)[0], 128);
+        for i in 0..=100 {
+            let v = i as f32 / 100.0;
+            assert!((srgb_decode(srgb_encode(v)) - v).abs() < 1e-5);
+        }
+    }
+
+    #[test]
+    fn coarse_display_fills_from_anchor() {
+        let mut f = Film::new(16, 16);
+        f.pixels[0].add(Vec3::ONE);
+        assert_eq!(f.display_value(7, 7), Vec3::ONE);
+        assert_eq!(f.display_value(8, 0), Vec3::ZERO);
+    }
+
+    #[test]
+    fn relative_error_shrinks_with_samples() {
+        let mut p = PixelAccum::default();
+        let mut errs = vec![];
+        for i in 0..256 {
+            p.add(Vec3::splat(if i % 2 == 0 { 0.2 } else { 0.8 }));
+            if i == 15 || i == 255 {
+                errs.push(p.relative_error());
+            }
+        }
+        assert!(errs[1] < errs[0] * 0.3);
+    }
+}

@@ -1,0 +1,18 @@
+//! The tracer: camera rays, shading, the Whitted recursion, the film, the progressive pass
+//! schedule, and the background worker that runs it. Knows nothing of the GUI: the worker
+//! wakes its client through a callback.
+
+pub mod film;
+pub mod integrator;
+pub mod optics;
+pub mod render;
+pub mod schedule;
+pub mod shading;
+pub mod stats;
+pub mod worker;
+
+pub use film::Film;
+pub use integrator::{Skips, Tracer};
+pub use render::{RenderOptions, render_image};
+pub use schedule::Pass;
+pub use stats::RayCounters;

@@ -1,0 +1,88 @@
+//! Specular optics: the reflection law, Snell's law and the exact dielectric Fresnel
+//! reflectance (unpolarised). Directions point away from the surface (pbrt convention), and
+//! `n` lies in `wo`'s hemisphere.
+//!
+//! The paper's refraction formula (its eq. 9) takes a square root that goes negative past the
+//! critical angle; here total internal reflection is detected first and reported as `None`.
+
+use glam::Vec3;
+
+/// Mirror direction of `wo` about `n`: `2 (n . wo) n - wo` (the paper's eq. 8).
+#[inline]
+pub fn reflect(wo: Vec3, n: Vec3) -> Vec3 {
+    2.0 * n.dot(wo) * n - wo
+}
+
+/// The transmitted direction for a ray arriving along `-wo` (so `wo` points back toward where
+/// it came from), through an interface with relative index `eta = n_transmitted /
+/// n_incident`. None on total internal reflection.
+#[inline]
+pub fn refract(wo: Vec3, n: Vec3, eta: f32) -> Option<Vec3> {
+    let cos_i = n.dot(wo).clamp(0.0, 1.0);
+    let sin2_i = (1.0 - cos_i * cos_i).max(0.0);
+    let sin2_t = sin2_i / (eta * eta);
+    if sin2_t >= 1.0 {
+        return None;
+    }
+    let cos_t = (1.0 - sin2_t).sqrt();
+    Some((-wo / eta + (cos_i / eta - cos_t) * n).normalize())
+}
+
+/// Exact Fresnel reflectance of a smooth dielectric for incidence cosine `cos_i` (>= 0) and
+/// relative index `eta = n_t / n_i`. Returns 1 under total internal reflection.
+#[inline]
+pub fn fresnel_dielectric(cos_i: f32, eta: f32) -> f32 {
+    let cos_i = cos_i.clamp(0.0, 1.0);
+    let sin2_t = (1.0 - cos_i * cos_i) / (eta * eta);
+    if sin2_t >= 1.0 {
+        return 1.0;
+    }
+    let cos_t = (1.0 - sin2_t).max(0.0).sqrt();
+    let r_parl = (eta * cos_i - cos_t) / (eta * cos_i + cos_t);
+    let r_perp = (cos_i - eta * cos_t) / (cos_i + eta * cos_t);
+    0.5 * (r_parl * r_parl + r_perp * r_perp)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn fresnel_known_values() {
+        assert!((fresnel_dielectric(1.0, 1.5) - 0.04).abs() < 1e-6);
+        let c45 = std::f32::consts::FRAC_1_SQRT_2;
+        assert!((fresnel_dielectric(c45, 1.5) - 0.0502399).abs() < 1e-6);
+        assert!((fresnel_dielectric(10f32.to_radians().cos(), 1.0 / 1.5) - 0.0400830).abs() < 1e-6);
+        assert_eq!(fresnel_dielectric(0.2, 1.0 / 1.5), 1.0);
+    }
+
+    #[test]
+    fn snell_and_reflection_law_hold() {
+        let n = Vec3::Y;
+        for k in 1..89 {
+            let th = (k as f32).to_radians();
+            let wo = Vec3::new(th.sin(), th.cos(), 0.0);
+            let r = reflect(wo, n);
+            assert!((r.dot(n) - wo.dot(n)).abs() < 1e-6 && (r.x + wo.x).abs() < 1e-6);
+            let t = refract(wo, n, 1.5).expect("no TIR entering glass");
+            // n1 sin(theta_i) = n2 sin(theta_t), with t pointing into the lower half-space.
+            assert!(t.y < 0.0);
+            assert!((th.sin() - 1.5 * t.x.abs()).abs() < 1e-5);
+        }
+    }
+
+    #[test]
+    fn total_internal_reflection_past_critical_angle() {
+        let crit = (1.0f32 / 1.5).asin();
+        for k in 0..=900 {
+            let th = (k as f32 * 0.1).to_radians();
+            let wo = Vec3::new(th.sin(), th.cos(), 0.0);
+            let t = refract(wo, Vec3::Y, 1.0 / 1.5);
+            if th > crit + 1e-4 {
+                assert!(t.is_none());
+            } else if let Some(t) = t {
+                assert!(t.is_finite());
+            }
+        }
+    }
+}

@@ -1,0 +1,239 @@
+//! Rendering passes over tiles: the one code path that both `glint render` and the viewer's
+//! worker run. A tile pass reads the tile's pixels from the film, traces their next samples,
+//! and returns the updated pixels; applying results in any order gives the same film because
+//! every pixel belongs to exactly one tile and accumulates its samples in index order.
+
+use super::film::{Film, PixelAccum};
+use super::integrator::{Skips, Tracer};
+use super::schedule::{Pass, schedule};
+use super::stats::RayCounters;
+use crate::math::sampling::PixelSampler;
+use crate::scene::Scene;
+use glam::Vec3;
+use rayon::prelude::*;
+use std::sync::atomic::{AtomicU64, Ordering};
+
+/// A rectangle of pixels `[x0, x1) x [y0, y1)`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Tile {
+    pub x0: u32,
+    pub y0: u32,
+    pub x1: u32,
+    pub y1: u32,
+}
+
+impl Tile {
+    pub fn width(&self) -> u32 {
+        self.x1 - self.x0
+    }
+    pub fn height(&self) -> u32 {
+        self.y1 - self.y0
+    }
+    pub fn pixel_count(&self) -> u64 {
+        self.width() as u64 * self.height() as u64
+    }
+}
+
+/// Tiles covering the image, sorted centre-first (what a viewer wants to see first), ties
+/// broken by position so the order is fixed.
+pub fn tiles_centre_first(width: u32, height: u32, size: u32) -> Vec<Tile> {
+    let size = size.max(1);
+    let mut tiles = Vec::new();
+    for y0 in (0..height).step_by(size as usize) {
+        for x0 in (0..width).step_by(size as usize) {
+            tiles.push(Tile {
+                x0,
+                y0,
+                x1: (x0 + size).min(width),
+                y1: (y0 + size).min(height),
+            });
+        }
+    }
+    let (cx, cy) = (width as f32 * 0.5, height as f32 * 0.5);
+    let dist = |t: &Tile| {
+        let dx = (t.x0 + t.x1) as f32 * 0.5 - cx;
+        let dy = (t.y0 + t.y1) as f32 * 0.5 - cy;
+        dx * dx + dy * dy
+    };
+    tiles.sort_by(|a, b| dist(a).total_cmp(&dist(b)).then((a.y0, a.x0).cmp(&(b.y0, b.x0))));
+    tiles
+}
+
+/// Options that do not change the image.
+#[derive(Clone, Copy, Debug)]
+pub struct RenderOptions {
+    /// Worker threads; 0 = one per available core.
+    pub threads: usize,
+    pub tile_size: u32,
+    pub skips: Skips,
+}
+
+impl Default for RenderOptions {
+    fn default() -> Self {
+        Self {
+            threads: 0,
+            tile_size: 32,
+            skips: Skips::default(),
+        }
+    }
+}
+
+/// A traced tile: its updated pixels (row-major within the tile) and the work it took.
+#[derive(Clone, Debug)]
+pub struct TileResult {
+    pub tile: Tile,
+    pub pixels: Vec<PixelAccum>,
+    pub counters: RayCounters,
+    /// Samples traced in this tile by this pass.
+    pub samples: u64,
+}
+
+/// One camera sample: the deterministic (seed, pixel, index) sample point, traced.
+#[inline]
+pub fn trace_sample(tracer: &Tracer, x: u32, y: u32, index: u32, c: &mut RayCounters) -> Vec3 {
+    let scene = tracer.scene;
+    let sampler = PixelSampler::new(scene.settings.seed, x, y);
+    let (u, v) = sampler.pixel_offset(index);
+    let lens = sampler.dimension_2d(index, 0);
+    let ray = scene.camera.generate_ray(x as f32 + u, y as f32 + v, lens);
+    tracer.radiance_primary(&ray, c)
+}
+
+/// Whether adaptive sampling has stopped this pixel.
+#[inline]
+fn converged(scene: &Scene, p: &PixelAccum) -> bool {
+    let s = &scene.settings;
+    s.adaptive_threshold > 0.0 && p.taken >= s.adaptive_min_spp && p.relative_error() < s.adaptive_threshold as f64
+}
+
+/// Runs `pass` over `tile`, reading the current pixels from `film`. `keep_going` is polled
+/// between rows; when it returns false the partial result is dropped (None).
+pub fn trace_tile(
+    tracer: &Tracer,
+    film: &Film,
+    tile: Tile,
+    pass: Pass,
+    keep_going: &dyn Fn() -> bool,
+) -> Option<TileResult> {
+    let scene = tracer.scene;
+    let mut counters = RayCounters::default();
+    let mut pixels = Vec::with_capacity(tile.pixel_count() as usize);
+    let mut samples = 0u64;
+    for y in tile.y0..tile.y1 {
+        if !keep_going() {
+            return None;
+        }
+        for x in tile.x0..tile.x1 {
+            let mut p = *film.pixel(x, y);
+            let target = match pass {
+                Pass::Coarse { block } => {
+                    let anchor = x % block == 0 && y % block == 0;
+                    if anchor && p.taken == 0 { 1 } else { 0 }
+                }
+                Pass::Samples { target } => {
+                    if converged(scene, &p) {
+                        0
+                    } else {
+                        target
+                    }
+                }
+            };
+            while p.taken < target {
+                let l = trace_sample(tracer, x, y, p.taken, &mut counters);
+                p.taken += 1;
+                samples += 1;
+                if l.is_finite() {
+                    p.add(l);
+                } else {
+                    counters.nonfinite_samples += 1;
+                }
+            }
+            pixels.push(p);
+        }
+    }
+    Some(TileResult {
+        tile,
+        pixels,
+        counters,
+        samples,
+    })
+}
+
+/// Writes a traced tile back into the film.
+pub fn apply_tile(film: &mut Film, r: &TileResult) {
+    let w = r.tile.width() as usize;
+    for (row, y) in (r.tile.y0..r.tile.y1).enumerate() {
+        let start = film.index(r.tile.x0, y);
+        film.pixels[start..start + w].copy_from_slice(&r.pixels[row * w..(row + 1) * w]);
+    }
+}
+
+/// The result of a headless render.
+#[derive(Clone, Debug)]
+pub struct RenderOutput {
+    pub film: Film,
+    pub counters: RayCounters,
+    /// Wall-clock seconds spent tracing.
+    pub seconds: f64,
+    pub threads: usize,
+}
+
+/// A rayon pool with `threads` threads (0 = all cores).
+pub fn thread_pool(threads: usize) -> rayon::ThreadPool {
+    let n = if threads == 0 {
+        std::thread::available_parallelism().map_or(1, |n| n.get())
+    } else {
+        threads
+    };
+    rayon::ThreadPoolBuilder::new()
+        .num_threads(n)
+        .thread_name(|i| format!("glint-render-{i}"))
+        .build()
+        .unwrap_or_else(|_| {
+            // Thread creation failed (resource limits): one thread still renders correctly.
+            rayon::ThreadPoolBuilder::new()
+                .num_threads(1)
+                .build()
+                .expect("a one-thread pool")
+        })
+}
+
+/// Renders the whole image to `scene.settings.spp` samples per pixel. `progress` receives the
+/// fraction of sample work done, from render threads.
+pub fn render_image(scene: &Scene, opts: &RenderOptions, progress: &(dyn Fn(f64) + Sync)) -> RenderOutput {
+    let pool = thread_pool(opts.threads);
+    let tracer = Tracer {
+        scene,
+        skips: opts.skips,
+    };
+    let (w, h) = (scene.settings.width, scene.settings.height);
+    let mut film = Film::new(w, h);
+    let tiles = tiles_centre_first(w, h, opts.tile_size);
+    let total_work = (w as u64 * h as u64 * scene.settings.spp as u64).max(1) as f64;
+    let done = AtomicU64::new(0);
+    let mut counters = RayCounters::default();
+    let start = std::time::Instant::now();
+    for pass in schedule(scene.settings.spp, false) {
+        let results: Vec<TileResult> = pool.install(|| {
+            tiles
+                .par_iter()
+                .filter_map(|&t| {
+                    let r = trace_tile(&tracer, &film, t, pass, &|| true)?;
+                    let d = done.fetch_add(r.samples, Ordering::Relaxed) + r.samples;
+                    progress(d as f64 / total_work);
+                    Some(r)
+                })
+                .collect()
+        });
+        for r in &results {
+            apply_tile(&mut film, r);
+            counters.add(&r.counters);
+        }
+    }
+    RenderOutput {
+        film,
+        counters,
+        seconds: start.elapsed().as_secs_f64(),
+        threads: pool.current_num_threads(),
+    }
+}

@@ -1,0 +1,32 @@
+//! Local shading models. Both are BRDFs in physical units, so radiance is
+//! `f * E * cos(theta_i)` for irradiance `E` at normal incidence.
+//! - Lambert: `f = albedo / pi`.
+//! - Blinn-Phong: `f = albedo / pi + specular * (s + 8) / (8 pi) * max(0, n . h)^s`, the
+//!   energy-normalised lobe (Akenine-Moller et al., Real-Time Rendering) with the half vector
+//!   `h = normalize(wo + wi)` of the paper's eq. 7.
+
+use crate::scene::Material;
+use crate::scene_desc::MaterialKind;
+use glam::Vec3;
+use std::f32::consts::{FRAC_1_PI, PI};
+
+/// The BRDF value for unit `wo`, `wi` and shading normal `n` (all on the same side).
+#[inline]
+pub fn brdf(m: &Material, n: Vec3, wo: Vec3, wi: Vec3) -> Vec3 {
+    let diffuse = m.albedo * FRAC_1_PI;
+    match m.kind {
+        MaterialKind::Lambert => diffuse,
+        MaterialKind::BlinnPhong => diffuse + m.specular * blinn_phong_lobe(m.shininess, n, wo, wi),
+    }
+}
+
+/// The normalised Blinn-Phong lobe `(s + 8) / (8 pi) * max(0, n . h)^s`.
+#[inline]
+pub fn blinn_phong_lobe(shininess: f32, n: Vec3, wo: Vec3, wi: Vec3) -> f32 {
+    let h = (wo + wi).normalize_or_zero();
+    let nh = n.dot(h).max(0.0);
+    if nh == 0.0 {
+        return 0.0;
+    }
+    (shininess + 8.0) / (8.0 * PI) * nh.powf(shininess)
+}
