@@ -2,7 +2,7 @@
 //! found after parsing (validation) still point at the right line.
 
 use super::error::FileLocation;
-use toml::de::DeValue;
+use toml::de::{DeTable, DeValue};
 
 /// Byte offset to 1-based (line, column).
 pub fn location_of_offset(text: &str, offset: usize) -> FileLocation {
@@ -18,7 +18,9 @@ pub fn location_of_offset(text: &str, offset: usize) -> FileLocation {
 /// `radius` in the fourth `[[objects]]` table for `objects[3].radius` (or of the table itself
 /// when the key is absent).
 pub fn locate_field(text: &str, field: &str) -> Option<FileLocation> {
-    let root = DeValue::parse(text).ok()?;
+    let table = DeTable::parse(text).ok()?;
+    let root_span = table.span();
+    let root = toml::Spanned::new(root_span, DeValue::Table(table.into_inner()));
     let mut span = None;
     let mut current = &root;
     for segment in split_path(field) {
@@ -73,8 +75,8 @@ mod tests {
         assert_eq!((at.line, at.column), (9, 10));
         let at = locate_field(text, "camera.position").expect("found");
         assert_eq!(at.line, 2);
-        // A missing key points at its table.
+        // A missing key points at its table's header.
         let at = locate_field(text, "objects[0].radius").expect("found");
-        assert_eq!(at.line, 5);
+        assert_eq!(at.line, 4);
     }
 }

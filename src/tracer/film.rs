@@ -150,8 +150,8 @@ mod tests {
     fn srgb_round_trips_and_hits_known_points() {
         assert_eq!(to_srgb8(Vec3::splat(1.0), 1.0), [255; 3]);
         assert_eq!(to_srgb8(Vec3::ZERO, 1.0), [0; 3]);
-        // Linear 0.2140 is sRGB 128/255.
-        assert_eq!(to_srgb8(Vec3::splat(0.2140), 1.0)[0], 128);
+        // sRGB 128/255 is linear 0.2158605.
+        assert_eq!(to_srgb8(Vec3::splat(0.2158605), 1.0)[0], 128);
         for i in 0..=100 {
             let v = i as f32 / 100.0;
             assert!((srgb_decode(srgb_encode(v)) - v).abs() < 1e-5);
