@@ -12,10 +12,22 @@ use glam::Vec3;
 #[inline]
 pub fn intersect_sphere(o: Vec3, d: Vec3, center: Vec3, radius: f32, t_max: f32) -> Option<f32> {
     let f = o - center;
+    // The rounding error of `o - center`, recovered exactly (Knuth's TwoSum). For a sphere
+    // many radii away it is far larger than the radius' own ulp, and it is first-order in the
+    // closest-approach vector below; adding it back keeps the hit/miss decision right for
+    // rays grazing a sphere up to ~1e6 radii away (issue 5, sphere precision).
+    let f_err = two_sum_err(o, -center, f);
     let a = d.length_squared();
     let b = f.dot(d);
-    // Closest-approach form of the discriminant, divided through by a.
-    let l = f - (b / a) * d;
+    // Closest-approach form of the discriminant, divided through by a. The fused multiply-add
+    // leaves only b's own error, which moves the point along d and so changes |l|^2 only to
+    // second order.
+    let s = -(b / a);
+    let l = Vec3::new(s.mul_add(d.x, f.x), s.mul_add(d.y, f.y), s.mul_add(d.z, f.z)) + f_err;
+    // One refinement step: b carries an error of about ulp(|f|), i.e. l is off its foot
+    // point along d by that much; l . d measures the slip accurately (|l| <~ r) and removing it
+    // makes l perpendicular to d again.
+    let l = l - (l.dot(d) / a) * d;
     let r2 = radius * radius;
     let disc = r2 - l.length_squared();
     if disc < 0.0 {
@@ -40,6 +52,13 @@ pub fn intersect_sphere(o: Vec3, d: Vec3, center: Vec3, radius: f32, t_max: f32)
     } else {
         None
     }
+}
+
+/// The exact rounding error of `sum = x + y` per component (TwoSum), so `x + y = sum + err`.
+#[inline(always)]
+fn two_sum_err(x: Vec3, y: Vec3, sum: Vec3) -> Vec3 {
+    let yy = sum - x;
+    (x - (sum - yy)) + (y - yy)
 }
 
 /// The hit point re-projected onto the sphere, its error bound, and the outward normal.

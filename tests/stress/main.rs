@@ -1,0 +1,7 @@
+//! The numerical-stability suite (issue 5). Each test prints its figures and merges them into
+//! `target/stress/report.json`; `docs/accuracy.md` shows the current table. Heavy variants are
+//! `#[ignore]`d; CI runs them with `cargo test --release --test stress -- --ignored`.
+
+mod common;
+mod sphere_precision;
+mod watertight;
