@@ -1,0 +1,10 @@
+//! Issue 2's acceptance tests through the public API: closed-form radiance, shading modes,
+//! OBJ/MTL loading, transforms, determinism and golden images of the shipped scenes.
+
+mod closed_form;
+mod determinism;
+mod golden;
+mod obj_mtl;
+mod shading_modes;
+mod support;
+mod transforms;
