@@ -2,7 +2,7 @@
 //! and the field path (`objects[3].radius`).
 
 use std::fmt;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 /// Where in a scene file something went wrong.
 #[derive(Clone, Debug, PartialEq, Eq)]
@@ -49,7 +49,7 @@ impl SceneError {
     }
 }
 
-fn write_location(f: &mut fmt::Formatter<'_>, path: &PathBuf, at: &Option<FileLocation>) -> fmt::Result {
+fn write_location(f: &mut fmt::Formatter<'_>, path: &Path, at: &Option<FileLocation>) -> fmt::Result {
     write!(f, "{}", path.display())?;
     if let Some(at) = at {
         write!(f, ":{}:{}", at.line, at.column)?;
