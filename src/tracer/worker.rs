@@ -1,1 +1,496 @@
+//! The background render worker: receives jobs (an immutable scene snapshot, options and a
+//! generation number) over a bounded channel, runs the progressive schedule tile by tile on a
+//! rayon pool, and streams tile and status events back. It knows nothing of the GUI: it wakes
+//! its client through a callback. It never holds a lock while rendering.
+//!
+//! Cancellation: the client bumps the shared generation before sending a job; render threads
+//! compare it between tiles and rows (`trace_tile`'s `keep_going`) and drop stale work, so an
+//! edit never waits for the tracer. A panic in a render thread becomes [`WorkerEvent::Error`].
+//! When a job has converged the worker blocks on its channel (no CPU use).
 
+use super::film::Film;
+use super::integrator::Tracer;
+use super::render::{RenderOptions, Tile, TileResult, apply_tile, thread_pool, tiles_centre_first, trace_tile};
+use super::schedule::{Pass, schedule};
+use super::stats::RayCounters;
+use crate::scene::Scene;
+use glam::Vec3;
+use rayon::prelude::*;
+use std::panic::{AssertUnwindSafe, catch_unwind};
+use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::mpsc::{Receiver, RecvTimeoutError, SyncSender, TryRecvError, TrySendError, sync_channel};
+use std::sync::{Arc, Mutex};
+use std::time::{Duration, Instant};
+
+/// Capacity of the job channel; a full channel keeps the newest job pending on the client.
+const JOB_CHANNEL: usize = 4;
+/// Capacity of the event channel. Render threads block when it is full, which bounds the
+/// worker's memory whatever the client does; stale generations are never queued.
+const EVENT_CHANNEL: usize = 512;
+
+/// How much of the schedule a job runs.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum JobScope {
+    /// Coarse previews, full resolution, then sample passes up to the scene's spp.
+    Full,
+    /// Coarse previews only, down to `finest_block` (8, 4 or 2): used while the camera is
+    /// being dragged, so interaction stays fluid.
+    PreviewOnly { finest_block: u32 },
+}
+
+/// One render request.
+#[derive(Clone)]
+pub struct Job {
+    pub scene: Arc<Scene>,
+    pub options: RenderOptions,
+    pub generation: u64,
+    pub scope: JobScope,
+}
+
+/// Progress of the current generation.
+#[derive(Clone, Debug, PartialEq)]
+pub struct WorkerStatus {
+    pub generation: u64,
+    /// The pass running (or last finished).
+    pub pass: Pass,
+    /// Index of `pass` in the job's schedule, and the schedule's length.
+    pub pass_index: usize,
+    pub pass_count: usize,
+    /// Samples per pixel every pixel has reached (0 during the coarse previews).
+    pub spp_reached: u32,
+    /// The scene's target spp.
+    pub spp_target: u32,
+    /// Seconds since the generation started.
+    pub elapsed_s: f64,
+    /// Seconds the last finished pass took.
+    pub last_pass_s: f64,
+    /// Millions of rays per second over the generation so far.
+    pub mrays_per_s: f64,
+    pub counters: RayCounters,
+    /// The target spp is reached (or, for a preview job, its last preview is done).
+    pub converged: bool,
+}
+
+/// What the worker reports.
+#[derive(Clone, Debug)]
+pub enum WorkerEvent {
+    /// A generation started rendering an image of this size.
+    Started {
+        generation: u64,
+        width: u32,
+        height: u32,
+        /// Tiles per pass and passes in the job's schedule (for progress bars).
+        tiles: usize,
+        passes: usize,
+    },
+    /// A finished tile: linear display values (coarse blocks filled from their anchor pixel,
+    /// exposure not applied), row-major within `tile`.
+    Tile {
+        generation: u64,
+        /// Index of the pass in the job's schedule.
+        pass_index: usize,
+        tile: Tile,
+        pixels: Vec<Vec3>,
+    },
+    Status(WorkerStatus),
+    /// The render of `generation` failed (a panic in a render thread); the worker waits for
+    /// the next job.
+    Error {
+        generation: u64,
+        message: String,
+    },
+}
+
+impl WorkerEvent {
+    pub fn generation(&self) -> u64 {
+        match self {
+            WorkerEvent::Started { generation, .. }
+            | WorkerEvent::Tile { generation, .. }
+            | WorkerEvent::Error { generation, .. } => *generation,
+            WorkerEvent::Status(s) => s.generation,
+        }
+    }
+}
+
+/// The callback that wakes the client (the viewer passes `ctx.request_repaint`).
+pub type Wake = Arc<dyn Fn() + Send + Sync>;
+
+enum Message {
+    Job(Job),
+    Quit,
+}
+
+/// The client's handle on the worker thread.
+pub struct RenderWorker {
+    jobs: SyncSender<Message>,
+    events: Option<Receiver<WorkerEvent>>,
+    generation: Arc<AtomicU64>,
+    /// A job that did not fit in the channel; retried by [`RenderWorker::flush`].
+    pending: Option<Job>,
+    /// Signalled by the thread when it exits.
+    exited: Receiver<()>,
+    thread: Option<std::thread::JoinHandle<()>>,
+}
+
+impl RenderWorker {
+    /// Starts the worker thread. `wake` is called (from worker threads) whenever events are
+    /// ready.
+    pub fn spawn(wake: Wake) -> Self {
+        let (job_tx, job_rx) = sync_channel(JOB_CHANNEL);
+        let (event_tx, event_rx) = sync_channel(EVENT_CHANNEL);
+        let (exit_tx, exit_rx) = sync_channel(1);
+        let generation = Arc::new(AtomicU64::new(0));
+        let shared = generation.clone();
+        let thread = std::thread::Builder::new()
+            .name("glint-worker".into())
+            .spawn(move || {
+                let mut w = WorkerLoop {
+                    jobs: job_rx,
+                    events: event_tx,
+                    generation: shared,
+                    wake,
+                    pool: None,
+                };
+                w.run();
+                let _ = exit_tx.send(());
+            })
+            .ok();
+        Self {
+            jobs: job_tx,
+            events: Some(event_rx),
+            generation,
+            pending: None,
+            exited: exit_rx,
+            thread,
+        }
+    }
+
+    /// The generation of the newest job submitted.
+    pub fn generation(&self) -> u64 {
+        self.generation.load(Ordering::Acquire)
+    }
+
+    /// Abandons the current work and queues a job for `scene`; returns its generation. Never
+    /// blocks: if the channel is full the job waits in [`RenderWorker::flush`].
+    pub fn submit(&mut self, scene: Arc<Scene>, options: RenderOptions, scope: JobScope) -> u64 {
+        let generation = self.generation.fetch_add(1, Ordering::AcqRel) + 1;
+        self.pending = Some(Job {
+            scene,
+            options,
+            generation,
+            scope,
+        });
+        self.flush();
+        generation
+    }
+
+    /// Sends a pending job if the channel has room. Call once per frame.
+    pub fn flush(&mut self) {
+        if let Some(job) = self.pending.take() {
+            match self.jobs.try_send(Message::Job(job)) {
+                Ok(()) => {}
+                Err(TrySendError::Full(Message::Job(job))) => self.pending = Some(job),
+                Err(_) => {}
+            }
+        }
+    }
+
+    /// The next event, if one is ready (sending a pending job first).
+    pub fn try_recv(&mut self) -> Option<WorkerEvent> {
+        self.flush();
+        self.events.as_ref()?.try_recv().ok()
+    }
+
+    /// Waits up to `timeout` for the next event (for tests and headless clients), sending a
+    /// pending job as soon as the channel has room.
+    pub fn recv_timeout(&mut self, timeout: Duration) -> Option<WorkerEvent> {
+        let deadline = Instant::now() + timeout;
+        loop {
+            self.flush();
+            let step = if self.pending.is_some() {
+                Duration::from_millis(2)
+            } else {
+                deadline.saturating_duration_since(Instant::now())
+            };
+            match self.events.as_ref()?.recv_timeout(step) {
+                Ok(e) => return Some(e),
+                Err(RecvTimeoutError::Disconnected) => return None,
+                Err(RecvTimeoutError::Timeout) if Instant::now() >= deadline => return None,
+                Err(RecvTimeoutError::Timeout) => {}
+            }
+        }
+    }
+
+    /// Whether the worker thread is still running.
+    pub fn is_alive(&self) -> bool {
+        self.thread.as_ref().is_some_and(|t| !t.is_finished())
+    }
+
+    /// Stops the worker: cancels the current generation, asks the thread to quit and waits at
+    /// most `timeout` for it (render threads stop within a row of pixels). Returns whether it
+    /// exited in time; a thread that did not is detached, never blocking the caller longer.
+    pub fn shutdown(&mut self, timeout: Duration) -> bool {
+        self.generation.fetch_add(1, Ordering::AcqRel);
+        self.pending = None;
+        // Dropping the receiver unblocks render threads waiting on a full event channel.
+        self.events = None;
+        let _ = self.jobs.try_send(Message::Quit);
+        let Some(thread) = self.thread.take() else {
+            return true;
+        };
+        // The job channel may be full of stale jobs; the worker drains them (they are stale)
+        // and the Quit is retried until the deadline.
+        let deadline = Instant::now() + timeout;
+        loop {
+            match self.exited.recv_timeout(Duration::from_millis(5)) {
+                Ok(()) | Err(RecvTimeoutError::Disconnected) => {
+                    let _ = thread.join();
+                    return true;
+                }
+                Err(RecvTimeoutError::Timeout) => {
+                    if Instant::now() >= deadline {
+                        return false;
+                    }
+                    let _ = self.jobs.try_send(Message::Quit);
+                }
+            }
+        }
+    }
+}
+
+impl Drop for RenderWorker {
+    fn drop(&mut self) {
+        self.shutdown(Duration::from_millis(500));
+    }
+}
+
+struct WorkerLoop {
+    jobs: Receiver<Message>,
+    events: SyncSender<WorkerEvent>,
+    generation: Arc<AtomicU64>,
+    wake: Wake,
+    pool: Option<(usize, Arc<rayon::ThreadPool>)>,
+}
+
+/// Why a job stopped.
+enum Stop {
+    Done,
+    Stale,
+    Disconnected,
+}
+
+impl WorkerLoop {
+    fn run(&mut self) {
+        let mut next: Option<Job> = None;
+        loop {
+            let job = match next.take() {
+                Some(j) => j,
+                // Idle (converged or nothing to do): block, using no CPU.
+                None => match self.jobs.recv() {
+                    Ok(Message::Job(j)) => j,
+                    Ok(Message::Quit) | Err(_) => return,
+                },
+            };
+            // Skip to the newest job queued.
+            let mut job = job;
+            loop {
+                match self.jobs.try_recv() {
+                    Ok(Message::Job(j)) => job = j,
+                    Ok(Message::Quit) | Err(TryRecvError::Disconnected) => return,
+                    Err(TryRecvError::Empty) => break,
+                }
+            }
+            if job.generation != self.generation.load(Ordering::Acquire) {
+                continue;
+            }
+            match self.render(&job) {
+                Stop::Disconnected => return,
+                Stop::Done | Stop::Stale => {}
+            }
+            // Look for a queued job without blocking; `None` means go idle.
+            match self.jobs.try_recv() {
+                Ok(Message::Job(j)) => next = Some(j),
+                Ok(Message::Quit) | Err(TryRecvError::Disconnected) => return,
+                Err(TryRecvError::Empty) => {}
+            }
+        }
+    }
+
+    fn send(&self, e: WorkerEvent) -> bool {
+        let ok = self.events.send(e).is_ok();
+        (self.wake)();
+        ok
+    }
+
+    /// The rayon pool for `threads` threads, rebuilt only when the count changes.
+    fn pool(&mut self, threads: usize) -> Arc<rayon::ThreadPool> {
+        match &self.pool {
+            Some((n, p)) if *n == threads => p.clone(),
+            _ => {
+                let p = Arc::new(thread_pool(threads));
+                self.pool = Some((threads, p.clone()));
+                p
+            }
+        }
+    }
+
+    fn render(&mut self, job: &Job) -> Stop {
+        let scene = &*job.scene;
+        let (w, h) = (scene.settings.width, scene.settings.height);
+        let generation = job.generation;
+        let shared = self.generation.clone();
+        let current = || shared.load(Ordering::Acquire) == generation;
+        // Coarse display values fill blocks from anchors inside the same tile only if tiles
+        // are aligned to the largest (8x8) preview block.
+        let tile_size = job.options.tile_size.max(8).next_multiple_of(8);
+        let tiles = tiles_centre_first(w, h, tile_size);
+        let passes: Vec<Pass> = match job.scope {
+            JobScope::Full => schedule(scene.settings.spp, true),
+            JobScope::PreviewOnly { finest_block } => schedule(1, true)
+                .into_iter()
+                .filter(|p| matches!(p, Pass::Coarse { block } if *block >= finest_block))
+                .collect(),
+        };
+        if !self.send(WorkerEvent::Started {
+            generation,
+            width: w,
+            height: h,
+            tiles: tiles.len(),
+            passes: passes.len(),
+        }) {
+            return Stop::Disconnected;
+        }
+        let tracer = Tracer {
+            scene,
+            skips: job.options.skips,
+        };
+        let mut film = Film::new(w, h);
+        let mut counters = RayCounters::default();
+        let start = Instant::now();
+        let events = self.events.clone();
+        let wake = self.wake.clone();
+        let pool = self.pool(job.options.threads);
+        for (pass_index, &pass) in passes.iter().enumerate() {
+            if !current() {
+                return Stop::Stale;
+            }
+            let pass_start = Instant::now();
+            let done = AtomicU64::new(0);
+            let disconnected = std::sync::atomic::AtomicBool::new(false);
+            let panic_message: Mutex<Option<String>> = Mutex::new(None);
+            let failed = std::sync::atomic::AtomicBool::new(false);
+            let keep_going = || current() && !failed.load(Ordering::Relaxed);
+            let results: Vec<TileResult> = pool.install(|| {
+                tiles
+                    .par_iter()
+                    .filter_map(|&t| {
+                        if !keep_going() || disconnected.load(Ordering::Relaxed) {
+                            return None;
+                        }
+                        let traced =
+                            catch_unwind(AssertUnwindSafe(|| trace_tile(&tracer, &film, t, pass, &keep_going)));
+                        let r = match traced {
+                            Ok(r) => r?,
+                            Err(payload) => {
+                                if let Ok(mut m) = panic_message.lock() {
+                                    m.get_or_insert_with(|| panic_text(&*payload));
+                                }
+                                // Stop the other tiles of this generation.
+                                failed.store(true, Ordering::Relaxed);
+                                return None;
+                            }
+                        };
+                        // A stale tile is never sent: this check and the client's generation
+                        // filter together guarantee no tile of N is shown after N+1 started.
+                        if !current() {
+                            return None;
+                        }
+                        let pixels = tile_display_values(&r);
+                        if events
+                            .send(WorkerEvent::Tile {
+                                generation,
+                                pass_index,
+                                tile: t,
+                                pixels,
+                            })
+                            .is_err()
+                        {
+                            disconnected.store(true, Ordering::Relaxed);
+                        }
+                        done.fetch_add(1, Ordering::Relaxed);
+                        wake();
+                        Some(r)
+                    })
+                    .collect()
+            });
+            if let Some(message) = panic_message.into_inner().ok().flatten() {
+                let sent = self.send(WorkerEvent::Error {
+                    generation,
+                    message: format!("the render thread panicked: {message}"),
+                });
+                return if sent { Stop::Done } else { Stop::Disconnected };
+            }
+            if disconnected.load(Ordering::Relaxed) {
+                return Stop::Disconnected;
+            }
+            if !current() || results.len() != tiles.len() {
+                return Stop::Stale;
+            }
+            for r in &results {
+                apply_tile(&mut film, r);
+                counters.add(&r.counters);
+            }
+            drop(results);
+            let last_pass_s = pass_start.elapsed().as_secs_f64();
+            let elapsed_s = start.elapsed().as_secs_f64();
+            let spp_reached = match pass {
+                Pass::Coarse { .. } => 0,
+                Pass::Samples { target } => target,
+            };
+            let status = WorkerStatus {
+                generation,
+                pass,
+                pass_index,
+                pass_count: passes.len(),
+                spp_reached,
+                spp_target: scene.settings.spp,
+                elapsed_s,
+                last_pass_s,
+                mrays_per_s: counters.total_rays() as f64 / elapsed_s.max(1e-9) / 1e6,
+                counters,
+                converged: pass_index + 1 == passes.len(),
+            };
+            if !self.send(WorkerEvent::Status(status)) {
+                return Stop::Disconnected;
+            }
+        }
+        Stop::Done
+    }
+}
+
+/// Linear display values of a traced tile, via [`Film::display_value`] on a film holding just
+/// the tile: tiles are aligned to 8 pixels, so every coarse anchor lies in its own tile.
+fn tile_display_values(r: &TileResult) -> Vec<Vec3> {
+    let local = Film {
+        width: r.tile.width(),
+        height: r.tile.height(),
+        pixels: r.pixels.clone(),
+    };
+    let mut out = Vec::with_capacity(r.pixels.len());
+    for y in 0..local.height {
+        for x in 0..local.width {
+            out.push(local.display_value(x, y));
+        }
+    }
+    out
+}
+
+fn panic_text(payload: &(dyn std::any::Any + Send)) -> String {
+    if let Some(s) = payload.downcast_ref::<&str>() {
+        (*s).to_string()
+    } else if let Some(s) = payload.downcast_ref::<String>() {
+        s.clone()
+    } else {
+        "unknown panic".into()
+    }
+}

@@ -1,0 +1,283 @@
+//! The render worker's protocol: the streamed image equals a headless render, stale
+//! generations never follow a newer one, shutdown is prompt, a render-thread panic becomes an
+//! error event, and memory stays bounded over thousands of edits.
+
+use glam::Vec3;
+use glint::scene::{Scene, SceneBuilder, SceneSource};
+use glint::scene_desc::parse_scene_str;
+use glint::tracer::Pass;
+use glint::tracer::render::{RenderOptions, render_image};
+use glint::tracer::worker::{JobScope, RenderWorker, WorkerEvent};
+use std::path::Path;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicU64, Ordering};
+use std::time::{Duration, Instant};
+
+fn scene(width: u32, height: u32, spp: u32, red: f32) -> Scene {
+    let text = format!(
+        r#"
+[camera]
+position = [0.0, 1.0, 6.0]
+look_at = [0.0, 0.5, 0.0]
+vfov_deg = 40.0
+[render]
+width = {width}
+height = {height}
+spp = {spp}
+background = [0.1, 0.1, 0.2]
+[[materials]]
+name = "red"
+albedo = [{red}, 0.1, 0.1]
+[[materials]]
+name = "mirror"
+albedo = [0.2, 0.2, 0.2]
+reflectivity = 0.7
+[[lights]]
+kind = "point"
+position = [3.0, 5.0, 4.0]
+intensity = 40.0
+[[objects]]
+kind = "sphere"
+center = [-0.8, 0.5, 0.0]
+radius = 0.7
+material = "red"
+[[objects]]
+kind = "sphere"
+center = [0.9, 0.6, -0.3]
+radius = 0.8
+material = "mirror"
+"#
+    );
+    let desc = parse_scene_str(&text, Path::new("test.toml")).expect("scene parses");
+    SceneBuilder::default()
+        .build(&desc, &SceneSource::default())
+        .expect("scene builds")
+}
+
+fn worker() -> (RenderWorker, Arc<AtomicU64>) {
+    let wakes = Arc::new(AtomicU64::new(0));
+    let w = wakes.clone();
+    (
+        RenderWorker::spawn(Arc::new(move || {
+            w.fetch_add(1, Ordering::Relaxed);
+        })),
+        wakes,
+    )
+}
+
+/// Receives events until `stop` says so (panics after a very long silence: a hung worker).
+fn collect_until(w: &mut RenderWorker, mut stop: impl FnMut(&WorkerEvent) -> bool) -> Vec<WorkerEvent> {
+    let mut out = Vec::new();
+    loop {
+        let e = w
+            .recv_timeout(Duration::from_secs(120))
+            .expect("the worker went silent");
+        let done = stop(&e);
+        out.push(e);
+        if done {
+            return out;
+        }
+    }
+}
+
+fn converged(e: &WorkerEvent) -> bool {
+    matches!(e, WorkerEvent::Status(s) if s.converged)
+}
+
+#[test]
+fn streamed_tiles_assemble_the_headless_render() {
+    let s = Arc::new(scene(72, 40, 4, 0.8));
+    let (mut w, wakes) = worker();
+    let g = w.submit(s.clone(), RenderOptions::default(), JobScope::Full);
+    let events = collect_until(&mut w, converged);
+    let mut image = vec![Vec3::splat(-1.0); 72 * 40];
+    let mut passes_seen = Vec::new();
+    for e in &events {
+        assert_eq!(e.generation(), g);
+        match e {
+            WorkerEvent::Tile { tile, pixels, .. } => {
+                for (i, y) in (tile.y0..tile.y1).enumerate() {
+                    for (j, x) in (tile.x0..tile.x1).enumerate() {
+                        image[(y * 72 + x) as usize] = pixels[i * tile.width() as usize + j];
+                    }
+                }
+            }
+            WorkerEvent::Status(st) => passes_seen.push(st.pass),
+            WorkerEvent::Error { message, .. } => panic!("unexpected error {message}"),
+            WorkerEvent::Started { width, height, .. } => assert_eq!((*width, *height), (72, 40)),
+        }
+    }
+    assert_eq!(
+        passes_seen,
+        vec![
+            Pass::Coarse { block: 8 },
+            Pass::Coarse { block: 4 },
+            Pass::Coarse { block: 2 },
+            Pass::Samples { target: 1 },
+            Pass::Samples { target: 2 },
+            Pass::Samples { target: 4 },
+        ]
+    );
+    // Coarse samples are reused, so the progressive image is bit-identical to a headless one.
+    let reference = render_image(&s, &RenderOptions::default(), &|_| {}).film.linear_image();
+    assert_eq!(image, reference);
+    assert!(wakes.load(Ordering::Relaxed) >= events.len() as u64);
+    if let Some(WorkerEvent::Status(st)) = events.last() {
+        assert_eq!((st.spp_reached, st.spp_target), (4, 4));
+        assert!(st.mrays_per_s > 0.0);
+    }
+    // Converged: the worker idles and sends nothing more.
+    assert!(w.recv_timeout(Duration::from_millis(300)).is_none());
+    assert!(w.is_alive());
+}
+
+#[test]
+fn coarse_tiles_fill_blocks_from_their_anchor() {
+    let s = Arc::new(scene(64, 32, 1, 0.8));
+    let (mut w, _) = worker();
+    w.submit(s, RenderOptions::default(), JobScope::PreviewOnly { finest_block: 8 });
+    let events = collect_until(&mut w, converged);
+    let mut tiles = 0;
+    for e in &events {
+        if let WorkerEvent::Tile { tile, pixels, .. } = e {
+            tiles += 1;
+            let tw = tile.width() as usize;
+            for (i, p) in pixels.iter().enumerate() {
+                let (x, y) = (i % tw, i / tw);
+                assert_eq!(*p, pixels[(y & !7) * tw + (x & !7)], "pixel ({x}, {y}) of {tile:?}");
+            }
+        }
+    }
+    assert_eq!(tiles, 2, "one preview pass of two 32x32 tiles");
+}
+
+#[test]
+fn no_tile_of_an_older_generation_after_a_newer_one_starts() {
+    let (mut w, _) = worker();
+    let mut log = Vec::new();
+    let mut generations = Vec::new();
+    // Each edit lands while the previous generation is mid-pass.
+    for i in 0..6 {
+        let g = w.submit(
+            Arc::new(scene(160, 120, 64, 0.2 + 0.1 * i as f32)),
+            RenderOptions::default(),
+            JobScope::Full,
+        );
+        generations.push(g);
+        log.extend(collect_until(&mut w, |e| matches!(e, WorkerEvent::Tile { .. })));
+    }
+    log.extend(collect_until(&mut w, converged));
+    let mut newest_started = 0;
+    for e in &log {
+        if let WorkerEvent::Started { generation, .. } = e {
+            assert!(*generation > newest_started);
+            newest_started = *generation;
+        }
+        assert!(
+            e.generation() >= newest_started,
+            "event of generation {} after generation {newest_started} started",
+            e.generation()
+        );
+    }
+    assert_eq!(newest_started, *generations.last().expect("submitted"));
+    assert!(converged(log.last().expect("events")));
+}
+
+#[test]
+fn shutdown_is_prompt_mid_render() {
+    let (mut w, _) = worker();
+    // Hours of work at this spp: only cancellation can end it.
+    w.submit(
+        Arc::new(scene(256, 256, 1 << 20, 0.8)),
+        RenderOptions::default(),
+        JobScope::Full,
+    );
+    collect_until(
+        &mut w,
+        |e| matches!(e, WorkerEvent::Status(s) if s.pass == Pass::Samples { target: 1 }),
+    );
+    let t = Instant::now();
+    assert!(w.shutdown(Duration::from_secs(60)), "worker did not stop");
+    println!("shutdown took {:.1} ms", t.elapsed().as_secs_f64() * 1e3);
+    assert!(!w.is_alive());
+}
+
+#[test]
+fn render_thread_panic_becomes_an_error_event_and_the_worker_survives() {
+    let (mut w, _) = worker();
+    let mut broken = scene(64, 48, 2, 0.8);
+    // Materials resolve through this table; emptying it makes the first hit index out of bounds.
+    broken.slot_material.clear();
+    let g = w.submit(Arc::new(broken), RenderOptions::default(), JobScope::Full);
+    let events = collect_until(&mut w, |e| matches!(e, WorkerEvent::Error { .. }));
+    match events.last() {
+        Some(WorkerEvent::Error { generation, message }) => {
+            assert_eq!(*generation, g);
+            assert!(message.contains("panicked"), "{message}");
+        }
+        other => panic!("expected an error, got {other:?}"),
+    }
+    let g2 = w.submit(
+        Arc::new(scene(64, 48, 2, 0.8)),
+        RenderOptions::default(),
+        JobScope::Full,
+    );
+    let events = collect_until(&mut w, converged);
+    assert!(events.iter().all(|e| e.generation() == g2));
+}
+
+/// Resident set size in bytes (Linux).
+fn rss_bytes() -> Option<u64> {
+    let statm = std::fs::read_to_string("/proc/self/statm").ok()?;
+    let pages: u64 = statm.split_whitespace().nth(1)?.parse().ok()?;
+    Some(pages * 4096)
+}
+
+fn soak(edits: usize) {
+    let (mut w, _) = worker();
+    let scenes: Vec<Arc<Scene>> = (0..8).map(|i| Arc::new(scene(96, 64, 8, 0.1 * i as f32))).collect();
+    let mut baseline = None;
+    let mut received = 0usize;
+    for i in 0..edits {
+        w.submit(
+            scenes[i % scenes.len()].clone(),
+            RenderOptions::default(),
+            JobScope::Full,
+        );
+        // A client draining a few events per frame, as the viewer does.
+        for _ in 0..4 {
+            if w.try_recv().is_some() {
+                received += 1;
+            }
+        }
+        if i == edits / 10 {
+            collect_until(&mut w, converged);
+            baseline = rss_bytes();
+        }
+    }
+    collect_until(&mut w, converged);
+    let end = rss_bytes();
+    println!("soak: {edits} edits, {received} events drained, rss {baseline:?} -> {end:?}");
+    if let (Some(b), Some(e)) = (baseline, end) {
+        // The per-generation state (film, tiles) is ~1 MB here; growth per edit would show
+        // as hundreds of MB over thousands of edits.
+        assert!(e < b + 32 * 1024 * 1024, "rss grew from {b} to {e}");
+    }
+    // Sole owner again: the worker kept no snapshot of older generations.
+    drop(w);
+    for s in &scenes {
+        assert_eq!(Arc::strong_count(s), 1);
+    }
+}
+
+#[test]
+fn memory_is_bounded_over_thousands_of_edits() {
+    soak(3000);
+}
+
+/// The long soak CI runs: `cargo test --release --test worker_protocol -- --ignored`.
+#[test]
+#[ignore]
+fn memory_is_bounded_over_a_long_soak() {
+    soak(100_000);
+}
