@@ -1,22 +1,62 @@
-//! OBJ/MTL loading with tobj: faces triangulated, every model merged into one object-space
-//! mesh, and MTL materials mapped onto ours.
+//! OBJ/MTL loading: a streaming, line-by-line reader that triangulates faces (fans), merges
+//! every group into one object-space mesh, and maps MTL materials onto ours. Every error
+//! names the line; memory is bounded by [`ObjLimits`] (checked as the file is read, so a huge
+//! file is refused at the line that crosses the limit, not after it filled memory).
+//!
+//! Deliberately not supported: texture coordinates (counted only to validate indices),
+//! free-form geometry, smoothing groups (`s` is ignored; computed normals are smooth across
+//! each group), line continuation with `\`.
+//!
+//! Vertices are numbered per group, as tinyobjloader and tobj do: a new `o`/`g` or a
+//! `usemtl` change after faces starts a group, and a vertex used by two groups is
+//! duplicated, so computed smooth normals do not blend across group or material boundaries.
 //!
 //! MTL colour convention: `Kd` and `Ks` are reflectances and are taken as linear RGB, as
 //! tinyobjloader, pbrt-v4's and Mitsuba 3's OBJ importers do (the Cornell box's published
-//! `Kd` values are measured linear reflectances). Texture images, by contrast, are sRGB
-//! encoded and decoded on load. Mapping: `Kd` -> albedo, `Ks` -> specular (non-zero `Ks`
-//! makes the material Blinn-Phong), `Ns` -> shininess, `Ni` -> ior, `d` (or `1 - Tr`) ->
-//! `transparency = 1 - d`.
+//! `Kd` values are measured linear reflectances). Mapping: `Kd` -> albedo, `Ks` -> specular
+//! (non-zero `Ks` makes the material Blinn-Phong), `Ns` -> shininess, `Ni` -> ior, `d` (or
+//! `1 - Tr`) -> `transparency = 1 - d`.
 
-use crate::scene_desc::{MaterialDesc, MaterialKind};
+mod mtl;
+
+pub use mtl::parse_mtl;
+
+use crate::scene_desc::MaterialDesc;
 use glam::Vec3;
-use std::io::{BufRead, Read};
-use std::path::{Path, PathBuf};
+use std::collections::HashMap;
+use std::io::BufRead;
+use std::path::Path;
 
-/// Meshes larger than this are refused with a clear message instead of exhausting memory.
+/// Meshes larger than this are refused with a clear message instead of exhausting memory
+/// (about 36 bytes a triangle in the mesh, plus the scene's world-space copy and BVH).
 pub const MAX_TRIANGLES: usize = 20_000_000;
+/// Vertex (`v`) lines allowed in one file (about 32 bytes each while loading).
+pub const MAX_VERTICES: usize = 30_000_000;
 /// OBJ files larger than this are refused before reading.
 pub const MAX_OBJ_BYTES: u64 = 4 << 30;
+/// MTL files larger than this are ignored with a warning.
+pub const MAX_MTL_BYTES: u64 = 64 << 20;
+/// A line longer than this is not OBJ text (binary data, or a file with no line breaks).
+pub const MAX_LINE_BYTES: usize = 1 << 20;
+
+/// Size limits of one OBJ load; [`Default`] gives the constants above. Tests lower them to
+/// exercise the limit paths cheaply.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct ObjLimits {
+    pub max_triangles: usize,
+    pub max_vertices: usize,
+    pub max_line_bytes: usize,
+}
+
+impl Default for ObjLimits {
+    fn default() -> Self {
+        Self {
+            max_triangles: MAX_TRIANGLES,
+            max_vertices: MAX_VERTICES,
+            max_line_bytes: MAX_LINE_BYTES,
+        }
+    }
+}
 
 /// An OBJ mesh in object space.
 #[derive(Clone, Debug, Default)]
@@ -50,227 +90,407 @@ impl ObjError {
     }
 }
 
+impl std::fmt::Display for ObjError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self.line {
+            Some(l) => write!(f, "line {l}: {}", self.message),
+            None => write!(f, "{}", self.message),
+        }
+    }
+}
+
+impl std::error::Error for ObjError {}
+
 /// Reads the OBJ at `path` (MTL files relative to it).
 pub fn load_obj_file(path: &Path) -> Result<ObjMesh, ObjError> {
+    load_obj_file_with(path, &ObjLimits::default(), &|_| {})
+}
+
+/// Like [`load_obj_file`], with explicit limits and a progress callback that receives the
+/// fraction of the file read so far (in [0, 1], called about every 1%).
+pub fn load_obj_file_with(path: &Path, limits: &ObjLimits, progress: &dyn Fn(f64)) -> Result<ObjMesh, ObjError> {
     let meta = std::fs::metadata(path).map_err(|e| ObjError::new(None, format!("cannot open: {e}")))?;
     if meta.is_dir() {
         return Err(ObjError::new(None, "is a directory, not an OBJ file"));
     }
+    if !meta.is_file() {
+        // A FIFO or device would block or never end.
+        return Err(ObjError::new(None, "is not a regular file"));
+    }
     if meta.len() > MAX_OBJ_BYTES {
         return Err(ObjError::new(
             None,
-            format!("file is {} bytes, above the {} byte limit", meta.len(), MAX_OBJ_BYTES),
+            format!("file is {} bytes, above the {MAX_OBJ_BYTES} byte limit", meta.len()),
         ));
     }
-    let bytes = std::fs::read(path).map_err(|e| ObjError::new(None, format!("cannot read: {e}")))?;
+    let file = std::fs::File::open(path).map_err(|e| ObjError::new(None, format!("cannot open: {e}")))?;
     let dir = path.parent().map(Path::to_path_buf).unwrap_or_default();
-    load_obj_bytes(&bytes, &|name: &Path| std::fs::read(dir.join(name)).ok())
+    let read_mtl = |name: &Path| read_mtl_file(&dir.join(name));
+    let mut reader = std::io::BufReader::with_capacity(1 << 16, file);
+    parse_obj(&mut reader, meta.len(), &read_mtl, limits, progress)
 }
 
 /// Parses OBJ bytes; `read_mtl` returns the bytes of a referenced MTL file, if it exists.
 pub fn load_obj_bytes(bytes: &[u8], read_mtl: &dyn Fn(&Path) -> Option<Vec<u8>>) -> Result<ObjMesh, ObjError> {
-    let options = tobj::LoadOptions {
-        triangulate: true,
-        single_index: false,
-        ignore_points: true,
-        ignore_lines: true,
-        ..Default::default()
-    };
-    let missing_mtl = std::cell::RefCell::new(Vec::<PathBuf>::new());
-    let mtl_loader = |p: &Path| -> tobj::MTLLoadResult {
-        match read_mtl(p) {
-            Some(b) => tobj::load_mtl_buf(&mut std::io::Cursor::new(b)),
-            None => {
-                missing_mtl.borrow_mut().push(p.to_path_buf());
-                Err(tobj::LoadError::OpenFileFailed)
-            }
-        }
-    };
-    let mut reader = LineCounter::new(bytes);
-    // tobj is third-party code on untrusted input: a panic inside it must become an error.
-    let result = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
-        tobj::load_obj_buf(&mut reader, &options, mtl_loader)
-    }));
-    let lines_read = reader.lines;
-    let (models, materials) = match result {
-        Err(_) => return Err(ObjError::new(Some(lines_read), "the OBJ parser failed on this line")),
-        Ok(Err(e)) => return Err(describe_load_error(bytes, e, lines_read)),
-        Ok(Ok(v)) => v,
-    };
-    let mut mesh = ObjMesh::default();
-    for p in missing_mtl.into_inner() {
-        mesh.warnings.push(format!(
-            "material library {} not found; using the default material",
-            p.display()
-        ));
+    load_obj_bytes_with(bytes, read_mtl, &ObjLimits::default())
+}
+
+/// Like [`load_obj_bytes`], with explicit limits.
+pub fn load_obj_bytes_with(
+    bytes: &[u8],
+    read_mtl: &dyn Fn(&Path) -> Option<Vec<u8>>,
+    limits: &ObjLimits,
+) -> Result<ObjMesh, ObjError> {
+    let read = |p: &Path| read_mtl(p).ok_or_else(|| "not found".to_string());
+    let mut reader = bytes;
+    parse_obj(&mut reader, bytes.len() as u64, &read, limits, &|_| {})
+}
+
+fn read_mtl_file(path: &Path) -> Result<Vec<u8>, String> {
+    let meta = std::fs::metadata(path).map_err(|_| "not found".to_string())?;
+    if !meta.is_file() {
+        return Err("not a regular file".into());
     }
-    match materials {
-        Ok(mats) => mesh.materials = mats.iter().map(map_mtl_material).collect(),
-        Err(e) if mesh.warnings.is_empty() => mesh
-            .warnings
-            .push(format!("material library unreadable ({e}); using the default material")),
-        Err(_) => {}
+    if meta.len() > MAX_MTL_BYTES {
+        return Err(format!("{} bytes, above the {MAX_MTL_BYTES} byte limit", meta.len()));
     }
-    let mut dropped_nonfinite = 0usize;
-    for model in &models {
-        let m = &model.mesh;
-        let base = mesh.positions.len() as u32;
-        let nbase = mesh.normals.len() as u32;
-        mesh.positions
-            .extend(m.positions.chunks_exact(3).map(|c| Vec3::new(c[0], c[1], c[2])));
-        mesh.normals
-            .extend(m.normals.chunks_exact(3).map(|c| Vec3::new(c[0], c[1], c[2])));
-        let has_normals = m.normal_indices.len() == m.indices.len() && !m.normals.is_empty();
-        let material = m
-            .material_id
-            .filter(|&id| id < mesh.materials.len())
-            .map(|id| id as u32);
-        for (f, tri) in m.indices.chunks_exact(3).enumerate() {
-            let t = [tri[0] + base, tri[1] + base, tri[2] + base];
-            if t.iter().any(|&i| !mesh.positions[i as usize].is_finite()) {
-                dropped_nonfinite += 1;
-                continue;
-            }
-            mesh.triangles.push(t);
-            mesh.normal_indices.push(has_normals.then(|| {
-                let n = &m.normal_indices[3 * f..3 * f + 3];
-                [n[0] + nbase, n[1] + nbase, n[2] + nbase]
-            }));
-            mesh.triangle_material.push(material);
+    std::fs::read(path).map_err(|e| format!("cannot read: {e}"))
+}
+
+/// One face corner: 0-based indices of the position and (when given) the normal.
+#[derive(Clone, Copy)]
+struct Corner {
+    v: u32,
+    vn: Option<u32>,
+}
+
+/// Per-group renumbering of file indices (see the module docs): `slot[i]` is (group, index
+/// in the mesh) of file element `i`, valid when the group matches the current one.
+#[derive(Default)]
+struct Renumber {
+    slot: Vec<(u32, u32)>,
+}
+
+impl Renumber {
+    fn push(&mut self) {
+        self.slot.push((u32::MAX, 0));
+    }
+    fn get<T: Copy>(&mut self, i: u32, group: u32, source: &[T], out: &mut Vec<T>) -> u32 {
+        let s = &mut self.slot[i as usize];
+        if s.0 != group {
+            *s = (group, out.len() as u32);
+            out.push(source[i as usize]);
         }
-        if mesh.triangles.len() > MAX_TRIANGLES {
+        s.1
+    }
+}
+
+/// The parser's state while reading.
+#[derive(Default)]
+struct ObjReader {
+    file_positions: Vec<Vec3>,
+    file_normals: Vec<Vec3>,
+    texcoords: usize,
+    pos_renumber: Renumber,
+    normal_renumber: Renumber,
+    group: u32,
+    group_has_faces: bool,
+    material: Option<u32>,
+    material_names: HashMap<String, u32>,
+    mesh: ObjMesh,
+    corners: Vec<Corner>,
+    short_faces: usize,
+    nonfinite_triangles: usize,
+    lines_and_points: usize,
+    unknown_materials: Vec<String>,
+}
+
+fn parse_obj(
+    reader: &mut dyn BufRead,
+    total_bytes: u64,
+    read_mtl: &dyn Fn(&Path) -> Result<Vec<u8>, String>,
+    limits: &ObjLimits,
+    progress: &dyn Fn(f64),
+) -> Result<ObjMesh, ObjError> {
+    let mut st = ObjReader::default();
+    let mut buf = Vec::new();
+    let mut line_no = 0usize;
+    let mut bytes_read = 0u64;
+    let step = (total_bytes / 100).max(1 << 20);
+    let mut next_report = step;
+    loop {
+        buf.clear();
+        let n = read_line(reader, &mut buf, limits.max_line_bytes).map_err(|e| ObjError::new(Some(line_no + 1), e))?;
+        if n == 0 {
+            break;
+        }
+        line_no += 1;
+        bytes_read += n as u64;
+        if bytes_read >= next_report {
+            next_report = bytes_read + step;
+            progress((bytes_read as f64 / total_bytes.max(1) as f64).min(1.0));
+        }
+        if buf.contains(&0) {
             return Err(ObjError::new(
-                None,
-                format!("more than {MAX_TRIANGLES} triangles; Glint's limit per mesh"),
+                Some(line_no),
+                "binary data (a NUL byte): this is not an OBJ text file",
             ));
         }
+        let text = String::from_utf8_lossy(&buf);
+        st.line(&text, read_mtl, limits)
+            .map_err(|m| ObjError::new(Some(line_no), m))?;
     }
-    if dropped_nonfinite > 0 {
-        mesh.warnings.push(format!(
-            "{dropped_nonfinite} faces with NaN or infinite coordinates were skipped"
+    progress(1.0);
+    st.finish()
+}
+
+/// Reads one line (up to and including `\n`) into `buf`; returns the bytes consumed, 0 at
+/// the end. Refuses lines longer than `max` without buffering them.
+fn read_line(reader: &mut dyn BufRead, buf: &mut Vec<u8>, max: usize) -> Result<usize, String> {
+    let mut total = 0;
+    loop {
+        let chunk = match reader.fill_buf() {
+            Ok(c) => c,
+            Err(e) if e.kind() == std::io::ErrorKind::Interrupted => continue,
+            Err(e) => return Err(format!("cannot read: {e}")),
+        };
+        if chunk.is_empty() {
+            return Ok(total);
+        }
+        let (take, done) = match chunk.iter().position(|&b| b == b'\n') {
+            Some(i) => (i + 1, true),
+            None => (chunk.len(), false),
+        };
+        if buf.len() + take > max {
+            return Err(format!(
+                "a line longer than {max} bytes: this is not an OBJ text file (binary data or no line breaks)"
+            ));
+        }
+        buf.extend_from_slice(&chunk[..take]);
+        reader.consume(take);
+        total += take;
+        if done {
+            return Ok(total);
+        }
+    }
+}
+
+fn parse_vec3(words: &mut std::str::SplitWhitespace<'_>, what: &str) -> Result<Vec3, String> {
+    let mut v = [0.0f32; 3];
+    for (k, c) in v.iter_mut().enumerate() {
+        let w = words
+            .next()
+            .ok_or_else(|| format!("`{what}` needs three numbers, found {k}"))?;
+        *c = w.parse().map_err(|_| format!("`{what}`: '{w}' is not a number"))?;
+    }
+    Ok(Vec3::from(v))
+}
+
+/// Resolves a 1-based (or negative, relative) OBJ index against `count` elements so far.
+fn resolve(word: &str, count: usize, what: &str) -> Result<u32, String> {
+    let i: i64 = word
+        .parse()
+        .map_err(|_| format!("face: '{word}' is not a {what} index"))?;
+    let resolved = if i > 0 {
+        i - 1
+    } else if i < 0 {
+        count as i64 + i
+    } else {
+        return Err(format!("face: {what} index 0 is invalid (OBJ indices start at 1)"));
+    };
+    if resolved < 0 || resolved >= count as i64 {
+        return Err(format!(
+            "face: {what} index {i} is out of range (the file has {count} {what}s before this line)"
         ));
     }
-    if mesh.triangles.is_empty() {
-        let what = if mesh.positions.is_empty() {
-            "no vertices"
-        } else {
-            "no faces with three or more vertices (only points or lines)"
-        };
-        return Err(ObjError::new(None, format!("nothing to render: the file has {what}")));
-    }
-    Ok(mesh)
+    Ok(resolved as u32)
 }
 
-fn map_mtl_material(m: &tobj::Material) -> MaterialDesc {
-    let clamp01 = |c: [f32; 3]| c.map(|v| if v.is_finite() { v.clamp(0.0, 1.0) } else { 0.0 });
-    let mut d = MaterialDesc::lambert(&m.name, clamp01(m.diffuse.unwrap_or([0.8; 3])));
-    let ks = clamp01(m.specular.unwrap_or([0.0; 3]));
-    if ks.iter().any(|&v| v > 0.0) {
-        d.kind = MaterialKind::BlinnPhong;
-        d.specular = ks;
-        d.shininess = m.shininess.filter(|s| s.is_finite()).unwrap_or(32.0).clamp(0.0, 1e6);
-    }
-    if let Some(ior) = m.optical_density.filter(|v| v.is_finite() && *v > 0.0) {
-        d.ior = ior;
-    }
-    let dissolve = m
-        .dissolve
-        .or_else(|| {
-            m.unknown_param
-                .get("Tr")
-                .and_then(|t| t.trim().parse::<f32>().ok())
-                .map(|tr| 1.0 - tr)
-        })
-        .filter(|v| v.is_finite());
-    if let Some(dv) = dissolve {
-        d.transparency = (1.0 - dv).clamp(0.0, 1.0);
-    }
-    d
-}
-
-fn describe_load_error(bytes: &[u8], e: tobj::LoadError, lines_read: usize) -> ObjError {
-    use tobj::LoadError as E;
-    match e {
-        E::FaceVertexOutOfBounds | E::FaceNormalOutOfBounds | E::FaceTexCoordOutOfBounds => {
-            let line = first_bad_face_line(bytes);
-            ObjError::new(
-                line.or(Some(lines_read)),
-                format!("{e}: a face refers to a vertex that does not exist"),
-            )
-        }
-        E::ReadError => ObjError::new(Some(lines_read), "the file is not text (read error)"),
-        _ => ObjError::new(Some(lines_read), e.to_string()),
-    }
-}
-
-/// Finds the first face line with an index that is zero or out of range, counting `v`, `vt`
-/// and `vn` lines seen so far (negative indices are relative, per the OBJ spec).
-fn first_bad_face_line(bytes: &[u8]) -> Option<usize> {
-    let text = String::from_utf8_lossy(bytes);
-    let (mut nv, mut nt, mut nn) = (0i64, 0i64, 0i64);
-    for (i, line) in text.lines().enumerate() {
+impl ObjReader {
+    fn line(
+        &mut self,
+        text: &str,
+        read_mtl: &dyn Fn(&Path) -> Result<Vec<u8>, String>,
+        limits: &ObjLimits,
+    ) -> Result<(), String> {
+        let line = text.split('#').next().unwrap_or("").trim();
         let mut words = line.split_whitespace();
-        match words.next() {
-            Some("v") => nv += 1,
-            Some("vt") => nt += 1,
-            Some("vn") => nn += 1,
-            Some("f") => {
-                for w in words {
-                    for (k, part) in w.split('/').enumerate() {
-                        if part.is_empty() {
-                            continue;
-                        }
-                        let count = [nv, nt, nn][k.min(2)];
-                        let ok = match part.parse::<i64>() {
-                            Ok(idx) if idx > 0 => idx <= count,
-                            Ok(idx) if idx < 0 => -idx <= count,
-                            _ => false,
-                        };
-                        if !ok {
-                            return Some(i + 1);
-                        }
-                    }
+        let Some(key) = words.next() else { return Ok(()) };
+        let rest = line[key.len()..].trim();
+        match key {
+            "v" => {
+                if self.file_positions.len() >= limits.max_vertices {
+                    return Err(format!(
+                        "more than {} vertices; Glint's limit per mesh (about {} MiB while loading)",
+                        limits.max_vertices,
+                        limits.max_vertices as u64 * 32 >> 20
+                    ));
                 }
+                let p = parse_vec3(&mut words, "v")?;
+                self.file_positions.push(p);
+                self.pos_renumber.push();
             }
+            "vn" => {
+                let n = parse_vec3(&mut words, "vn")?;
+                self.file_normals.push(n);
+                self.normal_renumber.push();
+            }
+            "vt" => self.texcoords += 1,
+            "f" => self.face(words, limits)?,
+            "l" | "p" => self.lines_and_points += 1,
+            "o" | "g" => self.new_group(),
+            "usemtl" => {
+                let m = self.material_names.get(rest).copied();
+                if m.is_none() && !rest.is_empty() && !self.unknown_materials.iter().any(|n| n == rest) {
+                    self.unknown_materials.push(rest.to_string());
+                }
+                if m != self.material {
+                    self.new_group();
+                }
+                self.material = m;
+            }
+            "mtllib" => self.material_library(rest, read_mtl),
             _ => {}
         }
+        Ok(())
     }
-    None
-}
 
-/// A reader that counts the lines tobj has consumed, so parse errors can name a line.
-struct LineCounter<'a> {
-    inner: std::io::BufReader<&'a [u8]>,
-    lines: usize,
-}
-
-impl<'a> LineCounter<'a> {
-    fn new(bytes: &'a [u8]) -> Self {
-        Self {
-            inner: std::io::BufReader::new(bytes),
-            lines: 0,
+    fn new_group(&mut self) {
+        if self.group_has_faces {
+            self.group += 1;
+            self.group_has_faces = false;
         }
     }
-}
 
-impl Read for LineCounter<'_> {
-    fn read(&mut self, buf: &mut [u8]) -> std::io::Result<usize> {
-        let n = self.inner.read(buf)?;
-        self.lines += buf[..n].iter().filter(|&&b| b == b'\n').count();
-        Ok(n)
-    }
-}
-
-impl BufRead for LineCounter<'_> {
-    fn fill_buf(&mut self) -> std::io::Result<&[u8]> {
-        self.inner.fill_buf()
-    }
-    fn consume(&mut self, amt: usize) {
-        if let Ok(buf) = self.inner.fill_buf() {
-            let amt = amt.min(buf.len());
-            self.lines += buf[..amt].iter().filter(|&&b| b == b'\n').count();
+    fn face(&mut self, words: std::str::SplitWhitespace<'_>, limits: &ObjLimits) -> Result<(), String> {
+        self.corners.clear();
+        for w in words {
+            let mut parts = w.split('/');
+            let v = resolve(parts.next().unwrap_or(""), self.file_positions.len(), "vertex")?;
+            if let Some(t) = parts.next().filter(|t| !t.is_empty()) {
+                resolve(t, self.texcoords, "texture coordinate")?;
+            }
+            let vn = match parts.next().filter(|t| !t.is_empty()) {
+                Some(n) => Some(resolve(n, self.file_normals.len(), "normal")?),
+                None => None,
+            };
+            if parts.next().is_some() {
+                return Err(format!("face: corner '{w}' has more than three indices"));
+            }
+            self.corners.push(Corner { v, vn });
         }
-        self.inner.consume(amt);
+        if self.corners.len() < 3 {
+            self.short_faces += 1;
+            return Ok(());
+        }
+        let new_triangles = self.corners.len() - 2;
+        if self.mesh.triangles.len() + new_triangles > limits.max_triangles {
+            return Err(format!(
+                "more than {} triangles; Glint's limit per mesh (split the file or decimate it)",
+                limits.max_triangles
+            ));
+        }
+        self.group_has_faces = true;
+        let corners = std::mem::take(&mut self.corners);
+        for k in 1..corners.len() - 1 {
+            let tri = [corners[0], corners[k], corners[k + 1]];
+            if tri.iter().any(|c| !self.file_positions[c.v as usize].is_finite()) {
+                self.nonfinite_triangles += 1;
+                continue;
+            }
+            let g = self.group;
+            let idx = tri.map(|c| {
+                self.pos_renumber
+                    .get(c.v, g, &self.file_positions, &mut self.mesh.positions)
+            });
+            let nidx = match (tri[0].vn, tri[1].vn, tri[2].vn) {
+                (Some(a), Some(b), Some(c)) => Some([a, b, c].map(|n| {
+                    self.normal_renumber
+                        .get(n, g, &self.file_normals, &mut self.mesh.normals)
+                })),
+                _ => None,
+            };
+            self.mesh.triangles.push(idx);
+            self.mesh.normal_indices.push(nidx);
+            self.mesh.triangle_material.push(self.material);
+        }
+        self.corners = corners;
+        Ok(())
+    }
+
+    fn material_library(&mut self, rest: &str, read_mtl: &dyn Fn(&Path) -> Result<Vec<u8>, String>) {
+        // The name may contain spaces; several libraries may also be listed on one line.
+        let names: Vec<&str> = match read_mtl(Path::new(rest)) {
+            Ok(bytes) => {
+                self.add_materials(&bytes, rest);
+                return;
+            }
+            Err(_) if rest.contains(char::is_whitespace) => rest.split_whitespace().collect(),
+            Err(e) => {
+                self.warn_mtl(rest, &e);
+                return;
+            }
+        };
+        for name in names {
+            match read_mtl(Path::new(name)) {
+                Ok(bytes) => self.add_materials(&bytes, name),
+                Err(e) => self.warn_mtl(name, &e),
+            }
+        }
+    }
+
+    fn warn_mtl(&mut self, name: &str, why: &str) {
+        self.mesh.warnings.push(format!(
+            "material library {name}: {why}; its materials fall back to the default"
+        ));
+    }
+
+    fn add_materials(&mut self, bytes: &[u8], name: &str) {
+        let (materials, warnings) = parse_mtl(bytes, name);
+        self.mesh.warnings.extend(warnings);
+        for m in materials {
+            let index = self.mesh.materials.len() as u32;
+            self.material_names.insert(m.name.clone(), index);
+            self.mesh.materials.push(m);
+        }
+    }
+
+    fn finish(mut self) -> Result<ObjMesh, ObjError> {
+        let w = &mut self.mesh.warnings;
+        if !self.unknown_materials.is_empty() {
+            w.push(format!(
+                "usemtl names with no MTL material ({}); those faces use the default material",
+                self.unknown_materials.join(", ")
+            ));
+        }
+        if self.short_faces > 0 {
+            w.push(format!(
+                "{} faces with fewer than three vertices were skipped",
+                self.short_faces
+            ));
+        }
+        if self.nonfinite_triangles > 0 {
+            w.push(format!(
+                "{} triangles with NaN or infinite coordinates were skipped",
+                self.nonfinite_triangles
+            ));
+        }
+        if self.mesh.triangles.is_empty() {
+            let what = if self.file_positions.is_empty() {
+                "no vertices".to_string()
+            } else if self.nonfinite_triangles > 0 {
+                "only faces with NaN or infinite coordinates".to_string()
+            } else if self.lines_and_points > 0 || self.short_faces > 0 {
+                format!(
+                    "only lines and points ({} statements), no faces with three or more vertices",
+                    self.lines_and_points + self.short_faces
+                )
+            } else {
+                "vertices but no faces".to_string()
+            };
+            return Err(ObjError::new(None, format!("nothing to render: the file has {what}")));
+        }
+        Ok(self.mesh)
     }
 }
 
@@ -285,19 +505,44 @@ mod tests {
     #[test]
     fn quads_are_triangulated_and_negative_indices_work() {
         let m = load("v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nf -4 -3 -2 -1\n").expect("loads");
+        assert_eq!(m.triangles, vec![[0, 1, 2], [0, 2, 3]]);
+    }
+
+    #[test]
+    fn relative_indices_count_from_the_current_line() {
+        // The second face's -3..-1 are vertices 4..6, defined after the first face.
+        let m = load("v 0 0 0\nv 1 0 0\nv 0 1 0\nf -3 -2 -1\nv 5 0 0\nv 6 0 0\nv 5 1 0\nf -3 -2 -1\n").expect("loads");
         assert_eq!(m.triangles.len(), 2);
+        let second = m.triangles[1].map(|i| m.positions[i as usize].x);
+        assert_eq!(second, [5.0, 6.0, 5.0]);
+    }
+
+    #[test]
+    fn mixed_quads_and_ngons_fan_triangulate() {
+        let m =
+            load("v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nv -1 0.5 0\nf 1 2 3\nf 1 2 3 4\nf 1 2 3 4 5\n").expect("loads");
+        assert_eq!(m.triangles.len(), 1 + 2 + 3);
     }
 
     #[test]
     fn out_of_range_index_names_its_line() {
         let e = load("v 0 0 0\nv 1 0 0\nv 1 1 0\n\nf 1 2 7\n").expect_err("bad index");
         assert_eq!(e.line, Some(5), "{e:?}");
+        assert!(e.message.contains("out of range"), "{e}");
+        let e = load("v 0 0 0\nv 1 0 0\nv 1 1 0\nf 0 1 2\n").expect_err("zero");
+        assert_eq!(e.line, Some(4));
+        assert!(e.message.contains("index 0"), "{e}");
+        let e = load("v 0 0 0\nv 1 0 0\nv 1 1 0\nf -4 1 2\n").expect_err("relative too far");
+        assert_eq!(e.line, Some(4));
+        let e = load("v 0 0 0\nv 1 0 0\nv 1 1 0\nf 1//2 2//1 3//1\n").expect_err("normal");
+        assert!(e.message.contains("normal index"), "{e}");
     }
 
     #[test]
     fn lines_only_is_nothing_to_render() {
-        let e = load("v 0 0 0\nv 1 0 0\nl 1 2\n").expect_err("nothing");
+        let e = load("v 0 0 0\nv 1 0 0\nl 1 2\np 1\nf 1 2\n").expect_err("nothing");
         assert!(e.message.contains("nothing to render"), "{e:?}");
+        assert!(e.message.contains("lines and points"), "{e:?}");
     }
 
     #[test]
@@ -311,5 +556,55 @@ mod tests {
     fn missing_mtl_warns() {
         let m = load("mtllib nope.mtl\nv 0 0 0\nv 1 0 0\nv 1 1 0\nusemtl x\nf 1 2 3\n").expect("loads");
         assert!(m.warnings.iter().any(|w| w.contains("nope.mtl")), "{:?}", m.warnings);
+        assert_eq!(m.triangle_material, vec![None]);
+    }
+
+    #[test]
+    fn mtl_materials_attach_to_faces() {
+        let mtl = b"newmtl red\nKd 1 0 0\n".to_vec();
+        let m = load_obj_bytes(
+            b"mtllib a.mtl\nv 0 0 0\nv 1 0 0\nv 1 1 0\nf 1 2 3\nusemtl red\nf 1 2 3\n",
+            &|p| (p == Path::new("a.mtl")).then(|| mtl.clone()),
+        )
+        .expect("loads");
+        assert_eq!(m.triangle_material, vec![None, Some(0)]);
+        // The material change starts a group: its vertices are numbered anew.
+        assert_eq!(m.positions.len(), 6);
+        assert!(m.warnings.is_empty(), "{:?}", m.warnings);
+    }
+
+    #[test]
+    fn normals_only_where_every_corner_has_one() {
+        let m = load("v 0 0 0\nv 1 0 0\nv 1 1 0\nvn 0 0 1\nf 1//1 2//1 3//1\nf 1 2 3\nf 1/ 2 3//1\n").expect("loads");
+        assert_eq!(m.normal_indices, vec![Some([0, 0, 0]), None, None]);
+    }
+
+    #[test]
+    fn triangle_and_line_limits_are_reported() {
+        let limits = ObjLimits {
+            max_triangles: 3,
+            ..Default::default()
+        };
+        let text = "v 0 0 0\nv 1 0 0\nv 1 1 0\nf 1 2 3\nf 1 2 3\nf 1 2 3\nf 1 2 3\n";
+        let e = load_obj_bytes_with(text.as_bytes(), &|_| None, &limits).expect_err("limit");
+        assert_eq!(e.line, Some(7));
+        assert!(e.message.contains("more than 3 triangles"), "{e}");
+        let limits = ObjLimits {
+            max_line_bytes: 64,
+            ..Default::default()
+        };
+        let long = format!("v 0 0 0 {}\n", "1 ".repeat(100));
+        let e = load_obj_bytes_with(long.as_bytes(), &|_| None, &limits).expect_err("long line");
+        assert!(e.message.contains("longer than 64 bytes"), "{e}");
+    }
+
+    #[test]
+    fn binary_and_malformed_lines_name_the_line() {
+        let e = load("v 0 0 0\n\0\x01\x02\n").expect_err("binary");
+        assert_eq!(e.line, Some(2));
+        let e = load("v 0 0\n").expect_err("short v");
+        assert!(e.message.contains("three numbers"), "{e}");
+        let e = load("v 0 0 0\nv 1 0 0\nv 1 1 0\nf 1 2 x\n").expect_err("bad face");
+        assert!(e.message.contains("'x'"), "{e}");
     }
 }
