@@ -250,6 +250,10 @@ fn soak(edits: usize) {
                 received += 1;
             }
         }
+        // Every so often the edit lands mid-render, as a slider drag does.
+        if i % 25 == 0 {
+            received += collect_until(&mut w, |e| matches!(e, WorkerEvent::Tile { .. })).len();
+        }
         if i == edits / 10 {
             collect_until(&mut w, converged);
             baseline = rss_bytes();
