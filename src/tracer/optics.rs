@@ -19,28 +19,39 @@ pub fn reflect(wo: Vec3, n: Vec3) -> Vec3 {
 #[inline]
 pub fn refract(wo: Vec3, n: Vec3, eta: f32) -> Option<Vec3> {
     let cos_i = n.dot(wo).clamp(0.0, 1.0);
-    let sin2_i = (1.0 - cos_i * cos_i).max(0.0);
-    let sin2_t = sin2_i / (eta * eta);
-    if sin2_t >= 1.0 {
-        return None;
-    }
-    let cos_t = (1.0 - sin2_t).sqrt();
+    let cos_t = transmitted_cos(cos_i, eta)?;
     Some((-wo / eta + (cos_i / eta - cos_t) * n).normalize())
 }
 
+/// The cosine of the transmitted angle, or None on total internal reflection. Evaluated in
+/// f64: in f32, `1 - cos_i^2` rounds to 1 within ~2e-4 rad of grazing (reporting TIR at
+/// eta = 1) and `1 - sin_t^2` loses every digit near the critical angle, where Fresnel
+/// reflectance is steepest (the stress suite measured R + T off by 0.03 there).
+#[inline]
+fn transmitted_cos(cos_i: f32, eta: f32) -> Option<f32> {
+    let c = cos_i as f64;
+    let sin2_t = (1.0 - c) * (1.0 + c) / (eta as f64 * eta as f64);
+    if sin2_t >= 1.0 {
+        return None;
+    }
+    Some((1.0 - sin2_t).sqrt() as f32)
+}
+
 /// Exact Fresnel reflectance of a smooth dielectric for incidence cosine `cos_i` (>= 0) and
-/// relative index `eta = n_t / n_i`. Returns 1 under total internal reflection.
+/// relative index `eta = n_t / n_i`. Returns 1 under total internal reflection. Computed in
+/// f64 for the reason given at `transmitted_cos`.
 #[inline]
 pub fn fresnel_dielectric(cos_i: f32, eta: f32) -> f32 {
-    let cos_i = cos_i.clamp(0.0, 1.0);
-    let sin2_t = (1.0 - cos_i * cos_i) / (eta * eta);
+    let c = cos_i.clamp(0.0, 1.0) as f64;
+    let eta = eta as f64;
+    let sin2_t = (1.0 - c) * (1.0 + c) / (eta * eta);
     if sin2_t >= 1.0 {
         return 1.0;
     }
-    let cos_t = (1.0 - sin2_t).max(0.0).sqrt();
-    let r_parl = (eta * cos_i - cos_t) / (eta * cos_i + cos_t);
-    let r_perp = (cos_i - eta * cos_t) / (cos_i + eta * cos_t);
-    0.5 * (r_parl * r_parl + r_perp * r_perp)
+    let cos_t = (1.0 - sin2_t).sqrt();
+    let r_parl = (eta * c - cos_t) / (eta * c + cos_t);
+    let r_perp = (c - eta * cos_t) / (c + eta * cos_t);
+    (0.5 * (r_parl * r_parl + r_perp * r_perp)) as f32
 }
 
 #[cfg(test)]

@@ -3,5 +3,6 @@
 //! `#[ignore]`d; CI runs them with `cargo test --release --test stress -- --ignored`.
 
 mod common;
+mod refraction;
 mod sphere_precision;
 mod watertight;
