@@ -2,10 +2,12 @@
 
 use super::{CliError, RenderArgs};
 use crate::scene::{SceneBuilder, SceneSource};
+use crate::scene_desc::SceneError;
 use crate::tracer::RayCounters;
 use crate::tracer::render::{RenderOptions, render_image};
 use serde::Serialize;
 use std::io::{IsTerminal, Write};
+use std::path::Path;
 use std::time::Instant;
 
 /// The `--stats` JSON document.
@@ -73,22 +75,28 @@ pub fn run_render(a: &RenderArgs) -> Result<RenderStatsJson, CliError> {
     if let Some(t) = a.adaptive_threshold {
         desc.render.adaptive_threshold = t;
     }
-    let scene = SceneBuilder::default().build(&desc, &source).map_err(CliError::Scene)?;
+    // Fail before loading meshes and tracing if the outputs cannot be written.
+    check_writable(&a.output)?;
+    if let Some(stats) = &a.stats {
+        check_writable(stats)?;
+    }
+    let show_progress = !a.quiet && std::io::stderr().is_terminal();
+    let mut builder = SceneBuilder::default();
+    if show_progress {
+        builder.load_progress = Some(std::sync::Arc::new(|path: &std::path::Path, f: f64| {
+            eprint!("\rloading {} {:3.0}%", path.display(), f * 100.0);
+            if f >= 1.0 {
+                eprintln!();
+            }
+        }));
+    }
+    let scene = builder
+        .build(&desc, &source)
+        .map_err(|e| resolution_override_error(a, e))?;
     let load_seconds = load_start.elapsed().as_secs_f64() - scene.geometry.build_seconds;
     for w in &scene.warnings {
         eprintln!("warning: {w}");
     }
-    // Fail before tracing if the output cannot be written.
-    if let Some(dir) = a.output.parent().filter(|d| !d.as_os_str().is_empty()) {
-        if !dir.is_dir() {
-            return Err(CliError::Output(format!(
-                "{}: the folder {} does not exist",
-                a.output.display(),
-                dir.display()
-            )));
-        }
-    }
-    let show_progress = !a.quiet && std::io::stderr().is_terminal();
     let last = std::sync::Mutex::new(-1i64);
     let progress = |f: f64| {
         if !show_progress {
@@ -157,4 +165,50 @@ pub fn run_render(a: &RenderArgs) -> Result<RenderStatsJson, CliError> {
             .map_err(|e| CliError::Output(format!("{}: cannot write statistics: {e}", path.display())))?;
     }
     Ok(stats)
+}
+
+/// A resolution refused by the scene builder names the flags when they set it, not the
+/// scene file's `[render]` table.
+fn resolution_override_error(a: &RenderArgs, e: SceneError) -> CliError {
+    match &e {
+        SceneError::Field { field, message, .. }
+            if (field == "render.width" || field == "render.height") && (a.width.is_some() || a.height.is_some()) =>
+        {
+            CliError::Usage(format!("--width/--height: {message}"))
+        }
+        _ => CliError::Scene(e),
+    }
+}
+
+/// Checks that `path` can be created or replaced: its folder exists and accepts a new file
+/// (probed by creating and removing one, which also catches read-only file systems), and
+/// `path` itself is not a folder.
+fn check_writable(path: &Path) -> Result<(), CliError> {
+    let fail = |why: String| {
+        Err(CliError::Output(format!(
+            "{}: cannot write here: {why}",
+            path.display()
+        )))
+    };
+    if path.is_dir() {
+        return fail("it is a folder".into());
+    }
+    let dir = match path.parent() {
+        Some(d) if !d.as_os_str().is_empty() => d,
+        _ => Path::new("."),
+    };
+    if !dir.is_dir() {
+        return fail(format!("the folder {} does not exist", dir.display()));
+    }
+    let probe = dir.join(format!(".glint-write-probe-{}", std::process::id()));
+    match std::fs::OpenOptions::new().write(true).create_new(true).open(&probe) {
+        Ok(f) => {
+            drop(f);
+            let _ = std::fs::remove_file(&probe);
+            Ok(())
+        }
+        // A probe left by a killed run with the same process id proves the folder writable.
+        Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => Ok(()),
+        Err(e) => fail(format!("cannot create a file in {}: {e}", dir.display())),
+    }
 }

@@ -4,12 +4,12 @@
 //! geometry is reused when no object's shape changed.
 
 use super::geometry::{Geometry, ObjectShape};
-use super::obj::{ObjMesh, load_obj_bytes, load_obj_file};
+use super::obj::{ObjLimits, ObjMesh, load_obj_bytes, load_obj_file_with};
 use super::transform::Transform;
 use super::{Camera, Light, Material, RenderSettings, Scene};
 use crate::scene_desc::{
     LightKind, NormalWeighting, ObjectDesc, ObjectKind, Scale, SceneDesc, SceneError, Shading, ShadingOverride,
-    load_scene_file,
+    parse_scene_str, read_scene_text,
 };
 use glam::Vec3;
 use std::collections::{HashMap, HashSet};
@@ -20,8 +20,28 @@ use std::time::SystemTime;
 /// Largest image side, and largest pixel count, Glint accepts.
 pub const MAX_IMAGE_SIDE: u32 = 16384;
 pub const MAX_PIXELS: u64 = 8192 * 8192;
-/// Bytes of film per pixel (accumulated sums and statistics), for the memory message.
-const FILM_BYTES_PER_PIXEL: u64 = 40;
+/// Bytes a rendered pixel needs: the film's accumulator (40) plus the linear image and its
+/// encoded copy when written (12 + 12); for the memory figure in resolution errors.
+pub const RENDER_BYTES_PER_PIXEL: u64 = 64;
+
+/// Checks an image size against [`MAX_IMAGE_SIDE`] and [`MAX_PIXELS`]; the message of a
+/// refused size states the memory it would need, so the user sees why.
+pub fn check_resolution(width: u32, height: u32) -> Result<(), String> {
+    if width == 0 || height == 0 {
+        return Err(format!(
+            "{width}x{height}: width and height must each be at least 1 pixel"
+        ));
+    }
+    let pixels = width as u64 * height as u64;
+    if width > MAX_IMAGE_SIDE || height > MAX_IMAGE_SIDE || pixels > MAX_PIXELS {
+        let gib = (pixels * RENDER_BYTES_PER_PIXEL) as f64 / (1u64 << 30) as f64;
+        return Err(format!(
+            "{width}x{height} would need {gib:.1} GiB of memory to render; the limits are \
+             {MAX_IMAGE_SIDE} pixels a side and {MAX_PIXELS} pixels in all"
+        ));
+    }
+    Ok(())
+}
 
 /// Where a description came from: the file named in messages, the folder relative paths are
 /// resolved against, and the text (to find line numbers of validation errors).
@@ -35,9 +55,10 @@ pub struct SceneSource {
 impl SceneSource {
     /// Reads and parses a scene file.
     pub fn read(path: &Path) -> Result<(SceneDesc, SceneSource), SceneError> {
-        let desc = load_scene_file(path)?;
-        let text = std::fs::read_to_string(path).ok();
-        Ok((desc, SceneSource::for_file(path, text)))
+        // One read: the text used for line numbers is exactly the text that was parsed.
+        let text = read_scene_text(path)?;
+        let desc = parse_scene_str(&text, path)?;
+        Ok((desc, SceneSource::for_file(path, Some(text))))
     }
 
     pub fn for_file(path: &Path, text: Option<String>) -> Self {
@@ -69,6 +90,9 @@ pub struct SceneBuilder {
     last_geometry: Option<(Vec<String>, Arc<Geometry>)>,
     /// Whether small sphere sets skip the BVH (on by default; off only to test the skip).
     pub disable_sphere_linear: bool,
+    /// Called while a mesh file is read with its path and the fraction read, in [0, 1]
+    /// (about every 1% of a large file). None (default): no progress reports.
+    pub load_progress: Option<Arc<dyn Fn(&Path, f64) + Send + Sync>>,
 }
 
 impl SceneBuilder {
@@ -291,7 +315,12 @@ impl SceneBuilder {
             message,
         };
         let loaded = if path.exists() {
-            load_obj_file(path)
+            let progress = |f: f64| {
+                if let Some(cb) = &self.load_progress {
+                    cb(path, f);
+                }
+            };
+            load_obj_file_with(path, &ObjLimits::default(), &progress)
         } else if let Some(bytes) = super::assets::embedded_asset(path) {
             load_obj_bytes(bytes, &|_| None)
         } else {
@@ -338,24 +367,14 @@ fn color(v: [f32; 3], max: f32, field: &str, src: &SceneSource) -> Result<Vec3, 
 
 fn validate_render(desc: &SceneDesc, src: &SceneSource) -> Result<RenderSettings, SceneError> {
     let r = &desc.render;
-    for (v, name) in [(r.width, "width"), (r.height, "height")] {
-        if v == 0 || v > MAX_IMAGE_SIDE {
-            return Err(src.err(
-                &format!("render.{name}"),
-                format!("must be 1..={MAX_IMAGE_SIDE} pixels, got {v}"),
-            ));
-        }
-    }
-    let pixels = r.width as u64 * r.height as u64;
-    if pixels > MAX_PIXELS {
-        let gib = (pixels * FILM_BYTES_PER_PIXEL) as f64 / (1u64 << 30) as f64;
-        return Err(src.err(
-            "render.width",
-            format!(
-                "{}x{} would need {gib:.1} GiB of film; the limit is {MAX_PIXELS} pixels",
-                r.width, r.height
-            ),
-        ));
+    if let Err(message) = check_resolution(r.width, r.height) {
+        let side_ok = |v: u32| (1..=MAX_IMAGE_SIDE).contains(&v);
+        let field = if side_ok(r.width) && !side_ok(r.height) {
+            "render.height"
+        } else {
+            "render.width"
+        };
+        return Err(src.err(field, message));
     }
     if r.spp == 0 || r.spp > 1 << 20 {
         return Err(src.err("render.spp", format!("must be 1..={}, got {}", 1 << 20, r.spp)));

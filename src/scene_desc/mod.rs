@@ -8,7 +8,7 @@ mod parse;
 
 pub use error::SceneError;
 pub use locate::locate_field;
-pub use parse::{load_scene_file, parse_scene_str, save_scene_file, scene_to_toml};
+pub use parse::{load_scene_file, parse_scene_str, read_scene_text, save_scene_file, scene_to_toml};
 
 use serde::{Deserialize, Serialize};
 

@@ -4,6 +4,7 @@
 use super::SceneDesc;
 use super::error::SceneError;
 use super::locate::location_of_offset;
+use std::io::Read;
 use std::path::Path;
 
 /// Files above this size are refused before reading: no scene is that large, and reading a
@@ -12,6 +13,12 @@ const MAX_SCENE_BYTES: u64 = 64 * 1024 * 1024;
 
 /// Reads and parses a scene file. Relative mesh paths inside it are relative to its folder.
 pub fn load_scene_file(path: &Path) -> Result<SceneDesc, SceneError> {
+    parse_scene_str(&read_scene_text(path)?, path)
+}
+
+/// Reads a scene file's text, refusing what cannot be a scene before reading it: a folder, a
+/// FIFO or device (reading would block or never end), an oversized file, non-UTF-8 bytes.
+pub fn read_scene_text(path: &Path) -> Result<String, SceneError> {
     let io_err = |message: String| SceneError::Io {
         path: path.to_path_buf(),
         message,
@@ -20,22 +27,33 @@ pub fn load_scene_file(path: &Path) -> Result<SceneDesc, SceneError> {
     if meta.is_dir() {
         return Err(io_err("is a directory, not a scene file".into()));
     }
+    if !meta.is_file() {
+        return Err(io_err(
+            "is not a regular file (a device, FIFO or socket), not a scene file".into(),
+        ));
+    }
     if meta.len() > MAX_SCENE_BYTES {
         return Err(io_err(format!(
             "file is {} bytes; a scene file is at most {MAX_SCENE_BYTES}",
             meta.len()
         )));
     }
-    let bytes = std::fs::read(path).map_err(|e| io_err(format!("cannot read: {e}")))?;
-    let text = String::from_utf8(bytes).map_err(|e| {
+    let mut bytes = Vec::new();
+    // `take` bounds the read even if the file grows after the size check.
+    std::fs::File::open(path)
+        .and_then(|f| f.take(MAX_SCENE_BYTES + 1).read_to_end(&mut bytes))
+        .map_err(|e| io_err(format!("cannot read: {e}")))?;
+    if bytes.len() as u64 > MAX_SCENE_BYTES {
+        return Err(io_err(format!("file is larger than {MAX_SCENE_BYTES} bytes")));
+    }
+    String::from_utf8(bytes).map_err(|e| {
         let at = location_of_offset(&String::from_utf8_lossy(e.as_bytes()), e.utf8_error().valid_up_to());
         SceneError::Syntax {
             path: path.to_path_buf(),
             at: Some(at),
-            message: "the file is not UTF-8 text".into(),
+            message: "the file is not UTF-8 text (binary data?)".into(),
         }
-    })?;
-    parse_scene_str(&text, path)
+    })
 }
 
 /// Parses scene text; `path` is only used in error messages.
