@@ -2,6 +2,7 @@
 //! `target/stress/report.json`; `docs/accuracy.md` shows the current table. Heavy variants are
 //! `#[ignore]`d; CI runs them with `cargo test --release --test stress -- --ignored`.
 
+mod acne_scale;
 mod common;
 mod refraction;
 mod sphere_precision;
