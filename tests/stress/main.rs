@@ -6,4 +6,5 @@ mod acne_scale;
 mod common;
 mod refraction;
 mod sphere_precision;
+mod thin_gaps;
 mod watertight;
