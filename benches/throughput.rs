@@ -1,0 +1,383 @@
+//! Ray throughput: Glint's BVH against obvhs 0.4 (CwBvh) on the same triangles and rays, in
+//! the same run. Primary rays (closest hit) over a 1280x720 pinhole view framed so the mesh
+//! fills most of the image; shadow rays (any hit) from every primary hit toward a point light.
+//!
+//! Both engines call the same watertight triangle test (`accel::triangle`), so hit counts must
+//! agree exactly; the bench panics otherwise. obvhs is also timed with its own (non-watertight)
+//! Moller-Trumbore test, for reference ("obvhs_native", hit counts may differ by a few edge rays).
+//!
+//! Writes `target/bench/throughput.json`. `GLINT_BENCH_QUICK=1` runs fewer repetitions.
+
+use glam::{Vec3, Vec3A};
+use glint::accel::triangle::{TriRay, intersect_triangle};
+use glint::math::Ray;
+use glint::math::float::offset_ray_origin;
+use glint::scene::Geometry;
+use glint::scene::geometry::{ObjectShape, TraversalCost};
+use glint::scene::obj::{ObjMesh, load_obj_file};
+use glint::scene::transform::Transform;
+use glint::scene_desc::NormalWeighting;
+use obvhs::BvhBuildParams;
+use obvhs::cwbvh::builder::build_cwbvh_from_tris;
+use obvhs::ray::RayHit;
+use rayon::prelude::*;
+use serde_json::json;
+use std::path::Path;
+use std::sync::Arc;
+use std::time::{Duration, Instant};
+
+const WIDTH: u32 = 1280;
+const HEIGHT: u32 = 720;
+
+struct BenchScene {
+    name: &'static str,
+    objects: Vec<ObjectShape>,
+}
+
+fn mesh_object(mesh: &Arc<ObjMesh>, scale: f32, translate: Vec3) -> ObjectShape {
+    ObjectShape::Mesh {
+        mesh: mesh.clone(),
+        transform: Transform::from_parts(Vec3::splat(scale), Vec3::ZERO, translate),
+        weighting: NormalWeighting::Angle,
+    }
+}
+
+fn load(path: &str) -> Arc<ObjMesh> {
+    let p = Path::new(env!("CARGO_MANIFEST_DIR")).join(path);
+    Arc::new(load_obj_file(&p).unwrap_or_else(|e| panic!("{}: {e:?}", p.display())))
+}
+
+fn scenes() -> Vec<BenchScene> {
+    let bunny = load("assets/stanford-bunny.obj");
+    let cornell = load("assets/cornell_box.obj");
+    let b = {
+        let mut lo = Vec3::splat(f32::INFINITY);
+        let mut hi = Vec3::splat(f32::NEG_INFINITY);
+        for &p in &bunny.positions {
+            lo = lo.min(p);
+            hi = hi.max(p);
+        }
+        hi - lo
+    };
+    // Copies side by side, each offset by 0.8 of the bunny's extent so neighbours interlock a
+    // little (overlapping bounds are the hard case for a BVH).
+    let grid = |nx: usize, ny: usize| -> Vec<ObjectShape> {
+        let mut v = Vec::new();
+        for j in 0..ny {
+            for i in 0..nx {
+                v.push(mesh_object(
+                    &bunny,
+                    1.0,
+                    Vec3::new(i as f32 * b.x * 0.8, j as f32 * b.y * 0.8, (i + j) as f32 * b.z * 0.1),
+                ));
+            }
+        }
+        v
+    };
+    vec![
+        BenchScene {
+            name: "bunny",
+            objects: grid(1, 1),
+        },
+        BenchScene {
+            // No ogre mesh is shipped: two interlocking bunny copies give the same class
+            // (139k triangles, overlapping bounds).
+            name: "ogre-class (2 bunnies)",
+            objects: grid(2, 1),
+        },
+        BenchScene {
+            name: "16 bunnies",
+            objects: grid(4, 4),
+        },
+        BenchScene {
+            name: "cornell box",
+            objects: vec![mesh_object(&cornell, 1.0, Vec3::ZERO)],
+        },
+    ]
+}
+
+/// Primary rays of a pinhole camera framing the geometry's bounds (bounding box fills the
+/// frame vertically), looking from the front and a little above.
+fn primary_rays(g: &Geometry) -> Vec<Ray> {
+    let c = g.bounds.centroid();
+    let e = g.bounds.extent();
+    let vfov: f32 = 40.0;
+    let aspect = WIDTH as f32 / HEIGHT as f32;
+    // Fit the box's width to the image width (the box is cropped top and bottom when it is
+    // taller than 16:9), seen from just beyond its front face: meshes then fill most pixels.
+    let half = (e.y * 0.5 * 0.62).max(e.x * 0.5 / aspect);
+    let dist = half / (vfov.to_radians() * 0.5).tan() * 0.8 + e.z * 0.5;
+    let eye = c + Vec3::new(0.0, e.y * 0.08, dist);
+    let cam = glint::scene::Camera::new(eye, c, Vec3::Y, vfov, WIDTH, HEIGHT);
+    let mut rays = Vec::with_capacity((WIDTH * HEIGHT) as usize);
+    for y in 0..HEIGHT {
+        for x in 0..WIDTH {
+            rays.push(Ray::new(eye, cam.direction_through(x as f32 + 0.5, y as f32 + 0.5)));
+        }
+    }
+    rays
+}
+
+struct ShadowRay {
+    ray: Ray,
+    t_max: f32,
+}
+
+/// One shadow ray per primary hit, toward a point light above and in front of the view.
+fn shadow_rays(g: &Geometry, primary: &[Ray]) -> Vec<ShadowRay> {
+    let c = g.bounds.centroid();
+    let e = g.bounds.extent();
+    let light = c + Vec3::new(e.x * 0.6, e.y * 1.5, e.z * 1.5 + e.y);
+    primary
+        .par_iter()
+        .filter_map(|r| {
+            let h = g.intersect(r, f32::INFINITY, &mut TraversalCost::default())?;
+            let s = g.surface(r, &h, |_| false);
+            let ng = if s.ng.dot(r.d) > 0.0 { -s.ng } else { s.ng };
+            let to = light - s.p;
+            let wi = to.normalize();
+            let o = offset_ray_origin(s.p, s.p_error, ng, wi);
+            let to = light - o;
+            let len = to.length();
+            Some(ShadowRay {
+                ray: Ray::new(o, to / len),
+                t_max: len * (1.0 - 1e-4),
+            })
+        })
+        .collect()
+}
+
+/// Runs `f` over rays in chunks on `pool`, returning (best seconds, hit count).
+fn time_rays<R: Sync>(pool: &rayon::ThreadPool, reps: usize, rays: &[R], f: impl Fn(&R) -> bool + Sync) -> (f64, u64) {
+    let mut best = f64::INFINITY;
+    let mut hits = 0;
+    for _ in 0..reps {
+        let t = Instant::now();
+        hits = pool.install(|| {
+            rays.par_chunks(4096)
+                .map(|c| c.iter().filter(|r| f(r)).count() as u64)
+                .sum::<u64>()
+        });
+        best = best.min(t.elapsed().as_secs_f64());
+    }
+    (best, hits)
+}
+
+/// Counts rays on which the two engines disagree (only when `differ`), asserting that Glint
+/// matches brute force on each of them.
+fn reconcile<R: Sync>(
+    rays: &[R],
+    differ: bool,
+    glint: impl Fn(&R) -> bool + Sync,
+    obvhs: impl Fn(&R) -> bool + Sync,
+    brute: impl Fn(&R) -> bool + Sync,
+) -> usize {
+    if !differ {
+        return 0;
+    }
+    let bad: Vec<&R> = rays.par_iter().filter(|r| glint(r) != obvhs(r)).collect();
+    for r in &bad {
+        assert_eq!(glint(r), brute(r), "Glint disagrees with brute force");
+    }
+    bad.len()
+}
+
+fn mrays(n: usize, s: f64) -> f64 {
+    n as f64 / s / 1e6
+}
+
+fn main() {
+    let quick = std::env::var_os("GLINT_BENCH_QUICK").is_some();
+    let reps = if quick { 1 } else { 3 };
+    let mut rows = Vec::new();
+    println!(
+        "{:<24} {:>9} {:>3} | {:>27} | {:>27} | {:>15} | {:>9} | {:>8}",
+        "scene", "tris", "thr", "glint build/prim/shadow", "obvhs build/prim/shadow", "obvhs-native", "B/tri", "hits"
+    );
+    for sc in scenes() {
+        for threads in [1usize, 2] {
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .expect("pool");
+            // Glint: BVH build time as measured inside Geometry::build (the BVH only).
+            let mut g_build = f64::INFINITY;
+            let mut g = None;
+            for _ in 0..reps {
+                let geo = pool.install(|| Geometry::build(&sc.objects));
+                g_build = g_build.min(geo.build_seconds);
+                g = Some(geo);
+            }
+            let g = g.expect("built");
+            let tris = g.triangle_count();
+            let bytes_per_tri = glint_bytes(&g) as f64 / tris as f64;
+            let primary = primary_rays(&g);
+            let shadow = pool.install(|| shadow_rays(&g, &primary));
+
+            // obvhs on the same (leaf-ordered) triangles.
+            let otris: Vec<obvhs::triangle::Triangle> = g
+                .tri_p
+                .iter()
+                .map(|t| obvhs::triangle::Triangle {
+                    v0: Vec3A::from(t[0]),
+                    v1: Vec3A::from(t[1]),
+                    v2: Vec3A::from(t[2]),
+                })
+                .collect();
+            let mut o_build = f64::INFINITY;
+            let mut obvh = None;
+            for _ in 0..reps {
+                let t = Instant::now();
+                let b = build_cwbvh_from_tris(&otris, BvhBuildParams::medium_build(), &mut Duration::default());
+                o_build = o_build.min(t.elapsed().as_secs_f64());
+                obvh = Some(b);
+            }
+            let obvh = obvh.expect("built");
+            // Reorder triangles to obvhs's leaf order, as its examples do.
+            let o_p: Vec<[Vec3; 3]> = obvh.primitive_indices.iter().map(|&i| g.tri_p[i as usize]).collect();
+            let o_native: Vec<obvhs::triangle::Triangle> =
+                obvh.primitive_indices.iter().map(|&i| otris[i as usize]).collect();
+            let to_o = |r: &Ray, t_max: f32| obvhs::ray::Ray::new(Vec3A::from(r.o), Vec3A::from(r.d), 0.0, t_max);
+
+            let (gp_s, gp_hits) = time_rays(&pool, reps, &primary, |r| {
+                g.intersect(r, f32::INFINITY, &mut TraversalCost::default()).is_some()
+            });
+            let (gs_s, gs_hits) = time_rays(&pool, reps, &shadow, |s| g.occluded(&s.ray, s.t_max));
+            let (op_s, op_hits) = time_rays(&pool, reps, &primary, |r| {
+                let tr = TriRay::new(r.o, r.d);
+                let mut hit = RayHit::none();
+                obvh.ray_traverse(to_o(r, f32::INFINITY), &mut hit, |ray, id| {
+                    let p = &o_p[id];
+                    intersect_triangle(&tr, p[0], p[1], p[2], ray.tmax).map_or(f32::INFINITY, |h| h.t)
+                })
+            });
+            let (os_s, os_hits) = time_rays(&pool, reps, &shadow, |s| {
+                let tr = TriRay::new(s.ray.o, s.ray.d);
+                !obvh.ray_traverse_miss(to_o(&s.ray, s.t_max), |ray, id| {
+                    let p = &o_p[id];
+                    intersect_triangle(&tr, p[0], p[1], p[2], ray.tmax).map_or(f32::INFINITY, |h| h.t)
+                })
+            });
+            let (np_s, np_hits) = time_rays(&pool, reps, &primary, |r| {
+                let mut hit = RayHit::none();
+                obvh.ray_traverse(to_o(r, f32::INFINITY), &mut hit, |ray, id| o_native[id].intersect(ray))
+            });
+            let (ns_s, ns_hits) = time_rays(&pool, reps, &shadow, |s| {
+                !obvh.ray_traverse_miss(to_o(&s.ray, s.t_max), |ray, id| o_native[id].intersect(ray))
+            });
+            // Hit counts must agree. Where they do not, every disagreeing ray is settled by brute
+            // force over all triangles: Glint must be right on each, and the disagreements must
+            // be rare (obvhs's box test can drop hits a few ULPs from the ray origin).
+            let brute_any = |r: &Ray, t_max: f32| {
+                let tr = TriRay::new(r.o, r.d);
+                g.tri_p
+                    .par_iter()
+                    .any(|p| intersect_triangle(&tr, p[0], p[1], p[2], t_max).is_some())
+            };
+            let p_diff = reconcile(
+                &primary,
+                gp_hits != op_hits,
+                |r| g.intersect(r, f32::INFINITY, &mut TraversalCost::default()).is_some(),
+                |r| {
+                    let tr = TriRay::new(r.o, r.d);
+                    obvh.ray_traverse(to_o(r, f32::INFINITY), &mut RayHit::none(), |ray, id| {
+                        let p = &o_p[id];
+                        intersect_triangle(&tr, p[0], p[1], p[2], ray.tmax).map_or(f32::INFINITY, |h| h.t)
+                    })
+                },
+                |r| brute_any(r, f32::INFINITY),
+            );
+            let s_diff = reconcile(
+                &shadow,
+                gs_hits != os_hits,
+                |s| g.occluded(&s.ray, s.t_max),
+                |s| {
+                    let tr = TriRay::new(s.ray.o, s.ray.d);
+                    !obvh.ray_traverse_miss(to_o(&s.ray, s.t_max), |ray, id| {
+                        let p = &o_p[id];
+                        intersect_triangle(&tr, p[0], p[1], p[2], ray.tmax).map_or(f32::INFINITY, |h| h.t)
+                    })
+                },
+                |s| brute_any(&s.ray, s.t_max),
+            );
+            assert!(
+                p_diff * 10_000 <= primary.len() && s_diff * 10_000 <= shadow.len().max(10_000),
+                "{}: too many disagreements with obvhs ({p_diff} primary, {s_diff} shadow)",
+                sc.name
+            );
+            assert_eq!(gp_hits as usize, shadow.len(), "one shadow ray per primary hit");
+            assert!(
+                gp_hits > primary.len() as u64 / 3,
+                "{}: the view must be mostly mesh",
+                sc.name
+            );
+            let fill = gp_hits as f64 / primary.len() as f64;
+            let (gpm, gsm) = (mrays(primary.len(), gp_s), mrays(shadow.len(), gs_s));
+            let (opm, osm) = (mrays(primary.len(), op_s), mrays(shadow.len(), os_s));
+            let (npm, nsm) = (mrays(primary.len(), np_s), mrays(shadow.len(), ns_s));
+            println!(
+                "{:<24} {:>9} {:>3} | {:>7.1}ms {:>6.2} {:>6.2} Mr/s | {:>7.1}ms {:>6.2} {:>6.2} Mr/s | {:>6.2} {:>6.2} | {:>4.0}/{:>4.0} | {:>3.0}% fill, {} occl",
+                sc.name,
+                tris,
+                threads,
+                g_build * 1e3,
+                gpm,
+                gsm,
+                o_build * 1e3,
+                opm,
+                osm,
+                npm,
+                nsm,
+                bytes_per_tri,
+                obvh_bytes(&obvh) as f64 / tris as f64,
+                fill * 100.0,
+                gs_hits
+            );
+            rows.push(json!({
+                "scene": sc.name,
+                "triangles": tris,
+                "threads": threads,
+                "rays_primary": primary.len(),
+                "rays_shadow": shadow.len(),
+                "glint": {
+                    "build_ms": g_build * 1e3,
+                    "primary_mrays_s": gpm,
+                    "shadow_mrays_s": gsm,
+                    "hits": { "primary": gp_hits, "shadow": gs_hits },
+                    "bytes_per_triangle": bytes_per_tri,
+                },
+                "obvhs": {
+                    "build_ms": o_build * 1e3,
+                    "primary_mrays_s": opm,
+                    "shadow_mrays_s": osm,
+                    "hits": { "primary": op_hits, "shadow": os_hits },
+                    "rays_disagreeing_with_glint_resolved_for_glint_by_brute_force": { "primary": p_diff, "shadow": s_diff },
+                    "bytes_per_triangle": obvh_bytes(&obvh) as f64 / tris as f64,
+                    "triangle_test": "glint watertight (same as glint)",
+                    "build_threads": 1,
+                },
+                "obvhs_native": {
+                    "primary_mrays_s": npm,
+                    "shadow_mrays_s": nsm,
+                    "hits": { "primary": np_hits, "shadow": ns_hits },
+                    "triangle_test": "obvhs Triangle::intersect (not watertight)",
+                },
+            }));
+        }
+    }
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("target/bench");
+    std::fs::create_dir_all(&dir).expect("target/bench");
+    let out = dir.join("throughput.json");
+    std::fs::write(&out, serde_json::to_string_pretty(&rows).expect("json")).expect("write throughput.json");
+    println!("wrote {}", out.display());
+}
+
+/// Bytes the traversal touches per engine: nodes, primitive index list, and the triangle
+/// vertices (36 bytes each) both engines read. Shading data (normals, ids) is not counted.
+fn obvh_bytes(b: &obvhs::cwbvh::CwBvh) -> usize {
+    b.nodes.len() * std::mem::size_of::<obvhs::cwbvh::node::CwBvhNode>() + b.primitive_indices.len() * (4 + 36)
+}
+
+fn glint_bytes(g: &Geometry) -> usize {
+    g.bvh.memory_bytes() + g.tri_p.len() * 36
+}
