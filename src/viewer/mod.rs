@@ -1,6 +1,40 @@
-//! The egui/eframe viewer (feature `gui`).
+//! The egui/eframe viewer (feature `gui`): panels, viewport navigation and selection, texture
+//! upload of streamed tiles, files and exports. The tracer and the worker it drives know
+//! nothing of this module.
 
-/// Opens the viewer on `scene` (or the default scene).
-pub fn run(_scene: Option<std::path::PathBuf>) -> Result<(), String> {
-    Err("the viewer is not built yet".into())
+mod app;
+mod camera_ctl;
+mod history;
+mod image_view;
+mod panels;
+mod tasks;
+
+pub use app::{AppOptions, GlintApp, Guarded, Selection};
+pub use camera_ctl::{dolly, frame, orbit, pan};
+pub use tasks::{default_recovery_dir, read_recovery, recovery_file, write_recovery};
+
+use std::path::PathBuf;
+
+/// Opens the viewer on `scene` (or the default scene) and runs until the window closes.
+pub fn run(scene: Option<PathBuf>) -> Result<(), String> {
+    let options = eframe::NativeOptions {
+        viewport: egui::ViewportBuilder::default()
+            .with_title("Glint")
+            .with_inner_size([1280.0, 800.0])
+            .with_drag_and_drop(true),
+        ..Default::default()
+    };
+    let app_options = AppOptions {
+        recovery_dir: if std::env::var_os("GLINT_NO_RECOVERY").is_some() {
+            None
+        } else {
+            default_recovery_dir()
+        },
+    };
+    eframe::run_native(
+        "Glint",
+        options,
+        Box::new(move |cc| Ok(Box::new(GlintApp::new(&cc.egui_ctx, scene, app_options)))),
+    )
+    .map_err(|e| format!("cannot open the viewer window: {e}"))
 }

@@ -1,0 +1,835 @@
+//! The viewer's state and frame loop: it owns the editable [`SceneDesc`] (the truth), sends
+//! edits to the build thread, submits built snapshots to the render worker, and drains the
+//! worker's tile events into the viewport texture. It never waits for the tracer.
+
+use super::camera_ctl;
+use super::history::History;
+use super::image_view::ImageView;
+use super::tasks::{self, BuildRequest, BuildThread, FinalSettings, Task};
+use crate::scene::assets::{DEFAULT_SCENE, DEFAULT_SCENE_NAME};
+use crate::scene::{PrimRef, Scene, SceneSource};
+use crate::scene_desc::{SceneDesc, ShadingOverride, parse_scene_str, save_scene_file};
+use crate::tracer::render::RenderOptions;
+use crate::tracer::worker::{JobScope, RenderWorker, Wake, WorkerEvent, WorkerStatus};
+use egui::{Key, KeyboardShortcut, Modifiers};
+use glam::Vec3;
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+use std::sync::mpsc::Receiver;
+use std::time::{Duration, Instant};
+
+/// Time the UI spends draining worker events per frame; the rest waits for the next frame.
+const EVENT_BUDGET: Duration = Duration::from_millis(6);
+/// Frame-time budget for a preview while the camera is dragged.
+const PREVIEW_BUDGET_S: f64 = 0.035;
+/// Edits are autosaved to the recovery file this long after the last change.
+const AUTOSAVE_DELAY: Duration = Duration::from_secs(2);
+
+/// What is selected in the inspector.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Selection {
+    None,
+    Object(usize),
+    Material(usize),
+    Light(usize),
+}
+
+/// An action that would lose unsaved edits, waiting for the user's answer.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Guarded {
+    Open(PathBuf),
+    Reload,
+    Close,
+}
+
+/// Construction options (tests turn off the recovery file and the native dialog).
+#[derive(Clone, Debug, Default)]
+pub struct AppOptions {
+    /// Folder for the autosave recovery file; `None` disables autosave and recovery.
+    pub recovery_dir: Option<PathBuf>,
+}
+
+/// Progress of the current generation, from the worker's events.
+#[derive(Clone, Debug, Default)]
+pub struct Progress {
+    pub pass_index: usize,
+    pub passes: usize,
+    pub tiles_per_pass: usize,
+    pub tiles_this_pass: usize,
+}
+
+impl Progress {
+    pub fn fraction(&self) -> f32 {
+        if self.passes == 0 || self.tiles_per_pass == 0 {
+            return 0.0;
+        }
+        let pass = self.tiles_this_pass.min(self.tiles_per_pass) as f32 / self.tiles_per_pass as f32;
+        ((self.pass_index as f32 + pass) / self.passes as f32).min(1.0)
+    }
+}
+
+pub struct GlintApp {
+    /// The editable truth.
+    pub desc: SceneDesc,
+    pub(super) source: SceneSource,
+    /// The file the scene is saved to (`None` for the embedded default).
+    pub scene_path: Option<PathBuf>,
+    /// The description as last saved or loaded, for the unsaved-edits marker.
+    pub(super) saved_desc: SceneDesc,
+    /// The camera as loaded, for "reset camera".
+    pub(super) home_camera: crate::scene_desc::CameraDesc,
+    /// The last scene that built; stays on screen when a later edit or file is broken.
+    pub scene: Option<Arc<Scene>>,
+    /// The last build, open or render error, shown until the next success.
+    pub error: Option<String>,
+    /// Informational messages (warnings, export results), newest last.
+    pub messages: Vec<String>,
+    pub(super) builder: BuildThread,
+    build_id: u64,
+    pub(super) worker: RenderWorker,
+    /// The generation whose events are shown; older ones are ignored.
+    pub generation: u64,
+    pub(super) job_scope: JobScope,
+    pub image: ImageView,
+    pub status: Option<WorkerStatus>,
+    pub progress: Progress,
+    pub(super) history: History,
+    /// The state before the edit in progress (a drag), committed to history on release.
+    edit_before: Option<SceneDesc>,
+    last_edit: Option<Instant>,
+    pub selection: Selection,
+    /// Render threads (0 = all cores); a viewer setting, not saved in the scene.
+    pub threads: usize,
+    pub(super) camera_dragging: bool,
+    /// Seconds the 1/8 preview pass last took: the measured cost that picks the drag preview.
+    pub(super) coarse8_s: Option<f64>,
+    pub(super) open_path: String,
+    pub(super) save_path: String,
+    pub(super) mesh_path: String,
+    pub(super) export_path: String,
+    pub(super) final_path: String,
+    pub(super) final_settings: FinalSettings,
+    pub(super) tasks: Vec<Task>,
+    pub(super) dialog: Option<(DialogPurpose, Receiver<Option<PathBuf>>)>,
+    pub(super) confirm: Option<Guarded>,
+    close_allowed: bool,
+    recovery_dir: Option<PathBuf>,
+    pub(super) recovery_offer: Option<(SceneDesc, PathBuf)>,
+    autosaved: Option<SceneDesc>,
+    title: String,
+    pub(super) wake: Wake,
+    /// The viewport rectangle the image was drawn in last frame (screen points).
+    pub(super) viewport_rect: Option<egui::Rect>,
+}
+
+/// What a native file dialog was opened for.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum DialogPurpose {
+    Open,
+    SaveAs,
+}
+
+impl GlintApp {
+    /// A viewer on `scene`, or on `scenes/default.toml` if it exists in the working folder,
+    /// else on the embedded default scene.
+    pub fn new(ctx: &egui::Context, scene: Option<PathBuf>, options: AppOptions) -> Self {
+        let repaint = ctx.clone();
+        let wake: Wake = Arc::new(move || repaint.request_repaint());
+        let default_path = Path::new(DEFAULT_SCENE_NAME);
+        let desc = parse_scene_str(DEFAULT_SCENE, default_path).unwrap_or_else(|e| {
+            // The embedded scene is tested; this branch is unreachable in a release.
+            panic!("embedded default scene: {e}")
+        });
+        let source = SceneSource::for_file(default_path, Some(DEFAULT_SCENE.to_string()));
+        let recovery_offer = options.recovery_dir.as_deref().and_then(tasks::read_recovery);
+        let final_settings = FinalSettings {
+            width: desc.render.width,
+            height: desc.render.height,
+            spp: desc.render.spp,
+            threads: 0,
+        };
+        let mut app = Self {
+            saved_desc: desc.clone(),
+            home_camera: desc.camera.clone(),
+            desc,
+            source,
+            scene_path: None,
+            scene: None,
+            error: None,
+            messages: Vec::new(),
+            builder: BuildThread::spawn(wake.clone()),
+            build_id: 0,
+            worker: RenderWorker::spawn(wake.clone()),
+            generation: 0,
+            job_scope: JobScope::Full,
+            image: ImageView::new(),
+            status: None,
+            progress: Progress::default(),
+            history: History::default(),
+            edit_before: None,
+            last_edit: None,
+            selection: Selection::None,
+            threads: 0,
+            camera_dragging: false,
+            coarse8_s: None,
+            open_path: String::new(),
+            save_path: String::new(),
+            mesh_path: String::new(),
+            export_path: "glint.png".into(),
+            final_path: "final.png".into(),
+            final_settings,
+            tasks: Vec::new(),
+            dialog: None,
+            confirm: None,
+            close_allowed: false,
+            recovery_dir: options.recovery_dir,
+            recovery_offer,
+            autosaved: None,
+            title: String::new(),
+            wake,
+            viewport_rect: None,
+        };
+        let initial = scene.or_else(|| default_path.is_file().then(|| default_path.to_path_buf()));
+        match initial {
+            Some(path) => app.open_now(path),
+            None => app.request_build(),
+        }
+        app
+    }
+
+    /// Whether the description differs from the file.
+    pub fn is_dirty(&self) -> bool {
+        self.desc != self.saved_desc
+    }
+
+    /// The window title: scene name, with `*` for unsaved edits.
+    pub fn title(&self) -> String {
+        let name = self
+            .scene_path
+            .as_deref()
+            .and_then(Path::file_name)
+            .map(|n| n.to_string_lossy().into_owned())
+            .unwrap_or_else(|| "default scene (embedded)".into());
+        format!("{}{} — Glint", if self.is_dirty() { "* " } else { "" }, name)
+    }
+
+    /// Whether a build or render is in flight.
+    pub fn is_busy(&self) -> bool {
+        self.builder.busy_since.is_some() || self.status.as_ref().is_none_or(|s| !s.converged)
+    }
+
+    /// Sends the current description to the build thread.
+    pub(super) fn request_build(&mut self) {
+        self.build_id += 1;
+        self.builder.send(BuildRequest::Edit {
+            id: self.build_id,
+            desc: self.desc.clone(),
+            source: self.source.clone(),
+        });
+    }
+
+    /// Opens `path` (off the UI thread); the current scene stays until it has built.
+    pub(super) fn open_now(&mut self, path: PathBuf) {
+        self.build_id += 1;
+        self.builder.send(BuildRequest::Open {
+            id: self.build_id,
+            path,
+        });
+    }
+
+    /// Runs `action`, first asking when it would drop unsaved edits.
+    pub fn guarded(&mut self, action: Guarded) {
+        if self.is_dirty() {
+            self.confirm = Some(action);
+        } else {
+            self.perform(action);
+        }
+    }
+
+    pub(super) fn perform(&mut self, action: Guarded) {
+        match action {
+            Guarded::Open(path) => self.open_now(path),
+            Guarded::Reload => match self.scene_path.clone() {
+                Some(p) => self.open_now(p),
+                None => self
+                    .messages
+                    .push("the embedded default scene has no file to reload".into()),
+            },
+            Guarded::Close => {
+                self.close_allowed = true;
+                self.forget_recovery();
+            }
+        }
+    }
+
+    /// Abandons the current render and starts one of the current scene.
+    pub(super) fn start_render(&mut self) {
+        let Some(scene) = self.scene.clone() else { return };
+        self.job_scope = if self.camera_dragging {
+            JobScope::PreviewOnly {
+                finest_block: self.preview_block(),
+            }
+        } else {
+            JobScope::Full
+        };
+        let options = RenderOptions {
+            threads: self.threads,
+            ..Default::default()
+        };
+        self.generation = self.worker.submit(scene, options, self.job_scope);
+        self.status = None;
+        self.progress = Progress::default();
+    }
+
+    /// The finest preview block whose cumulative cost fits the frame budget: a 1/b pass costs
+    /// about 64/b^2 times the measured 1/8 pass (summing 8, 4, 2 gives 1x, 4x, 16x).
+    pub fn preview_block(&self) -> u32 {
+        match self.coarse8_s {
+            Some(c) if c * 16.0 <= PREVIEW_BUDGET_S => 2,
+            Some(c) if c * 4.0 <= PREVIEW_BUDGET_S => 4,
+            Some(_) => 8,
+            None => 4,
+        }
+    }
+
+    fn poll_builds(&mut self, ctx: &egui::Context) {
+        while let Some(built) = self.builder.try_recv() {
+            let latest = built.id == self.build_id;
+            if latest {
+                self.builder.busy_since = None;
+            }
+            match built.result {
+                Ok((desc, source, scene)) => {
+                    if let Some(path) = built.opened {
+                        if !latest {
+                            continue;
+                        }
+                        self.desc = desc.clone();
+                        self.saved_desc = desc;
+                        self.home_camera = self.desc.camera.clone();
+                        self.source = source;
+                        self.scene_path = Some(path.clone());
+                        self.open_path = path.display().to_string();
+                        self.history.clear();
+                        self.edit_before = None;
+                        self.selection = Selection::None;
+                        self.final_settings.width = self.desc.render.width;
+                        self.final_settings.height = self.desc.render.height;
+                        self.final_settings.spp = self.desc.render.spp;
+                        self.image.set_exposure(self.desc.render.exposure_ev);
+                        self.messages
+                            .push(format!("opened {} in {:.2} s", path.display(), built.seconds));
+                    } else if !latest {
+                        continue;
+                    }
+                    self.messages
+                        .extend(scene.warnings.iter().map(|w| format!("warning: {w}")));
+                    self.scene = Some(Arc::new(scene));
+                    self.error = None;
+                    self.start_render();
+                }
+                Err(e) => {
+                    if let Some(path) = &built.opened {
+                        self.error = Some(format!(
+                            "could not open {}: {e}\n(the previous scene is kept)",
+                            path.display()
+                        ));
+                        if self.scene.is_none() {
+                            // Nothing good yet (a bad file on the command line): show the default.
+                            self.request_build();
+                        }
+                    } else if latest {
+                        self.error = Some(format!("{e}\n(the last good scene stays on screen)"));
+                    }
+                }
+            }
+            ctx.request_repaint();
+        }
+    }
+
+    fn poll_worker(&mut self, ctx: &egui::Context) {
+        self.worker.flush();
+        let start = Instant::now();
+        while start.elapsed() < EVENT_BUDGET {
+            let Some(e) = self.worker.try_recv() else { return };
+            if e.generation() != self.generation {
+                continue;
+            }
+            match e {
+                WorkerEvent::Started {
+                    width,
+                    height,
+                    tiles,
+                    passes,
+                    ..
+                } => {
+                    self.image.ensure_size(ctx, width, height);
+                    self.progress = Progress {
+                        pass_index: 0,
+                        passes,
+                        tiles_per_pass: tiles,
+                        tiles_this_pass: 0,
+                    };
+                }
+                WorkerEvent::Tile {
+                    tile,
+                    pixels,
+                    pass_index,
+                    ..
+                } => {
+                    if pass_index != self.progress.pass_index {
+                        self.progress.pass_index = pass_index;
+                        self.progress.tiles_this_pass = 0;
+                    }
+                    self.progress.tiles_this_pass += 1;
+                    self.image.write_tile(tile, &pixels);
+                }
+                WorkerEvent::Status(s) => {
+                    if s.pass == (crate::tracer::Pass::Coarse { block: 8 }) {
+                        self.coarse8_s = Some(s.last_pass_s);
+                    }
+                    self.progress.pass_index = s.pass_index + 1;
+                    self.progress.tiles_this_pass = 0;
+                    self.status = Some(s);
+                }
+                WorkerEvent::Error { message, .. } => {
+                    self.error = Some(format!("{message}\n(edit the scene to try again)"));
+                }
+            }
+        }
+        // Budget spent with events left: come back next frame.
+        ctx.request_repaint();
+    }
+
+    fn poll_tasks(&mut self) {
+        let mut i = 0;
+        while i < self.tasks.len() {
+            match self.tasks[i].take_result() {
+                Some(Ok(msg)) => {
+                    self.messages.push(msg);
+                    self.tasks.remove(i);
+                }
+                Some(Err(e)) => {
+                    self.error = Some(e);
+                    self.tasks.remove(i);
+                }
+                None => i += 1,
+            }
+        }
+        if let Some((purpose, rx)) = &self.dialog {
+            if let Ok(picked) = rx.try_recv() {
+                let purpose = *purpose;
+                self.dialog = None;
+                match (picked, purpose) {
+                    (Some(p), DialogPurpose::Open) => {
+                        self.open_path = p.display().to_string();
+                        self.open_dropped_or_picked(p);
+                    }
+                    (Some(p), DialogPurpose::SaveAs) => {
+                        self.save_path = p.display().to_string();
+                        self.save_as(p);
+                    }
+                    (None, _) => self
+                        .messages
+                        .push("no file chosen (no native dialog is available here: type a path)".into()),
+                }
+            }
+        }
+    }
+
+    /// A `.toml` opens as the scene; an `.obj` is added as a mesh object.
+    pub(super) fn open_dropped_or_picked(&mut self, path: PathBuf) {
+        let ext = path.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase);
+        match ext.as_deref() {
+            Some("obj") => self.add_mesh(&path.display().to_string()),
+            _ => self.guarded(Guarded::Open(path)),
+        }
+    }
+
+    fn handle_dropped_files(&mut self, ctx: &egui::Context) {
+        let dropped: Vec<PathBuf> = ctx.input(|i| i.raw.dropped_files.iter().map(|f| f.path().to_path_buf()).collect());
+        for p in dropped {
+            self.open_dropped_or_picked(p);
+        }
+    }
+
+    fn handle_shortcuts(&mut self, ctx: &egui::Context) {
+        let redo = KeyboardShortcut::new(Modifiers::COMMAND | Modifiers::SHIFT, Key::Z);
+        let undo = KeyboardShortcut::new(Modifiers::COMMAND, Key::Z);
+        let save = KeyboardShortcut::new(Modifiers::COMMAND, Key::S);
+        if ctx.input_mut(|i| i.consume_shortcut(&redo)) {
+            self.redo();
+        }
+        if ctx.input_mut(|i| i.consume_shortcut(&undo)) {
+            self.undo();
+        }
+        if ctx.input_mut(|i| i.consume_shortcut(&save)) {
+            self.save();
+        }
+        if ctx.egui_wants_keyboard_input() {
+            return;
+        }
+        let (frame, shading) = ctx.input(|i| (i.key_pressed(Key::F), i.key_pressed(Key::S) && i.modifiers.is_none()));
+        if frame {
+            self.frame_scene();
+        }
+        if shading {
+            self.desc.render.shading = match self.desc.render.shading {
+                ShadingOverride::Auto => ShadingOverride::Flat,
+                ShadingOverride::Flat => ShadingOverride::Smooth,
+                ShadingOverride::Smooth => ShadingOverride::Auto,
+            };
+        }
+    }
+
+    /// Commits an edit in progress to the history.
+    fn commit_edit(&mut self) {
+        if let Some(before) = self.edit_before.take() {
+            self.history.push(before);
+        }
+    }
+
+    pub fn undo(&mut self) {
+        self.commit_edit();
+        if let Some(prev) = self.history.undo(&self.desc) {
+            self.desc = prev;
+            self.after_replace();
+        }
+    }
+
+    pub fn redo(&mut self) {
+        self.commit_edit();
+        if let Some(next) = self.history.redo(&self.desc) {
+            self.desc = next;
+            self.after_replace();
+        }
+    }
+
+    fn after_replace(&mut self) {
+        self.image.set_exposure(self.desc.render.exposure_ev);
+        self.clamp_selection();
+        self.request_build();
+        self.last_edit = Some(Instant::now());
+    }
+
+    pub(super) fn clamp_selection(&mut self) {
+        let ok = match self.selection {
+            Selection::None => true,
+            Selection::Object(i) => i < self.desc.objects.len(),
+            Selection::Material(i) => i < self.desc.materials.len(),
+            Selection::Light(i) => i < self.desc.lights.len(),
+        };
+        if !ok {
+            self.selection = Selection::None;
+        }
+    }
+
+    /// Reacts to this frame's edits: display-only ones (exposure) re-resolve the image, every
+    /// other one rebuilds the scene and starts a new generation.
+    fn after_edits(&mut self, before: &SceneDesc, ctx: &egui::Context) {
+        if self.desc != *before {
+            if self.edit_before.is_none() {
+                self.edit_before = Some(before.clone());
+            }
+            let mut display_only = before.clone();
+            display_only.render.exposure_ev = self.desc.render.exposure_ev;
+            self.image.set_exposure(self.desc.render.exposure_ev);
+            if display_only != self.desc {
+                self.request_build();
+            }
+            self.last_edit = Some(Instant::now());
+        }
+        if self.edit_before.is_some() && !ctx.input(|i| i.pointer.any_down()) {
+            self.commit_edit();
+        }
+    }
+
+    /// Points the camera at the whole scene.
+    pub fn frame_scene(&mut self) {
+        if let Some(scene) = &self.scene {
+            let b = scene.geometry.bounds;
+            camera_ctl::frame(&mut self.desc.camera, b.min, b.max);
+        }
+    }
+
+    pub fn reset_camera(&mut self) {
+        self.desc.camera = self.home_camera.clone();
+    }
+
+    /// Selects the object under film position (`fx`, `fy`) pixels, by a ray cast through the
+    /// tracer's geometry.
+    pub fn pick(&mut self, fx: f32, fy: f32) {
+        let Some(scene) = &self.scene else { return };
+        let ray = scene.camera.generate_ray(fx, fy, (0.5, 0.5));
+        let mut cost = crate::scene::geometry::TraversalCost::default();
+        let hit = scene.geometry.intersect(&ray, f32::INFINITY, &mut cost);
+        self.selection = match hit.map(|h| h.prim) {
+            Some(PrimRef::Sphere(i)) => Selection::Object(scene.geometry.spheres[i as usize].object as usize),
+            Some(PrimRef::Triangle(i)) => Selection::Object(scene.geometry.tri_object[i as usize] as usize),
+            None => Selection::None,
+        };
+    }
+
+    /// World-space bounds of object `index` in the current scene.
+    pub fn object_bounds(&self, index: usize) -> Option<(Vec3, Vec3)> {
+        let g = &self.scene.as_ref()?.geometry;
+        let mut min = Vec3::splat(f32::INFINITY);
+        let mut max = Vec3::splat(f32::NEG_INFINITY);
+        for s in g.spheres.iter().filter(|s| s.object as usize == index) {
+            min = min.min(s.center - s.radius);
+            max = max.max(s.center + s.radius);
+        }
+        for (p, _) in g.tri_p.iter().zip(&g.tri_object).filter(|(_, o)| **o as usize == index) {
+            for v in p {
+                min = min.min(*v);
+                max = max.max(*v);
+            }
+        }
+        min.cmple(max).all().then_some((min, max))
+    }
+
+    pub fn save(&mut self) {
+        match self.scene_path.clone() {
+            Some(p) => self.save_as(p),
+            None => self.messages.push("the embedded scene has no file: use Save as".into()),
+        }
+    }
+
+    pub fn save_as(&mut self, path: PathBuf) {
+        // Relative mesh paths are relative to the scene file: saving elsewhere would break
+        // them, so rewrite them against the new folder.
+        let mut desc = self.desc.clone();
+        let new_dir = path.parent().map(Path::to_path_buf).unwrap_or_default();
+        if new_dir != self.source.base_dir {
+            for o in &mut desc.objects {
+                if let Some(p) = &o.path {
+                    let old = self.source.base_dir.join(p);
+                    if Path::new(p).is_relative()
+                        && (old.exists() || crate::scene::assets::embedded_asset(&old).is_none())
+                    {
+                        o.path = Some(absolute(&old).display().to_string());
+                    }
+                }
+            }
+        }
+        match save_scene_file(&desc, &path) {
+            Ok(()) => {
+                self.desc = desc;
+                self.saved_desc = self.desc.clone();
+                self.source = SceneSource::for_file(&path, std::fs::read_to_string(&path).ok());
+                self.scene_path = Some(path.clone());
+                self.messages.push(format!("saved {}", path.display()));
+                self.forget_recovery();
+            }
+            Err(e) => self.error = Some(e.to_string()),
+        }
+    }
+
+    /// Exports the image as accumulated now (PNG sRGB 8-bit or EXR linear, by extension).
+    pub fn export_current(&mut self, path: PathBuf) {
+        if self.image.linear.is_empty() {
+            self.error = Some("nothing rendered yet to export".into());
+            return;
+        }
+        let task = tasks::export_current(
+            path,
+            self.image.linear.clone(),
+            self.image.width,
+            self.image.height,
+            self.image.exposure_ev(),
+            self.wake.clone(),
+        );
+        self.tasks.push(task);
+    }
+
+    /// Renders the scene at the final settings in the background, then saves it.
+    pub fn render_final(&mut self, path: PathBuf) {
+        let mut settings = self.final_settings;
+        settings.threads = self.threads;
+        let task = tasks::render_final(&self.desc, &self.source, settings, path, self.wake.clone());
+        self.tasks.push(task);
+    }
+
+    /// Whether background tasks (exports, final renders) are running.
+    pub fn tasks_running(&self) -> usize {
+        self.tasks.len()
+    }
+
+    /// Renders `scene` directly, bypassing the builder (diagnostics and tests of the error
+    /// path, e.g. a scene made inconsistent on purpose).
+    pub fn render_snapshot(&mut self, scene: Scene) {
+        self.scene = Some(Arc::new(scene));
+        self.start_render();
+    }
+
+    fn autosave(&mut self) {
+        let Some(dir) = &self.recovery_dir else { return };
+        let quiet = self.last_edit.is_some_and(|t| t.elapsed() >= AUTOSAVE_DELAY);
+        if self.is_dirty() && quiet && self.autosaved.as_ref() != Some(&self.desc) {
+            match tasks::write_recovery(dir, &self.desc, &self.source) {
+                Ok(()) => self.autosaved = Some(self.desc.clone()),
+                Err(e) => {
+                    self.messages.push(format!("autosave failed: {e}"));
+                    self.autosaved = Some(self.desc.clone());
+                }
+            }
+        }
+    }
+
+    pub(super) fn forget_recovery(&mut self) {
+        if let Some(dir) = &self.recovery_dir {
+            tasks::remove_recovery(dir);
+        }
+        self.autosaved = None;
+    }
+
+    /// Replaces the description with a recovered one (unsaved, so marked dirty).
+    pub(super) fn recover(&mut self, desc: SceneDesc, original: PathBuf) {
+        self.commit_edit();
+        self.history.push(self.desc.clone());
+        if original.is_file() && self.scene_path.as_deref() != Some(original.as_path()) {
+            self.source = SceneSource::for_file(&original, None);
+            self.scene_path = Some(original);
+        }
+        self.desc = desc;
+        self.after_replace();
+    }
+
+    /// One frame: drain results, draw the panels, react to edits. This is `eframe::App::ui`
+    /// without the frame, so tests drive it directly.
+    pub fn frame_ui(&mut self, ui: &mut egui::Ui) {
+        let ctx = ui.ctx().clone();
+        self.poll_builds(&ctx);
+        self.poll_worker(&ctx);
+        self.poll_tasks();
+        self.handle_dropped_files(&ctx);
+        let before = self.desc.clone();
+        self.handle_shortcuts(&ctx);
+        self.panels_ui(ui);
+        self.after_edits(&before, &ctx);
+        self.autosave();
+        self.window_ui(&ctx);
+        if !self.tasks.is_empty() || self.builder.busy_since.is_some() || self.dialog.is_some() {
+            ctx.request_repaint_after(Duration::from_millis(100));
+        }
+    }
+
+    /// Title, close requests and the dialogs that ask before losing edits.
+    fn window_ui(&mut self, ctx: &egui::Context) {
+        let title = self.title();
+        if title != self.title {
+            ctx.send_viewport_cmd(egui::ViewportCommand::Title(title.clone()));
+            self.title = title;
+        }
+        if ctx.input(|i| i.viewport().close_requested()) && !self.close_allowed {
+            if self.is_dirty() {
+                ctx.send_viewport_cmd(egui::ViewportCommand::CancelClose);
+                self.confirm = Some(Guarded::Close);
+            } else {
+                self.forget_recovery();
+            }
+        }
+        self.confirm_ui(ctx);
+    }
+
+    fn confirm_ui(&mut self, ctx: &egui::Context) {
+        if let Some(action) = self.confirm.clone() {
+            let what = match &action {
+                Guarded::Open(p) => format!("open {}", p.display()),
+                Guarded::Reload => "reload from disk".into(),
+                Guarded::Close => "quit".into(),
+            };
+            let mut answer = None;
+            egui::Modal::new(egui::Id::unique("glint-confirm")).show(ctx, |ui| {
+                ui.heading("Unsaved changes");
+                ui.label(format!("The scene has unsaved edits. Save them before you {what}?"));
+                ui.horizontal(|ui| {
+                    if ui.button("Save").clicked() {
+                        answer = Some(1);
+                    }
+                    if ui.button("Discard edits").clicked() {
+                        answer = Some(2);
+                    }
+                    if ui.button("Cancel").clicked() {
+                        answer = Some(0);
+                    }
+                });
+            });
+            match answer {
+                Some(1) => {
+                    self.confirm = None;
+                    self.save();
+                    if !self.is_dirty() {
+                        self.run_confirmed(ctx, action);
+                    }
+                }
+                Some(2) => {
+                    self.confirm = None;
+                    self.run_confirmed(ctx, action);
+                }
+                Some(_) => self.confirm = None,
+                None => {}
+            }
+        } else if self.scene.is_some() {
+            if let Some((desc, original)) = self.recovery_offer.clone() {
+                let mut answer = None;
+                egui::Modal::new(egui::Id::unique("glint-recover")).show(ctx, |ui| {
+                    ui.heading("Recover unsaved edits?");
+                    ui.label(format!(
+                        "Glint did not exit cleanly last time. Edits of {} were autosaved.",
+                        original.display()
+                    ));
+                    ui.horizontal(|ui| {
+                        if ui.button("Recover").clicked() {
+                            answer = Some(true);
+                        }
+                        if ui.button("Discard recovery").clicked() {
+                            answer = Some(false);
+                        }
+                    });
+                });
+                match answer {
+                    Some(true) => {
+                        self.recovery_offer = None;
+                        self.recover(desc, original);
+                    }
+                    Some(false) => {
+                        self.recovery_offer = None;
+                        self.forget_recovery();
+                    }
+                    None => {}
+                }
+            }
+        }
+    }
+
+    fn run_confirmed(&mut self, ctx: &egui::Context, action: Guarded) {
+        let close = action == Guarded::Close;
+        self.perform(action);
+        if close {
+            ctx.send_viewport_cmd(egui::ViewportCommand::Close);
+        }
+    }
+
+    /// Stops the worker (bounded wait) and removes the recovery file on a clean exit.
+    pub fn shutdown(&mut self) {
+        self.worker.shutdown(Duration::from_millis(500));
+        if !self.is_dirty() || self.close_allowed {
+            self.forget_recovery();
+        }
+    }
+}
+
+fn absolute(p: &Path) -> PathBuf {
+    std::path::absolute(p).unwrap_or_else(|_| p.to_path_buf())
+}
+
+impl eframe::App for GlintApp {
+    fn ui(&mut self, ui: &mut egui::Ui, _frame: &mut eframe::Frame) {
+        self.frame_ui(ui);
+    }
+
+    fn on_exit(&mut self) {
+        self.shutdown();
+    }
+}

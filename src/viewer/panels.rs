@@ -1,0 +1,695 @@
+//! The viewer's panels: file bar, inspector (camera, objects, materials, lights, render
+//! settings), status bar and the viewport with its mouse navigation and selection overlay.
+//! Widgets edit `GlintApp::desc` in place; the frame loop notices the change and re-renders.
+
+use super::app::{DialogPurpose, GlintApp, Guarded, Selection};
+use super::camera_ctl;
+use crate::scene::camera::Camera;
+use crate::scene_desc::{
+    LightDesc, LightKind, MaterialDesc, MaterialKind, ObjectDesc, ObjectKind, Scale, Shading, ShadingOverride,
+};
+use egui::{Color32, DragValue, Pos2, Rect, Sense, Stroke, Ui, Vec2};
+use glam::Vec3;
+use std::path::PathBuf;
+
+const SELECT_COLOR: Color32 = Color32::from_rgb(255, 160, 40);
+
+/// A labelled number field (the label names the widget for screen readers and tests).
+fn num<N: egui::emath::Numeric>(ui: &mut Ui, label: &str, v: &mut N, speed: f64, range: std::ops::RangeInclusive<N>) {
+    ui.horizontal(|ui| {
+        let l = ui.label(label);
+        ui.add(DragValue::new(v).speed(speed).range(range)).labelled_by(l.id);
+    });
+}
+
+/// Three fields named `label x`, `label y`, `label z` for screen readers and tests.
+fn xyz(ui: &mut Ui, label: &str, v: &mut [f32; 3], speed: f64) {
+    let names = ["x", "y", "z"].map(|a| format!("{label} {a}"));
+    ui.horizontal(|ui| {
+        ui.label(label);
+        for (c, n) in v.iter_mut().zip(&names) {
+            let r = ui
+                .add(DragValue::new(c).speed(speed).range(-1e6..=1e6))
+                .on_hover_text(n.as_str());
+            name_widget(ui, &r, n);
+        }
+    });
+}
+
+/// Gives an unlabelled widget an accessible name (what screen readers and tests find it by).
+fn name_widget(ui: &Ui, r: &egui::Response, name: &str) {
+    ui.ctx().accesskit_node_builder(r.id, |b| b.set_label(name));
+}
+
+fn color(ui: &mut Ui, label: &str, rgb: &mut [f32; 3], max: f32) {
+    ui.horizontal(|ui| {
+        ui.label(label);
+        if max <= 1.0 {
+            ui.color_edit_button_rgb(rgb);
+        }
+        for (c, n) in rgb.iter_mut().zip(["red", "green", "blue"]) {
+            let name = format!("{label} {n}");
+            let r = ui
+                .add(DragValue::new(c).speed(0.005).range(0.0..=max))
+                .on_hover_text(name.as_str());
+            name_widget(ui, &r, &name);
+        }
+    });
+}
+
+fn path_field(ui: &mut Ui, label: &str, text: &mut String) {
+    let l = ui.label(label);
+    ui.add(egui::TextEdit::singleline(text).desired_width(220.0))
+        .labelled_by(l.id);
+}
+
+impl GlintApp {
+    pub(super) fn panels_ui(&mut self, ui: &mut Ui) {
+        egui::Panel::top("glint-files").show(ui, |ui| self.files_ui(ui));
+        egui::Panel::bottom("glint-status").show(ui, |ui| self.status_ui(ui));
+        egui::Panel::left("glint-inspector")
+            .resizable(true)
+            .default_size(330.0)
+            .show(ui, |ui| {
+                egui::ScrollArea::vertical().show(ui, |ui| self.inspector_ui(ui));
+            });
+        egui::CentralPanel::default().show(ui, |ui| self.viewport_ui(ui));
+    }
+
+    fn files_ui(&mut self, ui: &mut Ui) {
+        ui.horizontal_wrapped(|ui| {
+            path_field(ui, "scene path", &mut self.open_path);
+            if ui.button("Open").clicked() && !self.open_path.trim().is_empty() {
+                let p = PathBuf::from(self.open_path.trim());
+                self.guarded(Guarded::Open(p));
+            }
+            if ui
+                .add_enabled(self.dialog.is_none(), egui::Button::new("Browse…"))
+                .clicked()
+            {
+                self.dialog = Some((DialogPurpose::Open, super::tasks::file_dialog(false, self.wake.clone())));
+            }
+            if ui.button("Reload").clicked() {
+                self.guarded(Guarded::Reload);
+            }
+            ui.separator();
+            if ui.button("Save").clicked() {
+                self.save();
+            }
+            path_field(ui, "save path", &mut self.save_path);
+            if ui.button("Save as").clicked() {
+                if self.save_path.trim().is_empty() {
+                    self.dialog = Some((
+                        DialogPurpose::SaveAs,
+                        super::tasks::file_dialog(true, self.wake.clone()),
+                    ));
+                } else {
+                    self.save_as(PathBuf::from(self.save_path.trim()));
+                }
+            }
+            ui.separator();
+            if ui
+                .add_enabled(self.history.can_undo(), egui::Button::new("Undo"))
+                .clicked()
+            {
+                self.undo();
+            }
+            if ui
+                .add_enabled(self.history.can_redo(), egui::Button::new("Redo"))
+                .clicked()
+            {
+                self.redo();
+            }
+            ui.separator();
+            ui.label("shading (S):");
+            let s = &mut self.desc.render.shading;
+            ui.radio_value(s, ShadingOverride::Auto, "per mesh");
+            ui.radio_value(s, ShadingOverride::Flat, "all flat");
+            ui.radio_value(s, ShadingOverride::Smooth, "all smooth");
+        });
+        ui.horizontal_wrapped(|ui| {
+            path_field(ui, "export path", &mut self.export_path);
+            if ui.button("Export image").clicked() {
+                self.export_current(PathBuf::from(self.export_path.trim()));
+            }
+            ui.separator();
+            num(ui, "final width", &mut self.final_settings.width, 1.0, 1..=16384);
+            num(ui, "final height", &mut self.final_settings.height, 1.0, 1..=16384);
+            num(ui, "final spp", &mut self.final_settings.spp, 1.0, 1..=1 << 20);
+            path_field(ui, "final path", &mut self.final_path);
+            if ui.button("Render final").clicked() {
+                self.render_final(PathBuf::from(self.final_path.trim()));
+            }
+        });
+        if let Some(e) = self.error.clone() {
+            ui.horizontal(|ui| {
+                ui.colored_label(Color32::from_rgb(255, 110, 110), format!("Error: {e}"));
+                if ui.small_button("dismiss").clicked() {
+                    self.error = None;
+                }
+            });
+        }
+    }
+
+    fn status_ui(&mut self, ui: &mut Ui) {
+        ui.horizontal(|ui| {
+            match &self.status {
+                Some(s) => {
+                    let state = if s.converged {
+                        "converged".to_string()
+                    } else {
+                        format!("rendering {}", s.pass.label())
+                    };
+                    ui.label(format!(
+                        "{state} | pass {}/{} | {}/{} spp | {:.2} s | {:.2} Mrays/s",
+                        s.pass_index + 1,
+                        s.pass_count,
+                        s.spp_reached,
+                        s.spp_target,
+                        s.elapsed_s,
+                        s.mrays_per_s
+                    ));
+                }
+                None if self.scene.is_some() => {
+                    ui.label("rendering preview");
+                }
+                None => {
+                    ui.label("loading scene");
+                }
+            }
+            ui.add(
+                egui::ProgressBar::new(self.progress.fraction())
+                    .desired_width(160.0)
+                    .show_percentage(),
+            );
+            if let Some(t) = self.builder.busy_since {
+                ui.spinner();
+                ui.label(format!("building scene {:.1} s", t.elapsed().as_secs_f32()));
+            }
+            for t in &self.tasks {
+                ui.label(format!(
+                    "{}: {:.0}% ({:.0} s)",
+                    t.label,
+                    t.progress() * 100.0,
+                    t.started.elapsed().as_secs_f32()
+                ));
+            }
+            if let Some(m) = self.messages.last() {
+                ui.weak(m.as_str());
+            }
+        });
+    }
+
+    fn inspector_ui(&mut self, ui: &mut Ui) {
+        egui::CollapsingHeader::new("Camera").default_open(true).show(ui, |ui| {
+            let c = &mut self.desc.camera;
+            xyz(ui, "position", &mut c.position, 0.02);
+            xyz(ui, "look at", &mut c.look_at, 0.02);
+            xyz(ui, "up", &mut c.up, 0.01);
+            num(ui, "vertical fov", &mut c.vfov_deg, 0.2, 1.0..=179.0);
+            ui.horizontal(|ui| {
+                if ui.button("Frame (F)").clicked() {
+                    self.frame_scene();
+                }
+                if ui.button("Reset camera").clicked() {
+                    self.reset_camera();
+                }
+            });
+        });
+        egui::CollapsingHeader::new("Objects")
+            .default_open(true)
+            .show(ui, |ui| self.objects_ui(ui));
+        egui::CollapsingHeader::new("Materials")
+            .default_open(true)
+            .show(ui, |ui| self.materials_ui(ui));
+        egui::CollapsingHeader::new("Lights")
+            .default_open(true)
+            .show(ui, |ui| self.lights_ui(ui));
+        egui::CollapsingHeader::new("Render")
+            .default_open(true)
+            .show(ui, |ui| self.render_ui(ui));
+    }
+
+    fn objects_ui(&mut self, ui: &mut Ui) {
+        for i in 0..self.desc.objects.len() {
+            let name = self.desc.objects[i].display_name(i);
+            if ui
+                .selectable_label(self.selection == Selection::Object(i), name)
+                .clicked()
+            {
+                self.selection = Selection::Object(i);
+            }
+        }
+        ui.horizontal(|ui| {
+            if ui.button("Add sphere").clicked() {
+                let material = match self.desc.materials.first() {
+                    Some(m) => m.name.clone(),
+                    None => {
+                        self.desc.materials.push(MaterialDesc::lambert("default", [0.8; 3]));
+                        "default".to_string()
+                    }
+                };
+                let at = self.desc.camera.look_at;
+                self.desc.objects.push(ObjectDesc::sphere(at, 0.5, &material));
+                self.selection = Selection::Object(self.desc.objects.len() - 1);
+            }
+            if let Selection::Object(i) = self.selection {
+                if ui.button("Duplicate object").clicked() {
+                    let mut o = self.desc.objects[i].clone();
+                    o.name = o.name.map(|n| format!("{n} copy"));
+                    self.desc.objects.push(o);
+                    self.selection = Selection::Object(self.desc.objects.len() - 1);
+                }
+                if ui.button("Remove object").clicked() {
+                    self.desc.objects.remove(i);
+                    self.selection = Selection::None;
+                }
+            }
+        });
+        ui.horizontal(|ui| {
+            path_field(ui, "mesh path", &mut self.mesh_path);
+            if ui.button("Add mesh").clicked() && !self.mesh_path.trim().is_empty() {
+                let p = self.mesh_path.trim().to_string();
+                self.add_mesh(&p);
+            }
+        });
+        if let Selection::Object(i) = self.selection {
+            if i < self.desc.objects.len() {
+                ui.separator();
+                self.object_inspector_ui(ui, i);
+            }
+        }
+    }
+
+    /// Adds an OBJ file as a mesh object (built off the UI thread like every edit).
+    pub(super) fn add_mesh(&mut self, path: &str) {
+        let abs = std::path::absolute(path).unwrap_or_else(|_| PathBuf::from(path));
+        self.desc
+            .objects
+            .push(ObjectDesc::mesh(&abs.display().to_string(), None, Shading::Smooth));
+        self.selection = Selection::Object(self.desc.objects.len() - 1);
+    }
+
+    fn object_inspector_ui(&mut self, ui: &mut Ui, i: usize) {
+        let names: Vec<String> = self.desc.materials.iter().map(|m| m.name.clone()).collect();
+        let o = &mut self.desc.objects[i];
+        let mut name = o.name.clone().unwrap_or_default();
+        ui.horizontal(|ui| {
+            let l = ui.label("object name");
+            if ui.text_edit_singleline(&mut name).labelled_by(l.id).changed() {
+                o.name = (!name.is_empty()).then_some(name);
+            }
+        });
+        let is_mesh = o.kind == ObjectKind::Mesh;
+        egui::ComboBox::new(("material", i), "material")
+            .selected_text(o.material.clone().unwrap_or_else(|| "(from MTL)".into()))
+            .show_ui(ui, |ui| {
+                if is_mesh {
+                    ui.selectable_value(&mut o.material, None, "(from MTL)");
+                }
+                for n in &names {
+                    ui.selectable_value(&mut o.material, Some(n.clone()), n.as_str());
+                }
+            });
+        match o.kind {
+            ObjectKind::Sphere => {
+                let mut c = o.center.unwrap_or([0.0; 3]);
+                xyz(ui, "centre", &mut c, 0.02);
+                o.center = Some(c);
+                let mut r = o.radius.unwrap_or(1.0);
+                num(ui, "radius", &mut r, 0.01, 1e-4..=1e6);
+                o.radius = Some(r);
+            }
+            ObjectKind::Mesh => {
+                ui.label(o.path.clone().unwrap_or_default());
+                let mut t = o.translate.unwrap_or([0.0; 3]);
+                xyz(ui, "translate", &mut t, 0.02);
+                if t != o.translate.unwrap_or([0.0; 3]) {
+                    o.translate = Some(t);
+                }
+                let mut r = o.rotate_deg.unwrap_or([0.0; 3]);
+                xyz(ui, "rotate", &mut r, 0.5);
+                if r != o.rotate_deg.unwrap_or([0.0; 3]) {
+                    o.rotate_deg = Some(r);
+                }
+                let old = o.scale.unwrap_or(Scale::Uniform(1.0));
+                let mut s = old.as_vec();
+                xyz(ui, "scale", &mut s, 0.01);
+                for v in &mut s {
+                    // Zero scale is refused by the builder; keep the field usable instead.
+                    if v.abs() < 1e-4 {
+                        *v = 1e-4f32.copysign(*v);
+                    }
+                }
+                if s != old.as_vec() {
+                    o.scale = Some(if s[0] == s[1] && s[1] == s[2] {
+                        Scale::Uniform(s[0])
+                    } else {
+                        Scale::PerAxis(s)
+                    });
+                }
+                let mut sh = o.shading.unwrap_or_default();
+                ui.horizontal(|ui| {
+                    ui.label("shading");
+                    ui.radio_value(&mut sh, Shading::Flat, "flat");
+                    ui.radio_value(&mut sh, Shading::Smooth, "smooth");
+                });
+                if sh != o.shading.unwrap_or_default() {
+                    o.shading = Some(sh);
+                }
+            }
+        }
+    }
+
+    fn materials_ui(&mut self, ui: &mut Ui) {
+        for i in 0..self.desc.materials.len() {
+            let name = self.desc.materials[i].name.clone();
+            if ui
+                .selectable_label(self.selection == Selection::Material(i), name)
+                .clicked()
+            {
+                self.selection = Selection::Material(i);
+            }
+        }
+        ui.horizontal(|ui| {
+            if ui.button("Add material").clicked() {
+                let name = self.unique_material_name("material");
+                self.desc.materials.push(MaterialDesc::lambert(&name, [0.8; 3]));
+                self.selection = Selection::Material(self.desc.materials.len() - 1);
+            }
+            if let Selection::Material(i) = self.selection {
+                if ui.button("Duplicate material").clicked() {
+                    let mut m = self.desc.materials[i].clone();
+                    m.name = self.unique_material_name(&m.name);
+                    self.desc.materials.push(m);
+                    self.selection = Selection::Material(self.desc.materials.len() - 1);
+                }
+                if ui.button("Remove material").clicked() {
+                    let name = self.desc.materials[i].name.clone();
+                    let users = self
+                        .desc
+                        .objects
+                        .iter()
+                        .filter(|o| o.material.as_deref() == Some(&name))
+                        .count();
+                    if users > 0 {
+                        self.error = Some(format!(
+                            "material \"{name}\" is used by {users} object(s); reassign them first"
+                        ));
+                    } else {
+                        self.desc.materials.remove(i);
+                        self.selection = Selection::None;
+                    }
+                }
+            }
+        });
+        if let Selection::Material(i) = self.selection {
+            if i < self.desc.materials.len() {
+                ui.separator();
+                self.material_inspector_ui(ui, i);
+            }
+        }
+    }
+
+    fn unique_material_name(&self, base: &str) -> String {
+        (1..)
+            .map(|k| format!("{base} {k}"))
+            .find(|n| self.desc.materials.iter().all(|m| &m.name != n))
+            .unwrap_or_else(|| base.to_string())
+    }
+
+    fn material_inspector_ui(&mut self, ui: &mut Ui, i: usize) {
+        let old_name = self.desc.materials[i].name.clone();
+        let mut name = old_name.clone();
+        ui.horizontal(|ui| {
+            let l = ui.label("material name");
+            ui.text_edit_singleline(&mut name).labelled_by(l.id);
+        });
+        let taken = self
+            .desc
+            .materials
+            .iter()
+            .enumerate()
+            .any(|(j, m)| j != i && m.name == name);
+        if name != old_name && !name.is_empty() && !taken {
+            // Renaming keeps the objects that use the material pointing at it.
+            for o in &mut self.desc.objects {
+                if o.material.as_deref() == Some(&old_name) {
+                    o.material = Some(name.clone());
+                }
+            }
+            self.desc.materials[i].name = name;
+        }
+        let m = &mut self.desc.materials[i];
+        ui.horizontal(|ui| {
+            ui.label("kind");
+            ui.radio_value(&mut m.kind, MaterialKind::Lambert, "Lambert");
+            ui.radio_value(&mut m.kind, MaterialKind::BlinnPhong, "Blinn-Phong");
+        });
+        color(ui, "albedo", &mut m.albedo, 1.0);
+        if m.kind == MaterialKind::BlinnPhong {
+            color(ui, "specular", &mut m.specular, 1.0);
+            num(ui, "shininess", &mut m.shininess, 0.5, 0.0..=1e6);
+        }
+        num(ui, "reflectivity", &mut m.reflectivity, 0.005, 0.0..=1.0);
+        num(ui, "transparency", &mut m.transparency, 0.005, 0.0..=1.0);
+        // The builder requires reflectivity + transparency <= 1: keep the pair valid.
+        if m.reflectivity + m.transparency > 1.0 {
+            m.transparency = 1.0 - m.reflectivity;
+        }
+        num(ui, "ior", &mut m.ior, 0.005, 0.01..=10.0);
+        ui.checkbox(&mut m.fresnel, "fresnel");
+    }
+
+    fn lights_ui(&mut self, ui: &mut Ui) {
+        for i in 0..self.desc.lights.len() {
+            let l = &self.desc.lights[i];
+            let name = l
+                .name
+                .clone()
+                .unwrap_or_else(|| format!("{:?} light {i}", l.kind).to_lowercase());
+            if ui
+                .selectable_label(self.selection == Selection::Light(i), name)
+                .clicked()
+            {
+                self.selection = Selection::Light(i);
+            }
+        }
+        ui.horizontal(|ui| {
+            if ui.button("Add point light").clicked() {
+                let at = Vec3::from(self.desc.camera.look_at) + Vec3::new(0.0, 3.0, 0.0);
+                self.desc.lights.push(LightDesc {
+                    kind: LightKind::Point,
+                    name: None,
+                    position: Some(at.to_array()),
+                    direction: None,
+                    color: [1.0; 3],
+                    intensity: 20.0,
+                });
+                self.selection = Selection::Light(self.desc.lights.len() - 1);
+            }
+            if ui.button("Add directional light").clicked() {
+                self.desc.lights.push(LightDesc {
+                    kind: LightKind::Directional,
+                    name: None,
+                    position: None,
+                    direction: Some([-0.3, -1.0, -0.4]),
+                    color: [1.0; 3],
+                    intensity: 1.0,
+                });
+                self.selection = Selection::Light(self.desc.lights.len() - 1);
+            }
+            if let Selection::Light(i) = self.selection {
+                if ui.button("Remove light").clicked() {
+                    self.desc.lights.remove(i);
+                    self.selection = Selection::None;
+                }
+            }
+        });
+        if let Selection::Light(i) = self.selection {
+            if i < self.desc.lights.len() {
+                ui.separator();
+                let l = &mut self.desc.lights[i];
+                let mut kind = l.kind;
+                ui.horizontal(|ui| {
+                    ui.label("kind");
+                    ui.radio_value(&mut kind, LightKind::Point, "point");
+                    ui.radio_value(&mut kind, LightKind::Directional, "directional");
+                });
+                if kind != l.kind {
+                    l.kind = kind;
+                    // A kind uses one of the two fields; the other must be absent.
+                    match kind {
+                        LightKind::Point => {
+                            l.position = Some(l.position.unwrap_or([0.0, 3.0, 0.0]));
+                            l.direction = None;
+                        }
+                        LightKind::Directional => {
+                            l.direction = Some(l.direction.unwrap_or([-0.3, -1.0, -0.4]));
+                            l.position = None;
+                        }
+                    }
+                }
+                match l.kind {
+                    LightKind::Point => {
+                        let mut p = l.position.unwrap_or([0.0; 3]);
+                        xyz(ui, "light position", &mut p, 0.02);
+                        l.position = Some(p);
+                    }
+                    LightKind::Directional => {
+                        let mut d = l.direction.unwrap_or([0.0, -1.0, 0.0]);
+                        xyz(ui, "light direction", &mut d, 0.01);
+                        if Vec3::from(d).length() > 1e-6 {
+                            l.direction = Some(d);
+                        }
+                    }
+                }
+                color(ui, "light colour", &mut l.color, 100.0);
+                num(ui, "intensity", &mut l.intensity, 0.1, 0.0..=1e6);
+            }
+        }
+    }
+
+    fn render_ui(&mut self, ui: &mut Ui) {
+        let r = &mut self.desc.render;
+        num(ui, "width", &mut r.width, 1.0, 16..=4096);
+        num(ui, "height", &mut r.height, 1.0, 16..=4096);
+        num(ui, "target spp", &mut r.spp, 1.0, 1..=65536);
+        num(ui, "max depth", &mut r.max_depth, 1.0, 0..=64);
+        num(ui, "seed", &mut r.seed, 1.0, 0..=u64::MAX);
+        ui.add(egui::Slider::new(&mut r.exposure_ev, -8.0..=8.0).text("exposure (EV)"));
+        color(ui, "background", &mut r.background, 100.0);
+        if let Some(rect) = self.viewport_rect {
+            if ui.button("Fit resolution to viewport").clicked() {
+                let ppp = ui.ctx().pixels_per_point();
+                r.width = ((rect.width() * ppp) as u32).clamp(16, 4096);
+                r.height = ((rect.height() * ppp) as u32).clamp(16, 4096);
+            }
+        }
+        let mut threads = self.threads;
+        num(ui, "threads (0 = all)", &mut threads, 0.1, 0..=256);
+        if threads != self.threads {
+            self.threads = threads;
+            self.start_render();
+        }
+    }
+
+    fn viewport_ui(&mut self, ui: &mut Ui) {
+        let avail = ui.available_rect_before_wrap();
+        let (w, h) = (self.image.width.max(1) as f32, self.image.height.max(1) as f32);
+        let scale = (avail.width() / w).min(avail.height() / h).max(0.01);
+        let rect = Rect::from_center_size(avail.center(), Vec2::new(w * scale, h * scale));
+        self.viewport_rect = Some(rect);
+        let response = ui.allocate_rect(rect, Sense::click_and_drag());
+        if let Some(t) = self.image.texture() {
+            ui.painter().image(
+                t.id(),
+                rect,
+                Rect::from_min_max(Pos2::ZERO, Pos2::new(1.0, 1.0)),
+                Color32::WHITE,
+            );
+        }
+        // Navigation.
+        if response.dragged() {
+            let d = response.drag_delta();
+            let shift = ui.input(|i| i.modifiers.shift);
+            let was = self.camera_dragging;
+            self.camera_dragging = true;
+            if !was && self.scene.is_some() {
+                // Switch the running job to previews right away.
+                self.start_render();
+            }
+            if response.dragged_by(egui::PointerButton::Middle) || shift {
+                camera_ctl::pan(&mut self.desc.camera, d.x, d.y, rect.height());
+            } else if response.dragged_by(egui::PointerButton::Primary) {
+                camera_ctl::orbit(&mut self.desc.camera, d.x, d.y);
+            }
+        }
+        if response.drag_stopped() {
+            self.camera_dragging = false;
+            // Refine the final position (unless its build is still on the way).
+            if self.builder.busy_since.is_none() {
+                self.start_render();
+            }
+        }
+        if response.hovered() {
+            let scroll = ui.input(|i| i.smooth_scroll_delta().y);
+            if scroll != 0.0 {
+                camera_ctl::dolly(&mut self.desc.camera, scroll * 0.002);
+            }
+        }
+        if response.clicked() {
+            if let Some(p) = response.interact_pointer_pos() {
+                let fx = (p.x - rect.min.x) / scale;
+                let fy = (p.y - rect.min.y) / scale;
+                self.pick(fx, fy);
+            }
+        }
+        self.overlay_ui(ui, rect, scale);
+    }
+
+    /// Marks the selection: a projected bounding box (meshes), a circle (spheres), a glyph
+    /// (lights).
+    fn overlay_ui(&self, ui: &Ui, rect: Rect, scale: f32) {
+        let Some(scene) = &self.scene else { return };
+        let cam: Camera = scene.camera;
+        let to_screen = |p: Vec3| cam.project(p).map(|(x, y)| rect.min + Vec2::new(x, y) * scale);
+        let painter = ui.painter_at(rect);
+        let stroke = Stroke::new(2.0, SELECT_COLOR);
+        match self.selection {
+            Selection::Object(i) => {
+                let sphere = self.desc.objects.get(i).filter(|o| o.kind == ObjectKind::Sphere);
+                if let (Some(_), Some(s)) = (sphere, scene.geometry.spheres.iter().find(|s| s.object as usize == i)) {
+                    if let Some(c) = to_screen(s.center) {
+                        let dist = (s.center - cam.position).length().max(1e-6);
+                        let r_px = s.radius / (dist * cam.tan_half_fov) * 0.5 * cam.height as f32 * scale;
+                        painter.circle_stroke(c, r_px, stroke);
+                    }
+                } else if let Some((min, max)) = self.object_bounds(i) {
+                    let corner = |k: usize| {
+                        Vec3::new(
+                            if k & 1 == 0 { min.x } else { max.x },
+                            if k & 2 == 0 { min.y } else { max.y },
+                            if k & 4 == 0 { min.z } else { max.z },
+                        )
+                    };
+                    for a in 0..8usize {
+                        for bit in [1usize, 2, 4] {
+                            let b = a | bit;
+                            if b != a {
+                                if let (Some(p), Some(q)) = (to_screen(corner(a)), to_screen(corner(b))) {
+                                    painter.line_segment([p, q], stroke);
+                                }
+                            }
+                        }
+                    }
+                }
+            }
+            Selection::Light(i) => {
+                let Some(l) = self.desc.lights.get(i) else { return };
+                match (l.kind, l.position, l.direction) {
+                    (LightKind::Point, Some(p), _) => {
+                        if let Some(c) = to_screen(Vec3::from(p)) {
+                            painter.circle_stroke(c, 7.0, stroke);
+                            for k in 0..8 {
+                                let a = k as f32 * std::f32::consts::TAU / 8.0;
+                                let d = Vec2::angled(a);
+                                painter.line_segment([c + d * 10.0, c + d * 15.0], stroke);
+                            }
+                        }
+                    }
+                    (LightKind::Directional, _, Some(d)) => {
+                        let target = Vec3::from(self.desc.camera.look_at);
+                        let dir = Vec3::from(d).normalize_or_zero();
+                        let reach = (target - cam.position).length() * 0.3;
+                        if let (Some(a), Some(b)) = (to_screen(target - dir * reach), to_screen(target)) {
+                            painter.arrow(a, b - a, stroke);
+                        }
+                    }
+                    _ => {}
+                }
+            }
+            _ => {}
+        }
+    }
+}

@@ -1,0 +1,289 @@
+//! Work the viewer runs off the UI thread: building scenes (reading OBJ files, building
+//! BVHs), the native file dialog, exports and "render final". Each is a thread that reports
+//! back over a channel and wakes the UI; nothing here is ever joined by the UI.
+
+use crate::scene::{Scene, SceneBuilder, SceneSource};
+use crate::scene_desc::SceneDesc;
+use crate::tracer::render::{RenderOptions, render_image};
+use crate::tracer::worker::Wake;
+use glam::Vec3;
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::mpsc::{Receiver, Sender, channel};
+use std::sync::{Arc, Mutex};
+use std::time::Instant;
+
+/// A build request: an edited description, or a file to open.
+pub enum BuildRequest {
+    Edit {
+        id: u64,
+        desc: SceneDesc,
+        source: SceneSource,
+    },
+    Open {
+        id: u64,
+        path: PathBuf,
+    },
+}
+
+/// A finished build: the description and source it came from, and the scene or the error.
+pub struct Built {
+    pub id: u64,
+    /// Set for opened files.
+    pub opened: Option<PathBuf>,
+    pub result: Result<(SceneDesc, SceneSource, Scene), String>,
+    pub seconds: f64,
+}
+
+/// The thread that owns the [`SceneBuilder`] (and its mesh cache).
+pub struct BuildThread {
+    tx: Sender<BuildRequest>,
+    rx: Receiver<Built>,
+    /// When the oldest unanswered request was sent (for the "building" indicator).
+    pub busy_since: Option<Instant>,
+}
+
+impl BuildThread {
+    pub fn spawn(wake: Wake) -> Self {
+        let (tx, req_rx) = channel::<BuildRequest>();
+        let (done_tx, rx) = channel();
+        let _ = std::thread::Builder::new().name("glint-build".into()).spawn(move || {
+            let mut builder = SceneBuilder::default();
+            while let Ok(mut req) = req_rx.recv() {
+                // Only the newest edit matters; an open is never skipped.
+                while let Ok(next) = req_rx.try_recv() {
+                    if matches!(req, BuildRequest::Open { .. }) && matches!(next, BuildRequest::Edit { .. }) {
+                        let built = build(&mut builder, req);
+                        if done_tx.send(built).is_err() {
+                            return;
+                        }
+                    }
+                    req = next;
+                }
+                let built = build(&mut builder, req);
+                if done_tx.send(built).is_err() {
+                    return;
+                }
+                wake();
+            }
+        });
+        Self {
+            tx,
+            rx,
+            busy_since: None,
+        }
+    }
+
+    pub fn send(&mut self, req: BuildRequest) {
+        self.busy_since.get_or_insert_with(Instant::now);
+        let _ = self.tx.send(req);
+    }
+
+    pub fn try_recv(&mut self) -> Option<Built> {
+        self.rx.try_recv().ok()
+    }
+}
+
+/// Builds, containing a panic in the builder (a bug, never user input) as an error; the
+/// builder's caches are dropped in that case.
+fn build(builder: &mut SceneBuilder, req: BuildRequest) -> Built {
+    let id = match &req {
+        BuildRequest::Edit { id, .. } | BuildRequest::Open { id, .. } => *id,
+    };
+    match std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| build_unchecked(builder, req))) {
+        Ok(b) => b,
+        Err(_) => {
+            *builder = SceneBuilder::default();
+            Built {
+                id,
+                opened: None,
+                result: Err("building the scene panicked (a bug); the previous scene is kept".into()),
+                seconds: 0.0,
+            }
+        }
+    }
+}
+
+fn build_unchecked(builder: &mut SceneBuilder, req: BuildRequest) -> Built {
+    let start = Instant::now();
+    let (id, opened, result) = match req {
+        BuildRequest::Edit { id, desc, source } => {
+            let r = builder
+                .build(&desc, &source)
+                .map(|s| (desc, source, s))
+                .map_err(|e| e.to_string());
+            (id, None, r)
+        }
+        BuildRequest::Open { id, path } => {
+            let r = SceneSource::read(&path)
+                .and_then(|(desc, source)| builder.build(&desc, &source).map(|s| (desc, source, s)))
+                .map_err(|e| e.to_string());
+            (id, Some(path), r)
+        }
+    };
+    Built {
+        id,
+        opened,
+        result,
+        seconds: start.elapsed().as_secs_f64(),
+    }
+}
+
+/// A background job with progress in [0, 1] and a final message.
+pub struct Task {
+    pub label: String,
+    progress: Arc<AtomicU64>,
+    done: Arc<Mutex<Option<Result<String, String>>>>,
+    pub started: Instant,
+}
+
+impl Task {
+    fn spawn(
+        label: String,
+        wake: Wake,
+        work: impl FnOnce(&(dyn Fn(f64) + Sync)) -> Result<String, String> + Send + 'static,
+    ) -> Task {
+        let progress = Arc::new(AtomicU64::new(0f64.to_bits()));
+        let done = Arc::new(Mutex::new(None));
+        let (p, d) = (progress.clone(), done.clone());
+        let _ = std::thread::Builder::new().name("glint-task".into()).spawn(move || {
+            let report = |f: f64| p.store(f.clamp(0.0, 1.0).to_bits(), Ordering::Relaxed);
+            let result = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| work(&report)))
+                .unwrap_or_else(|_| Err("the task panicked".into()));
+            if let Ok(mut slot) = d.lock() {
+                *slot = Some(result);
+            }
+            wake();
+        });
+        Task {
+            label,
+            progress,
+            done,
+            started: Instant::now(),
+        }
+    }
+
+    pub fn progress(&self) -> f64 {
+        f64::from_bits(self.progress.load(Ordering::Relaxed))
+    }
+
+    /// The result once finished (taken once).
+    pub fn take_result(&self) -> Option<Result<String, String>> {
+        self.done.lock().ok()?.take()
+    }
+}
+
+/// Writes the current accumulation (linear display values) as PNG or EXR.
+pub fn export_current(path: PathBuf, linear: Vec<Vec3>, width: u32, height: u32, exposure_ev: f32, wake: Wake) -> Task {
+    Task::spawn(format!("export {}", path.display()), wake, move |_| {
+        crate::image_io::save_image(&path, &linear, width, height, exposure_ev).map_err(|e| e.to_string())?;
+        Ok(format!("exported {}", path.display()))
+    })
+}
+
+/// Settings of a final render.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct FinalSettings {
+    pub width: u32,
+    pub height: u32,
+    pub spp: u32,
+    pub threads: usize,
+}
+
+/// Renders `desc` at `settings` exactly as `glint render` does (a fresh builder, the
+/// headless schedule, `save_image` of the film's linear image), so the PNG is byte-identical.
+pub fn render_final(
+    desc: &SceneDesc,
+    source: &SceneSource,
+    settings: FinalSettings,
+    path: PathBuf,
+    wake: Wake,
+) -> Task {
+    let mut desc = desc.clone();
+    desc.render.width = settings.width;
+    desc.render.height = settings.height;
+    desc.render.spp = settings.spp;
+    let source = source.clone();
+    Task::spawn(format!("render final {}", path.display()), wake, move |progress| {
+        let scene = SceneBuilder::default()
+            .build(&desc, &source)
+            .map_err(|e| e.to_string())?;
+        let opts = RenderOptions {
+            threads: settings.threads,
+            ..Default::default()
+        };
+        let out = render_image(&scene, &opts, progress);
+        let s = &scene.settings;
+        crate::image_io::save_image(&path, &out.film.linear_image(), s.width, s.height, s.exposure_ev)
+            .map_err(|e| e.to_string())?;
+        Ok(format!(
+            "rendered {} ({}x{}, {} spp) in {:.1} s",
+            path.display(),
+            s.width,
+            s.height,
+            s.spp,
+            out.seconds
+        ))
+    })
+}
+
+/// Asks the native file dialog (xdg portal) for a path on a thread; `None` arrives when no
+/// portal is available or the user cancelled.
+pub fn file_dialog(save: bool, wake: Wake) -> Receiver<Option<PathBuf>> {
+    let (tx, rx) = channel();
+    let _ = std::thread::Builder::new().name("glint-dialog".into()).spawn(move || {
+        let dialog = rfd::FileDialog::new()
+            .add_filter("scene", &["toml"])
+            .add_filter("mesh", &["obj"]);
+        let picked = if save { dialog.save_file() } else { dialog.pick_file() };
+        let _ = tx.send(picked);
+        wake();
+    });
+    rx
+}
+
+/// Where autosaved edits go: `$GLINT_RECOVERY_DIR`, else `$XDG_STATE_HOME/glint`, else
+/// `~/.local/state/glint`.
+pub fn default_recovery_dir() -> Option<PathBuf> {
+    if let Some(d) = std::env::var_os("GLINT_RECOVERY_DIR") {
+        return Some(PathBuf::from(d));
+    }
+    if let Some(d) = std::env::var_os("XDG_STATE_HOME") {
+        return Some(PathBuf::from(d).join("glint"));
+    }
+    std::env::var_os("HOME").map(|h| PathBuf::from(h).join(".local/state/glint"))
+}
+
+/// The recovery file inside `dir`.
+pub fn recovery_file(dir: &Path) -> PathBuf {
+    dir.join("recovery.toml")
+}
+
+/// First line of a recovery file: the scene it was edited from (relative mesh paths resolve
+/// against that file's folder).
+const RECOVERY_HEADER: &str = "# glint recovery of: ";
+
+/// Autosaves `desc` (edited from `source`) atomically.
+pub fn write_recovery(dir: &Path, desc: &SceneDesc, source: &SceneSource) -> std::io::Result<()> {
+    std::fs::create_dir_all(dir)?;
+    let text = format!(
+        "{RECOVERY_HEADER}{}\n{}",
+        source.file.display(),
+        crate::scene_desc::scene_to_toml(desc)
+    );
+    crate::image_io::write_atomically(&recovery_file(dir), text.as_bytes())
+}
+
+/// A recovery file left by a session that did not exit cleanly: the description and the
+/// scene file it was edited from.
+pub fn read_recovery(dir: &Path) -> Option<(SceneDesc, PathBuf)> {
+    let path = recovery_file(dir);
+    let text = std::fs::read_to_string(&path).ok()?;
+    let original = text.lines().next()?.strip_prefix(RECOVERY_HEADER)?.to_string();
+    let desc = crate::scene_desc::parse_scene_str(&text, &path).ok()?;
+    Some((desc, PathBuf::from(original)))
+}
+
+pub fn remove_recovery(dir: &Path) {
+    let _ = std::fs::remove_file(recovery_file(dir));
+}
