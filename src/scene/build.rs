@@ -117,6 +117,7 @@ impl SceneBuilder {
         let mut meshes_of_objects = Vec::with_capacity(desc.objects.len());
         let mut warnings = Vec::new();
         let mut object_smooth = Vec::with_capacity(desc.objects.len());
+        let mut object_terminator_fix = Vec::with_capacity(desc.objects.len());
         for (i, o) in desc.objects.iter().enumerate() {
             let field = format!("objects[{i}]");
             let mat = match &o.material {
@@ -133,6 +134,7 @@ impl SceneBuilder {
             shapes.push(shape);
             keys.push(key);
             meshes_of_objects.push(mesh);
+            object_terminator_fix.push(o.terminator_fix.unwrap_or(false));
             let own = o.shading.unwrap_or_default() == Shading::Smooth;
             object_smooth.push(match settings.shading {
                 ShadingOverride::Auto => own,
@@ -182,6 +184,7 @@ impl SceneBuilder {
             materials,
             slot_material,
             object_smooth,
+            object_terminator_fix,
             lights,
             geometry,
             load_seconds,
@@ -227,6 +230,7 @@ impl SceneBuilder {
                 forbid(o.path.is_some(), "path", "sphere")?;
                 forbid(o.shading.is_some(), "shading", "sphere")?;
                 forbid(o.normal_weighting.is_some(), "normal_weighting", "sphere")?;
+                forbid(o.terminator_fix.is_some(), "terminator_fix", "sphere")?;
                 if o.material.is_none() {
                     return Err(src.err(&format!("{field}.material"), "a sphere needs a `material`"));
                 }
@@ -493,7 +497,9 @@ fn validate_lights(desc: &SceneDesc, src: &SceneSource) -> Result<Vec<Light>, Sc
                     .direction
                     .ok_or_else(|| src.err(&f("direction"), "a directional light needs a `direction`"))?;
                 let d = finite3(d, &f("direction"), src)?;
-                let n = d.normalize_or_zero();
+                // Divide by the largest component first so tiny (1e-30) or huge vectors,
+                // whose squared length under- or overflows, still normalise.
+                let n = (d / d.abs().max_element().max(f32::MIN_POSITIVE)).normalize_or_zero();
                 if n == Vec3::ZERO {
                     return Err(src.err(&f("direction"), "the direction must be a non-zero vector"));
                 }

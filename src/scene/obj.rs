@@ -365,6 +365,9 @@ impl ObjReader {
     fn face(&mut self, words: std::str::SplitWhitespace<'_>, limits: &ObjLimits) -> Result<(), String> {
         self.corners.clear();
         for w in words {
+            if w.matches('/').count() > 2 {
+                return Err(format!("face: corner '{w}' has more than three indices"));
+            }
             let mut parts = w.split('/');
             let v = resolve(parts.next().unwrap_or(""), self.file_positions.len(), "vertex")?;
             if let Some(t) = parts.next().filter(|t| !t.is_empty()) {
@@ -374,9 +377,6 @@ impl ObjReader {
                 Some(n) => Some(resolve(n, self.file_normals.len(), "normal")?),
                 None => None,
             };
-            if parts.next().is_some() {
-                return Err(format!("face: corner '{w}' has more than three indices"));
-            }
             self.corners.push(Corner { v, vn });
         }
         if self.corners.len() < 3 {

@@ -78,13 +78,28 @@ pub fn parse_scene_str(text: &str, path: &Path) -> Result<SceneDesc, SceneError>
             .span()
             .map(|s| location_of_offset(text, s.start))
             .or_else(|| super::locate_field(text, &field));
+        let mut message = inner.message().to_string();
+        if let Some(h) = hint(&field, &message) {
+            message = format!("{message} ({h})");
+        }
         SceneError::Field {
             path: path.to_path_buf(),
             at,
             field: if field == "." { String::new() } else { field },
-            message: inner.message().to_string(),
+            message,
         }
     })
+}
+
+/// A fix for the mistakes serde's wording leaves unclear.
+fn hint(field: &str, message: &str) -> Option<&'static str> {
+    if message.contains("expected a sequence") && ["objects", "materials", "lights"].contains(&field) {
+        return Some("write each entry as [[objects]], [[materials]] or [[lights]], with double brackets");
+    }
+    if message.contains("missing field `camera`") {
+        return Some("every scene needs a [camera] table with `position` and `look_at`");
+    }
+    None
 }
 
 /// The TOML text of a scene description.
