@@ -51,6 +51,8 @@ pub struct Scene {
     pub slot_material: Vec<u32>,
     /// Per object: whether shading interpolates vertex normals (after the global override).
     pub object_smooth: Vec<bool>,
+    /// Per object: whether shadow rays use the shadow-terminator fix (`terminator_fix`).
+    pub object_terminator_fix: Vec<bool>,
     pub lights: Vec<Light>,
     pub geometry: Arc<Geometry>,
     /// Seconds spent reading files for this build (0 when everything came from the cache).
@@ -75,6 +77,11 @@ impl Scene {
     #[inline]
     pub fn is_smooth(&self, object: u32) -> bool {
         self.object_smooth.get(object as usize).copied().unwrap_or(false)
+    }
+
+    #[inline]
+    pub fn terminator_fix(&self, object: u32) -> bool {
+        self.object_terminator_fix.get(object as usize).copied().unwrap_or(false)
     }
 
     pub fn triangle_count(&self) -> usize {

@@ -297,6 +297,12 @@ pub struct ObjectDesc {
     /// Computed vertex normals: `angle` (default) or `area` weighting.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub normal_weighting: Option<NormalWeighting>,
+    /// Meshes only, opt-in: start shadow rays from the point lifted onto the curved surface
+    /// the vertex normals describe (Hanika, "Hacking the Shadow Terminator", Ray Tracing Gems
+    /// II ch. 4), which removes the faceted dark band near the terminator of coarse smooth
+    /// meshes. Default false (shadow rays leave from the flat triangle).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub terminator_fix: Option<bool>,
     /// Translation, applied last.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub translate: Option<[f32; 3]>,
@@ -320,6 +326,7 @@ impl ObjectDesc {
             path: None,
             shading: None,
             normal_weighting: None,
+            terminator_fix: None,
             translate: None,
             rotate_deg: None,
             scale: None,
@@ -337,6 +344,7 @@ impl ObjectDesc {
             path: Some(path.to_string()),
             shading: Some(shading),
             normal_weighting: None,
+            terminator_fix: None,
             translate: None,
             rotate_deg: None,
             scale: None,

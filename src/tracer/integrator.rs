@@ -11,9 +11,10 @@ use super::optics::{fresnel_dielectric, reflect, refract};
 use super::shading::brdf;
 use super::stats::RayCounters;
 use crate::math::Ray;
+use crate::math::float::gamma;
 use crate::math::float::offset_ray_origin;
 use crate::scene::Scene;
-use crate::scene::geometry::{SurfaceHit, TraversalCost};
+use crate::scene::geometry::{Hit, PrimRef, SurfaceHit, TraversalCost};
 use glam::Vec3;
 
 /// The shortcuts the tracer takes because a scene does not need the work. Each is on by
@@ -90,7 +91,8 @@ impl<'a> Tracer<'a> {
         let mut l = Vec3::ZERO;
         let local_w = m.local_weight();
         if local_w > 0.0 || !self.skips.zero_weight_branches {
-            l += local_w * self.direct(&si, m, n, ng, wo, c);
+            let shadow_from = self.shadow_origin(&hit, &si, ng);
+            l += local_w * self.direct(&si, shadow_from, m, n, ng, wo, c);
         }
         if depth >= scene.settings.max_depth {
             return l;
@@ -132,15 +134,8 @@ impl<'a> Tracer<'a> {
     ) -> Vec3 {
         let eta = if entering { m.ior } else { 1.0 / m.ior };
         let cos_i = n.dot(wo).max(0.0);
-        let mut wt = refract(wo, n, eta);
-        // Smooth normals can bend the transmitted ray back out of the geometric surface; fall
-        // back to the geometric normal, which cannot.
-        if let Some(t) = wt {
-            if t.dot(ng) >= 0.0 {
-                c.wrong_side_fixes += 1;
-                wt = refract(wo, ng, eta).filter(|t| t.dot(ng) < 0.0);
-            }
-        }
+        let (wt, fixed) = transmitted_direction(wo, n, ng, eta);
+        c.wrong_side_fixes += fixed as u64;
         let f = match wt {
             None => 1.0,
             Some(_) if m.fresnel => fresnel_dielectric(cos_i, eta),
@@ -172,13 +167,42 @@ impl<'a> Tracer<'a> {
     /// the shading normal would send it below the surface.
     #[inline]
     fn reflected_dir(&self, wo: Vec3, n: Vec3, ng: Vec3, c: &mut RayCounters) -> Vec3 {
-        let wr = reflect(wo, n);
-        if wr.dot(ng) > 0.0 {
-            return wr.normalize();
+        let (wr, fixed) = reflected_direction(wo, n, ng);
+        c.wrong_side_fixes += fixed as u64;
+        wr
+    }
+
+    /// Where shadow rays leave a hit, with its error bound: the hit point itself, or with the
+    /// shadow-terminator fix (Hanika, Ray Tracing Gems II ch. 4) on a smooth mesh, the point
+    /// lifted onto the curved surface its vertex normals describe. A coarse smooth mesh shades
+    /// with interpolated normals that face the light where the flat facet is already turned
+    /// away, so shadow rays from the facet hit the neighbouring facets: a dark, faceted band
+    /// at the terminator. Lighting is still evaluated at the true hit point.
+    #[inline]
+    fn shadow_origin(&self, hit: &Hit, si: &SurfaceHit, ng: Vec3) -> (Vec3, Vec3) {
+        let scene = self.scene;
+        let PrimRef::Triangle(i) = hit.prim else {
+            return (si.p, si.p_error);
+        };
+        if !scene.terminator_fix(si.object) || !scene.is_smooth(si.object) {
+            return (si.p, si.p_error);
         }
-        c.wrong_side_fixes += 1;
-        let wg = reflect(wo, ng);
-        if wg.dot(ng) > 0.0 { wg.normalize() } else { ng }
+        let g = &scene.geometry;
+        let (v, vn) = (g.tri_p[i as usize], g.tri_n[i as usize]);
+        let b = [1.0 - hit.b1 - hit.b2, hit.b1, hit.b2];
+        let mut lift = Vec3::ZERO;
+        for k in 0..3 {
+            // Vertex normals on the side being shaded (ng is already oriented toward wo).
+            let nk = if vn[k].dot(ng) < 0.0 { -vn[k] } else { vn[k] };
+            // Project p onto vertex k's tangent plane when p lies below it.
+            let below = (si.p - v[k]).dot(nk).min(0.0);
+            lift -= b[k] * below * nk;
+        }
+        let p = si.p + lift;
+        if !p.is_finite() {
+            return (si.p, si.p_error);
+        }
+        (p, si.p_error + gamma(6) * (p.abs() + lift.abs()))
     }
 
     /// A secondary ray leaving the surface toward `w`, its origin offset by the hit point's
@@ -189,9 +213,11 @@ impl<'a> Tracer<'a> {
     }
 
     /// Local shading: every light, with an any-hit shadow ray each.
+    #[allow(clippy::too_many_arguments)]
     fn direct(
         &self,
         si: &SurfaceHit,
+        shadow_from: (Vec3, Vec3),
         m: &crate::scene::Material,
         n: Vec3,
         ng: Vec3,
@@ -205,7 +231,7 @@ impl<'a> Tracer<'a> {
             if cos <= 0.0 && self.skips.backfacing_shadow_rays {
                 continue;
             }
-            let o = offset_ray_origin(si.p, si.p_error, ng, ls.wi);
+            let o = offset_ray_origin(shadow_from.0, shadow_from.1, ng, ls.wi);
             let (d, t_max) = if ls.distance.is_finite() {
                 let to = si.p + ls.wi * ls.distance - o;
                 let len = to.length();
@@ -220,5 +246,29 @@ impl<'a> Tracer<'a> {
             l += brdf(m, n, wo, ls.wi) * ls.irradiance * cos;
         }
         l
+    }
+}
+
+/// The mirror direction of `wo` about the shading normal `n`, and whether it had to be bent:
+/// when `n` would send it below the geometric surface (`ng`, oriented toward `wo`), the
+/// mirror direction about `ng` is used instead (or `ng` itself when even that is not above).
+#[inline]
+pub fn reflected_direction(wo: Vec3, n: Vec3, ng: Vec3) -> (Vec3, bool) {
+    let wr = reflect(wo, n);
+    if wr.dot(ng) > 0.0 {
+        return (wr.normalize(), false);
+    }
+    let wg = reflect(wo, ng);
+    (if wg.dot(ng) > 0.0 { wg.normalize() } else { ng }, true)
+}
+
+/// The refracted direction through the shading normal `n` (None under total internal
+/// reflection), and whether it had to be bent: smooth normals can send the transmitted ray
+/// back out of the geometric surface, in which case it is refracted about `ng`, which cannot.
+#[inline]
+pub fn transmitted_direction(wo: Vec3, n: Vec3, ng: Vec3, eta: f32) -> (Option<Vec3>, bool) {
+    match refract(wo, n, eta) {
+        Some(t) if t.dot(ng) >= 0.0 => (refract(wo, ng, eta).filter(|t| t.dot(ng) < 0.0), true),
+        wt => (wt, false),
     }
 }

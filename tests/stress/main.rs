@@ -5,6 +5,7 @@
 mod acne_scale;
 mod common;
 mod refraction;
+mod smooth_shading;
 mod sphere_precision;
 mod thin_gaps;
 mod watertight;
