@@ -118,7 +118,9 @@ pub fn intersect_triangle(r: &TriRay, p0: Vec3, p1: Vec3, p2: Vec3, t_max: f32) 
     let delta_e = 2.0 * (gamma(2) * max_xt * max_yt + delta_y * max_xt + delta_x * max_yt);
     let max_e = e0.abs().max(e1.abs()).max(e2.abs());
     let delta_t = 3.0 * (gamma(3) * max_e * max_zt + delta_e * max_zt + delta_z * max_e) * inv_det.abs();
-    if t <= delta_t {
+    // A ray with a zero, NaN or infinite direction makes every edge function NaN, and NaN
+    // passes all the sign tests above: without the NaN test it would hit at distance NaN.
+    if t.is_nan() || t <= delta_t {
         return None;
     }
     Some(TriHit {

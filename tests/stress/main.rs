@@ -4,6 +4,7 @@
 
 mod acne_scale;
 mod common;
+mod degenerate;
 mod refraction;
 mod smooth_shading;
 mod sphere_precision;
