@@ -96,6 +96,8 @@ pub struct GlintApp {
     pub(super) history: History,
     /// The state before the edit in progress (a drag), committed to history on release.
     edit_before: Option<SceneDesc>,
+    /// Set when undo/redo/recovery replaced the description this frame: not a new edit.
+    replaced: bool,
     last_edit: Option<Instant>,
     pub selection: Selection,
     /// Render threads (0 = all cores); a viewer setting, not saved in the scene.
@@ -167,6 +169,7 @@ impl GlintApp {
             progress: Progress::default(),
             history: History::default(),
             edit_before: None,
+            replaced: false,
             last_edit: None,
             selection: Selection::None,
             threads: 0,
@@ -506,6 +509,7 @@ impl GlintApp {
     }
 
     fn after_replace(&mut self) {
+        self.replaced = true;
         self.image.set_exposure(self.desc.render.exposure_ev);
         self.clamp_selection();
         self.request_build();
@@ -527,6 +531,9 @@ impl GlintApp {
     /// Reacts to this frame's edits: display-only ones (exposure) re-resolve the image, every
     /// other one rebuilds the scene and starts a new generation.
     fn after_edits(&mut self, before: &SceneDesc, ctx: &egui::Context) {
+        if std::mem::take(&mut self.replaced) {
+            return;
+        }
         if self.desc != *before {
             if self.edit_before.is_none() {
                 self.edit_before = Some(before.clone());

@@ -1,0 +1,331 @@
+//! Interaction tests of the viewer with egui_kittest, driving widgets by their labels: edits
+//! re-render with the new values, flat/smooth switches the tracer's scene and the image,
+//! exports and final renders write the right files, undo restores, and broken input (a bad
+//! scene file, a render-thread panic) shows an error while the last good scene stays.
+#![cfg(feature = "gui")]
+
+use egui_kittest::Harness;
+use egui_kittest::kittest::Queryable;
+use glint::scene_desc::ShadingOverride;
+use glint::viewer::{AppOptions, GlintApp};
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+use std::time::Duration;
+
+const SCENE: &str = r#"
+[camera]
+position = [0.0, 1.2, 5.0]
+look_at = [0.0, 0.6, 0.0]
+vfov_deg = 40.0
+[render]
+width = 64
+height = 48
+spp = 2
+max_depth = 2
+background = [0.1, 0.1, 0.15]
+[[materials]]
+name = "red"
+albedo = [0.8, 0.1, 0.1]
+[[materials]]
+name = "pot"
+albedo = [0.7, 0.7, 0.7]
+[[lights]]
+kind = "point"
+position = [2.0, 4.0, 4.0]
+intensity = 30.0
+[[objects]]
+kind = "sphere"
+name = "ball"
+center = [-0.9, 0.5, 0.0]
+radius = 0.5
+material = "red"
+[[objects]]
+kind = "mesh"
+name = "teapot"
+path = "TEAPOT"
+material = "pot"
+shading = "smooth"
+translate = [0.8, 0.0, 0.0]
+scale = 0.4
+"#;
+
+fn temp_dir(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("glint-viewer-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).expect("temp dir");
+    d
+}
+
+/// Writes the test scene (its teapot from the repository's assets) into `dir`.
+fn write_scene(dir: &Path) -> PathBuf {
+    let teapot = Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/teapot.obj");
+    let text = SCENE.replace("TEAPOT", &teapot.display().to_string());
+    let p = dir.join("scene.toml");
+    std::fs::write(&p, text).expect("write scene");
+    p
+}
+
+fn harness(scene: &Path) -> Harness<'static, GlintApp> {
+    let ctx = egui::Context::default();
+    let app = GlintApp::new(&ctx, Some(scene.to_path_buf()), AppOptions::default());
+    Harness::builder()
+        .with_size(egui::vec2(1280.0, 900.0))
+        .build_ui_state(|ui, app: &mut GlintApp| app.frame_ui(ui), app)
+}
+
+/// Steps frames (the worker keeps requesting repaints, so `run` would never settle) until
+/// `cond` holds; a generous frame limit turns a hang into a failure.
+fn step_until(h: &mut Harness<'static, GlintApp>, what: &str, cond: impl Fn(&GlintApp) -> bool) {
+    for _ in 0..30_000 {
+        h.step();
+        if cond(h.state()) {
+            return;
+        }
+        std::thread::sleep(Duration::from_millis(4));
+    }
+    panic!("timed out waiting for {what}");
+}
+
+fn converged(app: &GlintApp) -> bool {
+    app.status.as_ref().is_some_and(|s| s.converged) && !app.is_busy()
+}
+
+fn open(name: &str) -> (Harness<'static, GlintApp>, PathBuf) {
+    let dir = temp_dir(name);
+    let scene = write_scene(&dir);
+    let mut h = harness(&scene);
+    step_until(&mut h, "the scene to render", converged);
+    (h, dir)
+}
+
+/// The linear colour shown at the projection of world point `p`.
+fn shown_at(app: &GlintApp, p: glam::Vec3) -> glam::Vec3 {
+    let cam = app.scene.as_ref().expect("scene").camera;
+    let (x, y) = cam.project(p).expect("in view");
+    app.image.linear[y as usize * app.image.width as usize + x as usize]
+}
+
+#[test]
+fn changing_a_material_colour_renders_the_new_colour() {
+    let (mut h, _dir) = open("colour");
+    let ball = glam::Vec3::new(-0.9, 0.5, 0.0);
+    let before = shown_at(h.state(), ball);
+    assert!(before.x > 2.0 * before.y, "the ball starts red: {before}");
+    h.get_by_label("red").click();
+    h.step();
+    let old_gen = h.state().generation;
+    h.get_by_label("albedo green").set_value_accesskit(0.9);
+    h.get_by_label("albedo red").set_value_accesskit(0.05);
+    step_until(&mut h, "the edit to render", |a| a.generation > old_gen && converged(a));
+    let app = h.state();
+    let want = glam::Vec3::new(0.05, 0.9, 0.1);
+    assert!(
+        (glam::Vec3::from(app.desc.materials[0].albedo) - want)
+            .abs()
+            .max_element()
+            < 1e-4
+    );
+    let scene = app.scene.as_ref().expect("scene");
+    assert_eq!(
+        scene.materials[0].albedo,
+        glam::Vec3::from(app.desc.materials[0].albedo)
+    );
+    let after = shown_at(app, ball);
+    assert!(after.y > 2.0 * after.x, "the ball is now green: {after}");
+    assert!(
+        h.state().title().starts_with("* "),
+        "unsaved edit marked: {}",
+        h.state().title()
+    );
+}
+
+#[test]
+fn flat_smooth_switch_changes_the_scene_and_the_image() {
+    let (mut h, _dir) = open("shading");
+    let smooth_image = h.state().image.linear.clone();
+    assert_eq!(
+        h.state().scene.as_ref().expect("scene").object_smooth,
+        vec![false, true]
+    );
+    h.get_by_label("all flat").click();
+    let g = h.state().generation;
+    step_until(&mut h, "the flat render", |a| a.generation > g && converged(a));
+    let app = h.state();
+    assert_eq!(app.desc.render.shading, ShadingOverride::Flat);
+    assert_eq!(app.scene.as_ref().expect("scene").object_smooth, vec![false, false]);
+    let flat_image = app.image.linear.clone();
+    let changed = smooth_image.iter().zip(&flat_image).filter(|(a, b)| a != b).count();
+    assert!(changed > 20, "only {changed} pixels changed between smooth and flat");
+    // The keyboard shortcut cycles to "all smooth".
+    h.key_press(egui::Key::S);
+    let g = h.state().generation;
+    step_until(&mut h, "the smooth render", |a| a.generation > g && converged(a));
+    let app = h.state();
+    assert_eq!(app.desc.render.shading, ShadingOverride::Smooth);
+    assert_eq!(app.scene.as_ref().expect("scene").object_smooth, vec![true, true]);
+    // The sphere is unaffected by shading, and the teapot smooth again: the image returns.
+    assert_eq!(app.image.linear, smooth_image);
+}
+
+#[test]
+fn export_writes_a_valid_png_of_the_current_image() {
+    let (mut h, dir) = open("export");
+    let out = dir.join("current.png");
+    let field = h.get_by_label("export path");
+    field.focus();
+    h.step();
+    h.get_by_label("export path")
+        .set_text_value_accesskit(&out.display().to_string());
+    h.step();
+    h.get_by_label("Export image").click();
+    step_until(&mut h, "the export", |a| a.tasks_running() == 0 && out.exists());
+    let bytes = std::fs::read(&out).expect("png written");
+    assert_eq!(&bytes[..8], b"\x89PNG\r\n\x1a\n");
+    let (w, hgt, px) = glint::image_io::load_linear_image(&out).expect("png decodes");
+    assert_eq!((w, hgt), (64, 48));
+    let app = h.state();
+    // 8-bit sRGB round trip of what is on screen.
+    for (a, b) in px.iter().zip(&app.image.linear) {
+        assert!((*a - b.clamp(glam::Vec3::ZERO, glam::Vec3::ONE)).abs().max_element() < 0.01);
+    }
+}
+
+#[test]
+fn undo_restores_the_previous_value_and_redo_reapplies() {
+    let (mut h, _dir) = open("undo");
+    h.get_by_label("ball").click();
+    h.step();
+    h.get_by_label("radius").set_value_accesskit(0.8);
+    let g = h.state().generation;
+    step_until(&mut h, "the bigger ball", |a| a.generation > g && converged(a));
+    let big = h.state().image.linear.clone();
+    assert_eq!(h.state().desc.objects[0].radius, Some(0.8));
+    h.get_by_label("Undo").click();
+    let g = h.state().generation;
+    step_until(&mut h, "the undone render", |a| a.generation > g && converged(a));
+    assert_eq!(h.state().desc.objects[0].radius, Some(0.5));
+    assert_eq!(h.state().scene.as_ref().expect("scene").geometry.spheres[0].radius, 0.5);
+    assert!(!h.state().is_dirty(), "undo back to the saved state clears the marker");
+    h.key_press_modifiers(egui::Modifiers::COMMAND | egui::Modifiers::SHIFT, egui::Key::Z);
+    let g = h.state().generation;
+    step_until(&mut h, "the redone render", |a| a.generation > g && converged(a));
+    assert_eq!(h.state().desc.objects[0].radius, Some(0.8));
+    assert_eq!(h.state().image.linear, big);
+}
+
+#[test]
+fn opening_a_bad_scene_shows_the_error_and_keeps_the_old_one() {
+    let (mut h, dir) = open("bad");
+    let bad = dir.join("bad.toml");
+    std::fs::write(&bad, "[camera]\nposition = [0.0, 1.0]\nlook_at = \"here\"\n").expect("write");
+    let desc = h.state().desc.clone();
+    let scene = h.state().scene.clone().expect("scene");
+    h.get_by_label("scene path").focus();
+    h.step();
+    h.get_by_label("scene path")
+        .set_text_value_accesskit(&bad.display().to_string());
+    h.step();
+    h.get_by_label("Open").click();
+    step_until(&mut h, "the error", |a| a.error.is_some());
+    h.step();
+    // The message is on screen, naming the file and the field.
+    let _ = h.get_by_label_contains("could not open");
+    let err = h.state().error.clone().expect("error");
+    assert!(err.contains("bad.toml") && err.contains("camera.look_at"), "{err}");
+    let app = h.state();
+    assert_eq!(app.desc, desc);
+    assert!(Arc::ptr_eq(app.scene.as_ref().expect("scene"), &scene));
+    // An invalid edit (a zero-length up vector) also keeps the last good scene.
+    h.get_by_label("up y").set_value_accesskit(0.0);
+    step_until(&mut h, "the validation error", |a| {
+        a.error.as_deref().is_some_and(|e| e.contains("camera.up"))
+    });
+    assert!(Arc::ptr_eq(h.state().scene.as_ref().expect("scene"), &scene));
+}
+
+#[test]
+fn render_thread_panic_shows_an_error_and_the_viewer_recovers() {
+    let (mut h, _dir) = open("panic");
+    let mut broken = (**h.state().scene.as_ref().expect("scene")).clone();
+    broken.slot_material.clear();
+    h.state_mut().render_snapshot(broken);
+    step_until(&mut h, "the render error", |a| {
+        a.error.as_deref().is_some_and(|e| e.contains("panicked"))
+    });
+    h.get_by_label("ball").click();
+    h.step();
+    h.get_by_label("radius").set_value_accesskit(0.6);
+    let g = h.state().generation;
+    step_until(&mut h, "a good render", |a| a.generation > g && converged(a));
+    assert!(h.state().error.is_none());
+}
+
+#[test]
+fn final_render_png_is_byte_identical_to_glint_render() {
+    let (mut h, dir) = open("final");
+    let out = dir.join("final.png");
+    h.get_by_label("final width").set_value_accesskit(40.0);
+    h.get_by_label("final height").set_value_accesskit(30.0);
+    h.get_by_label("final spp").set_value_accesskit(3.0);
+    h.get_by_label("final path").focus();
+    h.step();
+    h.get_by_label("final path")
+        .set_text_value_accesskit(&out.display().to_string());
+    h.step();
+    h.get_by_label("Render final").click();
+    step_until(&mut h, "the final render", |a| a.tasks_running() == 0 && out.exists());
+    assert!(h.state().error.is_none(), "{:?}", h.state().error);
+    let cli_out = dir.join("cli.png");
+    let args = glint::cli::RenderArgs {
+        scene: dir.join("scene.toml"),
+        output: cli_out.clone(),
+        width: Some(40),
+        height: Some(30),
+        spp: Some(3),
+        threads: None,
+        seed: None,
+        exposure_ev: None,
+        adaptive_threshold: None,
+        stats: None,
+        quiet: true,
+    };
+    glint::cli::run_render(&args).expect("glint render");
+    assert_eq!(
+        std::fs::read(&out).expect("final"),
+        std::fs::read(&cli_out).expect("cli")
+    );
+}
+
+#[test]
+fn recovery_file_is_offered_and_restores_the_edits() {
+    let dir = temp_dir("recovery");
+    let scene = write_scene(&dir);
+    let rec = dir.join("state");
+    let (mut desc, source) = glint::scene::SceneSource::read(&scene).expect("scene");
+    desc.materials[0].albedo = [0.1, 0.2, 0.9];
+    glint::viewer::write_recovery(&rec, &desc, &source).expect("autosave");
+    let ctx = egui::Context::default();
+    let app = GlintApp::new(
+        &ctx,
+        Some(scene.clone()),
+        AppOptions {
+            recovery_dir: Some(rec.clone()),
+        },
+    );
+    let mut h = Harness::builder()
+        .with_size(egui::vec2(1280.0, 900.0))
+        .build_ui_state(|ui, app: &mut GlintApp| app.frame_ui(ui), app);
+    step_until(&mut h, "the scene", |a| a.scene.is_some());
+    h.step();
+    h.get_by_label("Recover").click();
+    step_until(&mut h, "the recovered render", |a| {
+        a.desc.materials[0].albedo == [0.1, 0.2, 0.9] && converged(a)
+    });
+    assert!(h.state().is_dirty());
+    assert!(h.state().title().starts_with("* "));
+    // Saving clears the recovery file.
+    h.get_by_label("Save").click();
+    h.step();
+    assert!(!h.state().is_dirty());
+    assert!(!glint::viewer::recovery_file(&rec).exists());
+}
