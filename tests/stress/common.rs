@@ -204,8 +204,20 @@ pub fn write_obj(name: &str, p: &[Vec3], n: Option<&[Vec3]>, f: &[[u32; 3]]) -> 
             s += &format!("f {a} {b} {c}\n");
         }
     }
+    write_asset(name, &s)
+}
+
+/// Writes `text` to `target/stress/assets/name`. Tests run in parallel and several write the
+/// same file: write aside, then rename, so a reader never sees a half-written one.
+pub fn write_asset(name: &str, text: &str) -> PathBuf {
     let path = asset_dir().join(name);
-    fs::write(&path, s).expect("write obj");
+    let tmp = asset_dir().join(format!(
+        "{name}.{}.{:?}.tmp",
+        std::process::id(),
+        std::thread::current().id()
+    ));
+    fs::write(&tmp, text).expect("write asset");
+    fs::rename(&tmp, &path).expect("rename asset");
     path
 }
 

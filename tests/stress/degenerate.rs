@@ -42,7 +42,7 @@ f 1//2 10//3 2//4
 
 fn hostile_scene(camera: &str, objects: &str) -> glint::scene::Scene {
     let dir = asset_dir();
-    std::fs::write(dir.join("hostile.obj"), HOSTILE_OBJ).expect("write");
+    crate::common::write_asset("hostile.obj", HOSTILE_OBJ);
     let toml = format!(
         r#"
 {camera}
