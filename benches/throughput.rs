@@ -200,15 +200,23 @@ fn main() {
                 .num_threads(threads)
                 .build()
                 .expect("pool");
-            // Glint: BVH build time as measured inside Geometry::build (the BVH only).
+            // Glint: Geometry::build (world-space triangles, normals, BVH), then the BVH build
+            // alone timed on the same triangles as obvhs gets (bounds computed inside both).
+            let g = pool.install(|| Geometry::build(&sc.objects));
             let mut g_build = f64::INFINITY;
-            let mut g = None;
             for _ in 0..reps {
-                let geo = pool.install(|| Geometry::build(&sc.objects));
-                g_build = g_build.min(geo.build_seconds);
-                g = Some(geo);
+                let t = Instant::now();
+                let bvh = pool.install(|| {
+                    let b: Vec<glint::accel::Aabb> = g
+                        .tri_p
+                        .iter()
+                        .map(|t| glint::accel::Aabb::from_point(t[0]).grow(t[1]).grow(t[2]))
+                        .collect();
+                    glint::accel::Bvh::build(&b)
+                });
+                g_build = g_build.min(t.elapsed().as_secs_f64());
+                assert_eq!(bvh.nodes, g.bvh.nodes, "deterministic build");
             }
-            let g = g.expect("built");
             let tris = g.triangle_count();
             let bytes_per_tri = glint_bytes(&g) as f64 / tris as f64;
             let primary = primary_rays(&g);

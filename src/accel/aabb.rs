@@ -89,7 +89,7 @@ impl RayBoxPrecomp {
 
 /// Conservative slab-test widening (pbrt-v4 section 6.8.2): the far distance is enlarged by
 /// 2 gamma(3) so rounding can never reject a box the ray truly touches (watertightness).
-const SLAB_WIDEN: f32 = 1.0 + 2.0 * 3.0 * (f32::EPSILON * 0.5) / (1.0 - 3.0 * (f32::EPSILON * 0.5));
+pub const SLAB_WIDEN: f32 = 1.0 + 2.0 * 3.0 * (f32::EPSILON * 0.5) / (1.0 - 3.0 * (f32::EPSILON * 0.5));
 
 /// Entry distance of the ray into the box within [0, t_max], or infinity when it misses.
 #[inline(always)]

@@ -1,15 +1,17 @@
-//! A binary BVH built with the binned surface area heuristic (Wald 2007), stored as compact
-//! 32-byte nodes with sibling children adjacent, and traversed front to back.
+//! A BVH built with the binned surface area heuristic (Wald 2007) as a binary tree, then
+//! collapsed into a 4-wide tree (each node stores its children's boxes as structure-of-arrays
+//! `[f32; 4]` lanes, so one node's four slab tests compile to vector instructions) and
+//! traversed front to back (closest hit) or in any order with early exit (any hit).
 //!
 //! The builder only sees primitive bounds; callers supply the primitive test, so one BVH type
 //! serves triangles and spheres. The build is deterministic: the same bounds give the same
 //! tree (parallel recursion splits work, never decisions).
 
-use super::aabb::{Aabb, RayBoxPrecomp, slab_entry};
-use glam::Vec3;
+use super::aabb::{Aabb, RayBoxPrecomp, SLAB_WIDEN, slab_entry};
+use glam::{Vec3, Vec3A};
 
-/// A node: a leaf when `count > 0` (primitives `first .. first + count` of the order), else an
-/// interior node whose children are nodes `first` and `first + 1`.
+/// A node of the binary build tree: a leaf when `count > 0` (primitives `first .. first +
+/// count` of the order), else an interior node whose children are nodes `first` and `first + 1`.
 #[derive(Clone, Copy, Debug, PartialEq)]
 #[repr(C)]
 pub struct BvhNode {
@@ -19,12 +21,45 @@ pub struct BvhNode {
     pub count: u32,
 }
 
+/// A 4-wide node: the boxes of up to four children, one lane each, and the child references.
+/// `child[i]` is a node index, or when its top bit is set a leaf: primitives
+/// `first .. first + count` with `first = (c & !LEAF_BIT) >> 3` and `count = (c & 7) + 1`.
+/// Lanes `n..4` are unused (their boxes never hit).
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[repr(C, align(64))]
+pub struct WideNode {
+    pub min_x: [f32; 4],
+    pub min_y: [f32; 4],
+    pub min_z: [f32; 4],
+    pub max_x: [f32; 4],
+    pub max_y: [f32; 4],
+    pub max_z: [f32; 4],
+    pub child: [u32; 4],
+    pub n: u32,
+}
+
+/// Marks a leaf reference in [`WideNode::child`].
+pub const LEAF_BIT: u32 = 1 << 31;
+
+#[inline(always)]
+fn leaf_ref(first: u32, count: u32) -> u32 {
+    LEAF_BIT | (first << 3) | (count - 1)
+}
+
+#[inline(always)]
+fn leaf_range(c: u32) -> std::ops::Range<u32> {
+    let first = (c & !LEAF_BIT) >> 3;
+    first..first + (c & 7) + 1
+}
+
 /// The hierarchy and the primitive order its leaves index into.
 #[derive(Clone, Debug, Default)]
 pub struct Bvh {
-    pub nodes: Vec<BvhNode>,
+    /// 4-wide nodes; node 0 is the root.
+    pub nodes: Vec<WideNode>,
     /// `order[i]` is the caller's primitive index for leaf slot `i`.
     pub order: Vec<u32>,
+    bounds: Aabb,
 }
 
 const BINS: usize = 16;
@@ -39,15 +74,13 @@ pub const MAX_DEPTH: usize = 60;
 
 #[derive(Clone, Copy)]
 struct BuildPrim {
-    bounds: Aabb,
-    centroid: Vec3,
+    b: Box3A,
+    c: Vec3A,
     index: u32,
 }
 
-/// A subtree built on its own, later spliced into the node array.
-struct Subtree {
-    nodes: Vec<BvhNode>,
-}
+/// Leaf slots must fit the 28 bits of a leaf reference.
+const MAX_PRIMS: usize = 1 << 28;
 
 impl Bvh {
     /// Builds over primitive bounds. Empty or non-finite boxes are skipped (a primitive with
@@ -58,18 +91,26 @@ impl Bvh {
             .enumerate()
             .filter(|(_, b)| !b.is_empty() && b.min.is_finite() && b.max.is_finite())
             .map(|(i, b)| BuildPrim {
-                bounds: *b,
-                centroid: b.centroid(),
+                b: Box3A {
+                    min: b.min.into(),
+                    max: b.max.into(),
+                },
+                c: b.centroid().into(),
                 index: i as u32,
             })
+            .take(MAX_PRIMS)
             .collect();
         if prims.is_empty() {
             return Bvh::default();
         }
-        let tree = build_recursive(&mut prims, 0, 0);
+        let binary = build_tree(&mut prims);
         Bvh {
-            nodes: tree.nodes,
+            nodes: collapse(&binary),
             order: prims.iter().map(|p| p.index).collect(),
+            bounds: Aabb {
+                min: binary[0].min,
+                max: binary[0].max,
+            },
         }
     }
 
@@ -79,18 +120,17 @@ impl Bvh {
 
     /// Bounds of everything in the tree.
     pub fn bounds(&self) -> Aabb {
-        self.nodes
-            .first()
-            .map_or(Aabb::EMPTY, |n| Aabb { min: n.min, max: n.max })
+        self.bounds
     }
 
     /// Bytes used by nodes and the primitive order.
     pub fn memory_bytes(&self) -> usize {
-        self.nodes.len() * std::mem::size_of::<BvhNode>() + self.order.len() * 4
+        self.nodes.len() * std::mem::size_of::<WideNode>() + self.order.len() * 4
     }
 
-    /// Closest-hit traversal. `test(prim, t_max)` returns the distance of a hit closer than
-    /// `t_max`, recording it on the caller's side. Returns the number of nodes visited.
+    /// Closest-hit traversal. `test(slot, t_max)` tests leaf slot `slot` (the caller's
+    /// primitive `order[slot]`) and returns the distance of a hit closer than `t_max`,
+    /// recording it on the caller's side. Returns the number of box tests done.
     #[inline]
     pub fn traverse_closest(
         &self,
@@ -102,40 +142,45 @@ impl Bvh {
         if self.nodes.is_empty() {
             return 0;
         }
-        let r = RayBoxPrecomp::new(o, d);
-        let root = &self.nodes[0];
-        if slab_entry(root.min, root.max, &r, t_max).is_infinite() {
+        if slab_entry(self.bounds.min, self.bounds.max, &RayBoxPrecomp::new(o, d), t_max).is_infinite() {
             return 1;
         }
+        let r = WideRay::new(o, d);
         let mut visited = 1;
-        let mut stack = [(0u32, 0.0f32); MAX_DEPTH + 4];
+        let mut stack = [(0u32, 0.0f32); STACK];
         let mut sp = 0usize;
-        let mut node = 0usize;
+        let mut cur = 0u32;
         loop {
-            let n = &self.nodes[node];
-            if n.count > 0 {
-                for slot in n.first..n.first + n.count {
-                    if let Some(t) = test(self.order[slot as usize], t_max) {
+            if cur & LEAF_BIT != 0 {
+                for slot in leaf_range(cur) {
+                    if let Some(t) = test(slot, t_max) {
                         t_max = t;
                     }
                 }
             } else {
-                let c0 = n.first as usize;
-                let (a, b) = (&self.nodes[c0], &self.nodes[c0 + 1]);
-                let ta = slab_entry(a.min, a.max, &r, t_max);
-                let tb = slab_entry(b.min, b.max, &r, t_max);
-                visited += 2;
-                let (near, far, tn, tf) = if ta <= tb {
-                    (c0, c0 + 1, ta, tb)
-                } else {
-                    (c0 + 1, c0, tb, ta)
-                };
-                if tn.is_finite() {
-                    if tf.is_finite() {
-                        stack[sp] = (far as u32, tf);
+                let node = &self.nodes[cur as usize];
+                visited += node.n;
+                let t = r.entries(node, t_max);
+                // Hit children sorted near to far (insertion sort of at most four).
+                let mut hits = [(0u32, 0.0f32); 4];
+                let mut k = 0usize;
+                for i in 0..node.n as usize {
+                    if t[i].is_finite() {
+                        let mut j = k;
+                        while j > 0 && hits[j - 1].1 > t[i] {
+                            hits[j] = hits[j - 1];
+                            j -= 1;
+                        }
+                        hits[j] = (node.child[i], t[i]);
+                        k += 1;
+                    }
+                }
+                if k > 0 {
+                    for h in hits[1..k].iter().rev() {
+                        stack[sp] = *h;
                         sp += 1;
                     }
-                    node = near;
+                    cur = hits[0].0;
                     continue;
                 }
             }
@@ -145,198 +190,415 @@ impl Bvh {
                     return visited;
                 }
                 sp -= 1;
-                let (idx, t_entry) = stack[sp];
+                let (c, t_entry) = stack[sp];
                 if t_entry <= t_max {
-                    node = idx as usize;
+                    cur = c;
                     break;
                 }
             }
         }
     }
 
-    /// Any-hit traversal: stops at the first primitive for which `test` returns true.
+    /// Any-hit traversal: stops at the first leaf slot for which `test(slot)` returns true.
     #[inline]
     pub fn traverse_any(&self, o: Vec3, d: Vec3, t_max: f32, mut test: impl FnMut(u32) -> bool) -> bool {
-        if self.nodes.is_empty() {
+        if self.nodes.is_empty()
+            || slab_entry(self.bounds.min, self.bounds.max, &RayBoxPrecomp::new(o, d), t_max).is_infinite()
+        {
             return false;
         }
-        let r = RayBoxPrecomp::new(o, d);
-        let root = &self.nodes[0];
-        if slab_entry(root.min, root.max, &r, t_max).is_infinite() {
-            return false;
-        }
-        let mut stack = [0u32; MAX_DEPTH + 4];
-        let mut sp = 0usize;
-        let mut node = 0usize;
+        let r = WideRay::new(o, d);
+        let mut stack = [0u32; STACK];
+        let mut sp = 1usize;
         loop {
-            let n = &self.nodes[node];
-            if n.count > 0 {
-                for slot in n.first..n.first + n.count {
-                    if test(self.order[slot as usize]) {
-                        return true;
-                    }
-                }
-            } else {
-                let c0 = n.first as usize;
-                let (a, b) = (&self.nodes[c0], &self.nodes[c0 + 1]);
-                let ha = slab_entry(a.min, a.max, &r, t_max).is_finite();
-                let hb = slab_entry(b.min, b.max, &r, t_max).is_finite();
-                match (ha, hb) {
-                    (true, true) => {
-                        stack[sp] = (c0 + 1) as u32;
-                        sp += 1;
-                        node = c0;
-                        continue;
-                    }
-                    (true, false) => {
-                        node = c0;
-                        continue;
-                    }
-                    (false, true) => {
-                        node = c0 + 1;
-                        continue;
-                    }
-                    (false, false) => {}
-                }
-            }
             if sp == 0 {
                 return false;
             }
             sp -= 1;
-            node = stack[sp] as usize;
+            let cur = stack[sp];
+            if cur & LEAF_BIT != 0 {
+                for slot in leaf_range(cur) {
+                    if test(slot) {
+                        return true;
+                    }
+                }
+                continue;
+            }
+            let node = &self.nodes[cur as usize];
+            let t = r.entries(node, t_max);
+            for i in 0..node.n as usize {
+                if t[i].is_finite() {
+                    stack[sp] = node.child[i];
+                    sp += 1;
+                }
+            }
         }
     }
 }
 
-fn leaf(bounds: Aabb, first: usize, count: usize) -> BvhNode {
+/// Traversal stack depth: each level of the wide tree pushes at most three entries, and the
+/// tree is at most MAX_DEPTH SAH levels plus 28 median-split levels deep.
+const STACK: usize = 3 * (MAX_DEPTH + 30) + 8;
+
+/// Per-ray constants of the 4-lane slab test: the ray's origin and inverse direction per
+/// axis, and per axis which box side is entered first.
+struct WideRay {
+    o: [f32; 3],
+    inv: [f32; 3],
+    neg: [bool; 3],
+}
+
+impl WideRay {
+    #[inline(always)]
+    fn new(o: Vec3, d: Vec3) -> Self {
+        let p = RayBoxPrecomp::new(o, d);
+        Self {
+            o: p.o.to_array(),
+            inv: p.inv_d.to_array(),
+            neg: [p.inv_d.x < 0.0, p.inv_d.y < 0.0, p.inv_d.z < 0.0],
+        }
+    }
+
+    /// Entry distances of the four child boxes within [0, t_max] (infinity for a miss or an
+    /// unused lane): the same arithmetic as [`slab_entry`], four lanes at once.
+    #[inline(always)]
+    fn entries(&self, n: &WideNode, t_max: f32) -> [f32; 4] {
+        let sel = |lo: &[f32; 4], hi: &[f32; 4], neg: bool| if neg { (*hi, *lo) } else { (*lo, *hi) };
+        let (nx, fx) = sel(&n.min_x, &n.max_x, self.neg[0]);
+        let (ny, fy) = sel(&n.min_y, &n.max_y, self.neg[1]);
+        let (nz, fz) = sel(&n.min_z, &n.max_z, self.neg[2]);
+        let mut out = [f32::INFINITY; 4];
+        for i in 0..4 {
+            let tnx = (nx[i] - self.o[0]) * self.inv[0];
+            let tny = (ny[i] - self.o[1]) * self.inv[1];
+            let tnz = (nz[i] - self.o[2]) * self.inv[2];
+            let tfx = (fx[i] - self.o[0]) * self.inv[0];
+            let tfy = (fy[i] - self.o[1]) * self.inv[1];
+            let tfz = (fz[i] - self.o[2]) * self.inv[2];
+            let tnear = tnx.max(tny).max(tnz).max(0.0);
+            let tfar = tfx.min(tfy).min(tfz) * SLAB_WIDEN;
+            let hit = tnear <= tfar && tnear <= t_max && (i as u32) < n.n;
+            out[i] = if hit { tnear } else { f32::INFINITY };
+        }
+        out
+    }
+}
+
+/// Collapses the binary tree into 4-wide nodes: each wide node adopts its binary node's
+/// children, then repeatedly opens the interior child with the largest surface area until
+/// it has four. Deterministic (ties broken by child order).
+fn collapse(binary: &[BvhNode]) -> Vec<WideNode> {
+    let mut out: Vec<WideNode> = Vec::with_capacity(binary.len() / 2 + 1);
+    let root = &binary[0];
+    if root.count > 0 {
+        let mut w = empty_wide();
+        set_lane(&mut w, 0, root, leaf_ref(root.first, root.count));
+        w.n = 1;
+        out.push(w);
+        return out;
+    }
+    // (wide node index, binary node index) still to fill.
+    let mut todo = vec![(0usize, 0usize)];
+    out.push(empty_wide());
+    while let Some((wi, bi)) = todo.pop() {
+        let b = &binary[bi];
+        let mut kids = vec![b.first as usize, b.first as usize + 1];
+        while kids.len() < 4 {
+            let best = kids
+                .iter()
+                .enumerate()
+                .filter(|(_, k)| binary[**k].count == 0)
+                .max_by(|a, b| {
+                    let area = |k: usize| {
+                        let n = &binary[k];
+                        Aabb { min: n.min, max: n.max }.half_area()
+                    };
+                    area(*a.1).total_cmp(&area(*b.1)).then(b.0.cmp(&a.0))
+                })
+                .map(|(i, _)| i);
+            let Some(i) = best else { break };
+            let k = kids[i];
+            let f = binary[k].first as usize;
+            kids[i] = f;
+            kids.insert(i + 1, f + 1);
+        }
+        let mut w = empty_wide();
+        w.n = kids.len() as u32;
+        for (lane, &k) in kids.iter().enumerate() {
+            let n = &binary[k];
+            let c = if n.count > 0 {
+                leaf_ref(n.first, n.count)
+            } else {
+                let idx = out.len();
+                out.push(empty_wide());
+                todo.push((idx, k));
+                idx as u32
+            };
+            set_lane(&mut w, lane, n, c);
+        }
+        out[wi] = w;
+    }
+    out
+}
+
+fn empty_wide() -> WideNode {
+    WideNode {
+        min_x: [f32::INFINITY; 4],
+        min_y: [f32::INFINITY; 4],
+        min_z: [f32::INFINITY; 4],
+        max_x: [f32::NEG_INFINITY; 4],
+        max_y: [f32::NEG_INFINITY; 4],
+        max_z: [f32::NEG_INFINITY; 4],
+        child: [0; 4],
+        n: 0,
+    }
+}
+
+fn set_lane(w: &mut WideNode, lane: usize, n: &BvhNode, child: u32) {
+    w.min_x[lane] = n.min.x;
+    w.min_y[lane] = n.min.y;
+    w.min_z[lane] = n.min.z;
+    w.max_x[lane] = n.max.x;
+    w.max_y[lane] = n.max.y;
+    w.max_z[lane] = n.max.z;
+    w.child[lane] = child;
+}
+
+/// The builder's box: 16-byte lanes so unions are single vector min/max instructions.
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct Box3A {
+    min: Vec3A,
+    max: Vec3A,
+}
+
+impl Box3A {
+    const EMPTY: Box3A = Box3A {
+        min: Vec3A::splat(f32::INFINITY),
+        max: Vec3A::splat(f32::NEG_INFINITY),
+    };
+
+    #[inline(always)]
+    fn union(self, o: Box3A) -> Box3A {
+        Box3A {
+            min: self.min.min(o.min),
+            max: self.max.max(o.max),
+        }
+    }
+
+    #[inline(always)]
+    fn grow(self, p: Vec3A) -> Box3A {
+        Box3A {
+            min: self.min.min(p),
+            max: self.max.max(p),
+        }
+    }
+
+    /// The same value as [`Aabb::extent`] / [`Aabb::half_area`] of the equivalent box.
+    #[inline(always)]
+    fn extent(&self) -> Vec3A {
+        if self.min.x > self.max.x || self.min.y > self.max.y || self.min.z > self.max.z {
+            Vec3A::ZERO
+        } else {
+            self.max - self.min
+        }
+    }
+
+    #[inline(always)]
+    fn half_area(&self) -> f32 {
+        let e = self.extent();
+        e.x * e.y + e.y * e.z + e.z * e.x
+    }
+}
+
+fn leaf(bounds: Box3A, first: usize, count: usize) -> BvhNode {
     BvhNode {
-        min: bounds.min,
-        max: bounds.max,
+        min: bounds.min.into(),
+        max: bounds.max.into(),
         first: first as u32,
         count: count as u32,
     }
 }
 
-/// Builds the subtree over `prims` (whose first element is primitive slot `offset`), returning
-/// nodes with child links relative to the subtree's own node array.
-fn build_recursive(prims: &mut [BuildPrim], offset: usize, depth: usize) -> Subtree {
-    let bounds = prims.iter().fold(Aabb::EMPTY, |b, p| b.union(p.bounds));
+/// Bounds of the primitives' boxes and of their centroids.
+fn bounds_of(prims: &[BuildPrim]) -> (Box3A, Box3A) {
+    prims
+        .iter()
+        .fold((Box3A::EMPTY, Box3A::EMPTY), |(b, c), p| (b.union(p.b), c.grow(p.c)))
+}
+
+/// Builds the whole binary tree: root at 0, sibling children adjacent.
+fn build_tree(prims: &mut [BuildPrim]) -> Vec<BvhNode> {
+    let (bounds, cbounds) = bounds_of(prims);
+    let mut nodes = Vec::with_capacity(prims.len() / 2 + 1);
+    nodes.push(leaf(bounds, 0, 0));
+    build_node(prims, 0, 0, bounds, cbounds, &mut nodes, 0);
+    nodes
+}
+
+/// Builds the subtree over `prims` (whose first element is leaf slot `offset`) into
+/// `nodes[at]`, appending its descendants to `nodes`.
+fn build_node(
+    prims: &mut [BuildPrim],
+    offset: usize,
+    depth: usize,
+    bounds: Box3A,
+    cbounds: Box3A,
+    nodes: &mut Vec<BvhNode>,
+    at: usize,
+) {
     let n = prims.len();
-    if n <= 2 || depth >= MAX_DEPTH {
-        return split_or_leaf(prims, offset, bounds, depth);
-    }
-    let Some(mid) = sah_split(prims, bounds) else {
-        return split_or_leaf(prims, offset, bounds, depth);
-    };
-    let (left, right) = prims.split_at_mut(mid);
-    let (l, r) = if n > PARALLEL_THRESHOLD {
-        rayon::join(
-            || build_recursive(left, offset, depth + 1),
-            || build_recursive(right, offset + mid, depth + 1),
-        )
+    let split = if depth < MAX_DEPTH && n > 1 {
+        sah_split(prims, bounds, cbounds)
     } else {
-        (
-            build_recursive(left, offset, depth + 1),
-            build_recursive(right, offset + mid, depth + 1),
-        )
+        None
     };
-    splice(bounds, l, r)
-}
-
-/// A leaf if small enough, else a median split (used when the SAH finds no useful split,
-/// e.g. all centroids equal, or when the depth cap is reached).
-fn split_or_leaf(prims: &mut [BuildPrim], offset: usize, bounds: Aabb, depth: usize) -> Subtree {
-    let n = prims.len();
-    if n <= MAX_LEAF || depth >= MAX_DEPTH + 2 {
-        return Subtree {
-            nodes: vec![leaf(bounds, offset, n)],
-        };
-    }
-    let axis = bounds.extent().max_position();
-    prims.sort_by(|a, b| {
-        a.centroid[axis]
-            .total_cmp(&b.centroid[axis])
-            .then(a.index.cmp(&b.index))
-    });
-    let mid = n / 2;
-    let (left, right) = prims.split_at_mut(mid);
-    let l = split_or_leaf(
-        left,
-        offset,
-        left.iter().fold(Aabb::EMPTY, |b, p| b.union(p.bounds)),
-        depth + 1,
-    );
-    let r = split_or_leaf(
-        right,
-        offset + mid,
-        right.iter().fold(Aabb::EMPTY, |b, p| b.union(p.bounds)),
-        depth + 1,
-    );
-    splice(bounds, l, r)
-}
-
-/// Joins two subtrees under a new root: root, then both child roots adjacent, then the rest.
-fn splice(bounds: Aabb, l: Subtree, r: Subtree) -> Subtree {
-    let mut nodes = Vec::with_capacity(1 + l.nodes.len() + r.nodes.len());
-    nodes.push(BvhNode {
-        min: bounds.min,
-        max: bounds.max,
-        first: 1,
-        count: 0,
-    });
-    // Layout: [root, l_root, r_root, l_rest..., r_rest...].
-    let l_rest_base = 3;
-    let r_rest_base = 3 + l.nodes.len() - 1;
-    let remap = |node: &BvhNode, rest_base: usize| -> BvhNode {
-        let mut n = *node;
-        if n.count == 0 {
-            // Child index c (>= 1 within the subtree) moves to rest_base + c - 1.
-            n.first = (rest_base + n.first as usize - 1) as u32;
+    let (mid, lb, rb) = match split {
+        Some(s) => s,
+        None if n <= MAX_LEAF => {
+            nodes[at] = leaf(bounds, offset, n);
+            return;
         }
-        n
+        None => {
+            // No useful SAH split (e.g. equal centroids) or the depth cap: a median split on
+            // the widest axis. Always progresses, so leaves never exceed MAX_LEAF (which the
+            // leaf reference encoding relies on); this adds at most log2(n) levels.
+            let axis = bounds.extent().max_position();
+            prims.sort_by(|a, b| a.c[axis].total_cmp(&b.c[axis]).then(a.index.cmp(&b.index)));
+            let mid = n / 2;
+            (mid, bounds_of(&prims[..mid]), bounds_of(&prims[mid..]))
+        }
     };
-    nodes.push(remap(&l.nodes[0], l_rest_base));
-    nodes.push(remap(&r.nodes[0], r_rest_base));
-    nodes.extend(l.nodes[1..].iter().map(|n| remap(n, l_rest_base)));
-    nodes.extend(r.nodes[1..].iter().map(|n| remap(n, r_rest_base)));
-    Subtree { nodes }
+    let c0 = nodes.len();
+    nodes[at] = BvhNode {
+        min: bounds.min.into(),
+        max: bounds.max.into(),
+        first: c0 as u32,
+        count: 0,
+    };
+    nodes.push(leaf(lb.0, 0, 0));
+    nodes.push(leaf(rb.0, 0, 0));
+    let (left, right) = prims.split_at_mut(mid);
+    if n > PARALLEL_THRESHOLD && depth < PARALLEL_DEPTH {
+        // Each half into its own array (root at 0), then appended with links shifted. The
+        // layout is the same as the sequential one would be with these subtree orders, and
+        // depends only on the input, never on the thread count.
+        let sub = |prims: &mut [BuildPrim], offset: usize, (b, c): (Box3A, Box3A)| {
+            let mut v = Vec::with_capacity(prims.len() / 2 + 1);
+            v.push(leaf(b, 0, 0));
+            build_node(prims, offset, depth + 1, b, c, &mut v, 0);
+            v
+        };
+        let (l, r) = rayon::join(|| sub(left, offset, lb), || sub(right, offset + mid, rb));
+        for (slot, sub) in [(c0, l), (c0 + 1, r)] {
+            let base = nodes.len();
+            let shift = |mut node: BvhNode| {
+                if node.count == 0 {
+                    node.first = (base + node.first as usize - 1) as u32;
+                }
+                node
+            };
+            nodes[slot] = shift(sub[0]);
+            nodes.extend(sub[1..].iter().map(|&nd| shift(nd)));
+        }
+    } else {
+        build_node(left, offset, depth + 1, lb.0, lb.1, nodes, c0);
+        build_node(right, offset + mid, depth + 1, rb.0, rb.1, nodes, c0 + 1);
+    }
 }
 
-/// Finds the best binned-SAH split; partitions `prims` and returns the split point, or None
-/// when a leaf is cheaper (and small enough) or no bin boundary separates the centroids.
-fn sah_split(prims: &mut [BuildPrim], bounds: Aabb) -> Option<usize> {
-    let cb = prims.iter().fold(Aabb::EMPTY, |b, p| b.grow(p.centroid));
+/// Per-axis bins: box and count of the primitives whose centroids fall in each bin.
+#[derive(Clone, Copy)]
+struct Bins {
+    bounds: [[Box3A; BINS]; 3],
+    count: [[u32; BINS]; 3],
+}
+
+impl Bins {
+    fn new() -> Self {
+        Self {
+            bounds: [[Box3A::EMPTY; BINS]; 3],
+            count: [[0; BINS]; 3],
+        }
+    }
+
+    /// Exact whatever the order of merging (min, max and integer sums), so a parallel binning
+    /// gives the same bins as a sequential one.
+    fn merge(mut self, o: &Bins) -> Bins {
+        for a in 0..3 {
+            for i in 0..BINS {
+                self.bounds[a][i] = self.bounds[a][i].union(o.bounds[a][i]);
+                self.count[a][i] += o.count[a][i];
+            }
+        }
+        self
+    }
+}
+
+/// Binning above this many primitives runs in parallel chunks.
+const PARALLEL_BINNING: usize = 1 << 15;
+/// Subtrees are built in parallel only this close to the root (enough tasks for any core
+/// count this tracer targets, few array copies).
+const PARALLEL_DEPTH: usize = 6;
+
+/// Finds the best binned-SAH split over all three axes in one pass; partitions `prims` and
+/// returns the split point with the (bounds, centroid bounds) of both halves, or None when a
+/// leaf is cheaper (and small enough) or no bin boundary separates the centroids.
+#[allow(clippy::type_complexity)]
+fn sah_split(prims: &mut [BuildPrim], bounds: Box3A, cb: Box3A) -> Option<(usize, (Box3A, Box3A), (Box3A, Box3A))> {
     let ext = cb.extent();
+    let mut scale = [0.0f32; 3];
+    for a in 0..3 {
+        if ext[a] > 0.0 && ext[a].is_finite() {
+            scale[a] = BINS as f32 / ext[a];
+        }
+    }
+    if scale == [0.0; 3] {
+        return None;
+    }
+    let cmin = cb.min;
+    let bin_of = move |c: Vec3A, a: usize| (((c[a] - cmin[a]) * scale[a]) as usize).min(BINS - 1);
+    let bin_chunk = |chunk: &[BuildPrim]| {
+        let mut bins = Bins::new();
+        for p in chunk {
+            for a in 0..3 {
+                let b = bin_of(p.c, a);
+                bins.bounds[a][b] = bins.bounds[a][b].union(p.b);
+                bins.count[a][b] += 1;
+            }
+        }
+        bins
+    };
+    let bins = if prims.len() > PARALLEL_BINNING {
+        use rayon::prelude::*;
+        prims
+            .par_chunks(PARALLEL_BINNING / 4)
+            .map(bin_chunk)
+            .reduce(Bins::new, |a, b| a.merge(&b))
+    } else {
+        bin_chunk(prims)
+    };
     let mut best: Option<(f32, usize, usize)> = None; // (cost, axis, split bin)
     for axis in 0..3 {
-        if ext[axis] <= 0.0 || !ext[axis].is_finite() {
+        if scale[axis] == 0.0 {
             continue;
         }
-        let scale = BINS as f32 / ext[axis];
-        let bin_of = |c: f32| (((c - cb.min[axis]) * scale) as usize).min(BINS - 1);
-        let mut bin_bounds = [Aabb::EMPTY; BINS];
-        let mut bin_count = [0usize; BINS];
-        for p in prims.iter() {
-            let b = bin_of(p.centroid[axis]);
-            bin_bounds[b] = bin_bounds[b].union(p.bounds);
-            bin_count[b] += 1;
-        }
+        let (bb, bc) = (&bins.bounds[axis], &bins.count[axis]);
         // Sweep from the right to get suffix areas and counts.
         let mut right_area = [0.0f32; BINS];
-        let mut right_count = [0usize; BINS];
-        let mut acc = Aabb::EMPTY;
+        let mut right_count = [0u32; BINS];
+        let mut acc = Box3A::EMPTY;
         let mut cnt = 0;
         for i in (1..BINS).rev() {
-            acc = acc.union(bin_bounds[i]);
-            cnt += bin_count[i];
+            acc = acc.union(bb[i]);
+            cnt += bc[i];
             right_area[i] = acc.half_area();
             right_count[i] = cnt;
         }
-        let mut acc = Aabb::EMPTY;
+        let mut acc = Box3A::EMPTY;
         let mut cnt = 0;
         for i in 0..BINS - 1 {
-            acc = acc.union(bin_bounds[i]);
-            cnt += bin_count[i];
+            acc = acc.union(bb[i]);
+            cnt += bc[i];
             if cnt == 0 || right_count[i + 1] == 0 {
                 continue;
             }
@@ -353,18 +615,20 @@ fn sah_split(prims: &mut [BuildPrim], bounds: Aabb) -> Option<usize> {
     if n <= MAX_LEAF && leaf_cost <= split_cost {
         return None;
     }
-    let scale = BINS as f32 / ext[axis];
-    let min = cb.min[axis];
-    let goes_left = |p: &BuildPrim| ((((p.centroid[axis] - min) * scale) as usize).min(BINS - 1)) <= split;
-    // Stable, deterministic partition.
+    // Stable-order, deterministic partition, gathering both halves' bounds as it goes.
+    let (mut l, mut r) = ((Box3A::EMPTY, Box3A::EMPTY), (Box3A::EMPTY, Box3A::EMPTY));
     let mut mid = 0;
     for i in 0..n {
-        if goes_left(&prims[i]) {
+        let p = prims[i];
+        if bin_of(p.c, axis) <= split {
+            l = (l.0.union(p.b), l.1.grow(p.c));
             prims.swap(i, mid);
             mid += 1;
+        } else {
+            r = (r.0.union(p.b), r.1.grow(p.c));
         }
     }
-    (mid > 0 && mid < n).then_some(mid)
+    (mid > 0 && mid < n).then_some((mid, l, r))
 }
 
 #[cfg(test)]
@@ -414,15 +678,16 @@ mod tests {
                 .filter_map(|(i, t)| intersect_triangle(&tr, t[0], t[1], t[2], f32::INFINITY).map(|h| (h.t, i)))
                 .min_by(|a, b| a.0.total_cmp(&b.0));
             let mut best = None;
-            bvh.traverse_closest(o, d, f32::INFINITY, |i, t_max| {
+            bvh.traverse_closest(o, d, f32::INFINITY, |slot, t_max| {
+                let i = bvh.order[slot as usize];
                 let t = &tris[i as usize];
                 let h = intersect_triangle(&tr, t[0], t[1], t[2], t_max)?;
                 best = Some((h.t, i as usize));
                 Some(h.t)
             });
             assert_eq!(best.map(|b| b.0), brute.map(|b| b.0));
-            let any = bvh.traverse_any(o, d, f32::INFINITY, |i| {
-                let t = &tris[i as usize];
+            let any = bvh.traverse_any(o, d, f32::INFINITY, |slot| {
+                let t = &tris[bvh.order[slot as usize] as usize];
                 intersect_triangle(&tr, t[0], t[1], t[2], f32::INFINITY).is_some()
             });
             assert_eq!(any, brute.is_some());
@@ -441,6 +706,32 @@ mod tests {
         let mut seen = a.order.clone();
         seen.sort_unstable();
         assert_eq!(seen, (0..20000).collect::<Vec<u32>>());
+    }
+
+    #[test]
+    fn parallel_build_matches_single_thread_and_leaves_are_small() {
+        let b = bounds(&random_triangles(30000, 9));
+        let one = rayon::ThreadPoolBuilder::new().num_threads(1).build().unwrap();
+        let two = rayon::ThreadPoolBuilder::new().num_threads(2).build().unwrap();
+        let a = one.install(|| Bvh::build(&b));
+        let c = two.install(|| Bvh::build(&b));
+        assert_eq!(a.nodes, c.nodes);
+        assert_eq!(a.order, c.order);
+        // Every slot is in exactly one leaf, and every wide node has 2..=4 lanes.
+        let mut covered = vec![0u32; b.len()];
+        for n in &a.nodes {
+            assert!((1..=4).contains(&n.n));
+            for &c in &n.child[..n.n as usize] {
+                if c & LEAF_BIT != 0 {
+                    let r = leaf_range(c);
+                    assert!(r.len() <= MAX_LEAF);
+                    for s in r {
+                        covered[s as usize] += 1;
+                    }
+                }
+            }
+        }
+        assert!(covered.iter().all(|&c| c == 1));
     }
 
     #[test]

@@ -197,7 +197,7 @@ impl Geometry {
             .collect();
         let mut bvh = Bvh::build(&bounds);
         // Store triangles in leaf order so a leaf's triangles are contiguous in memory; the
-        // order then becomes the identity. Triangles the builder skipped (non-finite) go.
+        // order then becomes the identity (traversal hands out leaf slots = triangle indices). Triangles the builder skipped (non-finite) go.
         let order = std::mem::take(&mut bvh.order);
         self.tri_p = order.iter().map(|&i| self.tri_p[i as usize]).collect();
         self.tri_n = order.iter().map(|&i| self.tri_n[i as usize]).collect();
@@ -239,8 +239,9 @@ impl Geometry {
         let mut best: Option<Hit> = None;
         let mut t_best = t_max;
         if self.use_sphere_bvh() {
-            cost.nodes += self.sphere_bvh.traverse_closest(ray.o, ray.d, t_best, |i, tm| {
+            cost.nodes += self.sphere_bvh.traverse_closest(ray.o, ray.d, t_best, |slot, tm| {
                 cost.prims += 1;
+                let i = self.sphere_bvh.order[slot as usize];
                 let s = &self.spheres[i as usize];
                 let t = intersect_sphere(ray.o, ray.d, s.center, s.radius, tm)?;
                 best = Some(Hit {
@@ -293,10 +294,9 @@ impl Geometry {
     pub fn occluded(&self, ray: &Ray, t_max: f32) -> bool {
         let sphere_hit = |s: &SpherePrim| intersect_sphere(ray.o, ray.d, s.center, s.radius, t_max).is_some();
         if self.use_sphere_bvh() {
-            if self
-                .sphere_bvh
-                .traverse_any(ray.o, ray.d, t_max, |i| sphere_hit(&self.spheres[i as usize]))
-            {
+            if self.sphere_bvh.traverse_any(ray.o, ray.d, t_max, |slot| {
+                sphere_hit(&self.spheres[self.sphere_bvh.order[slot as usize] as usize])
+            }) {
                 return true;
             }
         } else if self.spheres.iter().any(sphere_hit) {
