@@ -3,8 +3,11 @@
 //! `#[ignore]`d; CI runs them with `cargo test --release --test stress -- --ignored`.
 
 mod acne_scale;
+mod analytic;
+mod census;
 mod common;
 mod degenerate;
+mod determinism;
 mod refraction;
 mod smooth_shading;
 mod sphere_precision;
