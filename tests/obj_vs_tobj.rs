@@ -1,0 +1,78 @@
+//! Glint's OBJ reader against tobj on every shipped asset: the same triangles (as vertex
+//! position triples, after fan triangulation), the same file normals, and the same material
+//! names. Glint reads OBJ with its own streaming parser (for line-numbered errors, memory
+//! limits checked while reading, and no panics on malformed MTL); tobj, the reference reader
+//! of the Rust ecosystem, is the oracle that proves it reads real files the same way.
+
+use glint::scene::obj::load_obj_file;
+use std::path::Path;
+
+type Tri = [[u32; 3]; 3];
+
+fn bits(p: [f32; 3]) -> [u32; 3] {
+    p.map(f32::to_bits)
+}
+
+fn ours(path: &Path) -> (Vec<Tri>, usize, Vec<String>) {
+    let m = load_obj_file(path).unwrap_or_else(|e| panic!("{}: {e:?}", path.display()));
+    let mut tris: Vec<Tri> = m
+        .triangles
+        .iter()
+        .map(|t| t.map(|i| bits(m.positions[i as usize].to_array())))
+        .collect();
+    tris.sort_unstable();
+    let with_normals = m.normal_indices.iter().filter(|n| n.is_some()).count();
+    let mut names: Vec<String> = m.materials.iter().map(|d| d.name.clone()).collect();
+    names.sort();
+    (tris, with_normals, names)
+}
+
+fn reference(path: &Path) -> (Vec<Tri>, usize, Vec<String>) {
+    let opts = tobj::LoadOptions {
+        triangulate: true,
+        single_index: false,
+        ignore_points: true,
+        ignore_lines: true,
+        ..Default::default()
+    };
+    let (models, materials) = tobj::load_obj(path, &opts).expect("tobj reads the asset");
+    let mut tris = Vec::new();
+    let mut with_normals = 0;
+    for m in &models {
+        let p = &m.mesh.positions;
+        let pos = |i: u32| bits([p[3 * i as usize], p[3 * i as usize + 1], p[3 * i as usize + 2]]);
+        for t in m.mesh.indices.chunks_exact(3) {
+            tris.push([pos(t[0]), pos(t[1]), pos(t[2])]);
+        }
+        if m.mesh.normal_indices.len() == m.mesh.indices.len() && !m.mesh.normals.is_empty() {
+            with_normals += m.mesh.indices.len() / 3;
+        }
+    }
+    tris.sort_unstable();
+    let mut names: Vec<String> = materials
+        .map(|v| v.into_iter().map(|m| m.name).collect())
+        .unwrap_or_default();
+    names.sort();
+    (tris, with_normals, names)
+}
+
+#[test]
+fn shipped_assets_read_the_same_as_tobj() {
+    let assets = Path::new(env!("CARGO_MANIFEST_DIR")).join("assets");
+    let mut checked = 0;
+    for entry in std::fs::read_dir(&assets).expect("assets folder") {
+        let path = entry.expect("entry").path();
+        if path.extension().and_then(|e| e.to_str()) != Some("obj") {
+            continue;
+        }
+        let (a, an, amat) = ours(&path);
+        let (b, bn, bmat) = reference(&path);
+        assert_eq!(a.len(), b.len(), "{}: triangle count", path.display());
+        assert!(a == b, "{}: triangles differ from tobj's", path.display());
+        assert_eq!(an, bn, "{}: triangles with file normals", path.display());
+        assert_eq!(amat, bmat, "{}: material names", path.display());
+        eprintln!("{}: {} triangles identical to tobj", path.display(), a.len());
+        checked += 1;
+    }
+    assert!(checked >= 4, "expected the shipped OBJ assets, found {checked}");
+}
