@@ -286,8 +286,12 @@ fn parse_vec3(words: &mut std::str::SplitWhitespace<'_>, what: &str) -> Result<V
     Ok(Vec3::from(v))
 }
 
+const VERTEX: (&str, &str) = ("vertex", "vertices");
+const TEXCOORD: (&str, &str) = ("texture coordinate", "texture coordinates");
+const NORMAL: (&str, &str) = ("normal", "normals");
+
 /// Resolves a 1-based (or negative, relative) OBJ index against `count` elements so far.
-fn resolve(word: &str, count: usize, what: &str) -> Result<u32, String> {
+fn resolve(word: &str, count: usize, (what, whats): (&str, &str)) -> Result<u32, String> {
     let i: i64 = word
         .parse()
         .map_err(|_| format!("face: '{word}' is not a {what} index"))?;
@@ -300,7 +304,7 @@ fn resolve(word: &str, count: usize, what: &str) -> Result<u32, String> {
     };
     if resolved < 0 || resolved >= count as i64 {
         return Err(format!(
-            "face: {what} index {i} is out of range (the file has {count} {what}s before this line)"
+            "face: {what} index {i} is out of range (the file has {count} {whats} before this line)"
         ));
     }
     Ok(resolved as u32)
@@ -369,12 +373,12 @@ impl ObjReader {
                 return Err(format!("face: corner '{w}' has more than three indices"));
             }
             let mut parts = w.split('/');
-            let v = resolve(parts.next().unwrap_or(""), self.file_positions.len(), "vertex")?;
+            let v = resolve(parts.next().unwrap_or(""), self.file_positions.len(), VERTEX)?;
             if let Some(t) = parts.next().filter(|t| !t.is_empty()) {
-                resolve(t, self.texcoords, "texture coordinate")?;
+                resolve(t, self.texcoords, TEXCOORD)?;
             }
             let vn = match parts.next().filter(|t| !t.is_empty()) {
-                Some(n) => Some(resolve(n, self.file_normals.len(), "normal")?),
+                Some(n) => Some(resolve(n, self.file_normals.len(), NORMAL)?),
                 None => None,
             };
             self.corners.push(Corner { v, vn });
@@ -465,14 +469,14 @@ impl ObjReader {
         }
         if self.short_faces > 0 {
             w.push(format!(
-                "{} faces with fewer than three vertices were skipped",
-                self.short_faces
+                "{} with fewer than three vertices skipped",
+                count(self.short_faces, "face", "faces")
             ));
         }
         if self.nonfinite_triangles > 0 {
             w.push(format!(
-                "{} triangles with NaN or infinite coordinates were skipped",
-                self.nonfinite_triangles
+                "{} with NaN or infinite coordinates skipped",
+                count(self.nonfinite_triangles, "triangle", "triangles")
             ));
         }
         if self.mesh.triangles.is_empty() {
@@ -492,6 +496,10 @@ impl ObjReader {
         }
         Ok(self.mesh)
     }
+}
+
+fn count(n: usize, one: &str, many: &str) -> String {
+    format!("{n} {}", if n == 1 { one } else { many })
 }
 
 #[cfg(test)]
