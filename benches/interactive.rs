@@ -1,0 +1,141 @@
+//! Edit-to-image latency on the default scene at 1280x720 with 2 threads, through the public
+//! tracer API the viewer's worker uses: rebuild the snapshot with `SceneBuilder` (which reuses
+//! the cached geometry when no object changed), then run the progressive schedule
+//! (`schedule(1, true)`: coarse 1/8, 1/4, 1/2 previews, then full resolution at 1 spp) over
+//! `tiles_centre_first` with `trace_tile`.
+//!
+//! Reports, per edit (`camera`, `material`, `light_move`), the median time from the edit to
+//! the first coarse image and to the full-resolution 1-spp image. Validates that the
+//! progressive film equals a headless `render_image` of the same scene bit for bit.
+//! Writes `target/bench/interactive.json`.
+
+use glint::scene::{SceneBuilder, SceneSource};
+use glint::scene_desc::SceneDesc;
+use glint::tracer::film::Film;
+use glint::tracer::integrator::Tracer;
+use glint::tracer::render::{RenderOptions, apply_tile, render_image, thread_pool, tiles_centre_first, trace_tile};
+use glint::tracer::schedule::{Pass, schedule};
+use rayon::prelude::*;
+use serde_json::json;
+use std::path::Path;
+use std::time::Instant;
+
+const THREADS: usize = 2;
+
+thread_local! {
+    /// Snapshot rebuild times of the runs so far (part of both reported latencies).
+    static BUILD_MS: std::cell::RefCell<Vec<f64>> = const { std::cell::RefCell::new(Vec::new()) };
+}
+
+/// (ms to first coarse image, ms to full resolution, final film)
+fn edit_to_image(
+    builder: &mut SceneBuilder,
+    desc: &SceneDesc,
+    src: &SceneSource,
+    pool: &rayon::ThreadPool,
+) -> (f64, f64, Film) {
+    let start = Instant::now();
+    let scene = builder.build(desc, src).expect("scene builds");
+    BUILD_MS.with(|b| b.borrow_mut().push(start.elapsed().as_secs_f64() * 1e3));
+    let tracer = Tracer::new(&scene);
+    let (w, h) = (scene.settings.width, scene.settings.height);
+    let mut film = Film::new(w, h);
+    let tiles = tiles_centre_first(w, h, 32);
+    let mut first_coarse = None;
+    for pass in schedule(1, true) {
+        let results: Vec<_> = pool.install(|| {
+            tiles
+                .par_iter()
+                .filter_map(|&t| trace_tile(&tracer, &film, t, pass, &|| true))
+                .collect()
+        });
+        for r in &results {
+            apply_tile(&mut film, r);
+        }
+        if matches!(pass, Pass::Coarse { .. }) && first_coarse.is_none() {
+            first_coarse = Some(start.elapsed().as_secs_f64() * 1e3);
+        }
+    }
+    let full = start.elapsed().as_secs_f64() * 1e3;
+    (first_coarse.unwrap_or(full), full, film)
+}
+
+fn median(mut v: Vec<f64>) -> f64 {
+    v.sort_by(f64::total_cmp);
+    v[v.len() / 2]
+}
+
+fn main() {
+    let quick = std::env::var_os("GLINT_BENCH_QUICK").is_some();
+    let reps = if quick { 3 } else { 7 };
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/default.toml");
+    let (mut desc, src) = SceneSource::read(&path).expect("default scene");
+    desc.render.width = 1280;
+    desc.render.height = 720;
+    desc.render.spp = 1;
+    let pool = thread_pool(THREADS);
+    let mut builder = SceneBuilder::default();
+    // Warm the mesh and geometry caches (the viewer has the scene loaded before any edit).
+    edit_to_image(&mut builder, &desc, &src, &pool);
+
+    let edits: [(&str, fn(&mut SceneDesc, usize)); 3] = [
+        ("camera", |d, i| {
+            d.camera.position[0] += 0.05 * (i as f32 + 1.0);
+        }),
+        ("material", |d, i| {
+            let m = d
+                .materials
+                .iter_mut()
+                .find(|m| m.name == "porcelain")
+                .expect("porcelain");
+            m.albedo = [0.2 + 0.05 * (i % 10) as f32, 0.3, 0.6];
+        }),
+        ("light_move", |d, i| {
+            let p = d.lights[0].position.as_mut().expect("point light");
+            p[1] += 0.02 * (i as f32 + 1.0);
+        }),
+    ];
+    let mut rows = Vec::new();
+    println!(
+        "{:<11} {:>16} {:>14}   (1280x720, {THREADS} threads, median of {reps})",
+        "edit", "first coarse ms", "full-res ms"
+    );
+    for (name, edit) in edits {
+        let (mut coarse, mut full) = (Vec::new(), Vec::new());
+        let mut last = None;
+        BUILD_MS.with(|b| b.borrow_mut().clear());
+        for i in 0..reps {
+            let mut d = desc.clone();
+            edit(&mut d, i);
+            let (c, f, film) = edit_to_image(&mut builder, &d, &src, &pool);
+            coarse.push(c);
+            full.push(f);
+            last = Some((d, film));
+        }
+        // Validation: the progressive film is the headless render, bit for bit.
+        let (d, film) = last.expect("ran");
+        let scene = builder.build(&d, &src).expect("scene");
+        let head = render_image(
+            &scene,
+            &RenderOptions {
+                threads: THREADS,
+                ..RenderOptions::default()
+            },
+            &|_| {},
+        );
+        assert!(
+            head.film.pixels == film.pixels,
+            "{name}: progressive film differs from the headless render"
+        );
+        assert_eq!(film.sample_counts().0, 1, "{name}: every pixel has its sample");
+        let (c, f) = (median(coarse), median(full));
+        let b = median(BUILD_MS.with(|b| b.borrow().clone()));
+        println!("{name:<11} {c:>16.1} {f:>14.1} {b:>12.2}");
+        rows.push(json!({ "edit": name, "first_coarse_ms": c, "full_res_ms": f, "snapshot_rebuild_ms": b, "width": 1280, "height": 720, "threads": THREADS }));
+    }
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("target/bench");
+    std::fs::create_dir_all(&dir).expect("target/bench");
+    let out = dir.join("interactive.json");
+    std::fs::write(&out, serde_json::to_string_pretty(&rows).expect("json")).expect("write");
+    println!("wrote {}", out.display());
+}
