@@ -205,7 +205,9 @@ impl Geometry {
         self.tri_slot = order.iter().map(|&i| self.tri_slot[i as usize]).collect();
         bvh.order = (0..order.len() as u32).collect();
         self.bvh = bvh;
-        if self.spheres.len() > SPHERE_LINEAR_LIMIT {
+        // Built for any sphere count, so that switching the linear-test skip off (which the
+        // builder decides after this) really walks a BVH.
+        if !self.spheres.is_empty() {
             let sb: Vec<Aabb> = self
                 .spheres
                 .iter()
