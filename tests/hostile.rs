@@ -105,3 +105,72 @@ fn check(case: &Case, lib: &Outcome, bin: &Outcome) -> Result<(), String> {
         (e, l, b) => Err(format!("expected {e:?}, library gave {l:?}, glint render gave {b:?}")),
     }
 }
+
+/// Writes `n` copies of `f 1 2 3` after three vertices, streaming (the file is large).
+fn write_face_file(path: &std::path::Path, n: usize) {
+    use std::io::Write;
+    let mut w = std::io::BufWriter::new(std::fs::File::create(path).expect("create"));
+    w.write_all(b"v 0 0 0\nv 1 0 0\nv 0 1 0\n").expect("write");
+    for _ in 0..n {
+        w.write_all(b"f 1 2 3\n").expect("write");
+    }
+    w.flush().expect("flush");
+}
+
+#[test]
+fn a_large_obj_reports_progress_to_completion() {
+    let path = std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join("progress.obj");
+    write_face_file(&path, 400_000); // 3.2 MB
+    let reports = std::sync::Mutex::new(Vec::new());
+    let limits = glint::scene::obj::ObjLimits::default();
+    let mesh = glint::scene::obj::load_obj_file_with(&path, &limits, &|f| reports.lock().expect("lock").push(f))
+        .expect("loads");
+    assert_eq!(mesh.triangles.len(), 400_000);
+    let r = reports.into_inner().expect("lock");
+    assert!(r.len() >= 3, "{r:?}");
+    assert!(r.windows(2).all(|w| w[0] <= w[1]), "monotonic: {r:?}");
+    assert_eq!(r.last(), Some(&1.0));
+}
+
+/// Peak resident memory of this process, from /proc (Linux), in bytes.
+fn peak_rss() -> Option<u64> {
+    let status = std::fs::read_to_string("/proc/self/status").ok()?;
+    let line = status.lines().find(|l| l.starts_with("VmHWM:"))?;
+    let kib: u64 = line.split_whitespace().nth(1)?.parse().ok()?;
+    Some(kib * 1024)
+}
+
+/// A file one triangle over the real limit (160 MB on disk): refused at the line that
+/// crosses it, with the limit in the message, and with bounded memory. Heavy, so ignored:
+/// `cargo test --release --test hostile -- --ignored --exact huge_obj_is_refused_at_the_triangle_limit`.
+#[test]
+#[ignore = "writes a 160 MB file and loads 20 million triangles"]
+fn huge_obj_is_refused_at_the_triangle_limit() {
+    use glint::scene::obj::{MAX_TRIANGLES, ObjLimits, load_obj_file_with};
+    let path = std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join("huge.obj");
+    write_face_file(&path, MAX_TRIANGLES + 1);
+    let calls = std::sync::atomic::AtomicUsize::new(0);
+    let e = load_obj_file_with(&path, &ObjLimits::default(), &|_| {
+        calls.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+    })
+    .expect_err("over the limit");
+    let _ = std::fs::remove_file(&path);
+    assert_eq!(e.line, Some(3 + MAX_TRIANGLES + 1), "{e}");
+    assert!(
+        e.message.contains(&format!("more than {MAX_TRIANGLES} triangles")),
+        "{e}"
+    );
+    let calls = calls.into_inner();
+    assert!(calls >= 50, "progress reported {calls} times");
+    // The mesh arrays at the limit: 36 bytes a triangle, up to twice that while vectors grow.
+    let peak = peak_rss().unwrap_or(0);
+    println!(
+        "huge OBJ: refused at line {:?}; {calls} progress reports; peak memory {:.2} GiB",
+        e.line,
+        peak as f64 / (1u64 << 30) as f64
+    );
+    assert!(
+        peak < 2 * 36 * MAX_TRIANGLES as u64 + (256 << 20),
+        "peak memory {peak} bytes"
+    );
+}

@@ -313,6 +313,10 @@ impl SceneBuilder {
         }
         let mesh_err = |line, message| SceneError::Mesh {
             path: src.file.clone(),
+            at: src
+                .text
+                .as_deref()
+                .and_then(|t| crate::scene_desc::locate_field(t, field)),
             field: field.to_string(),
             mesh_path: path.to_path_buf(),
             line,

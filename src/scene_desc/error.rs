@@ -32,6 +32,8 @@ pub enum SceneError {
     /// A mesh file referenced by `field` could not be used.
     Mesh {
         path: PathBuf,
+        /// Where the object's `path` key is in the scene file.
+        at: Option<FileLocation>,
         field: String,
         mesh_path: PathBuf,
         line: Option<usize>,
@@ -80,12 +82,14 @@ impl fmt::Display for SceneError {
             }
             SceneError::Mesh {
                 path,
+                at,
                 field,
                 mesh_path,
                 line,
                 message,
             } => {
-                write!(f, "{}: {field}: {}", path.display(), mesh_path.display())?;
+                write_location(f, path, at)?;
+                write!(f, ": {field}: {}", mesh_path.display())?;
                 if let Some(line) = line {
                     write!(f, ":{line}")?;
                 }
