@@ -10,6 +10,7 @@ use glam::Vec3;
 #[derive(Clone, Copy, Debug)]
 pub struct TriRay {
     pub o: Vec3,
+    d: Vec3,
     kx: usize,
     ky: usize,
     kz: usize,
@@ -35,6 +36,7 @@ impl TriRay {
         let sz = 1.0 / d[kz];
         Self {
             o,
+            d,
             kx,
             ky,
             kz,
@@ -42,6 +44,29 @@ impl TriRay {
             sy: -d[ky] * sz,
             sz,
         }
+    }
+}
+
+/// The distance along `o + t d` to the plane of (p0, p1, p2), in f64, when it is clearly
+/// positive. The f32 inputs convert exactly, and their differences and products are exact or
+/// nearly so in f64, so the sign is reliable unless `o` lies within ~1e-15 relative of the
+/// plane; those (a ray starting on the surface it would hit) are rejected like pbrt does.
+#[inline(never)]
+fn plane_distance_f64(o: Vec3, d: Vec3, p0: Vec3, p1: Vec3, p2: Vec3) -> Option<f32> {
+    let (o, d) = (o.as_dvec3(), d.as_dvec3());
+    let (p0, p1, p2) = (p0.as_dvec3(), p1.as_dvec3(), p2.as_dvec3());
+    let n = (p1 - p0).cross(p2 - p0);
+    let to = p0 - o;
+    let t = n.dot(to) / n.dot(d);
+    let scale = to.length().max((p1 - o).length()).max((p2 - o).length()) / d.length();
+    (t > 1e-12 * scale && t.is_finite()).then_some(t as f32)
+}
+
+impl TriRay {
+    /// The ray direction.
+    #[inline(always)]
+    pub fn d(&self) -> Vec3 {
+        self.d
     }
 }
 
@@ -98,17 +123,14 @@ pub fn intersect_triangle(r: &TriRay, p0: Vec3, p1: Vec3, p2: Vec3, t_max: f32) 
     let bz = bz * r.sz;
     let cz = cz * r.sz;
     let t_scaled = e0 * az + e1 * bz + e2 * cz;
-    if det < 0.0 && (t_scaled >= 0.0 || t_scaled < t_max * det) {
-        return None;
-    }
-    if det > 0.0 && (t_scaled <= 0.0 || t_scaled > t_max * det) {
+    // Beyond t_max: a miss. (A negative t is not rejected here: see the bound below.)
+    if (det < 0.0 && t_scaled < t_max * det) || (det > 0.0 && t_scaled > t_max * det) {
         return None;
     }
     let inv_det = 1.0 / det;
-    let t = t_scaled * inv_det;
+    let mut t = t_scaled * inv_det;
 
-    // Conservative bound on t's rounding error (pbrt-v4 6.8.4): reject hits indistinguishable
-    // from t = 0, which is what makes spawned rays safe from self-intersection.
+    // Conservative bound on t's rounding error (pbrt-v4 6.8.4).
     let max_zt = az.abs().max(bz.abs()).max(cz.abs());
     let max_xt = ax.abs().max(bx.abs()).max(cx.abs());
     let max_yt = ay.abs().max(by.abs()).max(cy.abs());
@@ -120,7 +142,19 @@ pub fn intersect_triangle(r: &TriRay, p0: Vec3, p1: Vec3, p2: Vec3, t_max: f32) 
     let delta_t = 3.0 * (gamma(3) * max_e * max_zt + delta_e * max_zt + delta_z * max_e) * inv_det.abs();
     // A ray with a zero, NaN or infinite direction makes every edge function NaN, and NaN
     // passes all the sign tests above: without the NaN test it would hit at distance NaN.
-    if t.is_nan() || t <= delta_t {
+    if t.is_nan() || t < -delta_t {
+        return None;
+    }
+    if t <= delta_t {
+        // The sign of t is uncertain in f32. pbrt rejects these hits, which is right for a ray
+        // leaving this very triangle (its true t is <= 0) but leaks rays through a triangle
+        // seen almost edge-on from afar: det is then tiny and delta_t can exceed t many times
+        // (the stress suite found one escape in 10^7 rays from inside spot.obj, at t = 0.42
+        // with delta_t ~ 2). The edge functions have already decided that the ray crosses
+        // the triangle (so watertightness is kept); decide the distance in f64 instead.
+        t = plane_distance_f64(r.o, r.d(), p0, p1, p2)?;
+    }
+    if t > t_max {
         return None;
     }
     Some(TriHit {

@@ -93,6 +93,8 @@ struct Tally {
     rays: u64,
     escaped: u64,
     wrong_side: u64,
+    /// The first few escaping rays (origin, direction bits), to reproduce them.
+    examples: Vec<String>,
 }
 
 fn shoot(scene: &Scene, tally: &mut Tally, o: Vec3, target: Vec3) {
@@ -104,7 +106,17 @@ fn shoot(scene: &Scene, tally: &mut Tally, o: Vec3, target: Vec3) {
     let ray = Ray::new(o, d);
     let mut cost = TraversalCost::default();
     match scene.geometry.intersect(&ray, f32::INFINITY, &mut cost) {
-        None => tally.escaped += 1,
+        None => {
+            tally.escaped += 1;
+            if tally.examples.len() < 4 {
+                tally.examples.push(format!(
+                    "o={:?} d={:?} d_bits={:?}",
+                    o,
+                    d,
+                    d.to_array().map(f32::to_bits)
+                ));
+            }
+        }
         Some(hit) => {
             let si = scene.geometry.surface(&ray, &hit, |_| false);
             // On a vertex or an edge the ray touches several faces at once, and at a saddle
@@ -119,7 +131,7 @@ fn shoot(scene: &Scene, tally: &mut Tally, o: Vec3, target: Vec3) {
 }
 
 /// Runs `rays_per_mesh` rays per configuration; returns per-configuration figures.
-fn run(rays_per_mesh: u64) -> (serde_json::Value, u64, u64) {
+fn run(rays_per_mesh: u64, only: Option<&str>) -> (serde_json::Value, u64, u64) {
     let ico = icosphere_obj(4);
     let spot = repo_assets().join("spot.obj");
     let configs = [
@@ -131,6 +143,9 @@ fn run(rays_per_mesh: u64) -> (serde_json::Value, u64, u64) {
     let mut rows = serde_json::Map::new();
     let (mut esc, mut wrong) = (0, 0);
     for (i, (name, path, tr, s)) in configs.iter().enumerate() {
+        if only.is_some_and(|o| o != *name) {
+            continue;
+        }
         let scene = mesh_scene(path, *tr, *s);
         let g = &scene.geometry;
         let tris = g.tri_p.clone();
@@ -163,7 +178,7 @@ fn run(rays_per_mesh: u64) -> (serde_json::Value, u64, u64) {
         rows.insert(
             name.to_string(),
             json!({"triangles": tris.len(), "origins": origins.len(), "rays": t.rays,
-                   "escaped": t.escaped, "hit_from_outside": t.wrong_side}),
+                   "escaped": t.escaped, "hit_from_outside": t.wrong_side, "escaping_rays": t.examples}),
         );
     }
     (serde_json::Value::Object(rows), esc, wrong)
@@ -171,7 +186,7 @@ fn run(rays_per_mesh: u64) -> (serde_json::Value, u64, u64) {
 
 #[test]
 fn closed_meshes_do_not_leak_quick() {
-    let (rows, esc, wrong) = run(150_000);
+    let (rows, esc, wrong) = run(150_000, None);
     record(
         "watertight_quick",
         json!({"escaped": esc, "hit_from_outside": wrong, "meshes": rows}),
@@ -184,11 +199,34 @@ fn closed_meshes_do_not_leak_quick() {
 #[test]
 #[ignore = "heavy: 10^7 rays; CI runs it with --ignored in release"]
 fn closed_meshes_do_not_leak_1e7() {
-    let (rows, esc, wrong) = run(2_500_000);
+    let (rows, esc, wrong) = run(2_500_000, None);
     record(
         "watertight_1e7",
         json!({"escaped": esc, "hit_from_outside": wrong, "meshes": rows}),
     );
     assert_eq!(esc, 0, "rays escaped a closed mesh");
     assert_eq!(wrong, 0, "rays slipped through a surface");
+}
+
+/// The ray the 10^7 run found escaping spot.obj: it crosses triangle 2193, seen almost
+/// edge-on, whose f32 t (0.42) was below pbrt's conservative bound (~2) and was rejected.
+#[test]
+fn edge_on_triangle_seen_from_inside_is_hit() {
+    let spot = repo_assets().join("spot.obj");
+    let scene = mesh_scene(&spot, [0.0; 3], 1.0);
+    let o = Vec3::new(0.09179757, 0.4727541, -0.35982585);
+    let d = Vec3::from_array([3206330531u32, 1061805742, 1030681085].map(f32::from_bits));
+    let hit = scene
+        .geometry
+        .intersect(&Ray::new(o, d), f32::INFINITY, &mut TraversalCost::default())
+        .expect("the ray leaves spot.obj through a triangle");
+    // The f64 reference distance to the mesh along this ray.
+    let reference = scene
+        .geometry
+        .tri_p
+        .iter()
+        .filter_map(|t| ray_tri_f64(o.as_dvec3(), d.as_dvec3(), t.map(|v| v.as_dvec3())))
+        .filter(|&t| t > 0.0)
+        .fold(f64::INFINITY, f64::min);
+    assert!((hit.t as f64 - reference).abs() < 1e-5, "t = {} vs {reference}", hit.t);
 }
