@@ -14,6 +14,7 @@ options for render:
   --seed S              sample sequence seed
   --exposure EV         display exposure in stops (PNG and EXR)
   --adaptive T          adaptive sampling threshold (relative error; 0 = off)
+  --view NAME           shaded (default), normals, geometric_normals, depth, albedo, cost
   --stats FILE.json     write render statistics as JSON
   --quiet               no progress bar or summary";
 
@@ -39,6 +40,8 @@ pub struct RenderArgs {
     pub adaptive_threshold: Option<f32>,
     pub stats: Option<PathBuf>,
     pub quiet: bool,
+    /// What the image shows (`--view`); the scene's `[render] view` when absent.
+    pub view: Option<crate::tracer::views::View>,
 }
 
 fn usage(msg: impl Into<String>) -> CliError {
@@ -108,6 +111,14 @@ pub fn parse_args(args: impl IntoIterator<Item = String>) -> Result<Command, Cli
             }
             "--stats" => a.stats = Some(PathBuf::from(it.next().ok_or_else(|| usage("--stats: missing file"))?)),
             "--quiet" | "-q" => a.quiet = true,
+            "--view" => {
+                let name = it.next().ok_or_else(|| usage("--view: missing view name"))?;
+                let names = crate::tracer::views::View::ALL.map(|v| v.name()).join(", ");
+                a.view = Some(
+                    crate::tracer::views::View::from_name(&name)
+                        .ok_or_else(|| usage(format!("--view: unknown view '{name}' (one of {names})")))?,
+                );
+            }
             "-h" | "--help" => return Ok(Command::Help),
             f if f.starts_with('-') => return Err(usage(format!("unknown option '{f}'"))),
             _ if scene.is_none() => scene = Some(PathBuf::from(arg)),

@@ -75,6 +75,9 @@ pub fn run_render(a: &RenderArgs) -> Result<RenderStatsJson, CliError> {
     if let Some(t) = a.adaptive_threshold {
         desc.render.adaptive_threshold = t;
     }
+    if let Some(v) = a.view {
+        desc.render.view = v;
+    }
     // Fail before loading meshes and tracing if the outputs cannot be written.
     check_writable(&a.output)?;
     if let Some(stats) = &a.stats {

@@ -405,6 +405,7 @@ fn validate_render(desc: &SceneDesc, src: &SceneSource) -> Result<RenderSettings
         adaptive_threshold: in_range(r.adaptive_threshold, 0.0, 1e3, "render.adaptive_threshold", src)?,
         adaptive_min_spp: r.adaptive_min_spp,
         exposure_ev: in_range(r.exposure_ev, -40.0, 40.0, "render.exposure_ev", src)?,
+        view: r.view,
     })
 }
 

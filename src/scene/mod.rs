@@ -38,6 +38,7 @@ pub struct RenderSettings {
     pub adaptive_threshold: f32,
     pub adaptive_min_spp: u32,
     pub exposure_ev: f32,
+    pub view: crate::scene_desc::View,
 }
 
 /// A render-ready scene.

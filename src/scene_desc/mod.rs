@@ -117,6 +117,22 @@ pub struct RenderDesc {
     pub adaptive_min_spp: u32,
     /// Display exposure in stops (multiplies radiance by 2^ev before sRGB). Default 0.
     pub exposure_ev: f32,
+    /// What the image shows: `shaded` (default), `normals`, `geometric_normals`, `depth`,
+    /// `albedo` or `cost` (see `tracer::views`).
+    pub view: View,
+}
+
+/// What the film accumulates: shaded radiance or a diagnostic view of the primary hits.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum View {
+    #[default]
+    Shaded,
+    Normals,
+    GeometricNormals,
+    Depth,
+    Albedo,
+    Cost,
 }
 
 impl Default for RenderDesc {
@@ -133,6 +149,7 @@ impl Default for RenderDesc {
             adaptive_threshold: 0.0,
             adaptive_min_spp: 8,
             exposure_ev: 0.0,
+            view: View::Shaded,
         }
     }
 }

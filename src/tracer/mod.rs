@@ -9,6 +9,7 @@ pub mod render;
 pub mod schedule;
 pub mod shading;
 pub mod stats;
+pub mod views;
 pub mod worker;
 
 pub use film::Film;

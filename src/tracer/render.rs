@@ -7,7 +7,9 @@ use super::film::{Film, PixelAccum};
 use super::integrator::{Skips, Tracer};
 use super::schedule::{Pass, schedule};
 use super::stats::RayCounters;
+use super::views::{depth_far, view_value};
 use crate::math::sampling::PixelSampler;
+use crate::scene_desc::View;
 use crate::scene::Scene;
 use glam::Vec3;
 use rayon::prelude::*;
@@ -96,6 +98,10 @@ pub fn trace_sample(tracer: &Tracer, x: u32, y: u32, index: u32, c: &mut RayCoun
     let (u, v) = sampler.pixel_offset(index);
     let lens = sampler.dimension_2d(index, 0);
     let ray = scene.camera.generate_ray(x as f32 + u, y as f32 + v, lens);
+    if scene.settings.view != View::Shaded {
+        c.primary += 1;
+        return view_value(scene, scene.settings.view, &ray, depth_far(scene));
+    }
     tracer.radiance_primary(&ray, c)
 }
 
