@@ -177,8 +177,11 @@ enum Expected {
     Nothing,
     /// These triangles: corner positions, corner normals (when every corner has one), and
     /// the material name.
-    Triangles(Vec<([Vec3; 3], Option<[Vec3; 3]>, Option<&'static str>)>),
+    Triangles(Vec<Triangle>),
 }
+
+/// A triangle's corner positions, corner normals and material name.
+type Triangle = ([Vec3; 3], Option<[Vec3; 3]>, Option<&'static str>);
 
 /// An independent model of the OBJ rules (indices resolved against the counts so far;
 /// negative ones relative; fan triangulation; non-finite triangles dropped).
@@ -204,18 +207,12 @@ fn model(lines: &[Line]) -> Expected {
                     let Some(p) = resolve(vi, v.len()) else {
                         return Expected::ErrorAt(ln + 1);
                     };
-                    if let Some(t) = ti {
-                        if resolve(t, vt).is_none() {
-                            return Expected::ErrorAt(ln + 1);
-                        }
+                    if ti.is_some_and(|t| resolve(t, vt).is_none()) {
+                        return Expected::ErrorAt(ln + 1);
                     }
-                    let n = match ni {
-                        Some(n) => Some(resolve(n, vn.len()).map(|k| vn[k]).ok_or(())),
-                        None => None,
-                    };
-                    let n = match n {
-                        Some(Err(())) => return Expected::ErrorAt(ln + 1),
-                        Some(Ok(n)) => Some(n),
+                    let n = match ni.map(|n| resolve(n, vn.len())) {
+                        Some(None) => return Expected::ErrorAt(ln + 1),
+                        Some(Some(k)) => Some(vn[k]),
                         None => None,
                     };
                     resolved.push((v[p], n));
@@ -372,10 +369,10 @@ fn mutated_obj_files_never_panic_and_loaded_ones_render() {
     std::fs::write(dir.join("m.mtl"), MTL).expect("mtl");
     let obj = dir.join("mesh.obj");
     let scene_path = dir.join("scene.toml");
-    let scene_text = format!(
+    let scene_text = String::from(
         "[camera]\nposition = [0.5, 0.5, 3.0]\nlook_at = [0.5, 0.5, 0.0]\n[render]\nwidth = 6\nheight = 4\nspp = 1\n\
          [[lights]]\nkind = \"point\"\nposition = [1.0, 2.0, 3.0]\nintensity = 10.0\n\
-         [[objects]]\nkind = \"mesh\"\npath = \"mesh.obj\"\nshading = \"smooth\"\n"
+         [[objects]]\nkind = \"mesh\"\npath = \"mesh.obj\"\nshading = \"smooth\"\n",
     );
     let desc = parse_scene_str(&scene_text, &scene_path).expect("wrapper scene");
     let src = SceneSource::for_file(&scene_path, Some(scene_text.clone()));

@@ -322,7 +322,7 @@ fn check_error(e: &SceneError, path: &Path, text: &str) -> Result<(), TestCaseEr
         msg.starts_with(&path.display().to_string()),
         "error does not name the file: {msg}"
     );
-    let lines = text.lines().count().max(1);
+    let lines = text.lines().count().max(1) as u32;
     if let SceneError::Syntax { at: Some(at), .. } | SceneError::Field { at: Some(at), .. } = e {
         prop_assert!(
             at.line >= 1 && at.line <= lines + 1,

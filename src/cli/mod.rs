@@ -14,7 +14,8 @@ use std::fmt;
 #[derive(Debug)]
 pub enum CliError {
     Usage(String),
-    Scene(crate::scene_desc::SceneError),
+    /// Boxed: a scene error is large, and a `Result` should stay cheap to return.
+    Scene(Box<crate::scene_desc::SceneError>),
     Output(String),
 }
 
@@ -29,6 +30,12 @@ impl fmt::Display for CliError {
 }
 
 impl std::error::Error for CliError {}
+
+impl From<crate::scene_desc::SceneError> for CliError {
+    fn from(e: crate::scene_desc::SceneError) -> Self {
+        CliError::Scene(Box::new(e))
+    }
+}
 
 impl CliError {
     pub fn exit_code(&self) -> i32 {

@@ -56,7 +56,7 @@ impl From<&RayCounters> for RaysJson {
 /// Runs `glint render`; returns the statistics it printed or wrote.
 pub fn run_render(a: &RenderArgs) -> Result<RenderStatsJson, CliError> {
     let load_start = Instant::now();
-    let (mut desc, source) = SceneSource::read(&a.scene).map_err(CliError::Scene)?;
+    let (mut desc, source) = SceneSource::read(&a.scene)?;
     if let Some(w) = a.width {
         desc.render.width = w;
     }
@@ -106,13 +106,13 @@ pub fn run_render(a: &RenderArgs) -> Result<RenderStatsJson, CliError> {
             return;
         }
         let pct = (f * 100.0) as i64;
-        if let Ok(mut l) = last.lock() {
-            if pct != *l {
-                *l = pct;
-                let bar = "#".repeat((pct / 2) as usize);
-                eprint!("\rrendering [{bar:<50}] {pct:3}%");
-                let _ = std::io::stderr().flush();
-            }
+        if let Ok(mut l) = last.lock()
+            && pct != *l
+        {
+            *l = pct;
+            let bar = "#".repeat((pct / 2) as usize);
+            eprint!("\rrendering [{bar:<50}] {pct:3}%");
+            let _ = std::io::stderr().flush();
         }
     };
     let opts = RenderOptions {
@@ -179,7 +179,7 @@ fn resolution_override_error(a: &RenderArgs, e: SceneError) -> CliError {
         {
             CliError::Usage(format!("--width/--height: {message}"))
         }
-        _ => CliError::Scene(e),
+        _ => CliError::from(e),
     }
 }
 

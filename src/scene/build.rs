@@ -92,8 +92,11 @@ pub struct SceneBuilder {
     pub disable_sphere_linear: bool,
     /// Called while a mesh file is read with its path and the fraction read, in [0, 1]
     /// (about every 1% of a large file). None (default): no progress reports.
-    pub load_progress: Option<Arc<dyn Fn(&Path, f64) + Send + Sync>>,
+    pub load_progress: Option<LoadProgress>,
 }
+
+/// A mesh-loading progress callback: the file and the fraction of it read.
+pub type LoadProgress = Arc<dyn Fn(&Path, f64) + Send + Sync>;
 
 impl SceneBuilder {
     /// Validates `desc` and builds the scene, reusing cached meshes and geometry.
@@ -306,10 +309,10 @@ impl SceneBuilder {
 
     fn load_mesh(&mut self, path: &Path, src: &SceneSource, field: &str) -> Result<Arc<ObjMesh>, SceneError> {
         let mtime = std::fs::metadata(path).and_then(|m| m.modified()).ok();
-        if let Some((t, m)) = self.meshes.get(path) {
-            if *t == mtime {
-                return Ok(m.clone());
-            }
+        if let Some((t, m)) = self.meshes.get(path)
+            && *t == mtime
+        {
+            return Ok(m.clone());
         }
         let mesh_err = |line, message| SceneError::Mesh {
             path: src.file.clone(),
@@ -521,18 +524,18 @@ fn validate_lights(desc: &SceneDesc, src: &SceneSource) -> Result<Vec<Light>, Sc
 fn check_unique_names(desc: &SceneDesc, src: &SceneSource) -> Result<(), SceneError> {
     let mut seen = HashSet::new();
     for (i, o) in desc.objects.iter().enumerate() {
-        if let Some(n) = &o.name {
-            if !seen.insert(n.as_str()) {
-                return Err(src.err(&format!("objects[{i}].name"), format!("duplicate object name \"{n}\"")));
-            }
+        if let Some(n) = &o.name
+            && !seen.insert(n.as_str())
+        {
+            return Err(src.err(&format!("objects[{i}].name"), format!("duplicate object name \"{n}\"")));
         }
     }
     let mut seen = HashSet::new();
     for (i, l) in desc.lights.iter().enumerate() {
-        if let Some(n) = &l.name {
-            if !seen.insert(n.as_str()) {
-                return Err(src.err(&format!("lights[{i}].name"), format!("duplicate light name \"{n}\"")));
-            }
+        if let Some(n) = &l.name
+            && !seen.insert(n.as_str())
+        {
+            return Err(src.err(&format!("lights[{i}].name"), format!("duplicate light name \"{n}\"")));
         }
     }
     Ok(())

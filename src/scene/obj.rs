@@ -327,7 +327,7 @@ impl ObjReader {
                     return Err(format!(
                         "more than {} vertices; Glint's limit per mesh (about {} MiB while loading)",
                         limits.max_vertices,
-                        limits.max_vertices as u64 * 32 >> 20
+                        (limits.max_vertices as u64 * 32) >> 20
                     ));
                 }
                 let p = parse_vec3(&mut words, "v")?;

@@ -7,8 +7,10 @@ use std::path::{Path, PathBuf};
 /// Where in a scene file something went wrong.
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct FileLocation {
-    pub line: usize,
-    pub column: usize,
+    /// 1-based line (u32 keeps [`SceneError`] small enough to return by value).
+    pub line: u32,
+    /// 1-based column, in characters.
+    pub column: u32,
 }
 
 /// An error loading, validating or saving a scene.

@@ -11,7 +11,10 @@ pub fn location_of_offset(text: &str, offset: usize) -> FileLocation {
     let line = before.iter().filter(|&&b| b == b'\n').count() + 1;
     let line_start = before.iter().rposition(|&b| b == b'\n').map_or(0, |i| i + 1);
     let column = String::from_utf8_lossy(&before[line_start..]).chars().count() + 1;
-    FileLocation { line, column }
+    FileLocation {
+        line: u32::try_from(line).unwrap_or(u32::MAX),
+        column: u32::try_from(column).unwrap_or(u32::MAX),
+    }
 }
 
 /// The location of the deepest existing prefix of `field` in `text`, e.g. the line of
