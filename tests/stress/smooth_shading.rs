@@ -196,3 +196,29 @@ fn shadow_terminator_with_and_without_the_fix() {
         assert!(e_off > 0.0, "icosphere{levels}: no terminator artefact to measure");
     }
 }
+
+/// The `terminator_fix` key: saved back unchanged, refused on spheres, absent by default.
+#[test]
+fn terminator_fix_key_round_trips() {
+    use glint::scene_desc::{parse_scene_str, scene_to_toml};
+    let path = asset_dir().join("key.toml");
+    let text = "[camera]\nposition = [0.0, 0.0, 3.0]\nlook_at = [0.0, 0.0, 0.0]\n[[objects]]\nkind = \"mesh\"\npath = \"x.obj\"\nshading = \"smooth\"\nterminator_fix = true\n";
+    let desc = parse_scene_str(text, &path).expect("parse");
+    assert_eq!(desc.objects[0].terminator_fix, Some(true));
+    let saved = scene_to_toml(&desc);
+    assert!(saved.contains("terminator_fix = true"), "{saved}");
+    assert_eq!(parse_scene_str(&saved, &path).expect("reparse"), desc);
+    let plain = parse_scene_str(&text.replace("terminator_fix = true\n", ""), &path).expect("parse");
+    assert!(!scene_to_toml(&plain).contains("terminator_fix"));
+    let sphere = "[camera]\nposition = [0.0, 0.0, 3.0]\nlook_at = [0.0, 0.0, 0.0]\n[[materials]]\nname = \"m\"\n[[objects]]\nkind = \"sphere\"\ncenter = [0.0, 0.0, 0.0]\nradius = 1.0\nmaterial = \"m\"\nterminator_fix = true\n";
+    let desc = parse_scene_str(sphere, &path).expect("parse");
+    let src = glint::scene::SceneSource {
+        file: path.clone(),
+        base_dir: asset_dir(),
+        text: Some(sphere.into()),
+    };
+    let err = glint::scene::SceneBuilder::default()
+        .build(&desc, &src)
+        .expect_err("spheres have no terminator");
+    assert!(err.to_string().contains("terminator_fix"), "{err}");
+}
