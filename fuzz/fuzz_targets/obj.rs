@@ -10,7 +10,9 @@ const MTL: &[u8] = b"newmtl red\nKd 1 0 0\nnewmtl blue\nKd 0 0 1\nKs 0.5 0.5 0.5
 
 fuzz_target!(|data: &[u8]| {
     let _ = parse_mtl(data, "fuzz.mtl");
-    let Ok(m) = load_obj_bytes(data, &|_| Some(MTL.to_vec())) else { return };
+    let Ok(m) = load_obj_bytes(data, &|_| Some(MTL.to_vec())) else {
+        return;
+    };
     assert_eq!(m.normal_indices.len(), m.triangles.len());
     assert_eq!(m.triangle_material.len(), m.triangles.len());
     for (t, tri) in m.triangles.iter().enumerate() {
