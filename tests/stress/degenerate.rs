@@ -124,10 +124,10 @@ fn hostile_rays_do_not_panic_or_hit() {
         for &d in &bad {
             let ray = Ray::new(o, d);
             let mut cost = TraversalCost::default();
-            if let Some(h) = g.intersect(&ray, f32::INFINITY, &mut cost) {
-                if !h.t.is_finite() {
-                    hits += 1;
-                }
+            if g.intersect(&ray, f32::INFINITY, &mut cost)
+                .is_some_and(|h| !h.t.is_finite())
+            {
+                hits += 1;
             }
             let _ = g.occluded(&ray, f32::INFINITY);
             let mut c = RayCounters::default();
@@ -137,17 +137,14 @@ fn hostile_rays_do_not_panic_or_hit() {
             }
             // The primitive tests on their own, too.
             let t = TriRay::new(o, d);
-            if let Some(h) =
-                intersect_triangle(&t, Vec3::new(-1.0, -1.0, 0.0), Vec3::new(1.0, -1.0, 0.0), Vec3::Y, 1e30)
+            let (a, b, c) = (Vec3::new(-1.0, -1.0, 0.0), Vec3::new(1.0, -1.0, 0.0), Vec3::Y);
+            if intersect_triangle(&t, a, b, c, 1e30)
+                .is_some_and(|h| !(h.t.is_finite() && h.b0.is_finite() && h.b1.is_finite() && h.b2.is_finite()))
             {
-                if !h.t.is_finite() || !(h.b0.is_finite() && h.b1.is_finite() && h.b2.is_finite()) {
-                    tri_bad += 1;
-                }
+                tri_bad += 1;
             }
-            if let Some(t) = intersect_sphere(o, d, Vec3::ZERO, 1.0, f32::INFINITY) {
-                if !t.is_finite() {
-                    sphere_bad += 1;
-                }
+            if intersect_sphere(o, d, Vec3::ZERO, 1.0, f32::INFINITY).is_some_and(|t| !t.is_finite()) {
+                sphere_bad += 1;
             }
         }
     }

@@ -92,7 +92,7 @@ fn hairline_occluders_still_shadow() {
             let rel = smallest / m.max(1.0);
             // The shadow ray leaves from the hit point pushed out by its error bound,
             // gamma(7) |p| ~ 4.2e-7 |p| for a triangle; gaps above ~10x that must hold.
-            if !(rel <= 1e-5) {
+            if rel.is_nan() || rel > 1e-5 {
                 failures.push(format!("{occ} at |p| = {m}: smallest shadowing gap {smallest}"));
             }
             rows.push(

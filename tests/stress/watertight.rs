@@ -55,10 +55,8 @@ fn interior_points(tris: &[[Vec3; 3]], count: usize, rng: &mut Rng) -> Vec<Vec3>
         let mut best = f64::INFINITY;
         for q in tris {
             let q = q.map(|v| v.as_dvec3());
-            if let Some(s) = ray_tri_f64(c + d * 1e-9, d, q) {
-                if s > 1e-7 * (1.0 + c.abs().max_element()) {
-                    best = best.min(s);
-                }
+            if let Some(s) = ray_tri_f64(c + d * 1e-9, d, q).filter(|&s| s > 1e-7 * (1.0 + c.abs().max_element())) {
+                best = best.min(s);
             }
         }
         if best.is_finite() {
