@@ -252,3 +252,24 @@ fn weird_but_valid_scenes_render_finite_images() {
     let tiny = SCENE.replace("radius = 1.0", "radius = 1e-30");
     assert_finite("a sphere of radius 1e-30", &render_exr(&dir, &tiny));
 }
+
+#[test]
+fn an_unpruned_ray_tree_is_warned_about() {
+    let dir = folder("unpruned");
+    let glass = SCENE
+        .replace("name = \"grey\"\n", "name = \"grey\"\ntransparency = 1.0\n")
+        .replace("radius = 1.0", "radius = 20.0");
+    let out = dir.join("o.png").display().to_string();
+    let warned = |text: &str| {
+        let s = scene_file(&dir, text);
+        let o = glint(&["render", &s, "-o", &out, "--quiet"]);
+        assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+        stderr(&o).contains("warning: render.min_contribution = 0 with max_depth = 40")
+    };
+    let unpruned = glass.replace("spp = 2\n", "spp = 2\nmax_depth = 40\nmin_contribution = 0.0\n");
+    assert!(warned(&unpruned));
+    assert!(!warned(
+        &unpruned.replace("min_contribution = 0.0", "min_contribution = 0.001")
+    ));
+    assert!(!warned(&unpruned.replace("transparency = 1.0\n", "")));
+}

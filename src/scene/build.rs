@@ -180,6 +180,9 @@ impl SceneBuilder {
             };
             slot_material.push(m);
         }
+        if let Some(w) = branching_warning(&settings, &materials) {
+            warnings.push(w);
+        }
 
         Ok(Scene {
             camera,
@@ -341,6 +344,24 @@ impl SceneBuilder {
         self.meshes.insert(path.to_path_buf(), (mtime, mesh.clone()));
         Ok(mesh)
     }
+}
+
+/// Depth beyond which an unpruned ray tree (2^depth branches) is worth a warning.
+const UNPRUNED_DEPTH_WARNING: u32 = 12;
+
+/// A dielectric splits every hit into a reflected and a refracted branch; with no
+/// contribution cutoff, both are traced to `max_depth`, so a sample can cost 2^max_depth rays.
+/// Valid, but slow enough to look like a hang, so the user is told.
+fn branching_warning(settings: &RenderSettings, materials: &[Material]) -> Option<String> {
+    let splits = materials.iter().any(|m| m.transparency > 0.0);
+    (splits && settings.min_contribution == 0.0 && settings.max_depth > UNPRUNED_DEPTH_WARNING).then(|| {
+        format!(
+            "render.min_contribution = 0 with max_depth = {} and a transparent material: every reflected and \
+             refracted branch is traced, up to 2^{} rays a sample; if the render is too slow, set \
+             min_contribution (default 1e-4) or lower max_depth",
+            settings.max_depth, settings.max_depth
+        )
+    })
 }
 
 fn list_names(desc: &SceneDesc) -> String {
