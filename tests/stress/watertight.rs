@@ -123,6 +123,15 @@ fn shoot(scene: &Scene, tally: &mut Tally, o: Vec3, target: Vec3) {
             let on_edge = b0.min(hit.b1).min(hit.b2) < 1e-4;
             if si.ng.dot(d) <= 0.0 && !on_edge {
                 tally.wrong_side += 1;
+                if tally.examples.len() < 8 {
+                    tally.examples.push(format!(
+                        "from outside: o={o:?} d_bits={:?} t={} b=({b0}, {}, {})",
+                        d.to_array().map(f32::to_bits),
+                        hit.t,
+                        hit.b1,
+                        hit.b2
+                    ));
+                }
             }
         }
     }
@@ -197,7 +206,12 @@ fn closed_meshes_do_not_leak_quick() {
 #[test]
 #[ignore = "heavy: 10^7 rays; CI runs it with --ignored in release"]
 fn closed_meshes_do_not_leak_1e7() {
-    let (rows, esc, wrong) = run(2_500_000, None);
+    // STRESS_WATERTIGHT_RAYS overrides the rays per configuration (e.g. 25000000 for 10^8).
+    let per_mesh = std::env::var("STRESS_WATERTIGHT_RAYS")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(2_500_000);
+    let (rows, esc, wrong) = run(per_mesh, None);
     record(
         "watertight_1e7",
         json!({"escaped": esc, "hit_from_outside": wrong, "meshes": rows}),
