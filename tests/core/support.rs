@@ -58,7 +58,11 @@ pub fn write_obj(path: &Path, vertices: &[Vec3], normals: &[Vec3], faces: &[Vec<
         }
         s += "\n";
     }
-    std::fs::write(path, s).expect("write obj");
+    // Tests run in parallel and may write the same file: write a sibling, then rename, so a
+    // reader never sees a half-written OBJ.
+    let tmp = path.with_extension(format!("{:?}.tmp", std::thread::current().id()).replace(['(', ')'], ""));
+    std::fs::write(&tmp, s).expect("write obj");
+    std::fs::rename(&tmp, path).expect("rename obj");
 }
 
 /// A UV sphere of radius 1 with `rings` latitude bands and `segments` longitude slices,
