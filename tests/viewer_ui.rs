@@ -288,6 +288,7 @@ fn final_render_png_is_byte_identical_to_glint_render() {
         adaptive_threshold: None,
         stats: None,
         quiet: true,
+        view: None,
     };
     glint::cli::run_render(&args).expect("glint render");
     assert_eq!(
