@@ -11,6 +11,9 @@ pub struct PixelAccum {
     pub sum: DVec3,
     /// Sum of squared sample luminances (for the variance estimate).
     pub sum_lum_sq: f64,
+    /// Sum of the luminances of the odd-numbered finite samples (the split-half error
+    /// estimate compares their mean with the even-numbered ones').
+    pub sum_lum_odd: f64,
     /// Finite samples accumulated.
     pub valid: u32,
     /// Samples taken, finite or not: the index of this pixel's next sample.
@@ -29,6 +32,9 @@ impl PixelAccum {
         let y = luminance(l) as f64;
         self.sum += l.as_dvec3();
         self.sum_lum_sq += y * y;
+        if self.valid % 2 == 1 {
+            self.sum_lum_odd += y;
+        }
         self.valid += 1;
     }
 
@@ -37,17 +43,32 @@ impl PixelAccum {
         (self.valid > 0).then(|| (self.sum / self.valid as f64).as_vec3())
     }
 
-    /// Estimated relative standard error of the pixel's mean luminance, with a floor on the
+    /// Estimated relative error of the pixel's mean luminance, with a floor on the
     /// denominator so black pixels converge on absolute error (values are in display range,
     /// where 1.0 is white).
+    ///
+    /// Anti-aliasing samples follow a low-discrepancy sequence, whose means converge much
+    /// faster than the i.i.d. standard error `sigma / sqrt(n)` predicts, so that estimate keeps
+    /// edge pixels sampling long after they are converged. The estimate used is the split-half
+    /// one (Dammertz et al. 2010): half the difference between the means of the even- and
+    /// odd-numbered samples, which measures the convergence the sequence actually achieves.
+    /// It is floored at `sigma / n` (the best rate a low-discrepancy sequence reaches on a
+    /// discontinuity) so a chance agreement of the halves cannot stop a high-variance pixel,
+    /// and capped by the i.i.d. estimate, which a periodic sample pattern (halves that differ
+    /// forever) would otherwise defeat.
     pub fn relative_error(&self) -> f64 {
         if self.valid < 2 {
             return f64::INFINITY;
         }
         let n = self.valid as f64;
-        let mean = (0.2126 * self.sum.x + 0.7152 * self.sum.y + 0.0722 * self.sum.z) / n;
+        let sum_lum = 0.2126 * self.sum.x + 0.7152 * self.sum.y + 0.0722 * self.sum.z;
+        let mean = sum_lum / n;
         let var = ((self.sum_lum_sq / n - mean * mean) * n / (n - 1.0)).max(0.0);
-        (var / n).sqrt() / mean.abs().max(0.1)
+        let n_odd = (self.valid / 2) as f64;
+        let n_even = n - n_odd;
+        let split = ((sum_lum - self.sum_lum_odd) / n_even - self.sum_lum_odd / n_odd).abs() * 0.5;
+        let sigma = var.sqrt();
+        split.max(sigma / n).min(sigma / n.sqrt()) / mean.abs().max(0.1)
     }
 }
 
