@@ -218,12 +218,12 @@ fn plot(series: &[(usize, bool, Vec<Point>)], path: &Path) {
         let py = (h as i64 - m) as f64 - (y - y0) / (y1 - y0).max(1e-9) * (h as i64 - 2 * m) as f64;
         (px as i64, py as i64)
     };
-    let mut put = |img: &mut image::RgbImage, x: i64, y: i64, c: [u8; 3]| {
+    let put = |img: &mut image::RgbImage, x: i64, y: i64, c: [u8; 3]| {
         if x >= 0 && y >= 0 && (x as u32) < w && (y as u32) < h {
             img.put_pixel(x as u32, y as u32, image::Rgb(c));
         }
     };
-    let mut line = |img: &mut image::RgbImage, a: (i64, i64), b: (i64, i64), c: [u8; 3], dashed: bool| {
+    let line = |img: &mut image::RgbImage, a: (i64, i64), b: (i64, i64), c: [u8; 3], dashed: bool| {
         let n = (b.0 - a.0).abs().max((b.1 - a.1).abs()).max(1);
         for i in 0..=n {
             if dashed && (i / 6) % 2 == 1 {

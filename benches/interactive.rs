@@ -78,7 +78,8 @@ fn main() {
     // Warm the mesh and geometry caches (the viewer has the scene loaded before any edit).
     edit_to_image(&mut builder, &desc, &src, &pool);
 
-    let edits: [(&str, fn(&mut SceneDesc, usize)); 3] = [
+    type Edit = (&'static str, fn(&mut SceneDesc, usize));
+    let edits: [Edit; 3] = [
         ("camera", |d, i| {
             d.camera.position[0] += 0.05 * (i as f32 + 1.0);
         }),

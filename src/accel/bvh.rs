@@ -132,6 +132,7 @@ impl Bvh {
     /// primitive `order[slot]`) and returns the distance of a hit closer than `t_max`,
     /// recording it on the caller's side. Returns the number of box tests done.
     #[inline]
+    #[allow(clippy::needless_range_loop)] // lanes index parallel arrays
     pub fn traverse_closest(
         &self,
         o: Vec3,
@@ -201,6 +202,7 @@ impl Bvh {
 
     /// Any-hit traversal: stops at the first leaf slot for which `test(slot)` returns true.
     #[inline]
+    #[allow(clippy::needless_range_loop)] // lanes index parallel arrays
     pub fn traverse_any(&self, o: Vec3, d: Vec3, t_max: f32, mut test: impl FnMut(u32) -> bool) -> bool {
         if self.nodes.is_empty()
             || slab_entry(self.bounds.min, self.bounds.max, &RayBoxPrecomp::new(o, d), t_max).is_infinite()
@@ -543,7 +545,7 @@ const PARALLEL_DEPTH: usize = 6;
 /// Finds the best binned-SAH split over all three axes in one pass; partitions `prims` and
 /// returns the split point with the (bounds, centroid bounds) of both halves, or None when a
 /// leaf is cheaper (and small enough) or no bin boundary separates the centroids.
-#[allow(clippy::type_complexity)]
+#[allow(clippy::type_complexity, clippy::needless_range_loop)]
 fn sah_split(prims: &mut [BuildPrim], bounds: Box3A, cb: Box3A) -> Option<(usize, (Box3A, Box3A), (Box3A, Box3A))> {
     let ext = cb.extent();
     let mut scale = [0.0f32; 3];
@@ -711,8 +713,8 @@ mod tests {
     #[test]
     fn parallel_build_matches_single_thread_and_leaves_are_small() {
         let b = bounds(&random_triangles(30000, 9));
-        let one = rayon::ThreadPoolBuilder::new().num_threads(1).build().unwrap();
-        let two = rayon::ThreadPoolBuilder::new().num_threads(2).build().unwrap();
+        let one = rayon::ThreadPoolBuilder::new().num_threads(1).build().expect("pool");
+        let two = rayon::ThreadPoolBuilder::new().num_threads(2).build().expect("pool");
         let a = one.install(|| Bvh::build(&b));
         let c = two.install(|| Bvh::build(&b));
         assert_eq!(a.nodes, c.nodes);

@@ -232,7 +232,7 @@ impl Geometry {
     }
 
     fn use_sphere_bvh(&self) -> bool {
-        !self.sphere_bvh.is_empty() && !(self.spheres_linear && self.spheres.len() <= SPHERE_LINEAR_LIMIT)
+        !self.sphere_bvh.is_empty() && (!self.spheres_linear || self.spheres.len() > SPHERE_LINEAR_LIMIT)
     }
 
     /// The closest hit in (0, t_max).
