@@ -127,7 +127,13 @@ struct ShadowRay {
 fn shadow_rays(g: &Geometry, primary: &[Ray]) -> Vec<ShadowRay> {
     let c = g.bounds.centroid();
     let e = g.bounds.extent();
-    let light = c + Vec3::new(e.x * 0.6, e.y * 1.5, e.z * 1.5 + e.y);
+    // Above and in front of meshes; inside the Cornell box (below its ceiling light), where
+    // the blocks cast shadows.
+    let light = if g.triangle_count() < 100 {
+        c + Vec3::new(0.0, e.y * 0.4, 0.0)
+    } else {
+        c + Vec3::new(e.x * 0.6, e.y * 1.5, e.z * 1.5 + e.y)
+    };
     primary
         .par_iter()
         .filter_map(|r| {

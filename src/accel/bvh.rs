@@ -211,6 +211,7 @@ impl Bvh {
         }
         let r = WideRay::new(o, d);
         let mut stack = [0u32; STACK];
+        let mut t_of = [0.0f32; STACK];
         let mut sp = 1usize;
         loop {
             if sp == 0 {
@@ -228,9 +229,19 @@ impl Bvh {
             }
             let node = &self.nodes[cur as usize];
             let t = r.entries(node, t_max);
+            // Nearest child on top of the stack: an occluder near the origin ends the walk
+            // before the far subtrees are opened.
+            let base = sp;
             for i in 0..node.n as usize {
                 if t[i].is_finite() {
-                    stack[sp] = node.child[i];
+                    let mut j = sp;
+                    while j > base && t_of[j - 1] < t[i] {
+                        stack[j] = stack[j - 1];
+                        t_of[j - 1 + 1] = t_of[j - 1];
+                        j -= 1;
+                    }
+                    stack[j] = node.child[i];
+                    t_of[j] = t[i];
                     sp += 1;
                 }
             }
