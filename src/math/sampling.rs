@@ -1,10 +1,13 @@
 //! Deterministic sample sequences: each sample's numbers depend only on (seed, pixel, sample
 //! index, dimension), never on threads or timing.
 //!
-//! Anti-aliasing positions use the R2 low-discrepancy sequence (Roberts 2018), Cranley-Patterson
-//! rotated per pixel by a hash of (seed, pixel); the first N samples of a pixel are well spread
-//! for every N, which is what progressive refinement needs.
-
+//! Every 2D dimension pair (the position inside the pixel, the lens, each area light at each
+//! depth) is an Owen-scrambled Sobol' (0,2)-sequence with its own scramble and its own
+//! shuffled sample order (Burley 2020, "Practical Hash-based Owen Scrambling", with the
+//! Laine-Karras permutation). The first N samples of a pixel are stratified for every N that
+//! is a power of two, in every pair, and pairs are decorrelated from one another: reusing one
+//! lattice with different offsets (Cranley-Patterson rotation) would tie a light's sample
+//! points to the pixel jitter and bias soft shadows.
 /// A 64-bit mix (SplitMix64's finaliser): consecutive inputs give unrelated outputs.
 #[inline]
 pub fn mix64(mut z: u64) -> u64 {
@@ -27,49 +30,76 @@ pub fn unit_f32(h: u64) -> f32 {
     (h >> 40) as f32 * (1.0 / (1u64 << 24) as f32)
 }
 
-// The R2 sequence's generators: 1/g and 1/g^2 with g the plastic number, as 0.64 fixed point so
-// the sequence is exact integer arithmetic (no drift for large sample indices).
-const R2_A1: u64 = 0xC13F_A9A9_02A6_328F;
-const R2_A2: u64 = 0x91E1_0DA5_C79E_7B1D;
+/// The Laine-Karras hash permutation: a bijection on u32 that only lets each bit depend on
+/// the bits below it, which is what nested uniform (Owen) scrambling needs.
+#[inline]
+fn laine_karras(mut x: u32, seed: u32) -> u32 {
+    x = x.wrapping_add(seed);
+    x ^= x.wrapping_mul(0x6c50_b47c);
+    x ^= x.wrapping_mul(0xb82f_1e52);
+    x ^= x.wrapping_mul(0xc7af_e638);
+    x ^= x.wrapping_mul(0x8d22_f6e6);
+    x
+}
 
-/// Per-pixel sample positions in [0,1)^2, plus further per-sample random dimensions.
+/// Nested uniform scramble of a 32-bit fixed-point value (bits reversed so the hash's
+/// low-to-high dependence becomes high-to-low).
+#[inline]
+fn owen_scramble(x: u32, seed: u32) -> u32 {
+    laine_karras(x.reverse_bits(), seed).reverse_bits()
+}
+
+/// The first two Sobol' dimensions of index `i`, as 0.32 fixed point.
+#[inline]
+fn sobol_2d(i: u32) -> (u32, u32) {
+    let x = i.reverse_bits();
+    let mut y = 0u32;
+    let mut v = 1u32 << 31;
+    let mut bits = i;
+    while bits != 0 {
+        if bits & 1 != 0 {
+            y ^= v;
+        }
+        bits >>= 1;
+        v ^= v >> 1;
+    }
+    (x, y)
+}
+
+#[inline]
+fn to_unit(x: u32) -> f32 {
+    (x >> 8) as f32 * (1.0 / (1u32 << 24) as f32)
+}
+
+/// Per-pixel sample points: 2D points in [0,1)^2 per (sample index, dimension pair).
 #[derive(Clone, Copy, Debug)]
 pub struct PixelSampler {
     seed: u64,
     px: u32,
     py: u32,
-    rotation: (u64, u64),
 }
 
 impl PixelSampler {
     pub fn new(seed: u64, px: u32, py: u32) -> Self {
-        let h = hash4(seed, px, py, 0x5a3c, 0);
-        Self {
-            seed,
-            px,
-            py,
-            rotation: (h, mix64(h)),
-        }
+        Self { seed, px, py }
     }
 
     /// The position inside the pixel of sample `index`, each coordinate in [0, 1).
     #[inline]
     pub fn pixel_offset(&self, index: u32) -> (f32, f32) {
-        let i = index as u64;
-        let x = self.rotation.0.wrapping_add(i.wrapping_mul(R2_A1));
-        let y = self.rotation.1.wrapping_add(i.wrapping_mul(R2_A2));
-        (unit_f32(x), unit_f32(y))
+        self.dimension_2d(index, 0)
     }
 
-    /// A further 2D point for sample `index` in dimension pair `dim` (lens, area lights, ...),
-    /// an R2 point rotated independently per dimension so dimensions do not correlate.
+    /// The 2D point of sample `index` in dimension pair `dim` (0: pixel position, then lens,
+    /// area lights, ...).
     #[inline]
     pub fn dimension_2d(&self, index: u32, dim: u32) -> (f32, f32) {
-        let h = hash4(self.seed, self.px, self.py, 0x77e1, dim);
-        let i = index as u64;
-        let x = h.wrapping_add(i.wrapping_mul(R2_A1));
-        let y = mix64(h).wrapping_add(i.wrapping_mul(R2_A2));
-        (unit_f32(x), unit_f32(y))
+        let h = hash4(self.seed, self.px, self.py, 0x5a3c, dim);
+        let shuffled = owen_scramble(index, h as u32);
+        let (x, y) = sobol_2d(shuffled);
+        let sx = (h >> 32) as u32;
+        let sy = mix64(h) as u32;
+        (to_unit(owen_scramble(x, sx)), to_unit(owen_scramble(y, sy)))
     }
 }
 
@@ -89,6 +119,39 @@ mod tests {
         }
         // Low discrepancy: 64 points fill every cell of a 4x4 grid, each close to 4.
         assert!(grid.iter().all(|&c| (2..=6).contains(&c)), "{grid:?}");
+    }
+
+    #[test]
+    fn every_power_of_two_prefix_is_stratified_in_every_pair() {
+        let s = PixelSampler::new(3, 17, 5);
+        for dim in 0..4 {
+            for n in [4u32, 16, 64] {
+                let k = (n as f32).sqrt() as usize;
+                let mut grid = vec![0u32; k * k];
+                for i in 0..n {
+                    let (x, y) = s.dimension_2d(i, dim);
+                    grid[(x * k as f32) as usize * k + (y * k as f32) as usize] += 1;
+                }
+                assert!(grid.iter().all(|&c| c == 1), "dim {dim}, n {n}: {grid:?}");
+            }
+        }
+    }
+
+    #[test]
+    fn pairs_are_decorrelated() {
+        // The lens pair must not be a shifted copy of the pixel pair.
+        let s = PixelSampler::new(0, 2, 2);
+        let n = 1024;
+        let (mut sxy, mut sx, mut sy) = (0.0f64, 0.0f64, 0.0f64);
+        for i in 0..n {
+            let a = s.dimension_2d(i, 0).1 as f64;
+            let b = s.dimension_2d(i, 1).1 as f64;
+            sxy += a * b;
+            sx += a;
+            sy += b;
+        }
+        let cov = sxy / n as f64 - (sx / n as f64) * (sy / n as f64);
+        assert!(cov.abs() < 0.01, "covariance {cov}");
     }
 
     #[test]

@@ -502,7 +502,54 @@ fn validate_lights(desc: &SceneDesc, src: &SceneSource) -> Result<Vec<Light>, Sc
         let f = |k: &str| format!("lights[{i}].{k}");
         let tint = color(l.color, 1e6, &f("color"), src)?;
         let intensity = in_range(l.intensity, 0.0, 1e12, &f("intensity"), src)?;
+        let forbid = |present: bool, key: &str| -> Result<(), SceneError> {
+            if present {
+                Err(src.err(&f(key), format!("`{key}` is not used by a {:?} light; remove it", l.kind).to_lowercase()))
+            } else {
+                Ok(())
+            }
+        };
+        if !matches!(l.kind, LightKind::Sphere) {
+            forbid(l.radius.is_some(), "radius")?;
+        }
+        if !matches!(l.kind, LightKind::Quad) {
+            forbid(l.edge_u.is_some(), "edge_u")?;
+            forbid(l.edge_v.is_some(), "edge_v")?;
+        }
         out.push(match l.kind {
+            LightKind::Sphere | LightKind::Quad => {
+                forbid(l.direction.is_some(), "direction")?;
+                let p = l
+                    .position
+                    .ok_or_else(|| src.err(&f("position"), "an area light needs a `position` (its centre)"))?;
+                let center = finite3(p, &f("position"), src)?;
+                if l.kind == LightKind::Sphere {
+                    let radius = l.radius.unwrap_or(0.0);
+                    if !radius.is_finite() || radius < 0.0 {
+                        return Err(src.err(&f("radius"), format!("must be a finite radius >= 0, got {radius}")));
+                    }
+                    Light::Sphere {
+                        center,
+                        radius,
+                        intensity: tint * intensity,
+                    }
+                } else {
+                    let edge = |k: &str, v: Option<[f32; 3]>| -> Result<Vec3, SceneError> {
+                        let v = v.ok_or_else(|| src.err(&f(k), format!("a quad light needs `{k}`")))?;
+                        finite3(v, &f(k), src)
+                    };
+                    let (edge_u, edge_v) = (edge("edge_u", l.edge_u)?, edge("edge_v", l.edge_v)?);
+                    if edge_u.cross(edge_v).length_squared() <= 0.0 || !edge_u.cross(edge_v).is_finite() {
+                        return Err(src.err(&f("edge_v"), "edge_u and edge_v must span a non-zero area (not parallel, not zero)"));
+                    }
+                    Light::Quad {
+                        center,
+                        edge_u,
+                        edge_v,
+                        intensity: tint * intensity,
+                    }
+                }
+            }
             LightKind::Point => {
                 if l.direction.is_some() {
                     return Err(src.err(&f("direction"), "a point light has a `position`, not a `direction`"));

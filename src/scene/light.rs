@@ -1,4 +1,12 @@
-//! Render-ready lights.
+//! Render-ready lights: point and directional (exact, one shadow ray each), and the area
+//! lights behind soft shadows: a sphere (the point light is its radius-0 case) and a one-sided
+//! quad, each sampled with one stratified point per camera sample so that penumbrae converge
+//! with the anti-aliasing samples.
+//!
+//! Units: a sphere light of `intensity` I (W/sr) is a uniform emitter of radiance
+//! `I / (pi R^2)`, so wherever it is fully above the horizon it delivers exactly the
+//! irradiance of a point light of intensity I at its centre. A quad light of `intensity` I
+//! (W/sr along its normal) is a Lambertian emitter of radiance `I / A`.
 
 use glam::Vec3;
 
@@ -10,6 +18,16 @@ pub enum Light {
     /// Irradiance `irradiance` (W/m^2 at normal incidence) arriving along unit `direction`
     /// (the direction the light travels).
     Directional { direction: Vec3, irradiance: Vec3 },
+    /// A uniformly emitting sphere: `intensity` as for a point light at `center`.
+    Sphere { center: Vec3, radius: f32, intensity: Vec3 },
+    /// A one-sided rectangle `center +- edge_u / 2 +- edge_v / 2`, emitting toward
+    /// `edge_u x edge_v` with radiant intensity `intensity` along that normal.
+    Quad {
+        center: Vec3,
+        edge_u: Vec3,
+        edge_v: Vec3,
+        intensity: Vec3,
+    },
 }
 
 /// What a light delivers to a point: the unit direction toward the light, the irradiance at
@@ -22,9 +40,17 @@ pub struct LightSample {
 }
 
 impl Light {
-    /// The light's contribution at `p`, or None when it delivers nothing there.
+    /// Whether the light has area (its samples need random numbers).
+    pub fn is_area(&self) -> bool {
+        matches!(self, Light::Sphere { .. } | Light::Quad { .. })
+    }
+
+    /// The light's contribution at `p` for the sample point `u` in [0,1)^2 (ignored by
+    /// point and directional lights), or None when it delivers nothing there. For area lights
+    /// `irradiance` is the one-sample estimate `L_e / pdf(wi)` (per unit projected solid
+    /// angle), so `f * irradiance * cos(theta)` is an unbiased estimate of reflected radiance.
     #[inline]
-    pub fn sample(&self, p: Vec3) -> Option<LightSample> {
+    pub fn sample(&self, p: Vec3, u: (f32, f32)) -> Option<LightSample> {
         match *self {
             Light::Point { position, intensity } => {
                 let to = position - p;
@@ -46,6 +72,133 @@ impl Light {
                 irradiance,
                 distance: f32::INFINITY,
             }),
+            Light::Sphere {
+                center,
+                radius,
+                intensity,
+            } => sample_sphere(p, center, radius, intensity, u),
+            Light::Quad {
+                center,
+                edge_u,
+                edge_v,
+                intensity,
+            } => sample_quad(p, center, edge_u, edge_v, intensity, u),
         }
+    }
+}
+
+/// Uniform sampling of the cone the sphere subtends (pbrt-v4 section 6.2.3).
+#[inline]
+fn sample_sphere(p: Vec3, center: Vec3, radius: f32, intensity: Vec3, u: (f32, f32)) -> Option<LightSample> {
+    let wc = center - p;
+    let dc2 = wc.length_squared();
+    if radius <= 0.0 {
+        return Light::Point {
+            position: center,
+            intensity,
+        }
+        .sample(p, u);
+    }
+    // Inside or on the light: it cannot be seen as a cone, and lights nothing there.
+    if !dc2.is_finite() || dc2 <= radius * radius {
+        return None;
+    }
+    let dc = dc2.sqrt();
+    let w = wc / dc;
+    let sin2_max = radius * radius / dc2;
+    let cos_max = (1.0 - sin2_max).max(0.0).sqrt();
+    // 1 - cos(theta_max) without cancellation for small lights.
+    let one_minus_cos_max = sin2_max / (1.0 + cos_max);
+    let one_minus_cos = u.0 * one_minus_cos_max;
+    let cos_t = 1.0 - one_minus_cos;
+    let sin_t = (one_minus_cos * (2.0 - one_minus_cos)).max(0.0).sqrt();
+    let phi = std::f32::consts::TAU * u.1;
+    let (t1, t2) = w.any_orthonormal_pair();
+    let wi = (sin_t * phi.cos() * t1 + sin_t * phi.sin() * t2 + cos_t * w).normalize();
+    // Distance to the near side of the sphere along wi.
+    let distance = (dc * cos_t - (radius * radius - dc2 * sin_t * sin_t).max(0.0).sqrt()).max(0.0);
+    // L_e / pdf = I / (pi R^2) * 2 pi (1 - cos_max).
+    let irradiance = intensity * (2.0 * one_minus_cos_max / (radius * radius));
+    Some(LightSample { wi, irradiance, distance })
+}
+
+/// Uniform area sampling of the quad, converted to solid angle.
+#[inline]
+fn sample_quad(p: Vec3, center: Vec3, edge_u: Vec3, edge_v: Vec3, intensity: Vec3, u: (f32, f32)) -> Option<LightSample> {
+    let x = center + (u.0 - 0.5) * edge_u + (u.1 - 0.5) * edge_v;
+    let to = x - p;
+    let d2 = to.length_squared();
+    if d2 <= 0.0 || !d2.is_finite() {
+        return None;
+    }
+    let distance = d2.sqrt();
+    let wi = to / distance;
+    let n = edge_u.cross(edge_v).normalize_or_zero();
+    let cos_l = -n.dot(wi);
+    if cos_l <= 0.0 {
+        return None;
+    }
+    // L_e * A * cos_l / d^2 with L_e = I / A.
+    Some(LightSample {
+        wi,
+        irradiance: intensity * (cos_l / d2),
+        distance,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn tiny_sphere_light_is_the_point_light() {
+        let p = Vec3::new(0.3, -2.0, 0.1);
+        let c = Vec3::new(0.0, 1.0, 0.0);
+        let point = Light::Point {
+            position: c,
+            intensity: Vec3::splat(5.0),
+        }
+        .sample(p, (0.0, 0.0))
+        .expect("lit");
+        let sphere = Light::Sphere {
+            center: c,
+            radius: 1e-4,
+            intensity: Vec3::splat(5.0),
+        }
+        .sample(p, (0.37, 0.81))
+        .expect("lit");
+        assert!((sphere.irradiance - point.irradiance).abs().max_element() < 1e-5 * point.irradiance.x);
+        assert!((sphere.wi - point.wi).length() < 1e-4);
+    }
+
+    #[test]
+    fn sphere_samples_land_on_the_sphere() {
+        let c = Vec3::new(1.0, 2.0, -1.0);
+        let light = Light::Sphere {
+            center: c,
+            radius: 0.5,
+            intensity: Vec3::ONE,
+        };
+        for i in 0..64 {
+            let u = ((i % 8) as f32 / 8.0 + 0.01, (i / 8) as f32 / 8.0 + 0.02);
+            let s = light.sample(Vec3::ZERO, u).expect("lit");
+            let x = s.wi * s.distance;
+            assert!(((x - c).length() - 0.5).abs() < 1e-4, "sample off the sphere");
+        }
+        assert!(light.sample(c, (0.5, 0.5)).is_none(), "inside the light");
+    }
+
+    #[test]
+    fn quad_is_one_sided_and_falls_off_with_cos_over_r2() {
+        let q = Light::Quad {
+            center: Vec3::new(0.0, 2.0, 0.0),
+            edge_u: Vec3::new(1e-3, 0.0, 0.0),
+            edge_v: Vec3::new(0.0, 0.0, 1e-3),
+            intensity: Vec3::splat(8.0),
+        };
+        // edge_u x edge_v = (1e-3, 0, 0) x (0, 0, 1e-3) points down (-y): it lights below.
+        let s = q.sample(Vec3::ZERO, (0.5, 0.5)).expect("lit from below");
+        assert!((s.irradiance.x - 8.0 / 4.0).abs() < 1e-4);
+        assert!(q.sample(Vec3::new(0.0, 4.0, 0.0), (0.5, 0.5)).is_none(), "dark above");
     }
 }

@@ -234,9 +234,14 @@ fn default_true() -> bool {
 pub enum LightKind {
     Point,
     Directional,
+    /// A spherical area light (`position`, `radius`): soft shadows; radius 0 is a point light.
+    Sphere,
+    /// A one-sided rectangular area light (`position` = centre, `edge_u`, `edge_v`).
+    Quad,
 }
 
-/// `[[lights]]`. A point light uses `position`, a directional one `direction`.
+/// `[[lights]]`. A point light uses `position`, a directional one `direction`, a sphere light
+/// `position` and `radius`, a quad light `position`, `edge_u` and `edge_v`.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct LightDesc {
@@ -250,11 +255,19 @@ pub struct LightDesc {
     /// Directional light: the direction the light travels (need not be unit length).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub direction: Option<[f32; 3]>,
+    /// Sphere light radius, >= 0, world units.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub radius: Option<f32>,
+    /// Quad light edges (full lengths); it emits toward `edge_u x edge_v`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub edge_u: Option<[f32; 3]>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub edge_v: Option<[f32; 3]>,
     /// Linear RGB tint, each >= 0. Default white.
     #[serde(default = "default_color")]
     pub color: [f32; 3],
-    /// Radiant intensity in W/sr (point) or irradiance in W/m^2 (directional), >= 0, times
-    /// `color`.
+    /// Radiant intensity in W/sr (point, sphere; along the normal for a quad) or irradiance
+    /// in W/m^2 (directional), >= 0, times `color`.
     pub intensity: f32,
 }
 

@@ -11,6 +11,7 @@ use super::optics::{fresnel_dielectric, reflect, refract};
 use super::shading::brdf;
 use super::stats::RayCounters;
 use crate::math::Ray;
+use crate::math::sampling::PixelSampler;
 use crate::math::float::gamma;
 use crate::math::float::offset_ray_origin;
 use crate::scene::Scene;
@@ -56,6 +57,26 @@ const SHADOW_EPSILON: f32 = 1e-4;
 pub struct Tracer<'a> {
     pub scene: &'a Scene,
     pub skips: Skips,
+    /// The camera sample being traced; area lights take their sample points from it.
+    pub sample: SampleKey,
+}
+
+/// Which camera sample a tracer works on: (seed, pixel) through the sampler, and the index.
+/// Area lights use dimension pairs `2 + light + 16 * depth` of it (0: pixel, 1: lens), so
+/// their points are stratified across a pixel's samples and the image stays deterministic.
+#[derive(Clone, Copy, Debug)]
+pub struct SampleKey {
+    pub sampler: PixelSampler,
+    pub index: u32,
+}
+
+impl Default for SampleKey {
+    fn default() -> Self {
+        Self {
+            sampler: PixelSampler::new(0, 0, 0),
+            index: 0,
+        }
+    }
 }
 
 impl<'a> Tracer<'a> {
@@ -63,6 +84,7 @@ impl<'a> Tracer<'a> {
         Self {
             scene,
             skips: Skips::default(),
+            sample: SampleKey::default(),
         }
     }
 
@@ -92,7 +114,7 @@ impl<'a> Tracer<'a> {
         let local_w = m.local_weight();
         if local_w > 0.0 || !self.skips.zero_weight_branches {
             let shadow_from = self.shadow_origin(&hit, &si, ng);
-            l += local_w * self.direct(&si, shadow_from, m, n, ng, wo, c);
+            l += local_w * self.direct(&si, shadow_from, m, n, ng, wo, depth, c);
         }
         if depth >= scene.settings.max_depth {
             return l;
@@ -222,11 +244,18 @@ impl<'a> Tracer<'a> {
         n: Vec3,
         ng: Vec3,
         wo: Vec3,
+        depth: u32,
         c: &mut RayCounters,
     ) -> Vec3 {
         let mut l = Vec3::ZERO;
-        for light in &self.scene.lights {
-            let Some(ls) = light.sample(si.p) else { continue };
+        for (li, light) in self.scene.lights.iter().enumerate() {
+            let u = if light.is_area() {
+                let key = &self.sample;
+                key.sampler.dimension_2d(key.index, 2 + li as u32 + 16 * depth)
+            } else {
+                (0.5, 0.5)
+            };
+            let Some(ls) = light.sample(si.p, u) else { continue };
             let cos = n.dot(ls.wi);
             if cos <= 0.0 && self.skips.backfacing_shadow_rays {
                 continue;

@@ -4,7 +4,7 @@
 //! every pixel belongs to exactly one tile and accumulates its samples in index order.
 
 use super::film::{Film, PixelAccum};
-use super::integrator::{Skips, Tracer};
+use super::integrator::{SampleKey, Skips, Tracer};
 use super::schedule::{Pass, schedule};
 use super::stats::RayCounters;
 use super::views::{depth_far, view_value};
@@ -96,12 +96,16 @@ pub fn trace_sample(tracer: &Tracer, x: u32, y: u32, index: u32, c: &mut RayCoun
     let scene = tracer.scene;
     let sampler = PixelSampler::new(scene.settings.seed, x, y);
     let (u, v) = sampler.pixel_offset(index);
-    let lens = sampler.dimension_2d(index, 0);
+    let lens = sampler.dimension_2d(index, 1);
     let ray = scene.camera.generate_ray(x as f32 + u, y as f32 + v, lens);
     if scene.settings.view != View::Shaded {
         c.primary += 1;
         return view_value(scene, scene.settings.view, &ray, depth_far(scene));
     }
+    let tracer = Tracer {
+        sample: SampleKey { sampler, index },
+        ..*tracer
+    };
     tracer.radiance_primary(&ray, c)
 }
 
@@ -211,6 +215,7 @@ pub fn render_image(scene: &Scene, opts: &RenderOptions, progress: &(dyn Fn(f64)
     let tracer = Tracer {
         scene,
         skips: opts.skips,
+        sample: Default::default(),
     };
     let (w, h) = (scene.settings.width, scene.settings.height);
     let mut film = Film::new(w, h);

@@ -363,6 +363,7 @@ impl WorkerLoop {
         let tracer = Tracer {
             scene,
             skips: job.options.skips,
+            sample: Default::default(),
         };
         let mut film = Film::new(w, h);
         let mut counters = RayCounters::default();

@@ -273,11 +273,11 @@ impl GlintApp {
                 self.add_mesh(&p);
             }
         });
-        if let Selection::Object(i) = self.selection {
-            if i < self.desc.objects.len() {
-                ui.separator();
-                self.object_inspector_ui(ui, i);
-            }
+        if let Selection::Object(i) = self.selection
+            && i < self.desc.objects.len()
+        {
+            ui.separator();
+            self.object_inspector_ui(ui, i);
         }
     }
 
@@ -403,11 +403,11 @@ impl GlintApp {
                 }
             }
         });
-        if let Selection::Material(i) = self.selection {
-            if i < self.desc.materials.len() {
-                ui.separator();
-                self.material_inspector_ui(ui, i);
-            }
+        if let Selection::Material(i) = self.selection
+            && i < self.desc.materials.len()
+        {
+            ui.separator();
+            self.material_inspector_ui(ui, i);
         }
     }
 
@@ -483,6 +483,9 @@ impl GlintApp {
                     name: None,
                     position: Some(at.to_array()),
                     direction: None,
+                    radius: None,
+                    edge_u: None,
+                    edge_v: None,
                     color: [1.0; 3],
                     intensity: 20.0,
                 });
@@ -494,59 +497,97 @@ impl GlintApp {
                     name: None,
                     position: None,
                     direction: Some([-0.3, -1.0, -0.4]),
+                    radius: None,
+                    edge_u: None,
+                    edge_v: None,
                     color: [1.0; 3],
                     intensity: 1.0,
                 });
                 self.selection = Selection::Light(self.desc.lights.len() - 1);
             }
-            if let Selection::Light(i) = self.selection {
-                if ui.button("Remove light").clicked() {
-                    self.desc.lights.remove(i);
-                    self.selection = Selection::None;
-                }
+            if ui.button("Add sphere light").clicked() {
+                let at = Vec3::from(self.desc.camera.look_at) + Vec3::new(0.0, 3.0, 0.0);
+                self.desc.lights.push(LightDesc {
+                    kind: LightKind::Sphere,
+                    name: None,
+                    position: Some(at.to_array()),
+                    direction: None,
+                    radius: Some(0.5),
+                    edge_u: None,
+                    edge_v: None,
+                    color: [1.0; 3],
+                    intensity: 20.0,
+                });
+                self.selection = Selection::Light(self.desc.lights.len() - 1);
+            }
+            if let Selection::Light(i) = self.selection
+                && ui.button("Remove light").clicked()
+            {
+                self.desc.lights.remove(i);
+                self.selection = Selection::None;
             }
         });
-        if let Selection::Light(i) = self.selection {
-            if i < self.desc.lights.len() {
-                ui.separator();
-                let l = &mut self.desc.lights[i];
-                let mut kind = l.kind;
-                ui.horizontal(|ui| {
-                    ui.label("kind");
-                    ui.radio_value(&mut kind, LightKind::Point, "point");
-                    ui.radio_value(&mut kind, LightKind::Directional, "directional");
-                });
-                if kind != l.kind {
-                    l.kind = kind;
-                    // A kind uses one of the two fields; the other must be absent.
-                    match kind {
-                        LightKind::Point => {
-                            l.position = Some(l.position.unwrap_or([0.0, 3.0, 0.0]));
-                            l.direction = None;
-                        }
-                        LightKind::Directional => {
-                            l.direction = Some(l.direction.unwrap_or([-0.3, -1.0, -0.4]));
-                            l.position = None;
-                        }
-                    }
-                }
-                match l.kind {
-                    LightKind::Point => {
-                        let mut p = l.position.unwrap_or([0.0; 3]);
-                        xyz(ui, "light position", &mut p, 0.02);
-                        l.position = Some(p);
-                    }
-                    LightKind::Directional => {
-                        let mut d = l.direction.unwrap_or([0.0, -1.0, 0.0]);
-                        xyz(ui, "light direction", &mut d, 0.01);
-                        if Vec3::from(d).length() > 1e-6 {
-                            l.direction = Some(d);
-                        }
-                    }
-                }
-                color(ui, "light colour", &mut l.color, 100.0);
-                num(ui, "intensity", &mut l.intensity, 0.1, 0.0..=1e6);
+        if let Selection::Light(i) = self.selection
+            && i < self.desc.lights.len()
+        {
+            ui.separator();
+            let l = &mut self.desc.lights[i];
+            let mut kind = l.kind;
+            ui.horizontal(|ui| {
+                ui.label("kind");
+                ui.radio_value(&mut kind, LightKind::Point, "point");
+                ui.radio_value(&mut kind, LightKind::Directional, "directional");
+                ui.radio_value(&mut kind, LightKind::Sphere, "sphere");
+                ui.radio_value(&mut kind, LightKind::Quad, "quad");
+            });
+            if kind != l.kind {
+                l.kind = kind;
+                // A kind uses one of the two fields; the other must be absent.
+                // Each kind uses its own fields; the others must be absent.
+                let position = l.position.unwrap_or([0.0, 3.0, 0.0]);
+                (l.position, l.direction, l.radius, l.edge_u, l.edge_v) = match kind {
+                    LightKind::Point => (Some(position), None, None, None, None),
+                    LightKind::Directional => (None, Some(l.direction.unwrap_or([-0.3, -1.0, -0.4])), None, None, None),
+                    LightKind::Sphere => (Some(position), None, Some(l.radius.unwrap_or(0.5)), None, None),
+                    LightKind::Quad => (
+                        Some(position),
+                        None,
+                        None,
+                        Some(l.edge_u.unwrap_or([1.0, 0.0, 0.0])),
+                        Some(l.edge_v.unwrap_or([0.0, 0.0, 1.0])),
+                    ),
+                };
             }
+            match l.kind {
+                LightKind::Point | LightKind::Sphere | LightKind::Quad => {
+                    let mut p = l.position.unwrap_or([0.0; 3]);
+                    xyz(ui, "light position", &mut p, 0.02);
+                    l.position = Some(p);
+                    if l.kind == LightKind::Sphere {
+                        let mut r = l.radius.unwrap_or(0.0);
+                        num(ui, "light radius", &mut r, 0.01, 0.0..=1e4);
+                        l.radius = Some(r);
+                    }
+                    if l.kind == LightKind::Quad {
+                        let (mut u, mut v) = (l.edge_u.unwrap_or([1.0, 0.0, 0.0]), l.edge_v.unwrap_or([0.0, 0.0, 1.0]));
+                        xyz(ui, "edge u", &mut u, 0.01);
+                        xyz(ui, "edge v", &mut v, 0.01);
+                        // A zero-area quad is refused by the scene builder; keep the last good edges.
+                        if Vec3::from(u).cross(Vec3::from(v)).length() > 1e-9 {
+                            (l.edge_u, l.edge_v) = (Some(u), Some(v));
+                        }
+                    }
+                }
+                LightKind::Directional => {
+                    let mut d = l.direction.unwrap_or([0.0, -1.0, 0.0]);
+                    xyz(ui, "light direction", &mut d, 0.01);
+                    if Vec3::from(d).length() > 1e-6 {
+                        l.direction = Some(d);
+                    }
+                }
+            }
+            color(ui, "light colour", &mut l.color, 100.0);
+            num(ui, "intensity", &mut l.intensity, 0.1, 0.0..=1e6);
         }
     }
 
@@ -559,12 +600,12 @@ impl GlintApp {
         num(ui, "seed", &mut r.seed, 1.0, 0..=u64::MAX);
         ui.add(egui::Slider::new(&mut r.exposure_ev, -8.0..=8.0).text("exposure (EV)"));
         color(ui, "background", &mut r.background, 100.0);
-        if let Some(rect) = self.viewport_rect {
-            if ui.button("Fit resolution to viewport").clicked() {
-                let ppp = ui.ctx().pixels_per_point();
-                r.width = ((rect.width() * ppp) as u32).clamp(16, 4096);
-                r.height = ((rect.height() * ppp) as u32).clamp(16, 4096);
-            }
+        if let Some(rect) = self.viewport_rect
+            && ui.button("Fit resolution to viewport").clicked()
+        {
+            let ppp = ui.ctx().pixels_per_point();
+            r.width = ((rect.width() * ppp) as u32).clamp(16, 4096);
+            r.height = ((rect.height() * ppp) as u32).clamp(16, 4096);
         }
         let mut threads = self.threads;
         num(ui, "threads (0 = all)", &mut threads, 0.1, 0..=256);
@@ -618,12 +659,12 @@ impl GlintApp {
                 camera_ctl::dolly(&mut self.desc.camera, scroll * 0.002);
             }
         }
-        if response.clicked() {
-            if let Some(p) = response.interact_pointer_pos() {
-                let fx = (p.x - rect.min.x) / scale;
-                let fy = (p.y - rect.min.y) / scale;
-                self.pick(fx, fy);
-            }
+        if response.clicked()
+            && let Some(p) = response.interact_pointer_pos()
+        {
+            let fx = (p.x - rect.min.x) / scale;
+            let fy = (p.y - rect.min.y) / scale;
+            self.pick(fx, fy);
         }
         self.overlay_ui(ui, rect, scale);
     }
@@ -656,10 +697,10 @@ impl GlintApp {
                     for a in 0..8usize {
                         for bit in [1usize, 2, 4] {
                             let b = a | bit;
-                            if b != a {
-                                if let (Some(p), Some(q)) = (to_screen(corner(a)), to_screen(corner(b))) {
-                                    painter.line_segment([p, q], stroke);
-                                }
+                            if b != a
+                                && let (Some(p), Some(q)) = (to_screen(corner(a)), to_screen(corner(b)))
+                            {
+                                painter.line_segment([p, q], stroke);
                             }
                         }
                     }
@@ -668,7 +709,25 @@ impl GlintApp {
             Selection::Light(i) => {
                 let Some(l) = self.desc.lights.get(i) else { return };
                 match (l.kind, l.position, l.direction) {
-                    (LightKind::Point, Some(p), _) => {
+                    (LightKind::Quad, Some(p), _) => {
+                        let (u, v) = (
+                            Vec3::from(l.edge_u.unwrap_or_default()),
+                            Vec3::from(l.edge_v.unwrap_or_default()),
+                        );
+                        let c = Vec3::from(p);
+                        let corners = [
+                            c - 0.5 * u - 0.5 * v,
+                            c + 0.5 * u - 0.5 * v,
+                            c + 0.5 * u + 0.5 * v,
+                            c - 0.5 * u + 0.5 * v,
+                        ];
+                        for k in 0..4 {
+                            if let (Some(a), Some(b)) = (to_screen(corners[k]), to_screen(corners[(k + 1) % 4])) {
+                                painter.line_segment([a, b], stroke);
+                            }
+                        }
+                    }
+                    (LightKind::Point | LightKind::Sphere, Some(p), _) => {
                         if let Some(c) = to_screen(Vec3::from(p)) {
                             painter.circle_stroke(c, 7.0, stroke);
                             for k in 0..8 {
