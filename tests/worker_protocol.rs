@@ -1,6 +1,7 @@
 //! The render worker's protocol: the streamed image equals a headless render, stale
 //! generations never follow a newer one, shutdown is prompt, a render-thread panic becomes an
-//! error event, and memory stays bounded over thousands of edits.
+//! error event.
+//! (The memory soak is in `worker_soak.rs`: its own process, so RSS is its alone.)
 
 use glam::Vec3;
 use glint::scene::{Scene, SceneBuilder, SceneSource};
@@ -224,64 +225,4 @@ fn render_thread_panic_becomes_an_error_event_and_the_worker_survives() {
     );
     let events = collect_until(&mut w, converged);
     assert!(events.iter().all(|e| e.generation() == g2));
-}
-
-/// Resident set size in bytes (Linux).
-fn rss_bytes() -> Option<u64> {
-    let statm = std::fs::read_to_string("/proc/self/statm").ok()?;
-    let pages: u64 = statm.split_whitespace().nth(1)?.parse().ok()?;
-    Some(pages * 4096)
-}
-
-fn soak(edits: usize) {
-    let (mut w, _) = worker();
-    let scenes: Vec<Arc<Scene>> = (0..8).map(|i| Arc::new(scene(96, 64, 8, 0.1 * i as f32))).collect();
-    let mut baseline = None;
-    let mut received = 0usize;
-    for i in 0..edits {
-        w.submit(
-            scenes[i % scenes.len()].clone(),
-            RenderOptions::default(),
-            JobScope::Full,
-        );
-        // A client draining a few events per frame, as the viewer does.
-        for _ in 0..4 {
-            if w.try_recv().is_some() {
-                received += 1;
-            }
-        }
-        // Every so often the edit lands mid-render, as a slider drag does.
-        if i % 25 == 0 {
-            received += collect_until(&mut w, |e| matches!(e, WorkerEvent::Tile { .. })).len();
-        }
-        if i == edits / 10 {
-            collect_until(&mut w, converged);
-            baseline = rss_bytes();
-        }
-    }
-    collect_until(&mut w, converged);
-    let end = rss_bytes();
-    println!("soak: {edits} edits, {received} events drained, rss {baseline:?} -> {end:?}");
-    if let (Some(b), Some(e)) = (baseline, end) {
-        // The per-generation state (film, tiles) is ~1 MB here; growth per edit would show
-        // as hundreds of MB over thousands of edits.
-        assert!(e < b + 32 * 1024 * 1024, "rss grew from {b} to {e}");
-    }
-    // Sole owner again: the worker kept no snapshot of older generations.
-    drop(w);
-    for s in &scenes {
-        assert_eq!(Arc::strong_count(s), 1);
-    }
-}
-
-#[test]
-fn memory_is_bounded_over_thousands_of_edits() {
-    soak(3000);
-}
-
-/// The long soak CI runs: `cargo test --release --test worker_protocol -- --ignored`.
-#[test]
-#[ignore]
-fn memory_is_bounded_over_a_long_soak() {
-    soak(100_000);
 }

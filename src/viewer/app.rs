@@ -24,6 +24,9 @@ const EVENT_BUDGET: Duration = Duration::from_millis(6);
 const PREVIEW_BUDGET_S: f64 = 0.035;
 /// Edits are autosaved to the recovery file this long after the last change.
 const AUTOSAVE_DELAY: Duration = Duration::from_secs(2);
+/// While dragging, a new camera waits at most this long for the running preview's first pass,
+/// so that every drag shows frames instead of restarting before any tile arrives.
+const PREVIEW_MIN_SHOW: Duration = Duration::from_millis(400);
 
 /// What is selected in the inspector.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -86,10 +89,16 @@ pub struct GlintApp {
     pub messages: Vec<String>,
     pub(super) builder: BuildThread,
     build_id: u64,
+    /// The newest build whose result was applied; older results are dropped. Results newer
+    /// than this but older than `build_id` still apply (a drag shows intermediate cameras).
+    applied_build_id: u64,
     pub(super) worker: RenderWorker,
     /// The generation whose events are shown; older ones are ignored.
     pub generation: u64,
     pub(super) job_scope: JobScope,
+    render_started: Instant,
+    /// A built scene waiting for the running preview to show its first pass.
+    deferred: bool,
     pub image: ImageView,
     pub status: Option<WorkerStatus>,
     pub progress: Progress,
@@ -161,9 +170,12 @@ impl GlintApp {
             messages: Vec::new(),
             builder: BuildThread::spawn(wake.clone()),
             build_id: 0,
+            applied_build_id: 0,
             worker: RenderWorker::spawn(wake.clone()),
             generation: 0,
             job_scope: JobScope::Full,
+            render_started: Instant::now(),
+            deferred: false,
             image: ImageView::new(),
             status: None,
             progress: Progress::default(),
@@ -279,6 +291,8 @@ impl GlintApp {
             threads: self.threads,
             ..Default::default()
         };
+        self.deferred = false;
+        self.render_started = Instant::now();
         self.generation = self.worker.submit(scene, options, self.job_scope);
         self.status = None;
         self.progress = Progress::default();
@@ -301,14 +315,17 @@ impl GlintApp {
             if latest {
                 self.builder.busy_since = None;
             }
+            if built.id <= self.applied_build_id {
+                continue;
+            }
             match built.result {
                 Ok((desc, source, scene)) => {
                     if let Some(path) = built.opened {
-                        if !latest {
-                            continue;
-                        }
+                        // Edits queued before this file arrived belong to the old scene.
+                        self.applied_build_id = self.build_id;
                         self.desc = desc.clone();
                         self.saved_desc = desc;
+                        self.replaced = true;
                         self.home_camera = self.desc.camera.clone();
                         self.source = source;
                         self.scene_path = Some(path.clone());
@@ -322,14 +339,19 @@ impl GlintApp {
                         self.image.set_exposure(self.desc.render.exposure_ev);
                         self.messages
                             .push(format!("opened {} in {:.2} s", path.display(), built.seconds));
-                    } else if !latest {
-                        continue;
+                    } else {
+                        self.applied_build_id = built.id;
                     }
                     self.messages
                         .extend(scene.warnings.iter().map(|w| format!("warning: {w}")));
                     self.scene = Some(Arc::new(scene));
                     self.error = None;
-                    self.start_render();
+                    let preview_showing = self.status.is_some() || self.render_started.elapsed() >= PREVIEW_MIN_SHOW;
+                    if self.camera_dragging && !preview_showing {
+                        self.deferred = true;
+                    } else {
+                        self.start_render();
+                    }
                 }
                 Err(e) => {
                     if let Some(path) = &built.opened {
@@ -419,23 +441,23 @@ impl GlintApp {
                 None => i += 1,
             }
         }
-        if let Some((purpose, rx)) = &self.dialog {
-            if let Ok(picked) = rx.try_recv() {
-                let purpose = *purpose;
-                self.dialog = None;
-                match (picked, purpose) {
-                    (Some(p), DialogPurpose::Open) => {
-                        self.open_path = p.display().to_string();
-                        self.open_dropped_or_picked(p);
-                    }
-                    (Some(p), DialogPurpose::SaveAs) => {
-                        self.save_path = p.display().to_string();
-                        self.save_as(p);
-                    }
-                    (None, _) => self
-                        .messages
-                        .push("no file chosen (no native dialog is available here: type a path)".into()),
+        if let Some((purpose, rx)) = &self.dialog
+            && let Ok(picked) = rx.try_recv()
+        {
+            let purpose = *purpose;
+            self.dialog = None;
+            match (picked, purpose) {
+                (Some(p), DialogPurpose::Open) => {
+                    self.open_path = p.display().to_string();
+                    self.open_dropped_or_picked(p);
                 }
+                (Some(p), DialogPurpose::SaveAs) => {
+                    self.save_path = p.display().to_string();
+                    self.save_as(p);
+                }
+                (None, _) => self
+                    .messages
+                    .push("no file chosen (no native dialog is available here: type a path)".into()),
             }
         }
     }
@@ -706,11 +728,19 @@ impl GlintApp {
     /// without the frame, so tests drive it directly.
     pub fn frame_ui(&mut self, ui: &mut egui::Ui) {
         let ctx = ui.ctx().clone();
+        // Everything below may edit the description (drops, dialogs, keys, widgets); an
+        // opened file or an undo replaces it instead (`replaced`), which is not an edit.
+        let before = self.desc.clone();
         self.poll_builds(&ctx);
         self.poll_worker(&ctx);
+        if self.deferred && (self.status.is_some() || self.render_started.elapsed() >= PREVIEW_MIN_SHOW) {
+            self.start_render();
+        }
+        if self.deferred {
+            ctx.request_repaint_after(PREVIEW_MIN_SHOW);
+        }
         self.poll_tasks();
         self.handle_dropped_files(&ctx);
-        let before = self.desc.clone();
         self.handle_shortcuts(&ctx);
         self.panels_ui(ui);
         self.after_edits(&before, &ctx);
@@ -777,35 +807,35 @@ impl GlintApp {
                 Some(_) => self.confirm = None,
                 None => {}
             }
-        } else if self.scene.is_some() {
-            if let Some((desc, original)) = self.recovery_offer.clone() {
-                let mut answer = None;
-                egui::Modal::new(egui::Id::unique("glint-recover")).show(ctx, |ui| {
-                    ui.heading("Recover unsaved edits?");
-                    ui.label(format!(
-                        "Glint did not exit cleanly last time. Edits of {} were autosaved.",
-                        original.display()
-                    ));
-                    ui.horizontal(|ui| {
-                        if ui.button("Recover").clicked() {
-                            answer = Some(true);
-                        }
-                        if ui.button("Discard recovery").clicked() {
-                            answer = Some(false);
-                        }
-                    });
+        } else if self.scene.is_some()
+            && let Some((desc, original)) = self.recovery_offer.clone()
+        {
+            let mut answer = None;
+            egui::Modal::new(egui::Id::unique("glint-recover")).show(ctx, |ui| {
+                ui.heading("Recover unsaved edits?");
+                ui.label(format!(
+                    "Glint did not exit cleanly last time. Edits of {} were autosaved.",
+                    original.display()
+                ));
+                ui.horizontal(|ui| {
+                    if ui.button("Recover").clicked() {
+                        answer = Some(true);
+                    }
+                    if ui.button("Discard recovery").clicked() {
+                        answer = Some(false);
+                    }
                 });
-                match answer {
-                    Some(true) => {
-                        self.recovery_offer = None;
-                        self.recover(desc, original);
-                    }
-                    Some(false) => {
-                        self.recovery_offer = None;
-                        self.forget_recovery();
-                    }
-                    None => {}
+            });
+            match answer {
+                Some(true) => {
+                    self.recovery_offer = None;
+                    self.recover(desc, original);
                 }
+                Some(false) => {
+                    self.recovery_offer = None;
+                    self.forget_recovery();
+                }
+                None => {}
             }
         }
     }

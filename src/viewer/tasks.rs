@@ -13,7 +13,9 @@ use std::sync::mpsc::{Receiver, Sender, channel};
 use std::sync::{Arc, Mutex};
 use std::time::Instant;
 
-/// A build request: an edited description, or a file to open.
+/// A build request: an edited description, or a file to open. (Sent once per edit, moved
+/// not copied: boxing the large variant would buy nothing.)
+#[allow(clippy::large_enum_variant)]
 pub enum BuildRequest {
     Edit {
         id: u64,

@@ -1,0 +1,63 @@
+//! A snapshot of the whole viewer UI rendered by egui_kittest through wgpu (Mesa lavapipe in
+//! CI). With `GLINT_REQUIRE_ADAPTER=1` (set by CI) a missing adapter fails the test; without
+//! it the test prints a note and passes, so machines without Vulkan can still run the suite.
+//! Regenerate the reference with `UPDATE_SNAPSHOTS=1`.
+#![cfg(feature = "gui")]
+
+use egui_kittest::Harness;
+use egui_kittest::wgpu::WgpuTestRenderer;
+use glint::viewer::{AppOptions, GlintApp};
+use std::path::Path;
+use std::time::Duration;
+
+#[test]
+fn whole_ui_snapshot_through_wgpu() {
+    let renderer = match std::panic::catch_unwind(WgpuTestRenderer::new) {
+        Ok(r) => r,
+        Err(_) => {
+            if std::env::var("GLINT_REQUIRE_ADAPTER").is_ok_and(|v| v == "1") {
+                panic!("no wgpu adapter found and GLINT_REQUIRE_ADAPTER=1 (install mesa-vulkan-drivers)");
+            }
+            eprintln!("note: no wgpu adapter; skipping the UI snapshot (set GLINT_REQUIRE_ADAPTER=1 to fail)");
+            return;
+        }
+    };
+    // The default scene at 1 spp (quick); meshes resolve against the repository's assets.
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let text = std::fs::read_to_string(root.join("scenes/default.toml"))
+        .expect("default scene")
+        .replace("spp = 16", "spp = 1")
+        .replace("../assets/", &format!("{}/assets/", root.display()));
+    let dir = std::env::temp_dir().join("glint-snapshot");
+    std::fs::create_dir_all(&dir).expect("temp dir");
+    let scene = dir.join("default.toml");
+    std::fs::write(&scene, text).expect("write scene");
+    let ctx = egui::Context::default();
+    let app = GlintApp::new(&ctx, Some(scene), AppOptions::default());
+    let mut h = Harness::builder()
+        .with_size(egui::vec2(1200.0, 760.0))
+        .renderer(renderer)
+        .build_ui_state(|ui, app: &mut GlintApp| app.frame_ui(ui), app);
+    let mut done = false;
+    for _ in 0..30_000 {
+        h.step();
+        let a = h.state();
+        if a.scene_path.is_some() && a.status.as_ref().is_some_and(|s| s.converged) && !a.is_busy() {
+            done = true;
+            break;
+        }
+        std::thread::sleep(Duration::from_millis(4));
+    }
+    assert!(done, "the default scene never converged");
+    let image = h.render().expect("wgpu render");
+    // The viewport is not blank: the rendered scene has many distinct colours.
+    let mut colours: Vec<[u8; 4]> = image.pixels().map(|p| p.0).collect();
+    colours.sort_unstable();
+    colours.dedup();
+    assert!(colours.len() > 500, "only {} distinct colours in the UI", colours.len());
+    // Status text and progress differ run to run (timings): compare loosely.
+    let options = egui_kittest::SnapshotOptions::new()
+        .threshold(2.0)
+        .max_failed_pixels(6000);
+    h.snapshot_options("viewer_ui", &options);
+}
