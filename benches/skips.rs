@@ -53,7 +53,7 @@ fn main() {
     let (mut d, s) = SceneSource::read(&path).expect("default scene");
     d.render.spp = 4;
     let scene = build(&d, &s, false);
-    let on = run(&scene, Skips::default());
+    // "on" is re-measured next to every "off" so load changes on a shared machine hit both.
     let mut rows = Vec::new();
     println!(
         "{:<24} {:>9} {:>9} {:>8} {:>12} {:>12}   (default scene 640x480, 4 spp, 2 threads)",
@@ -95,9 +95,11 @@ fn main() {
             },
         ),
     ] {
+        let on = run(&scene, Skips::default());
         let off = run(&scene, skips);
         report(name, &on, &off);
     }
+    let on = run(&scene, Skips::default());
     let off = run(&build(&d, &s, true), Skips::default());
     report("sphere_linear_test", &on, &off);
     // Flat floor (no interpolation) vs the same floor smooth-shaded.
@@ -105,14 +107,15 @@ fn main() {
     for o in ds.objects.iter_mut().filter(|o| o.name.as_deref() == Some("floor")) {
         o.shading = Some(Shading::Smooth);
     }
+    let on = run(&scene, Skips::default());
     let off = run(&build(&ds, &s, false), Skips::default());
     report("flat_no_interpolation", &on, &off);
-    // Adaptive sampling at 32 spp: threshold 0.003, min 8 spp, vs uniform 32 spp.
+    // Adaptive sampling at 32 spp: threshold 0.002, min 12 spp, vs uniform 32 spp.
     let mut du = d.clone();
     du.render.spp = 32;
     let mut da = du.clone();
-    da.render.adaptive_threshold = 0.003;
-    da.render.adaptive_min_spp = 8;
+    da.render.adaptive_threshold = 0.002;
+    da.render.adaptive_min_spp = 12;
     let (u, a) = (
         run(&build(&du, &s, false), Skips::default()),
         run(&build(&da, &s, false), Skips::default()),
