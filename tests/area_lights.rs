@@ -6,7 +6,7 @@
 use glam::DVec3;
 use glint::scene::{Scene, SceneBuilder, SceneSource};
 use glint::scene_desc::parse_scene_str;
-use glint::tracer::render::{render_image, RenderOptions};
+use glint::tracer::render::{RenderOptions, render_image};
 use std::f64::consts::PI;
 
 fn build(text: &str) -> Scene {
@@ -17,7 +17,9 @@ fn build(text: &str) -> Scene {
         base_dir: std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("assets"),
         text: Some(text.to_string()),
     };
-    SceneBuilder::default().build(&desc, &src).unwrap_or_else(|e| panic!("{e}"))
+    SceneBuilder::default()
+        .build(&desc, &src)
+        .unwrap_or_else(|e| panic!("{e}"))
 }
 
 fn render(s: &Scene) -> Vec<glam::Vec3> {
@@ -89,7 +91,11 @@ fn quad_light_irradiance_matches_the_form_factor() {
     let mut e = 0.0;
     for i in 0..n {
         for j in 0..n {
-            let x = DVec3::new(0.5 + ((i as f64 + 0.5) / n as f64 - 0.5), 2.0, ((j as f64 + 0.5) / n as f64 - 0.5) * 0.5);
+            let x = DVec3::new(
+                0.5 + ((i as f64 + 0.5) / n as f64 - 0.5),
+                2.0,
+                ((j as f64 + 0.5) / n as f64 - 0.5) * 0.5,
+            );
             let d2 = x.length_squared();
             let cos = x.y / d2.sqrt();
             e += radiance * cos * cos / d2 * (area / (n * n) as f64);
@@ -111,7 +117,8 @@ fn penumbra_of_a_straight_edge_matches_the_disk_coverage_profile() {
     let (big_h, h, r) = (4.0, 1.0, 0.3);
     // An occluding plate covering x < 0 at height h, one-sided quads are not geometry: use a
     // thin box mesh edge via a large floor quad turned into an occluder.
-    let light = format!("[[lights]]\nkind = \"sphere\"\nposition = [0.0, {big_h}, 0.0]\nradius = {r}\nintensity = 40.0");
+    let light =
+        format!("[[lights]]\nkind = \"sphere\"\nposition = [0.0, {big_h}, 0.0]\nradius = {r}\nintensity = 40.0");
     let plate = format!(
         "[[objects]]\nkind = \"mesh\"\npath = \"floor.obj\"\nmaterial = \"white\"\nscale = [4.0, 1.0, 4.0]\ntranslate = [-2.0, {h}, 0.0]"
     );
@@ -119,9 +126,14 @@ fn penumbra_of_a_straight_edge_matches_the_disk_coverage_profile() {
     let size = 121u32;
     // The camera sits above the plate; look from below it instead: put the camera under the
     // plate's height, looking down at the floor.
-    let text = floor_scene(&light, &plate, size, 512, half).replace("position = [0.0, 10.0, 0.0]", "position = [0.0, 0.9, 0.0]");
+    let text = floor_scene(&light, &plate, size, 512, half)
+        .replace("position = [0.0, 10.0, 0.0]", "position = [0.0, 0.9, 0.0]");
     let vfov_fix = 2.0 * (half / 0.9f64).atan().to_degrees();
-    let text = text.replacen(&format!("vfov_deg = {}", 2.0 * (half / 10.0f64).atan().to_degrees()), &format!("vfov_deg = {vfov_fix}"), 1);
+    let text = text.replacen(
+        &format!("vfov_deg = {}", 2.0 * (half / 10.0f64).atan().to_degrees()),
+        &format!("vfov_deg = {vfov_fix}"),
+        1,
+    );
     let shadowed = render(&build(&text));
     let open = render(&build(&text.replace(&plate, "")));
     let row = (size / 2) as usize;

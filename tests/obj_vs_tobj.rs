@@ -33,7 +33,6 @@ fn reference(path: &Path) -> (Vec<Tri>, usize, Vec<String>) {
         single_index: false,
         ignore_points: true,
         ignore_lines: true,
-        ..Default::default()
     };
     let (models, materials) = tobj::load_obj(path, &opts).expect("tobj reads the asset");
     let mut tris = Vec::new();

@@ -504,7 +504,10 @@ fn validate_lights(desc: &SceneDesc, src: &SceneSource) -> Result<Vec<Light>, Sc
         let intensity = in_range(l.intensity, 0.0, 1e12, &f("intensity"), src)?;
         let forbid = |present: bool, key: &str| -> Result<(), SceneError> {
             if present {
-                Err(src.err(&f(key), format!("`{key}` is not used by a {:?} light; remove it", l.kind).to_lowercase()))
+                Err(src.err(
+                    &f(key),
+                    format!("`{key}` is not used by a {:?} light; remove it", l.kind).to_lowercase(),
+                ))
             } else {
                 Ok(())
             }
@@ -540,7 +543,10 @@ fn validate_lights(desc: &SceneDesc, src: &SceneSource) -> Result<Vec<Light>, Sc
                     };
                     let (edge_u, edge_v) = (edge("edge_u", l.edge_u)?, edge("edge_v", l.edge_v)?);
                     if edge_u.cross(edge_v).length_squared() <= 0.0 || !edge_u.cross(edge_v).is_finite() {
-                        return Err(src.err(&f("edge_v"), "edge_u and edge_v must span a non-zero area (not parallel, not zero)"));
+                        return Err(src.err(
+                            &f("edge_v"),
+                            "edge_u and edge_v must span a non-zero area (not parallel, not zero)",
+                        ));
                     }
                     Light::Quad {
                         center,

@@ -119,12 +119,23 @@ fn sample_sphere(p: Vec3, center: Vec3, radius: f32, intensity: Vec3, u: (f32, f
     let distance = (dc * cos_t - (radius * radius - dc2 * sin_t * sin_t).max(0.0).sqrt()).max(0.0);
     // L_e / pdf = I / (pi R^2) * 2 pi (1 - cos_max).
     let irradiance = intensity * (2.0 * one_minus_cos_max / (radius * radius));
-    Some(LightSample { wi, irradiance, distance })
+    Some(LightSample {
+        wi,
+        irradiance,
+        distance,
+    })
 }
 
 /// Uniform area sampling of the quad, converted to solid angle.
 #[inline]
-fn sample_quad(p: Vec3, center: Vec3, edge_u: Vec3, edge_v: Vec3, intensity: Vec3, u: (f32, f32)) -> Option<LightSample> {
+fn sample_quad(
+    p: Vec3,
+    center: Vec3,
+    edge_u: Vec3,
+    edge_v: Vec3,
+    intensity: Vec3,
+    u: (f32, f32),
+) -> Option<LightSample> {
     let x = center + (u.0 - 0.5) * edge_u + (u.1 - 0.5) * edge_v;
     let to = x - p;
     let d2 = to.length_squared();

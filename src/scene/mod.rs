@@ -82,7 +82,10 @@ impl Scene {
 
     #[inline]
     pub fn terminator_fix(&self, object: u32) -> bool {
-        self.object_terminator_fix.get(object as usize).copied().unwrap_or(false)
+        self.object_terminator_fix
+            .get(object as usize)
+            .copied()
+            .unwrap_or(false)
     }
 
     pub fn triangle_count(&self) -> usize {

@@ -49,9 +49,17 @@ fn centre_pixel_via_exr(text: &str, name: &str, radiance_at: &dyn Fn(DVec3, DVec
         let b = o.dot(d);
         let disc = b * b - (o.length_squared() - 1.0);
         assert!(disc > 0.0, "the centre pixel must see the sphere");
-        let t = if o.length() > 1.0 { -b - disc.sqrt() } else { -b + disc.sqrt() };
+        let t = if o.length() > 1.0 {
+            -b - disc.sqrt()
+        } else {
+            -b + disc.sqrt()
+        };
         let p = o + t * d;
-        let n = if o.length() > 1.0 { p.normalize() } else { -p.normalize() };
+        let n = if o.length() > 1.0 {
+            p.normalize()
+        } else {
+            -p.normalize()
+        };
         truth += radiance_at(p, n);
     }
     truth /= scene.settings.spp as f64;
@@ -75,7 +83,11 @@ fn point_lambert(p: DVec3, n: DVec3, light: DVec3, intensity: DVec3) -> DVec3 {
 fn assert_rel(got: Vec3, want: DVec3, tol: f64) {
     for k in 0..3 {
         let (g, w) = (got[k] as f64, want[k]);
-        assert!((g - w).abs() <= tol * w.abs(), "channel {k}: got {g}, want {w} (rel err {:e})", (g - w).abs() / w);
+        assert!(
+            (g - w).abs() <= tol * w.abs(),
+            "channel {k}: got {g}, want {w} (rel err {:e})",
+            (g - w).abs() / w
+        );
     }
 }
 
@@ -83,7 +95,9 @@ fn assert_rel(got: Vec3, want: DVec3, tol: f64) {
 fn lambert_point_light_matches_albedo_over_pi_i_cos_over_r2() {
     let light = "[[lights]]\nkind = \"point\"\nposition = [0.0, 0.0, 3.0]\nintensity = 40.0\ncolor = [1.0, 0.5, 2.0]";
     let intensity = DVec3::new(40.0, 20.0, 80.0);
-    let (got, want) = centre_pixel_via_exr(&lambert_scene(light), "point", &|p, n| point_lambert(p, n, DVec3::new(0.0, 0.0, 3.0), intensity));
+    let (got, want) = centre_pixel_via_exr(&lambert_scene(light), "point", &|p, n| {
+        point_lambert(p, n, DVec3::new(0.0, 0.0, 3.0), intensity)
+    });
     assert_rel(got, want, 1e-4);
     // The pixel sees the top of the sphere: close to the point value at (0,0,1), r = 2.
     assert_rel(got, ALBEDO / PI * intensity / 4.0, 1e-4);
@@ -94,8 +108,13 @@ fn lambert_point_light_at_an_angle() {
     // Light at 60 degrees from the centre pixel's normal, 3 units from the hit point.
     let (s, c) = (60f64.to_radians().sin(), 60f64.to_radians().cos());
     let lp = DVec3::new(0.0, 0.0, 1.0) + 3.0 * DVec3::new(s, 0.0, c);
-    let light = format!("[[lights]]\nkind = \"point\"\nposition = [{}, {}, {}]\nintensity = 9.0", lp.x, lp.y, lp.z);
-    let (got, want) = centre_pixel_via_exr(&lambert_scene(&light), "point_angle", &|p, n| point_lambert(p, n, lp, DVec3::splat(9.0)));
+    let light = format!(
+        "[[lights]]\nkind = \"point\"\nposition = [{}, {}, {}]\nintensity = 9.0",
+        lp.x, lp.y, lp.z
+    );
+    let (got, want) = centre_pixel_via_exr(&lambert_scene(&light), "point_angle", &|p, n| {
+        point_lambert(p, n, lp, DVec3::splat(9.0))
+    });
     assert_rel(got, want, 1e-4);
     // The point value at the pixel centre differs by the footprint's first-order term.
     assert_rel(got, ALBEDO / PI * 9.0 * c / 9.0, 2e-3);
@@ -104,9 +123,14 @@ fn lambert_point_light_at_an_angle() {
 #[test]
 fn lambert_directional_light_matches_albedo_over_pi_e_cos() {
     let (s, c) = (50f64.to_radians().sin(), 50f64.to_radians().cos());
-    let light = format!("[[lights]]\nkind = \"directional\"\ndirection = [{}, 0.0, {}]\nintensity = 3.0", -s, -c);
+    let light = format!(
+        "[[lights]]\nkind = \"directional\"\ndirection = [{}, 0.0, {}]\nintensity = 3.0",
+        -s, -c
+    );
     let wi = DVec3::new(s, 0.0, c);
-    let (got, want) = centre_pixel_via_exr(&lambert_scene(&light), "directional", &|_, n| ALBEDO / PI * 3.0 * n.dot(wi).max(0.0));
+    let (got, want) = centre_pixel_via_exr(&lambert_scene(&light), "directional", &|_, n| {
+        ALBEDO / PI * 3.0 * n.dot(wi).max(0.0)
+    });
     assert_rel(got, want, 1e-4);
     assert_rel(got, ALBEDO / PI * 3.0 * c, 2e-3);
 }
@@ -120,14 +144,39 @@ fn surfaces_are_two_sided_and_background_lights_nothing() {
         .replace("position = [0.0, 0.0, 5.0]", "position = [0.0, 0.0, -0.5]")
         .replace("look_at = [0.0, 0.0, 0.0]", "look_at = [0.0, 0.0, 1.0]")
         .replace("max_depth = 0", "max_depth = 0\nbackground = [1.0, 1.0, 1.0]");
-    let (got, want) = centre_pixel_via_exr(&text, "inside_light", &|p, n| point_lambert(p, n, DVec3::ZERO, DVec3::splat(10.0)));
+    let (got, want) = centre_pixel_via_exr(&text, "inside_light", &|p, n| {
+        point_lambert(p, n, DVec3::ZERO, DVec3::splat(10.0))
+    });
     assert_rel(got, want, 1e-4);
     // Inner surface near (0,0,1), one unit from the light, normal toward it.
     assert_rel(got, ALBEDO / PI * 10.0, 1e-4);
 }
 
+/// The Blinn-Phong test setup: image size, camera, light and material.
+#[derive(Clone, Copy)]
+struct SpecularSetup {
+    w: f64,
+    h: f64,
+    fov_deg: f64,
+    cam: DVec3,
+    light: DVec3,
+    intensity: f64,
+    spec: f64,
+    s: f64,
+}
+
 /// Exact radiance of the Blinn-Phong sphere (albedo 0) at the pixel centre (x, y), in f64.
-fn blinn_phong_truth(x: f64, y: f64, w: f64, h: f64, fov_deg: f64, cam: DVec3, light: DVec3, intensity: f64, spec: f64, s: f64) -> f64 {
+fn blinn_phong_truth(x: f64, y: f64, k: &SpecularSetup) -> f64 {
+    let SpecularSetup {
+        w,
+        h,
+        fov_deg,
+        cam,
+        light,
+        intensity,
+        spec,
+        s,
+    } = *k;
     let tan = (fov_deg.to_radians() * 0.5).tan();
     let sx = (2.0 * x / w - 1.0) * tan * (w / h);
     let sy = (1.0 - 2.0 * y / h) * tan;
@@ -192,10 +241,23 @@ material = "m"
     let img = render(&scene_from(&text, &scratch("closed_form")), 2);
     let argmax = |f: &dyn Fn(usize) -> f64| (0..w * h).max_by(|&a, &b| f(a).total_cmp(&f(b))).expect("pixels");
     let got = argmax(&|i| img[i].x as f64);
-    let truth_at = |i: usize| blinn_phong_truth((i % w) as f64 + 0.5, (i / w) as f64 + 0.5, w as f64, h as f64, fov, cam, light, intensity, spec, s);
+    let setup = SpecularSetup {
+        w: w as f64,
+        h: h as f64,
+        fov_deg: fov,
+        cam,
+        light,
+        intensity,
+        spec,
+        s,
+    };
+    let truth_at = |i: usize| blinn_phong_truth((i % w) as f64 + 0.5, (i / w) as f64 + 0.5, &setup);
     let want = argmax(&truth_at);
     let (gx, gy, wx, wy) = (got % w, got / w, want % w, want / w);
-    assert!(gx.abs_diff(wx) <= 1 && gy.abs_diff(wy) <= 1, "peak at ({gx},{gy}), formula says ({wx},{wy})");
+    assert!(
+        gx.abs_diff(wx) <= 1 && gy.abs_diff(wy) <= 1,
+        "peak at ({gx},{gy}), formula says ({wx},{wy})"
+    );
     // The peak pixel's box-filtered value is within 1% of the formula at its centre (the lobe
     // is nearly flat at its maximum).
     let (g, t) = (img[want].x as f64, truth_at(want));

@@ -44,14 +44,36 @@ fn stats_json_has_the_documented_fields() {
     let status = Command::new(env!("CARGO_BIN_EXE_glint"))
         .args(["render", "scenes/spheres.toml", "-o"])
         .arg(dir.join("s.png"))
-        .args(["--width", "64", "--height", "48", "--spp", "2", "--threads", "2", "--quiet", "--stats"])
+        .args([
+            "--width",
+            "64",
+            "--height",
+            "48",
+            "--spp",
+            "2",
+            "--threads",
+            "2",
+            "--quiet",
+            "--stats",
+        ])
         .arg(&stats)
         .current_dir(root())
         .status()
         .expect("run glint");
     assert!(status.success());
     let v: serde_json::Value = serde_json::from_slice(&std::fs::read(&stats).expect("stats")).expect("json");
-    for key in ["width", "height", "spp", "threads", "render_seconds", "load_seconds", "accel_build_seconds", "triangles", "rays", "nonfinite_samples"] {
+    for key in [
+        "width",
+        "height",
+        "spp",
+        "threads",
+        "render_seconds",
+        "load_seconds",
+        "accel_build_seconds",
+        "triangles",
+        "rays",
+        "nonfinite_samples",
+    ] {
         assert!(v.get(key).is_some(), "missing {key}");
     }
     assert_eq!(v["width"], 64);

@@ -7,7 +7,7 @@
 use super::support::root;
 use glint::image_io::{encode_png, to_srgb8_bytes};
 use glint::scene::Scene;
-use glint::tracer::render::{render_image, RenderOptions};
+use glint::tracer::render::{RenderOptions, render_image};
 
 const W: u32 = 128;
 const H: u32 = 96;
@@ -29,7 +29,12 @@ fn check(name: &str) {
         return;
     }
     let reference = image::open(&golden_path)
-        .unwrap_or_else(|e| panic!("{}: {e} (run with GLINT_UPDATE_GOLDEN=1 to create it)", golden_path.display()))
+        .unwrap_or_else(|e| {
+            panic!(
+                "{}: {e} (run with GLINT_UPDATE_GOLDEN=1 to create it)",
+                golden_path.display()
+            )
+        })
         .to_rgb8();
     assert_eq!(reference.dimensions(), (W, H));
     let got = to_srgb8_bytes(&img, scene.settings.exposure_ev);
@@ -48,7 +53,9 @@ fn check(name: &str) {
         std::fs::create_dir_all(&out_dir).expect("mkdir");
         std::fs::write(out_dir.join(format!("{name}.new.png")), &png).expect("write new");
         let diff_png = image::RgbImage::from_raw(W, H, diff).expect("diff image");
-        diff_png.save(out_dir.join(format!("{name}.diff.png"))).expect("write diff");
+        diff_png
+            .save(out_dir.join(format!("{name}.diff.png")))
+            .expect("write diff");
         panic!(
             "{name}: {differing} pixels ({:.2}%) differ by more than {CHANNEL_TOLERANCE}/255; new and diff images in {}",
             fraction * 100.0,

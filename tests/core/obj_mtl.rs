@@ -1,8 +1,8 @@
 //! The shipped OBJ/MTL assets load: the Cornell box (quads, odd comments and blank lines,
 //! MTL colours) and the bunny (no normals).
 
-use glint::scene::obj::load_obj_file;
 use glint::scene::Scene;
+use glint::scene::obj::load_obj_file;
 use std::path::Path;
 
 fn asset(name: &str) -> std::path::PathBuf {
@@ -26,7 +26,11 @@ fn cornell_box_quads_are_triangulated_and_mtl_colours_reach_materials() {
     let scene = Scene::load(&Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/cornell.toml")).expect("scene");
     let names: Vec<&str> = scene.materials.iter().map(|m| m.name.as_str()).collect();
     assert!(names.iter().any(|n| n.ends_with(":green")), "{names:?}");
-    let green = scene.materials.iter().find(|m| m.name.ends_with(":green")).expect("green");
+    let green = scene
+        .materials
+        .iter()
+        .find(|m| m.name.ends_with(":green"))
+        .expect("green");
     assert_eq!(green.albedo.to_array(), [0.0, 1.0, 0.0]);
 }
 

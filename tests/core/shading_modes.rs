@@ -3,8 +3,8 @@
 use super::support::{render, scene_from, scratch, uv_sphere, write_obj};
 use glam::Vec3;
 use glint::math::Ray;
-use glint::scene::geometry::TraversalCost;
 use glint::scene::Scene;
+use glint::scene::geometry::TraversalCost;
 use std::collections::HashSet;
 
 fn coarse_sphere_scene(shading: &str, override_: &str) -> Scene {
@@ -42,7 +42,10 @@ shading = "{shading}"
 
 fn shading_normal_at(scene: &Scene, o: Vec3, d: Vec3) -> (Vec3, Vec3, Vec3) {
     let ray = Ray::new(o, d.normalize());
-    let hit = scene.geometry.intersect(&ray, f32::INFINITY, &mut TraversalCost::default()).expect("hits the sphere");
+    let hit = scene
+        .geometry
+        .intersect(&ray, f32::INFINITY, &mut TraversalCost::default())
+        .expect("hits the sphere");
     let s = scene.geometry.surface(&ray, &hit, |obj| scene.is_smooth(obj));
     (s.p, s.n, s.ng)
 }
@@ -63,8 +66,14 @@ fn flat_uses_the_face_normal_and_smooth_interpolates_vertex_normals() {
         // interpolated normal is close to radial everywhere (within the facet's angular size).
         max_smooth_err = max_smooth_err.max(n.angle_between(p.normalize()));
     }
-    assert!(max_flat_dev > 0.05, "smooth normals should differ from facet normals: {max_flat_dev}");
-    assert!(max_smooth_err < 0.08, "interpolated normal far from radial: {max_smooth_err}");
+    assert!(
+        max_flat_dev > 0.05,
+        "smooth normals should differ from facet normals: {max_flat_dev}"
+    );
+    assert!(
+        max_smooth_err < 0.08,
+        "interpolated normal far from radial: {max_smooth_err}"
+    );
 }
 
 fn unique_colours(img: &[Vec3]) -> usize {
@@ -101,9 +110,19 @@ fn global_override_forces_flat_or_smooth() {
 fn obj_normals_are_used_when_present() {
     // A flat quad whose file normals all lean toward +x: smooth shading must use them.
     let dir = scratch("shading_modes");
-    let v = [Vec3::new(-1.0, -1.0, 0.0), Vec3::new(1.0, -1.0, 0.0), Vec3::new(1.0, 1.0, 0.0), Vec3::new(-1.0, 1.0, 0.0)];
+    let v = [
+        Vec3::new(-1.0, -1.0, 0.0),
+        Vec3::new(1.0, -1.0, 0.0),
+        Vec3::new(1.0, 1.0, 0.0),
+        Vec3::new(-1.0, 1.0, 0.0),
+    ];
     let lean = Vec3::new(0.5, 0.0, 1.0).normalize();
-    write_obj(&dir.join("leaning_quad.obj"), &v, &[lean], &[vec![(1, Some(1)), (2, Some(1)), (3, Some(1)), (4, Some(1))]]);
+    write_obj(
+        &dir.join("leaning_quad.obj"),
+        &v,
+        &[lean],
+        &[vec![(1, Some(1)), (2, Some(1)), (3, Some(1)), (4, Some(1))]],
+    );
     let text = r#"
 [camera]
 position = [0.0, 0.0, 3.0]

@@ -3,7 +3,7 @@
 use glam::Vec3;
 use glint::scene::{Scene, SceneBuilder, SceneSource};
 use glint::scene_desc::parse_scene_str;
-use glint::tracer::render::{render_image, RenderOptions};
+use glint::tracer::render::{RenderOptions, render_image};
 use std::path::{Path, PathBuf};
 
 /// The repository root (tests run with the package root as cwd, but don't rely on it).
@@ -27,7 +27,9 @@ pub fn scene_from(text: &str, base_dir: &Path) -> Scene {
         base_dir: base_dir.to_path_buf(),
         text: Some(text.to_string()),
     };
-    SceneBuilder::default().build(&desc, &src).unwrap_or_else(|e| panic!("{e}"))
+    SceneBuilder::default()
+        .build(&desc, &src)
+        .unwrap_or_else(|e| panic!("{e}"))
 }
 
 /// Renders with default options and returns the linear image.
@@ -40,7 +42,7 @@ pub fn render(scene: &Scene, threads: usize) -> Vec<Vec3> {
 }
 
 /// Writes an OBJ with the given vertices and faces (1-based indices in `faces`).
-pub fn write_obj(path: &Path, vertices: &[Vec3], normals: &[Vec3], faces: &[Vec<(usize, Option<usize>)>]) {
+pub fn write_obj(path: &Path, vertices: &[Vec3], normals: &[Vec3], faces: &[Face]) {
     let mut s = String::new();
     for v in vertices {
         s += &format!("v {} {} {}\n", v.x, v.y, v.z);
@@ -67,7 +69,10 @@ pub fn write_obj(path: &Path, vertices: &[Vec3], normals: &[Vec3], faces: &[Vec<
 
 /// A UV sphere of radius 1 with `rings` latitude bands and `segments` longitude slices,
 /// as triangles (no normals in the file).
-pub fn uv_sphere(rings: usize, segments: usize) -> (Vec<Vec3>, Vec<Vec<(usize, Option<usize>)>>) {
+/// An OBJ face: 1-based vertex indices, each with an optional 1-based normal index.
+pub type Face = Vec<(usize, Option<usize>)>;
+
+pub fn uv_sphere(rings: usize, segments: usize) -> (Vec<Vec3>, Vec<Face>) {
     let mut v = vec![Vec3::Y];
     for r in 1..rings {
         let th = std::f32::consts::PI * r as f32 / rings as f32;
@@ -82,12 +87,24 @@ pub fn uv_sphere(rings: usize, segments: usize) -> (Vec<Vec3>, Vec<Vec<(usize, O
     let mut f = Vec::new();
     for s in 0..segments {
         f.push(vec![(1, None), (idx(1, s), None), (idx(1, s + 1), None)]);
-        f.push(vec![(bottom, None), (idx(rings - 1, s + 1), None), (idx(rings - 1, s), None)]);
+        f.push(vec![
+            (bottom, None),
+            (idx(rings - 1, s + 1), None),
+            (idx(rings - 1, s), None),
+        ]);
     }
     for r in 1..rings - 1 {
         for s in 0..segments {
-            f.push(vec![(idx(r, s), None), (idx(r + 1, s), None), (idx(r + 1, s + 1), None)]);
-            f.push(vec![(idx(r, s), None), (idx(r + 1, s + 1), None), (idx(r, s + 1), None)]);
+            f.push(vec![
+                (idx(r, s), None),
+                (idx(r + 1, s), None),
+                (idx(r + 1, s + 1), None),
+            ]);
+            f.push(vec![
+                (idx(r, s), None),
+                (idx(r + 1, s + 1), None),
+                (idx(r, s + 1), None),
+            ]);
         }
     }
     (v, f)

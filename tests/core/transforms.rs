@@ -10,9 +10,27 @@ const TRANSLATE: [f64; 3] = [0.3, -0.2, 0.1];
 
 /// The documented transform, written independently of the library (f64, explicit matrices).
 fn linear() -> DMat3 {
-    let rx = |a: f64| DMat3::from_cols(DVec3::X, DVec3::new(0.0, a.cos(), a.sin()), DVec3::new(0.0, -a.sin(), a.cos()));
-    let ry = |a: f64| DMat3::from_cols(DVec3::new(a.cos(), 0.0, -a.sin()), DVec3::Y, DVec3::new(a.sin(), 0.0, a.cos()));
-    let rz = |a: f64| DMat3::from_cols(DVec3::new(a.cos(), a.sin(), 0.0), DVec3::new(-a.sin(), a.cos(), 0.0), DVec3::Z);
+    let rx = |a: f64| {
+        DMat3::from_cols(
+            DVec3::X,
+            DVec3::new(0.0, a.cos(), a.sin()),
+            DVec3::new(0.0, -a.sin(), a.cos()),
+        )
+    };
+    let ry = |a: f64| {
+        DMat3::from_cols(
+            DVec3::new(a.cos(), 0.0, -a.sin()),
+            DVec3::Y,
+            DVec3::new(a.sin(), 0.0, a.cos()),
+        )
+    };
+    let rz = |a: f64| {
+        DMat3::from_cols(
+            DVec3::new(a.cos(), a.sin(), 0.0),
+            DVec3::new(-a.sin(), a.cos(), 0.0),
+            DVec3::Z,
+        )
+    };
     let [x, y, z] = ROTATE.map(f64::to_radians);
     rz(z) * ry(y) * rx(x) * DMat3::from_diagonal(DVec3::from(SCALE))
 }
@@ -76,10 +94,16 @@ fn transformed_mesh_matches_pre_transformed_file() {
     // File normals (radial) so smooth shading compares like with like: computed normals of a
     // non-uniformly scaled mesh legitimately differ from transformed object-space normals.
     let normals: Vec<Vec3> = v.iter().map(|p| p.normalize()).collect();
-    let faces_n: Vec<Vec<(usize, Option<usize>)>> = f.iter().map(|face| face.iter().map(|&(i, _)| (i, Some(i))).collect()).collect();
+    let faces_n: Vec<Vec<(usize, Option<usize>)>> = f
+        .iter()
+        .map(|face| face.iter().map(|&(i, _)| (i, Some(i))).collect())
+        .collect();
     write_obj(&dir.join("object_space.obj"), &v, &normals, &faces_n);
     let world_v: Vec<Vec3> = v.iter().map(|p| (m * p.as_dvec3() + t).as_vec3()).collect();
-    let world_n: Vec<Vec3> = normals.iter().map(|n| (nm * n.as_dvec3()).normalize().as_vec3()).collect();
+    let world_n: Vec<Vec3> = normals
+        .iter()
+        .map(|n| (nm * n.as_dvec3()).normalize().as_vec3())
+        .collect();
     write_obj(&dir.join("world_space.obj"), &world_v, &world_n, &faces_n);
 
     for shading in ["flat", "smooth"] {
@@ -87,7 +111,11 @@ fn transformed_mesh_matches_pre_transformed_file() {
         let b = render(&scene_from(&scene_text("world_space.obj", false, shading), &dir), 2);
         let (max, bad) = compare(&a, &b);
         // Only silhouette pixels may differ (vertex positions round differently in f32).
-        assert!(bad * 200 <= a.len(), "{shading}: {bad} of {} pixels differ (max {max})", a.len());
+        assert!(
+            bad * 200 <= a.len(),
+            "{shading}: {bad} of {} pixels differ (max {max})",
+            a.len()
+        );
         let lit = a.iter().filter(|c| c.max_element() > 0.01).count();
         assert!(lit > a.len() / 10, "the mesh must cover the image: {lit} lit pixels");
     }
@@ -107,7 +135,9 @@ fn sphere_objects_take_uniform_scale_and_refuse_non_uniform() {
         base_dir: dir.clone(),
         text: Some(text.clone()),
     };
-    let err = glint::scene::SceneBuilder::default().build(&desc, &src).expect_err("non-uniform sphere");
+    let err = glint::scene::SceneBuilder::default()
+        .build(&desc, &src)
+        .expect_err("non-uniform sphere");
     let msg = err.to_string();
     assert!(msg.contains("objects[0].scale") && msg.contains("uniform"), "{msg}");
 }
