@@ -460,6 +460,28 @@ impl ObjReader {
     }
 
     fn finish(mut self) -> Result<ObjMesh, ObjError> {
+        // Degenerate but harmless input still deserves a word: zero-area triangles can never be
+        // hit and contribute nothing to computed normals; unusable file normals fall back to
+        // computed (or face) normals.
+        let m = &self.mesh;
+        let zero_area = m
+            .triangles
+            .iter()
+            .filter(|t| {
+                let p = t.map(|i| m.positions[i as usize]);
+                (p[1] - p[0]).cross(p[2] - p[0]).length_squared() == 0.0
+            })
+            .count();
+        let bad_normals = m
+            .normal_indices
+            .iter()
+            .flatten()
+            .flatten()
+            .filter(|&&i| {
+                let n = m.normals[i as usize];
+                !n.is_finite() || n.length_squared() == 0.0
+            })
+            .count();
         let w = &mut self.mesh.warnings;
         if !self.unknown_materials.is_empty() {
             w.push(format!(
@@ -477,6 +499,18 @@ impl ObjReader {
             w.push(format!(
                 "{} with NaN or infinite coordinates skipped",
                 count(self.nonfinite_triangles, "triangle", "triangles")
+            ));
+        }
+        if zero_area > 0 {
+            w.push(format!(
+                "{} of zero area (they cannot be hit and do not shade)",
+                count(zero_area, "triangle", "triangles")
+            ));
+        }
+        if bad_normals > 0 {
+            w.push(format!(
+                "{} zero-length or NaN (computed normals are used there)",
+                count(bad_normals, "face-corner normal is", "face-corner normals are")
             ));
         }
         if self.mesh.triangles.is_empty() {
@@ -508,6 +542,25 @@ mod tests {
 
     fn load(text: &str) -> Result<ObjMesh, ObjError> {
         load_obj_bytes(text.as_bytes(), &|_| None)
+    }
+
+    #[test]
+    fn degenerate_triangles_and_bad_normals_are_reported() {
+        let m = load(
+            "v 0 0 0\nv 1 0 0\nv 1 1 0\nv 2 0 0\nvn 0 0 0\nvn nan 0 1\nvn 0 0 1\nf 1//3 2//3 3//3\nf 1//1 2//2 4//3\n",
+        )
+        .expect("loads");
+        assert_eq!(m.triangles.len(), 2);
+        assert!(
+            m.warnings.iter().any(|w| w.contains("1 triangle of zero area")),
+            "{:?}",
+            m.warnings
+        );
+        assert!(
+            m.warnings.iter().any(|w| w.contains("2 face-corner normals are")),
+            "{:?}",
+            m.warnings
+        );
     }
 
     #[test]
