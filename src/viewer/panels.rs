@@ -184,7 +184,20 @@ impl GlintApp {
             );
             if let Some(t) = self.builder.busy_since {
                 ui.spinner();
-                ui.label(format!("building scene {:.1} s", t.elapsed().as_secs_f32()));
+                let loading = self.builder.loading.lock().ok().and_then(|l| l.clone());
+                match loading {
+                    Some((file, fraction)) => {
+                        ui.label(format!("reading {file}"));
+                        ui.add(
+                            egui::ProgressBar::new(fraction as f32)
+                                .desired_width(120.0)
+                                .show_percentage(),
+                        );
+                    }
+                    None => {
+                        ui.label(format!("building scene {:.1} s", t.elapsed().as_secs_f32()));
+                    }
+                }
             }
             for t in &self.tasks {
                 ui.label(format!(

@@ -43,26 +43,50 @@ pub struct BuildThread {
     rx: Receiver<Built>,
     /// When the oldest unanswered request was sent (for the "building" indicator).
     pub busy_since: Option<Instant>,
+    /// The mesh file being read and the fraction read, while a build loads one.
+    pub loading: Arc<Mutex<Option<(String, f64)>>>,
+}
+
+/// A builder that reports mesh-reading progress into `loading` and wakes the UI.
+fn reporting_builder(loading: &Arc<Mutex<Option<(String, f64)>>>, wake: &Wake) -> SceneBuilder {
+    let (loading, wake) = (loading.clone(), wake.clone());
+    let mut b = SceneBuilder::default();
+    b.load_progress = Some(Arc::new(move |path: &Path, fraction: f64| {
+        let name = path
+            .file_name()
+            .map_or_else(|| path.display().to_string(), |n| n.to_string_lossy().into_owned());
+        if let Ok(mut l) = loading.lock() {
+            *l = (fraction < 1.0).then_some((name, fraction));
+        }
+        wake();
+    }));
+    b
 }
 
 impl BuildThread {
     pub fn spawn(wake: Wake) -> Self {
         let (tx, req_rx) = channel::<BuildRequest>();
         let (done_tx, rx) = channel();
+        let loading = Arc::new(Mutex::new(None));
+        let thread_loading = loading.clone();
         let _ = std::thread::Builder::new().name("glint-build".into()).spawn(move || {
-            let mut builder = SceneBuilder::default();
+            let fresh = || reporting_builder(&thread_loading, &wake);
+            let mut builder = fresh();
             while let Ok(mut req) = req_rx.recv() {
                 // Only the newest edit matters; an open is never skipped.
                 while let Ok(next) = req_rx.try_recv() {
                     if matches!(req, BuildRequest::Open { .. }) && matches!(next, BuildRequest::Edit { .. }) {
-                        let built = build(&mut builder, req);
+                        let built = build(&mut builder, req, &fresh);
                         if done_tx.send(built).is_err() {
                             return;
                         }
                     }
                     req = next;
                 }
-                let built = build(&mut builder, req);
+                let built = build(&mut builder, req, &fresh);
+                if let Ok(mut l) = thread_loading.lock() {
+                    *l = None;
+                }
                 if done_tx.send(built).is_err() {
                     return;
                 }
@@ -73,6 +97,7 @@ impl BuildThread {
             tx,
             rx,
             busy_since: None,
+            loading,
         }
     }
 
@@ -88,14 +113,14 @@ impl BuildThread {
 
 /// Builds, containing a panic in the builder (a bug, never user input) as an error; the
 /// builder's caches are dropped in that case.
-fn build(builder: &mut SceneBuilder, req: BuildRequest) -> Built {
+fn build(builder: &mut SceneBuilder, req: BuildRequest, fresh: &dyn Fn() -> SceneBuilder) -> Built {
     let id = match &req {
         BuildRequest::Edit { id, .. } | BuildRequest::Open { id, .. } => *id,
     };
     match std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| build_unchecked(builder, req))) {
         Ok(b) => b,
         Err(_) => {
-            *builder = SceneBuilder::default();
+            *builder = fresh();
             Built {
                 id,
                 opened: None,
@@ -288,4 +313,66 @@ pub fn read_recovery(dir: &Path) -> Option<(SceneDesc, PathBuf)> {
 
 pub fn remove_recovery(dir: &Path) {
     let _ = std::fs::remove_file(recovery_file(dir));
+}
+
+#[cfg(test)]
+mod load_progress_tests {
+    use super::*;
+    use std::sync::atomic::AtomicUsize;
+
+    #[test]
+    fn reading_a_mesh_reports_progress_to_the_ui() {
+        let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("target/test-scratch/load_progress");
+        std::fs::create_dir_all(&dir).expect("dir");
+        // A mesh big enough to be read in several progress steps.
+        let mut obj = String::new();
+        for i in 0..60_000 {
+            let x = i as f32 * 1e-3;
+            obj += &format!("v {x} 0 0\nv {x} 1 0\nv {x} 0 1\nf -3 -2 -1\n");
+        }
+        std::fs::write(dir.join("big.obj"), obj).expect("obj");
+        let scene = "[camera]\nposition = [0.0, 0.0, 5.0]\nlook_at = [0.0, 0.0, 0.0]\n[[materials]]\nname = \"m\"\n[[objects]]\nkind = \"mesh\"\npath = \"big.obj\"\nmaterial = \"m\"\n";
+        std::fs::write(dir.join("scene.toml"), scene).expect("scene");
+        // Record what the UI would see each time it is woken.
+        let seen: Arc<Mutex<Vec<Option<(String, f64)>>>> = Arc::default();
+        let slot: Arc<Mutex<Option<Arc<Mutex<Option<(String, f64)>>>>>> = Arc::default();
+        let wakes = Arc::new(AtomicUsize::new(0));
+        let (seen2, slot2, wakes2) = (seen.clone(), slot.clone(), wakes.clone());
+        let wake: Wake = Arc::new(move || {
+            wakes2.fetch_add(1, Ordering::Relaxed);
+            if let Some(loading) = slot2.lock().ok().and_then(|s| s.clone()) {
+                let now = loading.lock().ok().and_then(|l| l.clone());
+                seen2.lock().expect("seen").push(now);
+            }
+        });
+        let mut builds = BuildThread::spawn(wake);
+        *slot.lock().expect("slot") = Some(builds.loading.clone());
+        builds.send(BuildRequest::Open {
+            id: 1,
+            path: dir.join("scene.toml"),
+        });
+        let start = Instant::now();
+        let built = loop {
+            if let Some(b) = builds.try_recv() {
+                break b;
+            }
+            // A hang guard (the build thread died), not a speed assertion.
+            assert!(start.elapsed().as_secs() < 600, "the build never finished");
+            std::thread::sleep(std::time::Duration::from_millis(5));
+        };
+        assert!(built.result.is_ok(), "{:?}", built.result.err());
+        let seen = seen.lock().expect("seen");
+        let partial: Vec<f64> = seen
+            .iter()
+            .flatten()
+            .filter(|(f, _)| f == "big.obj")
+            .map(|(_, x)| *x)
+            .collect();
+        assert!(partial.len() >= 3, "expected several progress reports, saw {seen:?}");
+        assert!(partial.windows(2).all(|w| w[0] <= w[1]) && partial.iter().all(|&x| (0.0..1.0).contains(&x)));
+        assert!(
+            builds.loading.lock().expect("loading").is_none(),
+            "progress is cleared once built"
+        );
+    }
 }
