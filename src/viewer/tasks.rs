@@ -334,8 +334,9 @@ mod load_progress_tests {
         let scene = "[camera]\nposition = [0.0, 0.0, 5.0]\nlook_at = [0.0, 0.0, 0.0]\n[[materials]]\nname = \"m\"\n[[objects]]\nkind = \"mesh\"\npath = \"big.obj\"\nmaterial = \"m\"\n";
         std::fs::write(dir.join("scene.toml"), scene).expect("scene");
         // Record what the UI would see each time it is woken.
-        type Loading = Arc<Mutex<Option<(String, f64)>>>;
-        let seen: Arc<Mutex<Vec<Option<(String, f64)>>>> = Arc::default();
+        type Report = Option<(String, f64)>;
+        type Loading = Arc<Mutex<Report>>;
+        let seen: Arc<Mutex<Vec<Report>>> = Arc::default();
         let slot: Arc<Mutex<Option<Loading>>> = Arc::default();
         let wakes = Arc::new(AtomicUsize::new(0));
         let (seen2, slot2, wakes2) = (seen.clone(), slot.clone(), wakes.clone());
