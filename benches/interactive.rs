@@ -27,37 +27,39 @@ thread_local! {
     static BUILD_MS: std::cell::RefCell<Vec<f64>> = const { std::cell::RefCell::new(Vec::new()) };
 }
 
-/// (ms to first coarse image, ms to full resolution, final film)
+/// (ms to first coarse image, ms to full resolution); the image is left in `film`, which is
+/// reused between edits as the viewer's worker reuses its film.
 fn edit_to_image(
     builder: &mut SceneBuilder,
     desc: &SceneDesc,
     src: &SceneSource,
     pool: &rayon::ThreadPool,
-) -> (f64, f64, Film) {
+    film: &mut Film,
+) -> (f64, f64) {
     let start = Instant::now();
     let scene = builder.build(desc, src).expect("scene builds");
     BUILD_MS.with(|b| b.borrow_mut().push(start.elapsed().as_secs_f64() * 1e3));
     let tracer = Tracer::new(&scene);
     let (w, h) = (scene.settings.width, scene.settings.height);
-    let mut film = Film::new(w, h);
+    pool.install(|| film.reset(w, h));
     let tiles = tiles_centre_first(w, h, 32);
     let mut first_coarse = None;
     for pass in schedule(1, true) {
         let results: Vec<_> = pool.install(|| {
             tiles
                 .par_iter()
-                .filter_map(|&t| trace_tile(&tracer, &film, t, pass, &|| true))
+                .filter_map(|&t| trace_tile(&tracer, film, t, pass, &|| true))
                 .collect()
         });
         for r in &results {
-            apply_tile(&mut film, r);
+            apply_tile(film, r);
         }
         if matches!(pass, Pass::Coarse { .. }) && first_coarse.is_none() {
             first_coarse = Some(start.elapsed().as_secs_f64() * 1e3);
         }
     }
     let full = start.elapsed().as_secs_f64() * 1e3;
-    (first_coarse.unwrap_or(full), full, film)
+    (first_coarse.unwrap_or(full), full)
 }
 
 fn median(mut v: Vec<f64>) -> f64 {
@@ -76,7 +78,8 @@ fn main() {
     let pool = thread_pool(THREADS);
     let mut builder = SceneBuilder::default();
     // Warm the mesh and geometry caches (the viewer has the scene loaded before any edit).
-    edit_to_image(&mut builder, &desc, &src, &pool);
+    let mut film = Film::new(0, 0);
+    edit_to_image(&mut builder, &desc, &src, &pool, &mut film);
 
     type Edit = (&'static str, fn(&mut SceneDesc, usize));
     let edits: [Edit; 3] = [
@@ -108,13 +111,13 @@ fn main() {
         for i in 0..reps {
             let mut d = desc.clone();
             edit(&mut d, i);
-            let (c, f, film) = edit_to_image(&mut builder, &d, &src, &pool);
+            let (c, f) = edit_to_image(&mut builder, &d, &src, &pool, &mut film);
             coarse.push(c);
             full.push(f);
-            last = Some((d, film));
+            last = Some(d);
         }
         // Validation: the progressive film is the headless render, bit for bit.
-        let (d, film) = last.expect("ran");
+        let d = last.expect("ran");
         let scene = builder.build(&d, &src).expect("scene");
         let head = render_image(
             &scene,

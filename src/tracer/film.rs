@@ -3,6 +3,7 @@
 //! and the resolve to display values.
 
 use glam::{DVec3, Vec3};
+use rayon::prelude::*;
 
 /// One pixel's accumulated samples.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
@@ -87,6 +88,20 @@ impl Film {
             height,
             pixels: vec![PixelAccum::default(); width as usize * height as usize],
         }
+    }
+
+    /// Empties the film for a `width` x `height` image, reusing its memory: a fresh 1280x720
+    /// film is 44 MB whose first touch (page faults) costs more than a coarse preview pass.
+    /// Clears in parallel on the current rayon pool.
+    pub fn reset(&mut self, width: u32, height: u32) {
+        let n = width as usize * height as usize;
+        self.width = width;
+        self.height = height;
+        self.pixels.truncate(n);
+        self.pixels
+            .par_chunks_mut(1 << 15)
+            .for_each(|c| c.fill(PixelAccum::default()));
+        self.pixels.resize(n, PixelAccum::default());
     }
 
     #[inline]
@@ -185,6 +200,18 @@ mod tests {
         f.pixels[0].add(Vec3::ONE);
         assert_eq!(f.display_value(7, 7), Vec3::ONE);
         assert_eq!(f.display_value(8, 0), Vec3::ZERO);
+    }
+
+    #[test]
+    fn reset_clears_and_resizes() {
+        let mut f = Film::new(4, 4);
+        f.pixels[5].add(Vec3::ONE);
+        f.reset(4, 4);
+        assert_eq!(f.pixels, Film::new(4, 4).pixels);
+        f.pixels[0].add(Vec3::ONE);
+        f.reset(6, 3);
+        assert_eq!((f.width, f.height), (6, 3));
+        assert_eq!(f.pixels, Film::new(6, 3).pixels);
     }
 
     #[test]

@@ -9,8 +9,8 @@ use super::schedule::{Pass, schedule};
 use super::stats::RayCounters;
 use super::views::{depth_far, view_value};
 use crate::math::sampling::PixelSampler;
-use crate::scene_desc::View;
 use crate::scene::Scene;
+use crate::scene_desc::View;
 use glam::Vec3;
 use rayon::prelude::*;
 use std::sync::atomic::{AtomicU64, Ordering};
@@ -80,7 +80,10 @@ impl Default for RenderOptions {
     }
 }
 
-/// A traced tile: its updated pixels (row-major within the tile) and the work it took.
+/// A traced tile: its updated pixels and the work it took. A pass only returns the pixels it
+/// may have touched: those on the grid of every `stride`-th column and row (in image
+/// coordinates, so for a coarse pass exactly its anchor pixels), row-major over that grid;
+/// `stride` is 1 for sample passes, which return the whole tile.
 #[derive(Clone, Debug)]
 pub struct TileResult {
     pub tile: Tile,
@@ -88,6 +91,56 @@ pub struct TileResult {
     pub counters: RayCounters,
     /// Samples traced in this tile by this pass.
     pub samples: u64,
+    /// Spacing of the pixel grid `pixels` covers.
+    pub stride: u32,
+}
+
+/// The grid of a tile's pixels whose coordinates are multiples of `stride`: the first column
+/// and row, and the number of columns and rows.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct TileGrid {
+    pub x0: u32,
+    pub y0: u32,
+    pub columns: u32,
+    pub rows: u32,
+    pub stride: u32,
+}
+
+impl TileGrid {
+    pub fn new(tile: Tile, stride: u32) -> Self {
+        let stride = stride.max(1);
+        let x0 = tile.x0.next_multiple_of(stride);
+        let y0 = tile.y0.next_multiple_of(stride);
+        let count = |first: u32, end: u32| if first < end { (end - first).div_ceil(stride) } else { 0 };
+        Self {
+            x0,
+            y0,
+            columns: count(x0, tile.x1),
+            rows: count(y0, tile.y1),
+            stride,
+        }
+    }
+
+    /// Index into a [`TileResult`]'s `pixels` of pixel `(x, y)`, if it lies on the grid.
+    #[inline]
+    pub fn index(&self, x: u32, y: u32) -> Option<usize> {
+        if x < self.x0
+            || y < self.y0
+            || !(x - self.x0).is_multiple_of(self.stride)
+            || !(y - self.y0).is_multiple_of(self.stride)
+        {
+            return None;
+        }
+        let (i, j) = ((x - self.x0) / self.stride, (y - self.y0) / self.stride);
+        (i < self.columns && j < self.rows).then_some(j as usize * self.columns as usize + i as usize)
+    }
+}
+
+impl TileResult {
+    /// The pixel grid `pixels` covers.
+    pub fn grid(&self) -> TileGrid {
+        TileGrid::new(self.tile, self.stride)
+    }
 }
 
 /// One camera sample: the deterministic (seed, pixel, index) sample point, traced.
@@ -117,7 +170,8 @@ fn converged(scene: &Scene, p: &PixelAccum) -> bool {
 }
 
 /// Runs `pass` over `tile`, reading the current pixels from `film`. `keep_going` is polled
-/// between rows; when it returns false the partial result is dropped (None).
+/// between rows; when it returns false the partial result is dropped (None). A coarse pass
+/// visits only its anchor pixels, so its cost is that of the samples it traces.
 pub fn trace_tile(
     tracer: &Tracer,
     film: &Film,
@@ -127,19 +181,24 @@ pub fn trace_tile(
 ) -> Option<TileResult> {
     let scene = tracer.scene;
     let mut counters = RayCounters::default();
-    let mut pixels = Vec::with_capacity(tile.pixel_count() as usize);
+    let stride = match pass {
+        Pass::Coarse { block } => block.max(1),
+        Pass::Samples { .. } => 1,
+    };
+    let grid = TileGrid::new(tile, stride);
+    let mut pixels = Vec::with_capacity(grid.columns as usize * grid.rows as usize);
     let mut samples = 0u64;
-    for y in tile.y0..tile.y1 {
+    for j in 0..grid.rows {
         if !keep_going() {
             return None;
         }
-        for x in tile.x0..tile.x1 {
-            let mut p = *film.pixel(x, y);
+        let y = grid.y0 + j * stride;
+        let row = film.index(grid.x0, y);
+        for i in 0..grid.columns {
+            let x = grid.x0 + i * stride;
+            let mut p = film.pixels[row + (i * stride) as usize];
             let target = match pass {
-                Pass::Coarse { block } => {
-                    let anchor = x % block == 0 && y % block == 0;
-                    if anchor && p.taken == 0 { 1 } else { 0 }
-                }
+                Pass::Coarse { .. } => u32::from(p.taken == 0),
                 Pass::Samples { target } => {
                     if converged(scene, &p) {
                         0
@@ -166,15 +225,27 @@ pub fn trace_tile(
         pixels,
         counters,
         samples,
+        stride,
     })
 }
 
 /// Writes a traced tile back into the film.
 pub fn apply_tile(film: &mut Film, r: &TileResult) {
-    let w = r.tile.width() as usize;
-    for (row, y) in (r.tile.y0..r.tile.y1).enumerate() {
-        let start = film.index(r.tile.x0, y);
-        film.pixels[start..start + w].copy_from_slice(&r.pixels[row * w..(row + 1) * w]);
+    let g = r.grid();
+    let (cols, stride) = (g.columns as usize, g.stride as usize);
+    if cols == 0 {
+        return;
+    }
+    for j in 0..g.rows {
+        let start = film.index(g.x0, g.y0 + j * g.stride);
+        let src = &r.pixels[j as usize * cols..(j as usize + 1) * cols];
+        if stride == 1 {
+            film.pixels[start..start + cols].copy_from_slice(src);
+        } else {
+            for (i, p) in src.iter().enumerate() {
+                film.pixels[start + i * stride] = *p;
+            }
+        }
     }
 }
 

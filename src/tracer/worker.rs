@@ -150,6 +150,7 @@ impl RenderWorker {
                     generation: shared,
                     wake,
                     pool: None,
+                    film: Film::new(0, 0),
                 };
                 w.run();
                 let _ = exit_tx.send(());
@@ -270,6 +271,8 @@ struct WorkerLoop {
     generation: Arc<AtomicU64>,
     wake: Wake,
     pool: Option<(usize, Arc<rayon::ThreadPool>)>,
+    /// The film, kept between jobs so a new job does not pay for fresh memory.
+    film: Film,
 }
 
 /// Why a job stopped.
@@ -335,6 +338,13 @@ impl WorkerLoop {
     }
 
     fn render(&mut self, job: &Job) -> Stop {
+        let mut film = std::mem::replace(&mut self.film, Film::new(0, 0));
+        let stop = self.render_into(job, &mut film);
+        self.film = film;
+        stop
+    }
+
+    fn render_into(&mut self, job: &Job, film: &mut Film) -> Stop {
         let scene = &*job.scene;
         let (w, h) = (scene.settings.width, scene.settings.height);
         let generation = job.generation;
@@ -365,12 +375,12 @@ impl WorkerLoop {
             skips: job.options.skips,
             sample: Default::default(),
         };
-        let mut film = Film::new(w, h);
         let mut counters = RayCounters::default();
         let start = Instant::now();
         let events = self.events.clone();
         let wake = self.wake.clone();
         let pool = self.pool(job.options.threads);
+        pool.install(|| film.reset(w, h));
         for (pass_index, &pass) in passes.iter().enumerate() {
             if !current() {
                 return Stop::Stale;
@@ -388,8 +398,7 @@ impl WorkerLoop {
                         if !keep_going() || disconnected.load(Ordering::Relaxed) {
                             return None;
                         }
-                        let traced =
-                            catch_unwind(AssertUnwindSafe(|| trace_tile(&tracer, &film, t, pass, &keep_going)));
+                        let traced = catch_unwind(AssertUnwindSafe(|| trace_tile(&tracer, film, t, pass, &keep_going)));
                         let r = match traced {
                             Ok(r) => r?,
                             Err(payload) => {
@@ -406,7 +415,7 @@ impl WorkerLoop {
                         if !current() {
                             return None;
                         }
-                        let pixels = tile_display_values(&r);
+                        let pixels = tile_display_values(film, &r);
                         if events
                             .send(WorkerEvent::Tile {
                                 generation,
@@ -438,7 +447,7 @@ impl WorkerLoop {
                 return Stop::Stale;
             }
             for r in &results {
-                apply_tile(&mut film, r);
+                apply_tile(film, r);
                 counters.add(&r.counters);
             }
             drop(results);
@@ -469,18 +478,47 @@ impl WorkerLoop {
     }
 }
 
-/// Linear display values of a traced tile, via [`Film::display_value`] on a film holding just
-/// the tile: tiles are aligned to 8 pixels, so every coarse anchor lies in its own tile.
-fn tile_display_values(r: &TileResult) -> Vec<Vec3> {
-    let local = Film {
-        width: r.tile.width(),
-        height: r.tile.height(),
-        pixels: r.pixels.clone(),
+/// Linear display values of a traced tile: what [`Film::display_value`] gives once the tile
+/// is applied to `film` (the film the pass read). Tiles are aligned to 8 pixels, so every
+/// coarse anchor of a pixel lies in the pixel's own tile. After a coarse pass with block `b`,
+/// every pixel of a `b`-block shows the same value (its finer anchors other than the block's
+/// own are not sampled yet), so the value is resolved once per anchor and filled in.
+fn tile_display_values(film: &Film, r: &TileResult) -> Vec<Vec3> {
+    let t = r.tile;
+    let g = r.grid();
+    let accum = |x: u32, y: u32| match g.index(x, y) {
+        Some(i) => &r.pixels[i],
+        None => film.pixel(x, y),
     };
-    let mut out = Vec::with_capacity(r.pixels.len());
-    for y in 0..local.height {
-        for x in 0..local.width {
-            out.push(local.display_value(x, y));
+    let value = |x: u32, y: u32| {
+        for block in [1u32, 2, 4, 8] {
+            if let Some(m) = accum(x & !(block - 1), y & !(block - 1)).mean() {
+                return m;
+            }
+        }
+        Vec3::ZERO
+    };
+    let (w, h) = (t.width() as usize, t.height() as usize);
+    if g.stride == 1 {
+        let mut out = Vec::with_capacity(w * h);
+        for y in t.y0..t.y1 {
+            for x in t.x0..t.x1 {
+                out.push(value(x, y));
+            }
+        }
+        return out;
+    }
+    let mut out = vec![Vec3::ZERO; w * h];
+    let b = g.stride;
+    for j in 0..g.rows {
+        let ay = g.y0 + j * b;
+        for i in 0..g.columns {
+            let ax = g.x0 + i * b;
+            let v = value(ax, ay);
+            for y in ay..(ay + b).min(t.y1) {
+                let row = (y - t.y0) as usize * w;
+                out[row + (ax - t.x0) as usize..row + ((ax + b).min(t.x1) - t.x0) as usize].fill(v);
+            }
         }
     }
     out
@@ -493,5 +531,64 @@ fn panic_text(payload: &(dyn std::any::Any + Send)) -> String {
         s.clone()
     } else {
         "unknown panic".into()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::tracer::film::PixelAccum;
+    use crate::tracer::render::TileGrid;
+
+    /// The streamed display values equal the film's own resolve after every pass, including
+    /// pixels whose sample was not finite (they fall back to a coarser anchor).
+    #[test]
+    fn tile_display_values_match_the_film() {
+        let (w, h) = (40, 24);
+        let mut film = Film::new(w, h);
+        let tiles = tiles_centre_first(w, h, 16);
+        let passes = [8, 4, 2, 1];
+        for (k, &stride) in passes.iter().enumerate() {
+            let mut results = Vec::new();
+            for &t in &tiles {
+                let g = TileGrid::new(t, stride);
+                let mut pixels = Vec::new();
+                for j in 0..g.rows {
+                    for i in 0..g.columns {
+                        let (x, y) = (g.x0 + i * stride, g.y0 + j * stride);
+                        let mut p: PixelAccum = *film.pixel(x, y);
+                        if p.taken == 0 {
+                            p.taken = 1;
+                            // Every seventh pixel's sample is "not finite".
+                            if (x * 31 + y * 17 + k as u32) % 7 != 0 {
+                                p.add(Vec3::new(x as f32, y as f32, k as f32));
+                            }
+                        }
+                        pixels.push(p);
+                    }
+                }
+                let r = TileResult {
+                    tile: t,
+                    pixels,
+                    counters: RayCounters::default(),
+                    samples: 0,
+                    stride,
+                };
+                results.push((tile_display_values(&film, &r), r));
+            }
+            for (_, r) in &results {
+                apply_tile(&mut film, r);
+            }
+            for (shown, r) in &results {
+                let t = r.tile;
+                let mut i = 0;
+                for y in t.y0..t.y1 {
+                    for x in t.x0..t.x1 {
+                        assert_eq!(shown[i], film.display_value(x, y), "pass {stride} pixel ({x}, {y})");
+                        i += 1;
+                    }
+                }
+            }
+        }
     }
 }
