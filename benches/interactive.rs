@@ -7,17 +7,23 @@
 //! Reports, per edit (`camera`, `material`, `light_move`), the median time from the edit to
 //! the first coarse image and to the full-resolution 1-spp image. Validates that the
 //! progressive film equals a headless `render_image` of the same scene bit for bit.
+//! The same edits are then timed through the viewer's `RenderWorker` (display values and tile
+//! events included; `worker_*` fields), whose streamed image must equal the headless one.
 //! Writes `target/bench/interactive.json`.
 
+use glam::Vec3;
 use glint::scene::{SceneBuilder, SceneSource};
 use glint::scene_desc::SceneDesc;
 use glint::tracer::film::Film;
 use glint::tracer::integrator::Tracer;
 use glint::tracer::render::{RenderOptions, apply_tile, render_image, thread_pool, tiles_centre_first, trace_tile};
 use glint::tracer::schedule::{Pass, schedule};
+use glint::tracer::worker::{JobScope, RenderWorker, WorkerEvent};
 use rayon::prelude::*;
 use serde_json::json;
 use std::path::Path;
+use std::sync::Arc;
+use std::time::Duration;
 use std::time::Instant;
 
 const THREADS: usize = 2;
@@ -62,6 +68,49 @@ fn edit_to_image(
     (first_coarse.unwrap_or(full), full)
 }
 
+/// The same latencies through the viewer's [`RenderWorker`] (display values, tile events and
+/// all): (ms to the first coarse pass's status, ms to the full-resolution pass's status, the
+/// streamed full-resolution image).
+fn edit_to_image_worker(
+    builder: &mut SceneBuilder,
+    desc: &SceneDesc,
+    src: &SceneSource,
+    worker: &mut RenderWorker,
+) -> (f64, f64, Vec<Vec3>) {
+    let start = Instant::now();
+    let scene = Arc::new(builder.build(desc, src).expect("scene builds"));
+    let (w, h) = (scene.settings.width, scene.settings.height);
+    let opts = RenderOptions {
+        threads: THREADS,
+        ..RenderOptions::default()
+    };
+    let generation = worker.submit(scene, opts, JobScope::Full);
+    let mut image = vec![Vec3::splat(f32::NAN); w as usize * h as usize];
+    let mut first_coarse = None;
+    loop {
+        let e = worker.recv_timeout(Duration::from_secs(60)).expect("worker event");
+        assert_eq!(e.generation(), generation, "no stale events");
+        match e {
+            WorkerEvent::Tile { tile, pixels, .. } => {
+                let tw = tile.width() as usize;
+                for (row, y) in (tile.y0..tile.y1).enumerate() {
+                    let at = y as usize * w as usize + tile.x0 as usize;
+                    image[at..at + tw].copy_from_slice(&pixels[row * tw..(row + 1) * tw]);
+                }
+            }
+            WorkerEvent::Status(s) => {
+                let ms = start.elapsed().as_secs_f64() * 1e3;
+                first_coarse.get_or_insert(ms);
+                if s.converged {
+                    return (first_coarse.unwrap_or(ms), ms, image);
+                }
+            }
+            WorkerEvent::Error { message, .. } => panic!("worker failed: {message}"),
+            WorkerEvent::Started { .. } => {}
+        }
+    }
+}
+
 fn median(mut v: Vec<f64>) -> f64 {
     v.sort_by(f64::total_cmp);
     v[v.len() / 2]
@@ -80,6 +129,8 @@ fn main() {
     // Warm the mesh and geometry caches (the viewer has the scene loaded before any edit).
     let mut film = Film::new(0, 0);
     edit_to_image(&mut builder, &desc, &src, &pool, &mut film);
+    let mut worker = RenderWorker::spawn(Arc::new(|| {}));
+    edit_to_image_worker(&mut builder, &desc, &src, &mut worker);
 
     type Edit = (&'static str, fn(&mut SceneDesc, usize));
     let edits: [Edit; 3] = [
@@ -101,11 +152,12 @@ fn main() {
     ];
     let mut rows = Vec::new();
     println!(
-        "{:<11} {:>16} {:>14}   (1280x720, {THREADS} threads, median of {reps})",
-        "edit", "first coarse ms", "full-res ms"
+        "{:<11} {:>16} {:>14} {:>12} {:>18} {:>16}   (1280x720, {THREADS} threads, median of {reps})",
+        "edit", "first coarse ms", "full-res ms", "rebuild ms", "worker coarse ms", "worker full ms"
     );
     for (name, edit) in edits {
         let (mut coarse, mut full) = (Vec::new(), Vec::new());
+        let (mut w_coarse, mut w_full, mut streamed) = (Vec::new(), Vec::new(), Vec::new());
         let mut last = None;
         BUILD_MS.with(|b| b.borrow_mut().clear());
         for i in 0..reps {
@@ -114,6 +166,10 @@ fn main() {
             let (c, f) = edit_to_image(&mut builder, &d, &src, &pool, &mut film);
             coarse.push(c);
             full.push(f);
+            let (c, f, image) = edit_to_image_worker(&mut builder, &d, &src, &mut worker);
+            w_coarse.push(c);
+            w_full.push(f);
+            streamed = image;
             last = Some(d);
         }
         // Validation: the progressive film is the headless render, bit for bit.
@@ -132,10 +188,22 @@ fn main() {
             "{name}: progressive film differs from the headless render"
         );
         assert_eq!(film.sample_counts().0, 1, "{name}: every pixel has its sample");
+        let reference = head.film.linear_image();
+        assert!(
+            streamed
+                .iter()
+                .zip(&reference)
+                .all(|(a, b)| a.to_array().map(f32::to_bits) == b.to_array().map(f32::to_bits)),
+            "{name}: the worker's streamed image differs from the headless render"
+        );
+        let (wc, wf) = (median(w_coarse), median(w_full));
         let (c, f) = (median(coarse), median(full));
         let b = median(BUILD_MS.with(|b| b.borrow().clone()));
-        println!("{name:<11} {c:>16.1} {f:>14.1} {b:>12.2}");
-        rows.push(json!({ "edit": name, "first_coarse_ms": c, "full_res_ms": f, "snapshot_rebuild_ms": b, "width": 1280, "height": 720, "threads": THREADS }));
+        println!("{name:<11} {c:>16.1} {f:>14.1} {b:>12.2} {wc:>18.1} {wf:>16.1}");
+        rows.push(
+            json!({ "edit": name, "first_coarse_ms": c, "full_res_ms": f, "snapshot_rebuild_ms": b,
+            "worker_first_coarse_ms": wc, "worker_full_res_ms": wf, "width": 1280, "height": 720, "threads": THREADS }),
+        );
     }
     let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("target/bench");
     std::fs::create_dir_all(&dir).expect("target/bench");

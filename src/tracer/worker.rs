@@ -560,7 +560,7 @@ mod tests {
                         if p.taken == 0 {
                             p.taken = 1;
                             // Every seventh pixel's sample is "not finite".
-                            if (x * 31 + y * 17 + k as u32) % 7 != 0 {
+                            if !(x * 31 + y * 17 + k as u32).is_multiple_of(7) {
                                 p.add(Vec3::new(x as f32, y as f32, k as f32));
                             }
                         }
