@@ -47,7 +47,8 @@ fn edit_to_image(
     BUILD_MS.with(|b| b.borrow_mut().push(start.elapsed().as_secs_f64() * 1e3));
     let tracer = Tracer::new(&scene);
     let (w, h) = (scene.settings.width, scene.settings.height);
-    pool.install(|| film.reset(w, h));
+    // As the worker does: clear what the 1/8 pass reads, the rest of the film after it.
+    pool.install(|| film.reset_grid(w, h, 8));
     let tiles = tiles_centre_first(w, h, 32);
     let mut first_coarse = None;
     for pass in schedule(1, true) {
@@ -62,6 +63,7 @@ fn edit_to_image(
         }
         if matches!(pass, Pass::Coarse { .. }) && first_coarse.is_none() {
             first_coarse = Some(start.elapsed().as_secs_f64() * 1e3);
+            pool.install(|| film.clear_off_grid(8));
         }
     }
     let full = start.elapsed().as_secs_f64() * 1e3;

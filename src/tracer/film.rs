@@ -94,14 +94,47 @@ impl Film {
     /// film is 44 MB whose first touch (page faults) costs more than a coarse preview pass.
     /// Clears in parallel on the current rayon pool.
     pub fn reset(&mut self, width: u32, height: u32) {
+        self.reset_grid(width, height, 1);
+    }
+
+    /// Like [`Film::reset`], but clears only the pixels whose coordinates are multiples of
+    /// `stride` (what a first coarse pass with that block reads and writes); the others are
+    /// left stale until [`Film::clear_off_grid`]. Lets the first preview start before the
+    /// whole film is cleared.
+    pub fn reset_grid(&mut self, width: u32, height: u32, stride: u32) {
         let n = width as usize * height as usize;
         self.width = width;
         self.height = height;
         self.pixels.truncate(n);
-        self.pixels
-            .par_chunks_mut(1 << 15)
-            .for_each(|c| c.fill(PixelAccum::default()));
+        let kept = self.pixels.len();
         self.pixels.resize(n, PixelAccum::default());
+        let stride = stride.max(1) as usize;
+        let w = (width as usize).max(1);
+        self.pixels[..kept]
+            .par_chunks_mut(w)
+            .enumerate()
+            .filter(|(y, _)| y % stride == 0)
+            .for_each(|(_, row)| row.iter_mut().step_by(stride).for_each(|p| *p = PixelAccum::default()));
+    }
+
+    /// Clears the pixels [`Film::reset_grid`] with `stride` left stale, in parallel.
+    pub fn clear_off_grid(&mut self, stride: u32) {
+        let stride = stride.max(1) as usize;
+        if stride == 1 {
+            return;
+        }
+        let w = (self.width as usize).max(1);
+        self.pixels.par_chunks_mut(w).enumerate().for_each(|(y, row)| {
+            if y % stride != 0 {
+                row.fill(PixelAccum::default());
+            } else {
+                for (x, p) in row.iter_mut().enumerate() {
+                    if x % stride != 0 {
+                        *p = PixelAccum::default();
+                    }
+                }
+            }
+        });
     }
 
     #[inline]
@@ -211,6 +244,16 @@ mod tests {
         f.pixels[0].add(Vec3::ONE);
         f.reset(6, 3);
         assert_eq!((f.width, f.height), (6, 3));
+        assert_eq!(f.pixels, Film::new(6, 3).pixels);
+        for p in &mut f.pixels {
+            p.add(Vec3::ONE);
+        }
+        f.reset_grid(6, 3, 2);
+        for (i, p) in f.pixels.iter().enumerate() {
+            let on_grid = (i % 6) % 2 == 0 && (i / 6) % 2 == 0;
+            assert_eq!(*p == PixelAccum::default(), on_grid, "pixel {i}");
+        }
+        f.clear_off_grid(2);
         assert_eq!(f.pixels, Film::new(6, 3).pixels);
     }
 

@@ -380,7 +380,12 @@ impl WorkerLoop {
         let events = self.events.clone();
         let wake = self.wake.clone();
         let pool = self.pool(job.options.threads);
-        pool.install(|| film.reset(w, h));
+        // Clear only what the first coarse pass reads before it starts; the rest after it.
+        let first_stride = match passes.first() {
+            Some(Pass::Coarse { block }) => *block,
+            _ => 1,
+        };
+        pool.install(|| film.reset_grid(w, h, first_stride));
         for (pass_index, &pass) in passes.iter().enumerate() {
             if !current() {
                 return Stop::Stale;
@@ -451,6 +456,9 @@ impl WorkerLoop {
                 counters.add(&r.counters);
             }
             drop(results);
+            if pass_index == 0 {
+                pool.install(|| film.clear_off_grid(first_stride));
+            }
             let last_pass_s = pass_start.elapsed().as_secs_f64();
             let elapsed_s = start.elapsed().as_secs_f64();
             let spp_reached = match pass {
