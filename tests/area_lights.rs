@@ -4,22 +4,13 @@
 //! (disk-coverage profile, width `2 R h / (H - h)`), and radius 0 giving the point light's bits.
 
 use glam::DVec3;
-use glint::scene::{Scene, SceneBuilder, SceneSource};
-use glint::scene_desc::parse_scene_str;
+use glint::scene::Scene;
 use glint::tracer::render::{RenderOptions, render_image};
 use std::f64::consts::PI;
 
 fn build(text: &str) -> Scene {
-    let path = std::path::Path::new("area.toml");
-    let desc = parse_scene_str(text, path).unwrap_or_else(|e| panic!("{e}"));
-    let src = SceneSource {
-        file: path.into(),
-        base_dir: std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("assets"),
-        text: Some(text.to_string()),
-    };
-    SceneBuilder::default()
-        .build(&desc, &src)
-        .unwrap_or_else(|e| panic!("{e}"))
+    let assets = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("assets");
+    Scene::from_toml_str(text, "area.toml".as_ref(), &assets).unwrap_or_else(|e| panic!("{e}"))
 }
 
 fn render(s: &Scene) -> Vec<glam::Vec3> {

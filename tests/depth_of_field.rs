@@ -4,8 +4,7 @@
 //! depth z). The disk's radius R is measured through second moments: blurring by a uniform
 //! disk adds R^2/4 to the image's variance along each axis.
 
-use glint::scene::{Scene, SceneBuilder, SceneSource};
-use glint::scene_desc::parse_scene_str;
+use glint::scene::Scene;
 use glint::tracer::render::{RenderOptions, render_image};
 
 const SIZE: u32 = 161;
@@ -43,14 +42,7 @@ material = "white"
         -depth,
         0.012 * depth
     );
-    let path = std::path::Path::new("dof.toml");
-    let desc = parse_scene_str(&text, path).expect("parses");
-    let src = SceneSource {
-        file: path.into(),
-        base_dir: ".".into(),
-        text: Some(text.clone()),
-    };
-    SceneBuilder::default().build(&desc, &src).expect("builds")
+    Scene::from_toml_str(&text, "dof.toml".as_ref(), ".".as_ref()).unwrap_or_else(|e| panic!("{e}"))
 }
 
 /// Intensity-weighted variance of the image along x and y, in pixels^2, and the total.

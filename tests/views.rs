@@ -2,8 +2,7 @@
 //! unit sphere seen head-on, and through the CLI.
 
 use glam::Vec3;
-use glint::scene::{Scene, SceneBuilder, SceneSource};
-use glint::scene_desc::parse_scene_str;
+use glint::scene::Scene;
 use glint::tracer::render::{RenderOptions, render_image};
 use glint::tracer::views::{View, depth_far, heat_ramp};
 
@@ -35,14 +34,7 @@ radius = 1.0
 material = "m"
 "#
     );
-    let path = std::path::Path::new("views.toml");
-    let desc = parse_scene_str(&text, path).expect("parses");
-    let src = SceneSource {
-        file: path.into(),
-        base_dir: ".".into(),
-        text: Some(text.clone()),
-    };
-    SceneBuilder::default().build(&desc, &src).expect("builds")
+    Scene::from_toml_str(&text, "views.toml".as_ref(), ".".as_ref()).unwrap_or_else(|e| panic!("{e}"))
 }
 
 fn pixels(view: &str) -> (Scene, Vec<Vec3>) {

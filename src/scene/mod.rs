@@ -69,6 +69,18 @@ impl Scene {
         SceneBuilder::default().build(&desc, &source)
     }
 
+    /// Parses and builds scene text; `file` names it in errors and `base_dir` resolves its
+    /// relative mesh paths (for scenes that are not files: tests, embedded scenes, pastes).
+    pub fn from_toml_str(text: &str, file: &Path, base_dir: &Path) -> Result<Scene, SceneError> {
+        let desc = crate::scene_desc::parse_scene_str(text, file)?;
+        let source = SceneSource {
+            file: file.to_path_buf(),
+            base_dir: base_dir.to_path_buf(),
+            text: Some(text.to_string()),
+        };
+        SceneBuilder::default().build(&desc, &source)
+    }
+
     /// The material at a surface hit.
     #[inline]
     pub fn material_of(&self, slot: u32) -> &Material {

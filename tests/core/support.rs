@@ -1,8 +1,7 @@
 //! Helpers shared by the core tests: scenes from TOML text, renders, scratch folders.
 
 use glam::Vec3;
-use glint::scene::{Scene, SceneBuilder, SceneSource};
-use glint::scene_desc::parse_scene_str;
+use glint::scene::Scene;
 use glint::tracer::render::{RenderOptions, render_image};
 use std::path::{Path, PathBuf};
 
@@ -20,16 +19,7 @@ pub fn scratch(name: &str) -> PathBuf {
 
 /// Builds a scene from TOML text, resolving relative paths against `base_dir`.
 pub fn scene_from(text: &str, base_dir: &Path) -> Scene {
-    let file = base_dir.join("inline.toml");
-    let desc = parse_scene_str(text, &file).unwrap_or_else(|e| panic!("{e}"));
-    let src = SceneSource {
-        file,
-        base_dir: base_dir.to_path_buf(),
-        text: Some(text.to_string()),
-    };
-    SceneBuilder::default()
-        .build(&desc, &src)
-        .unwrap_or_else(|e| panic!("{e}"))
+    Scene::from_toml_str(text, &base_dir.join("inline.toml"), base_dir).unwrap_or_else(|e| panic!("{e}"))
 }
 
 /// Renders with default options and returns the linear image.
