@@ -330,3 +330,32 @@ fn recovery_file_is_offered_and_restores_the_edits() {
     assert!(!h.state().is_dirty());
     assert!(!glint::viewer::recovery_file(&rec).exists());
 }
+
+#[test]
+fn focusing_on_a_surface_and_switching_the_view_re_render() {
+    let (mut h, _dir) = open("focus_view");
+    // Focus on the ball: the focal plane moves to the hit's distance along the optical axis.
+    let ball = glam::Vec3::new(-0.9, 0.5, 0.0);
+    let (fx, fy, cam) = {
+        let cam = h.state().scene.as_ref().expect("scene").camera;
+        let (x, y) = cam.project(ball).expect("in view");
+        (x, y, cam)
+    };
+    h.state_mut().focus_at(fx, fy);
+    let focus = h.state().desc.camera.focus_distance.expect("focus set");
+    // The ball's front surface is 0.5 nearer than its centre along the view ray.
+    let centre_depth = (ball - cam.position).dot(cam.forward);
+    assert!(
+        focus < centre_depth && focus > centre_depth - 0.6,
+        "focus {focus} vs centre {centre_depth}"
+    );
+    // Switching to the normals view renders normals: the ball's centre faces the camera.
+    let old_gen = h.state().generation;
+    h.get_by_label("normals").click();
+    h.step();
+    assert_eq!(h.state().desc.render.view, glint::scene_desc::View::Normals);
+    step_until(&mut h, "the normals view", |a| a.generation > old_gen && converged(a));
+    let shown = shown_at(h.state(), ball);
+    let n = (shown * 2.0 - glam::Vec3::ONE).normalize();
+    assert!(n.dot(-cam.forward) > 0.8, "normal shown {n}");
+}

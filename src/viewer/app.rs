@@ -599,6 +599,21 @@ impl GlintApp {
         };
     }
 
+    /// Thin-lens focus on the surface under film position (fx, fy): the focal plane moves to
+    /// that hit's distance along the optical axis. Misses change nothing.
+    pub fn focus_at(&mut self, fx: f32, fy: f32) {
+        let Some(scene) = &self.scene else { return };
+        let cam = scene.camera;
+        let ray = crate::math::Ray::new(cam.position, cam.direction_through(fx, fy));
+        let mut cost = crate::scene::geometry::TraversalCost::default();
+        if let Some(hit) = scene.geometry.intersect(&ray, f32::INFINITY, &mut cost) {
+            let along_axis = hit.t * ray.d.dot(cam.forward);
+            if along_axis.is_finite() && along_axis > 0.0 {
+                self.desc.camera.focus_distance = Some(along_axis);
+            }
+        }
+    }
+
     /// World-space bounds of object `index` in the current scene.
     pub fn object_bounds(&self, index: usize) -> Option<(Vec3, Vec3)> {
         let g = &self.scene.as_ref()?.geometry;

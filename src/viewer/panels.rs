@@ -220,6 +220,19 @@ impl GlintApp {
             xyz(ui, "look at", &mut c.look_at, 0.02);
             xyz(ui, "up", &mut c.up, 0.01);
             num(ui, "vertical fov", &mut c.vfov_deg, 0.2, 1.0..=179.0);
+            num(ui, "aperture radius", &mut c.aperture_radius, 0.001, 0.0..=1e3);
+            let mut focus = c
+                .focus_distance
+                .unwrap_or_else(|| (Vec3::from(c.look_at) - Vec3::from(c.position)).length());
+            num(ui, "focus distance", &mut focus, 0.01, 1e-3..=1e6);
+            if c.focus_distance.is_some()
+                || (focus - (Vec3::from(c.look_at) - Vec3::from(c.position)).length()).abs() > 1e-6
+            {
+                c.focus_distance = Some(focus);
+            }
+            if c.aperture_radius > 0.0 {
+                ui.label("Ctrl + click in the image focuses on that surface");
+            }
             ui.horizontal(|ui| {
                 if ui.button("Frame (F)").clicked() {
                     self.frame_scene();
@@ -613,6 +626,12 @@ impl GlintApp {
         num(ui, "seed", &mut r.seed, 1.0, 0..=u64::MAX);
         ui.add(egui::Slider::new(&mut r.exposure_ev, -8.0..=8.0).text("exposure (EV)"));
         color(ui, "background", &mut r.background, 100.0);
+        ui.horizontal_wrapped(|ui| {
+            ui.label("view");
+            for v in crate::tracer::views::View::ALL {
+                ui.radio_value(&mut r.view, v, v.name());
+            }
+        });
         if let Some(rect) = self.viewport_rect
             && ui.button("Fit resolution to viewport").clicked()
         {
@@ -677,7 +696,11 @@ impl GlintApp {
         {
             let fx = (p.x - rect.min.x) / scale;
             let fy = (p.y - rect.min.y) / scale;
-            self.pick(fx, fy);
+            if ui.input(|i| i.modifiers.command) {
+                self.focus_at(fx, fy);
+            } else {
+                self.pick(fx, fy);
+            }
         }
         self.overlay_ui(ui, rect, scale);
     }
