@@ -13,6 +13,9 @@
 #[path = "hostile/fuzz_runner.rs"]
 mod fuzz_runner;
 
+#[path = "common/mutate.rs"]
+mod mutate;
+
 use glam::Vec3;
 use glint::scene::obj::{ObjMesh, load_obj_bytes};
 use glint::scene::{SceneBuilder, SceneSource};
@@ -344,22 +347,7 @@ g side\nusemtl blue\nf 1 2 6 5\nf -7 -3 -2 -6\nf 4 8 7\nf 4 7 3\nf 1 5 8 4\n";
 
 fn mutated() -> impl Strategy<Value = Vec<u8>> {
     let byte = prop_oneof![4 => proptest::sample::select(&b"0123456789-/ \nfvn.#"[..]), 1 => any::<u8>()];
-    let edit = (0usize..BASE.len() + 1, byte, 0u8..3, 1usize..8);
-    proptest::collection::vec(edit, 1..5).prop_map(|edits| {
-        let mut b = BASE.as_bytes().to_vec();
-        for (at, byte, op, len) in edits {
-            let at = at.min(b.len());
-            match op {
-                0 if at < b.len() => b[at] = byte,
-                1 => b.splice(at..at, std::iter::repeat_n(byte, len % 3 + 1)).for_each(drop),
-                _ => {
-                    let end = (at + len).min(b.len());
-                    b.drain(at..end);
-                }
-            }
-        }
-        b
-    })
+    mutate::mutations(BASE, byte.boxed(), 8)
 }
 
 #[test]

@@ -14,6 +14,9 @@
 #[path = "hostile/fuzz_runner.rs"]
 mod fuzz_runner;
 
+#[path = "common/mutate.rs"]
+mod mutate;
+
 use glint::scene::{SceneBuilder, SceneSource};
 use glint::scene_desc::{SceneDesc, SceneError, parse_scene_str, scene_to_toml};
 use glint::tracer::render::{RenderOptions, render_image};
@@ -402,22 +405,7 @@ fn mutated_bytes() -> impl Strategy<Value = Vec<u8>> {
     // Mostly printable ASCII (digits, brackets, quotes: the bytes that keep a file TOML-ish),
     // sometimes any byte.
     let byte = prop_oneof![3 => b' '..=b'~', 1 => any::<u8>()];
-    let edit = (0usize..BASE.len() + 1, byte, 0u8..3, 1usize..12);
-    proptest::collection::vec(edit, 1..5).prop_map(|edits| {
-        let mut b = BASE.as_bytes().to_vec();
-        for (at, byte, op, len) in edits {
-            let at = at.min(b.len());
-            match op {
-                0 if at < b.len() => b[at] = byte,
-                1 => b.splice(at..at, std::iter::repeat_n(byte, len % 3 + 1)).for_each(drop),
-                _ => {
-                    let end = (at + len).min(b.len());
-                    b.drain(at..end);
-                }
-            }
-        }
-        b
-    })
+    mutate::mutations(BASE, byte.boxed(), 12)
 }
 
 #[test]

@@ -3,6 +3,10 @@
 //! error event.
 //! (The memory soak is in `worker_soak.rs`: its own process, so RSS is its alone.)
 
+#[path = "common/worker_events.rs"]
+mod worker_events;
+use worker_events::{collect_until, converged};
+
 use glam::Vec3;
 use glint::scene::{Scene, SceneBuilder, SceneSource};
 use glint::scene_desc::parse_scene_str;
@@ -64,25 +68,6 @@ fn worker() -> (RenderWorker, Arc<AtomicU64>) {
         })),
         wakes,
     )
-}
-
-/// Receives events until `stop` says so (panics after a very long silence: a hung worker).
-fn collect_until(w: &mut RenderWorker, mut stop: impl FnMut(&WorkerEvent) -> bool) -> Vec<WorkerEvent> {
-    let mut out = Vec::new();
-    loop {
-        let e = w
-            .recv_timeout(Duration::from_secs(120))
-            .expect("the worker went silent");
-        let done = stop(&e);
-        out.push(e);
-        if done {
-            return out;
-        }
-    }
-}
-
-fn converged(e: &WorkerEvent) -> bool {
-    matches!(e, WorkerEvent::Status(s) if s.converged)
 }
 
 #[test]

@@ -2,13 +2,16 @@
 //! the number of generations, and no scene snapshot outlives the worker. In its own test
 //! binary (one test runs by default) so the process's RSS belongs to this test alone.
 
+#[path = "common/worker_events.rs"]
+mod worker_events;
+use worker_events::{collect_until, converged};
+
 use glint::scene::{Scene, SceneBuilder, SceneSource};
 use glint::scene_desc::parse_scene_str;
 use glint::tracer::render::RenderOptions;
 use glint::tracer::worker::{JobScope, RenderWorker, WorkerEvent};
 use std::path::Path;
 use std::sync::Arc;
-use std::time::Duration;
 
 fn scene(width: u32, height: u32, spp: u32, red: f32) -> Scene {
     let text = format!(
@@ -22,24 +25,6 @@ fn scene(width: u32, height: u32, spp: u32, red: f32) -> Scene {
     SceneBuilder::default()
         .build(&desc, &SceneSource::default())
         .expect("scene builds")
-}
-
-fn collect_until(w: &mut RenderWorker, mut stop: impl FnMut(&WorkerEvent) -> bool) -> Vec<WorkerEvent> {
-    let mut out = Vec::new();
-    loop {
-        let e = w
-            .recv_timeout(Duration::from_secs(120))
-            .expect("the worker went silent");
-        let done = stop(&e);
-        out.push(e);
-        if done {
-            return out;
-        }
-    }
-}
-
-fn converged(e: &WorkerEvent) -> bool {
-    matches!(e, WorkerEvent::Status(s) if s.converged)
 }
 
 /// Resident set size in bytes (Linux).
