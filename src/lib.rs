@@ -9,6 +9,7 @@
 //! - [`tracer`]: camera rays, shading, the recursion, the film, progressive scheduling and
 //!   the render worker;
 //! - [`cli`]: the headless `glint render` command;
+//! - [`compare`]: image metrics (RMSE, relMSE, PSNR) and difference heat maps;
 //! - `viewer` (feature `gui`): the egui/eframe front end. Nothing else names egui or wgpu.
 //!
 //! # Conventions
@@ -27,6 +28,7 @@
 
 pub mod accel;
 pub mod cli;
+pub mod compare;
 pub mod image_io;
 pub mod math;
 pub mod scene;
