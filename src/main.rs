@@ -1,6 +1,6 @@
 //! The `glint` binary: `glint render ...` renders headless; anything else opens the viewer.
 
-use glint::cli::{Command, USAGE, parse_args, run_render};
+use glint::cli::{Command, USAGE, parse_args, run_compare, run_render};
 
 fn main() {
     let code = match parse_args(std::env::args().skip(1)) {
@@ -13,6 +13,13 @@ fn main() {
             0
         }
         Ok(Command::Render(a)) => match run_render(&a) {
+            Ok(_) => 0,
+            Err(e) => {
+                eprintln!("glint: {e}");
+                e.exit_code()
+            }
+        },
+        Ok(Command::Compare(a)) => match run_compare(&a) {
             Ok(_) => 0,
             Err(e) => {
                 eprintln!("glint: {e}");

@@ -289,6 +289,7 @@ fn final_render_png_is_byte_identical_to_glint_render() {
         stats: None,
         quiet: true,
         view: None,
+        reference: None,
     };
     glint::cli::run_render(&args).expect("glint render");
     assert_eq!(

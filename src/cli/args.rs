@@ -6,6 +6,9 @@ use std::path::PathBuf;
 pub const USAGE: &str = "usage:
   glint [SCENE.toml]                      open the viewer (default: scenes/default.toml)
   glint render SCENE.toml -o OUT.png|OUT.exr [options]
+  glint compare A.png|A.exr B.png|B.exr [--diff OUT.png] [--json OUT.json]
+                                          RMSE, relMSE, PSNR and max difference of A against
+                                          the reference B (exit 1 if unreadable or sizes differ)
 options for render:
   -o, --output FILE     output image; .png (sRGB 8-bit) or .exr (linear float)
   --width W --height H  image size in pixels (default: the scene's [render])
@@ -16,6 +19,7 @@ options for render:
   --adaptive T          adaptive sampling threshold (relative error; 0 = off)
   --view NAME           shaded (default), normals, geometric_normals, depth, albedo, cost
   --stats FILE.json     write render statistics as JSON
+  --reference REF       also print the RMSE etc. against REF.png|REF.exr (and add it to --stats)
   --quiet               no progress bar or summary";
 
 /// What to do.
@@ -23,6 +27,7 @@ options for render:
 pub enum Command {
     Viewer { scene: Option<PathBuf> },
     Render(RenderArgs),
+    Compare(super::CompareArgs),
     Help,
 }
 
@@ -42,6 +47,8 @@ pub struct RenderArgs {
     pub quiet: bool,
     /// What the image shows (`--view`); the scene's `[render] view` when absent.
     pub view: Option<crate::tracer::views::View>,
+    /// A PNG or EXR to measure the render against (`--reference`).
+    pub reference: Option<PathBuf>,
 }
 
 fn usage(msg: impl Into<String>) -> CliError {
@@ -70,6 +77,7 @@ pub fn parse_args(args: impl IntoIterator<Item = String>) -> Result<Command, Cli
     match first.as_str() {
         "-h" | "--help" | "help" => return Ok(Command::Help),
         "render" => {}
+        "compare" => return super::compare_cmd::parse_compare(it).map(Command::Compare),
         f if f.starts_with('-') => return Err(usage(format!("unknown option '{f}'"))),
         _ => {
             if let Some(extra) = it.next() {
@@ -111,6 +119,9 @@ pub fn parse_args(args: impl IntoIterator<Item = String>) -> Result<Command, Cli
             }
             "--stats" => a.stats = Some(PathBuf::from(it.next().ok_or_else(|| usage("--stats: missing file"))?)),
             "--quiet" | "-q" => a.quiet = true,
+            "--reference" => {
+                a.reference = Some(PathBuf::from(it.next().ok_or_else(|| usage("--reference: missing file"))?))
+            }
             "--view" => {
                 let name = it.next().ok_or_else(|| usage("--view: missing view name"))?;
                 let names = crate::tracer::views::View::ALL.map(|v| v.name()).join(", ");

@@ -3,9 +3,11 @@
 //! ("--spp: expected a whole number >= 1, got 'x'").
 
 mod args;
+mod compare_cmd;
 mod render_cmd;
 
 pub use args::{Command, RenderArgs, USAGE, parse_args};
+pub use compare_cmd::{CompareArgs, CompareJson, parse_compare, run_compare};
 pub use render_cmd::{RenderStatsJson, run_render};
 
 use std::fmt;

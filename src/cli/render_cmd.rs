@@ -32,6 +32,9 @@ pub struct RenderStatsJson {
     pub wrong_side_fixes: u64,
     pub samples: u64,
     pub warnings: Vec<String>,
+    /// The render against `--reference` (absent without it).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub reference: Option<super::CompareJson>,
 }
 
 #[derive(Clone, Debug, Serialize)]
@@ -100,6 +103,10 @@ pub fn run_render(a: &RenderArgs) -> Result<RenderStatsJson, CliError> {
     for w in &scene.warnings {
         eprintln!("warning: {w}");
     }
+    let reference = match &a.reference {
+        Some(p) => Some(super::compare_cmd::load_reference(p, scene.settings.width, scene.settings.height)?),
+        None => None,
+    };
     let last = std::sync::Mutex::new(-1i64);
     let progress = |f: f64| {
         if !show_progress {
@@ -124,10 +131,11 @@ pub fn run_render(a: &RenderArgs) -> Result<RenderStatsJson, CliError> {
         eprintln!();
     }
     let s = &scene.settings;
-    crate::image_io::save_image(&a.output, &out.film.linear_image(), s.width, s.height, s.exposure_ev)
+    let linear = out.film.linear_image();
+    crate::image_io::save_image(&a.output, &linear, s.width, s.height, s.exposure_ev)
         .map_err(|e| CliError::Output(e.to_string()))?;
     let c = &out.counters;
-    let stats = RenderStatsJson {
+    let mut stats = RenderStatsJson {
         scene: a.scene.display().to_string(),
         width: s.width,
         height: s.height,
@@ -145,6 +153,7 @@ pub fn run_render(a: &RenderArgs) -> Result<RenderStatsJson, CliError> {
         wrong_side_fixes: c.wrong_side_fixes,
         samples: out.film.sample_counts().1,
         warnings: scene.warnings.clone(),
+        reference: None,
     };
     if !a.quiet {
         eprintln!(
@@ -161,6 +170,11 @@ pub fn run_render(a: &RenderArgs) -> Result<RenderStatsJson, CliError> {
             c.refraction,
             stats.mrays_per_second
         );
+    }
+    if let (Some(p), Some(r)) = (&a.reference, &reference) {
+        // Measured as written: exposure applied (and clamped for an 8-bit reference).
+        let shown = linear.iter().map(|c| *c * s.exposure_ev.exp2()).collect();
+        stats.reference = Some(super::compare_cmd::reference_metrics(p, r, shown, s.width, s.height, a.quiet)?);
     }
     if let Some(path) = &a.stats {
         let json = serde_json::to_string_pretty(&stats).map_err(|e| CliError::Output(e.to_string()))?;
