@@ -8,15 +8,18 @@
 //! interface, as in pbrt and Mitsuba); through a closed object the factors cancel.
 
 use super::optics::{fresnel_dielectric, reflect, refract};
-use super::shading::brdf;
+use super::shading::{blinn_phong_lobe, brdf_with_albedo};
 use super::stats::RayCounters;
 use crate::math::Ray;
 use crate::math::float::gamma;
 use crate::math::float::offset_ray_origin;
 use crate::math::sampling::PixelSampler;
-use crate::scene::Scene;
 use crate::scene::geometry::{Hit, PrimRef, SurfaceHit, TraversalCost};
+use crate::scene::{Material, Scene};
+use crate::scene_desc::MaterialKind;
 use glam::Vec3;
+use serde::Serialize;
+use std::f32::consts::FRAC_1_PI;
 
 /// The shortcuts the tracer takes because a scene does not need the work. Each is on by
 /// default and can be switched off to prove it does not change the image.
@@ -51,6 +54,139 @@ impl Skips {
 /// Shadow rays stop this fraction short of a point light, so a light resting on a surface is
 /// not shadowed by that surface (pbrt's ShadowEpsilon).
 const SHADOW_EPSILON: f32 = 1e-4;
+
+/// What a ray is for.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum RayKind {
+    Primary,
+    Shadow,
+    Reflection,
+    Refraction,
+}
+
+/// Which term of the surface response a ray belongs to.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Branch {
+    Primary,
+    /// The mirror term, weighted by `reflectivity`.
+    Mirror,
+    /// The dielectric's reflection, weighted by `transparency * F`.
+    DielectricReflection,
+    /// The dielectric's transmission, weighted by `transparency * (1 - F) / eta^2`.
+    Refraction,
+    Shadow,
+}
+
+impl Branch {
+    pub fn kind(self) -> RayKind {
+        match self {
+            Branch::Primary => RayKind::Primary,
+            Branch::Mirror | Branch::DielectricReflection => RayKind::Reflection,
+            Branch::Refraction => RayKind::Refraction,
+            Branch::Shadow => RayKind::Shadow,
+        }
+    }
+
+    pub fn name(self) -> &'static str {
+        match self {
+            Branch::Primary => "primary",
+            Branch::Mirror => "mirror reflection",
+            Branch::DielectricReflection => "dielectric reflection",
+            Branch::Refraction => "refraction",
+            Branch::Shadow => "shadow",
+        }
+    }
+}
+
+/// A shadow ray as the tracer evaluated it (see [`RayRecorder::shadow`]).
+#[derive(Clone, Copy, Debug)]
+pub struct ShadowRecord {
+    pub light: usize,
+    /// The ray as traced, and the distance it had to clear.
+    pub ray: Ray,
+    pub t_max: f32,
+    /// The sampled point on the light (None for directional lights).
+    pub light_point: Option<Vec3>,
+    pub cos_theta: f32,
+    pub irradiance: Vec3,
+    /// False when the light is behind the surface and no ray was traced.
+    pub traced: bool,
+    pub blocked: bool,
+    /// `albedo / pi * E * cos` and the specular lobe's `specular * lobe * E * cos` (0 unless lit).
+    pub diffuse: Vec3,
+    pub specular: Vec3,
+    /// What the tracer added for this light, before the local weight.
+    pub radiance: Vec3,
+    pub local_weight: f32,
+}
+
+/// The Fresnel split at a dielectric hit.
+#[derive(Clone, Copy, Debug)]
+pub struct DielectricRecord {
+    pub eta: f32,
+    pub cos_i: f32,
+    pub fresnel: f32,
+    pub total_internal_reflection: bool,
+}
+
+/// A branch the tracer did not follow.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum NoteKind {
+    /// `depth` reached `max_depth`: no reflection or refraction rays from this hit.
+    MaxDepth { max_depth: u32 },
+    /// The branch's throughput fell below `min_contribution`.
+    BelowCutoff {
+        branch: Branch,
+        throughput: f32,
+        cutoff: f32,
+    },
+}
+
+impl NoteKind {
+    pub fn describe(&self) -> String {
+        match *self {
+            NoteKind::MaxDepth { max_depth } => {
+                format!("max_depth {max_depth} reached: no reflection or refraction rays")
+            }
+            NoteKind::BelowCutoff {
+                branch,
+                throughput,
+                cutoff,
+            } => format!(
+                "{} not traced: throughput {throughput:.3e} below min_contribution {cutoff:.3e}",
+                branch.name()
+            ),
+        }
+    }
+}
+
+/// Observes the Whitted recursion (the ray-tree inspector). Every method defaults to doing
+/// nothing, and the tracer only does reporting-only work (splitting terms, finding notes)
+/// under `if R::ACTIVE`, so with [`NoRecorder`] the monomorphised hot path is the plain one.
+pub trait RayRecorder {
+    const ACTIVE: bool;
+    /// A ray (primary, mirror, dielectric reflection or refraction) starts, `factor` being
+    /// what its radiance is multiplied by in its parent's.
+    fn begin(&mut self, _branch: Branch, _ray: &Ray, _depth: u32, _throughput: Vec3, _factor: f32) {}
+    /// The current ray hit a surface; `n`, `ng` are oriented toward the ray's origin.
+    fn hit(&mut self, _hit: &Hit, _si: &SurfaceHit, _m: &Material, _n: Vec3, _ng: Vec3, _front: bool) {}
+    fn miss(&mut self, _background: Vec3) {}
+    fn shadow(&mut self, _s: &ShadowRecord) {}
+    fn dielectric(&mut self, _d: &DielectricRecord) {}
+    fn note(&mut self, _note: NoteKind) {}
+    /// The current ray returns `radiance`.
+    fn end(&mut self, _radiance: Vec3) {}
+}
+
+/// The recorder of normal rendering: records nothing, costs nothing.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct NoRecorder;
+
+impl RayRecorder for NoRecorder {
+    const ACTIVE: bool = false;
+}
 
 /// Traces rays through one scene.
 #[derive(Clone, Copy)]
@@ -91,16 +227,60 @@ impl<'a> Tracer<'a> {
     /// Radiance along a camera ray.
     #[inline]
     pub fn radiance_primary(&self, ray: &Ray, c: &mut RayCounters) -> Vec3 {
+        self.radiance_primary_rec(ray, c, &mut NoRecorder)
+    }
+
+    /// [`Self::radiance_primary`], reporting every ray to `rec`.
+    #[inline]
+    pub fn radiance_primary_rec<R: RayRecorder>(&self, ray: &Ray, c: &mut RayCounters, rec: &mut R) -> Vec3 {
         c.primary += 1;
-        self.radiance(ray, 0, Vec3::ONE, c)
+        self.branch(Branch::Primary, ray, 0, Vec3::ONE, 1.0, c, rec)
     }
 
     /// Radiance arriving at `ray.o` from direction `ray.d`, `depth` bounces after the primary
     /// hit, with `throughput` the weight this branch carries to the pixel.
     pub fn radiance(&self, ray: &Ray, depth: u32, throughput: Vec3, c: &mut RayCounters) -> Vec3 {
+        self.radiance_rec(ray, depth, throughput, c, &mut NoRecorder)
+    }
+
+    /// One traced ray, framed by the recorder's `begin` and `end`.
+    #[allow(clippy::too_many_arguments)]
+    #[inline]
+    fn branch<R: RayRecorder>(
+        &self,
+        branch: Branch,
+        ray: &Ray,
+        depth: u32,
+        throughput: Vec3,
+        factor: f32,
+        c: &mut RayCounters,
+        rec: &mut R,
+    ) -> Vec3 {
+        if R::ACTIVE {
+            rec.begin(branch, ray, depth, throughput, factor);
+        }
+        let l = self.radiance_rec(ray, depth, throughput, c, rec);
+        if R::ACTIVE {
+            rec.end(l);
+        }
+        l
+    }
+
+    /// [`Self::radiance`], reporting every ray to `rec`.
+    pub fn radiance_rec<R: RayRecorder>(
+        &self,
+        ray: &Ray,
+        depth: u32,
+        throughput: Vec3,
+        c: &mut RayCounters,
+        rec: &mut R,
+    ) -> Vec3 {
         let scene = self.scene;
         let mut cost = TraversalCost::default();
         let Some(hit) = scene.geometry.intersect(ray, f32::INFINITY, &mut cost) else {
+            if R::ACTIVE {
+                rec.miss(scene.settings.background);
+            }
             return scene.settings.background;
         };
         let si = scene.geometry.surface(ray, &hit, |o| scene.is_smooth(o));
@@ -109,14 +289,22 @@ impl<'a> Tracer<'a> {
         // Two-sided surfaces: orient both normals toward the viewer.
         let front = wo.dot(si.ng) >= 0.0;
         let (ng, n) = if front { (si.ng, si.n) } else { (-si.ng, -si.n) };
+        if R::ACTIVE {
+            rec.hit(&hit, &si, m, n, ng, front);
+        }
 
         let mut l = Vec3::ZERO;
         let local_w = m.local_weight();
         if local_w > 0.0 || !self.skips.zero_weight_branches {
             let shadow_from = self.shadow_origin(&hit, &si, ng);
-            l += local_w * self.direct(&si, shadow_from, m, n, ng, wo, depth, c);
+            l += local_w * self.direct(&si, shadow_from, m, n, ng, wo, depth, c, rec);
         }
         if depth >= scene.settings.max_depth {
+            if R::ACTIVE && (m.reflectivity > 0.0 || m.transparency > 0.0) {
+                rec.note(NoteKind::MaxDepth {
+                    max_depth: scene.settings.max_depth,
+                });
+            }
             return l;
         }
         let cutoff = if self.skips.contribution_cutoff {
@@ -132,17 +320,22 @@ impl<'a> Tracer<'a> {
             let wr = self.reflected_dir(wo, n, ng, c);
             let child = self.spawn(&si, ng, wr);
             c.reflection += 1;
-            l += m.reflectivity * self.radiance(&child, depth + 1, throughput * m.reflectivity, c);
+            let tp = throughput * m.reflectivity;
+            l += m.reflectivity * self.branch(Branch::Mirror, &child, depth + 1, tp, m.reflectivity, c, rec);
+        } else if R::ACTIVE && m.reflectivity > 0.0 {
+            note_cutoff(rec, Branch::Mirror, throughput * m.reflectivity, cutoff);
         }
         if worth(m.transparency) {
-            l += m.transparency * self.dielectric(&si, m, wo, n, ng, front, depth, throughput * m.transparency, c);
+            l += m.transparency * self.dielectric(&si, m, wo, n, ng, front, depth, throughput * m.transparency, c, rec);
+        } else if R::ACTIVE && m.transparency > 0.0 {
+            note_cutoff(rec, Branch::Refraction, throughput * m.transparency, cutoff);
         }
         l
     }
 
     /// The smooth dielectric: Fresnel-weighted reflection plus refraction.
     #[allow(clippy::too_many_arguments)]
-    fn dielectric(
+    fn dielectric<R: RayRecorder>(
         &self,
         si: &SurfaceHit,
         m: &crate::scene::Material,
@@ -153,6 +346,7 @@ impl<'a> Tracer<'a> {
         depth: u32,
         throughput: Vec3,
         c: &mut RayCounters,
+        rec: &mut R,
     ) -> Vec3 {
         let eta = if entering { m.ior } else { 1.0 / m.ior };
         let cos_i = n.dot(wo).max(0.0);
@@ -163,6 +357,14 @@ impl<'a> Tracer<'a> {
             Some(_) if m.fresnel => fresnel_dielectric(cos_i, eta),
             Some(_) => 0.0,
         };
+        if R::ACTIVE {
+            rec.dielectric(&DielectricRecord {
+                eta,
+                cos_i,
+                fresnel: f,
+                total_internal_reflection: wt.is_none(),
+            });
+        }
         let cutoff = if self.skips.contribution_cutoff {
             self.scene.settings.min_contribution
         } else {
@@ -172,14 +374,28 @@ impl<'a> Tracer<'a> {
         if (f > 0.0 || !self.skips.zero_weight_branches) && (throughput * f).max_element() >= cutoff {
             let wr = self.reflected_dir(wo, n, ng, c);
             c.reflection += 1;
-            l += f * self.radiance(&self.spawn(si, ng, wr), depth + 1, throughput * f, c);
+            let (ray, factor) = (self.spawn(si, ng, wr), m.transparency * f);
+            l += f * self.branch(
+                Branch::DielectricReflection,
+                &ray,
+                depth + 1,
+                throughput * f,
+                factor,
+                c,
+                rec,
+            );
+        } else if R::ACTIVE && f > 0.0 {
+            note_cutoff(rec, Branch::DielectricReflection, throughput * f, cutoff);
         }
         if let Some(wt) = wt {
             let kt = 1.0 - f;
             if (kt > 0.0 || !self.skips.zero_weight_branches) && (throughput * kt).max_element() >= cutoff {
                 c.refraction += 1;
-                let li = self.radiance(&self.spawn(si, ng, wt), depth + 1, throughput * kt, c);
+                let (ray, factor) = (self.spawn(si, ng, wt), m.transparency * kt / (eta * eta));
+                let li = self.branch(Branch::Refraction, &ray, depth + 1, throughput * kt, factor, c, rec);
                 l += kt * li / (eta * eta);
+            } else if R::ACTIVE && kt > 0.0 {
+                note_cutoff(rec, Branch::Refraction, throughput * kt, cutoff);
             }
         }
         l
@@ -236,7 +452,7 @@ impl<'a> Tracer<'a> {
 
     /// Local shading: every light, with an any-hit shadow ray each.
     #[allow(clippy::too_many_arguments)]
-    fn direct(
+    fn direct<R: RayRecorder>(
         &self,
         si: &SurfaceHit,
         shadow_from: (Vec3, Vec3),
@@ -246,8 +462,11 @@ impl<'a> Tracer<'a> {
         wo: Vec3,
         depth: u32,
         c: &mut RayCounters,
+        rec: &mut R,
     ) -> Vec3 {
         let mut l = Vec3::ZERO;
+        // Looked up once per hit: a textured material's albedo varies over the surface.
+        let albedo = m.albedo_at(si.uv);
         for (li, light) in self.scene.lights.iter().enumerate() {
             let u = if light.is_area() {
                 let key = &self.sample;
@@ -258,6 +477,14 @@ impl<'a> Tracer<'a> {
             let Some(ls) = light.sample(si.p, u) else { continue };
             let cos = n.dot(ls.wi);
             if cos <= 0.0 && self.skips.backfacing_shadow_rays {
+                if R::ACTIVE {
+                    let o = offset_ray_origin(shadow_from.0, shadow_from.1, ng, ls.wi);
+                    let record = shadow_record(li, Ray::new(o, ls.wi), 0.0, si.p, &ls, cos, m.local_weight());
+                    rec.shadow(&ShadowRecord {
+                        traced: false,
+                        ..record
+                    });
+                }
                 continue;
             }
             let o = offset_ray_origin(shadow_from.0, shadow_from.1, ng, ls.wi);
@@ -269,13 +496,67 @@ impl<'a> Tracer<'a> {
                 (ls.wi, f32::INFINITY)
             };
             c.shadow += 1;
-            if cos <= 0.0 || self.scene.geometry.occluded(&Ray::new(o, d), t_max) {
+            let blocked = cos > 0.0 && self.scene.geometry.occluded(&Ray::new(o, d), t_max);
+            if cos <= 0.0 || blocked {
+                if R::ACTIVE {
+                    let record = shadow_record(li, Ray::new(o, d), t_max, si.p, &ls, cos, m.local_weight());
+                    rec.shadow(&ShadowRecord { blocked, ..record });
+                }
                 continue;
             }
-            l += brdf(m, n, wo, ls.wi) * ls.irradiance * cos;
+            let lit = brdf_with_albedo(m, albedo, n, wo, ls.wi) * ls.irradiance * cos;
+            l += lit;
+            if R::ACTIVE {
+                let e = ls.irradiance * cos;
+                let specular = match m.kind {
+                    MaterialKind::Lambert => Vec3::ZERO,
+                    MaterialKind::BlinnPhong => m.specular * blinn_phong_lobe(m.shininess, n, wo, ls.wi) * e,
+                };
+                let record = shadow_record(li, Ray::new(o, d), t_max, si.p, &ls, cos, m.local_weight());
+                rec.shadow(&ShadowRecord {
+                    diffuse: albedo * FRAC_1_PI * e,
+                    specular,
+                    radiance: lit,
+                    ..record
+                });
+            }
         }
         l
     }
+}
+
+/// A traced, unblocked-by-default shadow record with nothing lit (the caller fills in the rest).
+fn shadow_record(
+    light: usize,
+    ray: Ray,
+    t_max: f32,
+    p: Vec3,
+    ls: &crate::scene::light::LightSample,
+    cos: f32,
+    local_weight: f32,
+) -> ShadowRecord {
+    ShadowRecord {
+        light,
+        ray,
+        t_max,
+        light_point: ls.distance.is_finite().then(|| p + ls.wi * ls.distance),
+        cos_theta: cos,
+        irradiance: ls.irradiance,
+        traced: true,
+        blocked: false,
+        diffuse: Vec3::ZERO,
+        specular: Vec3::ZERO,
+        radiance: Vec3::ZERO,
+        local_weight,
+    }
+}
+
+fn note_cutoff<R: RayRecorder>(rec: &mut R, branch: Branch, throughput: Vec3, cutoff: f32) {
+    rec.note(NoteKind::BelowCutoff {
+        branch,
+        throughput: throughput.max_element(),
+        cutoff,
+    });
 }
 
 /// The mirror direction of `wo` about the shading normal `n`, and whether it had to be bent:

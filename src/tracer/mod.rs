@@ -3,6 +3,7 @@
 //! wakes its client through a callback.
 
 pub mod film;
+pub mod inspect;
 pub mod integrator;
 pub mod optics;
 pub mod render;
