@@ -26,6 +26,13 @@ fn main() {
                 e.exit_code()
             }
         },
+        Ok(Command::Inspect(a)) => match glint::cli::run_inspect(&a) {
+            Ok(_) => 0,
+            Err(e) => {
+                eprintln!("glint: {e}");
+                e.exit_code()
+            }
+        },
         Ok(Command::Viewer { scene }) => run_viewer(scene),
     };
     std::process::exit(code);

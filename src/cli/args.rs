@@ -9,6 +9,10 @@ pub const USAGE: &str = "usage:
   glint compare A.png|A.exr B.png|B.exr [--diff OUT.png] [--json OUT.json]
                                           RMSE, relMSE, PSNR and max difference of A against
                                           the reference B (exit 1 if unreadable or sizes differ)
+  glint inspect SCENE.toml --pixel X,Y [--sample N] [--json OUT.json]
+                                          the ray tree of one pixel's sample: every ray, what it
+                                          hit, normals, shading terms, each branch's contribution
+                                          (also --width W --height H --seed S --quiet)
 options for render:
   -o, --output FILE     output image; .png (sRGB 8-bit) or .exr (linear float)
   --width W --height H  image size in pixels (default: the scene's [render])
@@ -28,6 +32,7 @@ pub enum Command {
     Viewer { scene: Option<PathBuf> },
     Render(RenderArgs),
     Compare(super::CompareArgs),
+    Inspect(super::InspectArgs),
     Help,
 }
 
@@ -78,6 +83,7 @@ pub fn parse_args(args: impl IntoIterator<Item = String>) -> Result<Command, Cli
         "-h" | "--help" | "help" => return Ok(Command::Help),
         "render" => {}
         "compare" => return super::compare_cmd::parse_compare(it).map(Command::Compare),
+        "inspect" => return super::inspect_cmd::parse_inspect(it).map(Command::Inspect),
         f if f.starts_with('-') => return Err(usage(format!("unknown option '{f}'"))),
         _ => {
             if let Some(extra) = it.next() {

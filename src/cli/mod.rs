@@ -4,10 +4,12 @@
 
 mod args;
 mod compare_cmd;
+mod inspect_cmd;
 mod render_cmd;
 
 pub use args::{Command, RenderArgs, USAGE, parse_args};
 pub use compare_cmd::{CompareArgs, CompareJson, parse_compare, run_compare};
+pub use inspect_cmd::{InspectArgs, parse_inspect, run_inspect};
 pub use render_cmd::{RenderStatsJson, run_render};
 
 use std::fmt;
