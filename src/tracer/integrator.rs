@@ -178,6 +178,18 @@ pub trait RayRecorder {
     fn note(&mut self, _note: NoteKind) {}
     /// The current ray returns `radiance`.
     fn end(&mut self, _radiance: Vec3) {}
+    /// The closest hit of the ray at `depth`: `trace()` unless already known (re-shading,
+    /// `tracer::reshade`, answers the primary ray from a cache). Called whatever `ACTIVE` is.
+    #[inline]
+    fn intersect(&mut self, _depth: u32, trace: impl FnOnce() -> Option<Hit>) -> Option<Hit> {
+        trace()
+    }
+    /// Whether the shadow ray toward light `light` from the hit at `depth` is blocked:
+    /// `trace()` unless already known. Called whatever `ACTIVE` is.
+    #[inline]
+    fn occluded(&mut self, _depth: u32, _light: usize, trace: impl FnOnce() -> bool) -> bool {
+        trace()
+    }
 }
 
 /// The recorder of normal rendering: records nothing, costs nothing.
@@ -277,7 +289,7 @@ impl<'a> Tracer<'a> {
     ) -> Vec3 {
         let scene = self.scene;
         let mut cost = TraversalCost::default();
-        let Some(hit) = scene.geometry.intersect(ray, f32::INFINITY, &mut cost) else {
+        let Some(hit) = rec.intersect(depth, || scene.geometry.intersect(ray, f32::INFINITY, &mut cost)) else {
             if R::ACTIVE {
                 rec.miss(scene.settings.background);
             }
@@ -496,7 +508,7 @@ impl<'a> Tracer<'a> {
                 (ls.wi, f32::INFINITY)
             };
             c.shadow += 1;
-            let blocked = cos > 0.0 && self.scene.geometry.occluded(&Ray::new(o, d), t_max);
+            let blocked = cos > 0.0 && rec.occluded(depth, li, || self.scene.geometry.occluded(&Ray::new(o, d), t_max));
             if cos <= 0.0 || blocked {
                 if R::ACTIVE {
                     let record = shadow_record(li, Ray::new(o, d), t_max, si.p, &ls, cos, m.local_weight());
