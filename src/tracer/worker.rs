@@ -67,6 +67,9 @@ pub struct WorkerStatus {
     /// Millions of rays per second over the generation so far.
     pub mrays_per_s: f64,
     pub counters: RayCounters,
+    /// With adaptive sampling, after a sample pass: (pixels adaptive sampling stopped short of
+    /// the pass's spp, all pixels). `None` otherwise.
+    pub pixels_stopped: Option<(u64, u64)>,
     /// The target spp is reached (or, for a preview job, its last preview is done).
     pub converged: bool,
 }
@@ -476,6 +479,10 @@ impl WorkerLoop {
                 last_pass_s,
                 mrays_per_s: counters.total_rays() as f64 / elapsed_s.max(1e-9) / 1e6,
                 counters,
+                pixels_stopped: (scene.settings.adaptive_threshold > 0.0 && spp_reached > 0).then(|| {
+                    let stopped = pool.install(|| film.pixels.par_iter().filter(|p| p.taken < spp_reached).count());
+                    (stopped as u64, film.pixels.len() as u64)
+                }),
                 converged: pass_index + 1 == passes.len(),
             };
             if !self.send(WorkerEvent::Status(status)) {
