@@ -5,13 +5,14 @@
 
 use super::geometry::{Geometry, ObjectShape};
 use super::obj::{ObjLimits, ObjMesh, load_obj_bytes, load_obj_file_with};
+use super::texture::{Texture, TextureMap};
 use super::transform::Transform;
 use super::{Camera, Light, Material, RenderSettings, Scene};
 use crate::scene_desc::{
     LightKind, NormalWeighting, ObjectDesc, ObjectKind, Scale, SceneDesc, SceneError, Shading, ShadingOverride,
     parse_scene_str, read_scene_text,
 };
-use glam::Vec3;
+use glam::{Mat3, Vec2, Vec3};
 use std::collections::{HashMap, HashSet};
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
@@ -87,6 +88,9 @@ impl SceneSource {
 #[derive(Default)]
 pub struct SceneBuilder {
     meshes: HashMap<PathBuf, (Option<SystemTime>, Arc<ObjMesh>)>,
+    /// Decoded textures (or why they could not be read) by path and modification time, so
+    /// a material edit does not decode its image again.
+    textures: HashMap<PathBuf, (Option<SystemTime>, Result<Arc<Texture>, String>)>,
     last_geometry: Option<(Vec<String>, Arc<Geometry>)>,
     /// Whether small sphere sets skip the BVH (on by default; off only to test the skip).
     pub disable_sphere_linear: bool,
@@ -104,6 +108,10 @@ impl SceneBuilder {
         let settings = validate_render(desc, src)?;
         let camera = validate_camera(desc, src, settings.width, settings.height)?;
         let mut materials = validate_materials(desc, src)?;
+        let mut warnings = Vec::new();
+        for (i, (m, d)) in materials.iter_mut().zip(&desc.materials).enumerate() {
+            m.albedo_map = self.texture_map(d, &src.base_dir, &format!("materials[{i}]"), &mut warnings);
+        }
         let lights = validate_lights(desc, src)?;
         let material_index: HashMap<&str, u32> = desc
             .materials
@@ -118,7 +126,6 @@ impl SceneBuilder {
         let mut keys = Vec::with_capacity(desc.objects.len());
         let mut object_material = Vec::with_capacity(desc.objects.len());
         let mut meshes_of_objects = Vec::with_capacity(desc.objects.len());
-        let mut warnings = Vec::new();
         let mut object_smooth = Vec::with_capacity(desc.objects.len());
         let mut object_terminator_fix = Vec::with_capacity(desc.objects.len());
         for (i, o) in desc.objects.iter().enumerate() {
@@ -134,6 +141,16 @@ impl SceneBuilder {
             };
             object_material.push(mat);
             let (shape, key, mesh) = self.validate_object(o, &field, src, &mut warnings)?;
+            if let (Some(m), Some(mesh)) = (mat, &mesh)
+                && materials[m as usize].albedo_map.is_some()
+                && mesh.texcoords.is_empty()
+            {
+                warnings.push(format!(
+                    "{field}: material \"{}\" has an albedo_texture, but the mesh has no texture coordinates \
+                     (vt); its albedo is used",
+                    materials[m as usize].name
+                ));
+            }
             shapes.push(shape);
             keys.push(key);
             meshes_of_objects.push(mesh);
@@ -167,12 +184,26 @@ impl SceneBuilder {
             let oi = slot.object as usize;
             let m = match (object_material[oi], slot.mtl, &meshes_of_objects[oi]) {
                 (Some(m), _, _) => m,
-                (None, Some(k), Some(mesh)) => *mtl_index.entry((slot.object, k)).or_insert_with(|| {
-                    let mut mat = Material::from_desc(&mesh.materials[k as usize]);
-                    mat.name = format!("{}:{}", desc.objects[oi].display_name(oi), mat.name);
-                    materials.push(mat);
-                    (materials.len() - 1) as u32
-                }),
+                (None, Some(k), Some(mesh)) => match mtl_index.get(&(slot.object, k)) {
+                    Some(&m) => m,
+                    None => {
+                        let mtl = &mesh.materials[k as usize];
+                        let mut mat = Material::from_desc(mtl);
+                        mat.name = format!("{}:{}", desc.objects[oi].display_name(oi), mat.name);
+                        // map_Kd paths are relative to the OBJ's folder (see the obj module).
+                        let mesh_dir = desc.objects[oi]
+                            .path
+                            .as_deref()
+                            .and_then(|p| src.base_dir.join(p).parent().map(Path::to_path_buf))
+                            .unwrap_or_default();
+                        let label = format!("objects[{oi}] material \"{}\"", mtl.name);
+                        mat.albedo_map = self.texture_map(mtl, &mesh_dir, &label, &mut warnings);
+                        materials.push(mat);
+                        let m = (materials.len() - 1) as u32;
+                        mtl_index.insert((slot.object, k), m);
+                        m
+                    }
+                },
                 _ => *default_index.get_or_insert_with(|| {
                     materials.push(Material::default_grey());
                     (materials.len() - 1) as u32
@@ -264,11 +295,13 @@ impl SceneBuilder {
                 if !world_center.is_finite() || !world_radius.is_finite() || world_radius <= 0.0 {
                     return Err(src.err(field, "the transformed sphere is not finite"));
                 }
-                let key = format!("sphere {world_center:?} {world_radius:?}");
+                let object_from_world = Mat3::from_mat4(transform.world_from_object).inverse();
+                let key = format!("sphere {world_center:?} {world_radius:?} {object_from_world:?}");
                 Ok((
                     ObjectShape::Sphere {
                         center: world_center,
                         radius: world_radius,
+                        object_from_world,
                     },
                     key,
                     None,
@@ -306,6 +339,44 @@ impl SceneBuilder {
                     key,
                     Some(mesh),
                 ))
+            }
+        }
+    }
+
+    /// The diffuse texture a material asks for, resolved against `dir`; None (with a warning
+    /// naming `label` and the file) when it cannot be read, so the material keeps its albedo.
+    fn texture_map(
+        &mut self,
+        d: &crate::scene_desc::MaterialDesc,
+        dir: &Path,
+        label: &str,
+        warnings: &mut Vec<String>,
+    ) -> Option<TextureMap> {
+        let rel = d.albedo_texture.as_deref()?;
+        let path = dir.join(rel);
+        let mtime = std::fs::metadata(&path).and_then(|m| m.modified()).ok();
+        let cached = self.textures.get(&path).filter(|(t, _)| *t == mtime && mtime.is_some());
+        let loaded = match cached {
+            Some((_, r)) => r.clone(),
+            None => {
+                let r = Texture::load(&path).map(Arc::new);
+                self.textures.insert(path.clone(), (mtime, r.clone()));
+                r
+            }
+        };
+        match loaded {
+            Ok(texture) => Some(TextureMap {
+                texture,
+                wrap: d.texture_wrap.unwrap_or_default(),
+                scale: Vec2::from(d.texture_scale.unwrap_or([1.0, 1.0])),
+                offset: Vec2::from(d.texture_offset.unwrap_or([0.0, 0.0])),
+            }),
+            Err(why) => {
+                warnings.push(format!(
+                    "{label}: albedo_texture {}: {why}; the albedo colour is used instead",
+                    path.display()
+                ));
+                None
             }
         }
     }
@@ -490,6 +561,19 @@ fn validate_materials(desc: &SceneDesc, src: &SceneSource) -> Result<Vec<Materia
         }
         if !m.ior.is_finite() || m.ior <= 0.0 || m.ior > 100.0 {
             return Err(src.err(&f("ior"), format!("must be a number in (0, 100], got {}", m.ior)));
+        }
+        if m.albedo_texture.as_deref().is_some_and(|t| t.trim().is_empty()) {
+            return Err(src.err(&f("albedo_texture"), "the texture path is empty"));
+        }
+        for (key, v) in [("texture_scale", m.texture_scale), ("texture_offset", m.texture_offset)] {
+            if let Some(v) = v
+                && let Some(k) = v.iter().position(|c| !c.is_finite() || c.abs() > 1e6)
+            {
+                return Err(src.err(
+                    &f(key),
+                    format!("component {k} is {}; it must be a finite number within +-1e6", v[k]),
+                ));
+            }
         }
         out.push(Material::from_desc(m));
     }

@@ -12,7 +12,7 @@ use crate::accel::triangle::{TriRay, hit_point, intersect_triangle};
 use crate::accel::{Aabb, Bvh};
 use crate::math::Ray;
 use crate::scene_desc::NormalWeighting;
-use glam::Vec3;
+use glam::{Mat3, Vec2, Vec3};
 use std::sync::Arc;
 
 /// Up to this many spheres are tested one by one; more get their own BVH.
@@ -24,6 +24,9 @@ pub enum ObjectShape {
     Sphere {
         center: Vec3,
         radius: f32,
+        /// The inverse of the object's linear transform, so texture coordinates turn with
+        /// the object (identity for an untransformed sphere).
+        object_from_world: Mat3,
     },
     Mesh {
         mesh: Arc<ObjMesh>,
@@ -77,6 +80,9 @@ pub struct SurfaceHit {
     pub n: Vec3,
     pub object: u32,
     pub slot: u32,
+    /// Texture coordinates: interpolated from the mesh's `vt`, or the sphere's
+    /// latitude-longitude mapping; None on triangles without coordinates.
+    pub uv: Option<Vec2>,
 }
 
 /// Counters of traversal work, for statistics and the cost view.
@@ -94,6 +100,11 @@ pub struct Geometry {
     pub tri_p: Vec<[Vec3; 3]>,
     /// Per-corner unit shading normals (world space), same order.
     pub tri_n: Vec<[Vec3; 3]>,
+    /// Per-corner texture coordinates, same order; empty when no mesh has any (the common
+    /// case costs no memory), NaN for triangles without them.
+    pub tri_uv: Vec<[Vec2; 3]>,
+    /// Per sphere: its object's inverse linear transform, for texture coordinates.
+    pub sphere_object_from_world: Vec<Mat3>,
     pub tri_object: Vec<u32>,
     pub tri_slot: Vec<u32>,
     pub bvh: Bvh,
@@ -114,7 +125,12 @@ impl Geometry {
         for (oi, obj) in objects.iter().enumerate() {
             let object = oi as u32;
             match obj {
-                ObjectShape::Sphere { center, radius } => {
+                ObjectShape::Sphere {
+                    center,
+                    radius,
+                    object_from_world,
+                } => {
+                    g.sphere_object_from_world.push(*object_from_world);
                     let slot = g.slots.len() as u32;
                     g.slots.push(MaterialSlot { object, mtl: None });
                     g.spheres.push(SpherePrim {
@@ -154,10 +170,17 @@ impl Geometry {
             });
         }
         let computed = vertex_normals(&mesh.positions, &mesh.triangles, weighting);
+        // From the first mesh with coordinates on, every triangle has an entry (earlier ones
+        // are filled with "none").
+        let with_uv = !mesh.texcoords.is_empty() || !self.tri_uv.is_empty();
+        if with_uv {
+            self.tri_uv.resize(self.tri_p.len(), [Vec2::NAN; 3]);
+        }
         let world: Vec<Vec3> = mesh.positions.iter().map(|&p| transform.point(p)).collect();
         for (ti, tri) in mesh.triangles.iter().enumerate() {
             let mut idx = *tri;
             let mut nidx = mesh.normal_indices[ti];
+            let mut tidx = mesh.texcoord_indices.get(ti).copied().flatten();
             // A mirroring transform reverses the winding; swap two corners so the geometric
             // normal stays on the same (outer) side.
             if transform.flips_winding {
@@ -165,6 +188,13 @@ impl Geometry {
                 if let Some(n) = nidx.as_mut() {
                     n.swap(1, 2);
                 }
+                if let Some(t) = tidx.as_mut() {
+                    t.swap(1, 2);
+                }
+            }
+            if with_uv {
+                self.tri_uv
+                    .push(tidx.map_or([Vec2::NAN; 3], |t| t.map(|k| mesh.texcoords[k as usize])));
             }
             let p = idx.map(|i| world[i as usize]);
             let face = (p[1] - p[0]).cross(p[2] - p[0]).normalize_or_zero();
@@ -201,6 +231,10 @@ impl Geometry {
         let order = std::mem::take(&mut bvh.order);
         self.tri_p = order.iter().map(|&i| self.tri_p[i as usize]).collect();
         self.tri_n = order.iter().map(|&i| self.tri_n[i as usize]).collect();
+        if !self.tri_uv.is_empty() {
+            debug_assert_eq!(self.tri_uv.len(), self.tri_n.len());
+            self.tri_uv = order.iter().map(|&i| self.tri_uv[i as usize]).collect();
+        }
         self.tri_object = order.iter().map(|&i| self.tri_object[i as usize]).collect();
         self.tri_slot = order.iter().map(|&i| self.tri_slot[i as usize]).collect();
         bvh.order = (0..order.len() as u32).collect();
@@ -227,6 +261,7 @@ impl Geometry {
     /// Bytes of triangle data and BVH nodes.
     pub fn memory_bytes(&self) -> usize {
         self.tri_p.len() * (std::mem::size_of::<[Vec3; 3]>() * 2 + 8)
+            + self.tri_uv.len() * std::mem::size_of::<[Vec2; 3]>()
             + self.bvh.memory_bytes()
             + self.sphere_bvh.memory_bytes()
     }
@@ -322,6 +357,11 @@ impl Geometry {
             PrimRef::Sphere(i) => {
                 let s = &self.spheres[i as usize];
                 let (p, p_error, ng) = sphere_hit_point(ray.o, ray.d, hit.t, s.center, s.radius);
+                let frame = self
+                    .sphere_object_from_world
+                    .get(i as usize)
+                    .copied()
+                    .unwrap_or(Mat3::IDENTITY);
                 SurfaceHit {
                     t: hit.t,
                     p,
@@ -330,6 +370,7 @@ impl Geometry {
                     n: ng,
                     object: s.object,
                     slot: s.slot,
+                    uv: Some(sphere_uv((frame * ng).normalize_or_zero())),
                 }
             }
             PrimRef::Triangle(i) => {
@@ -358,6 +399,10 @@ impl Geometry {
                         n = if interp.dot(ng) < 0.0 { -interp } else { interp };
                     }
                 }
+                let uv = self.tri_uv.get(i).and_then(|t| {
+                    let uv = b0 * t[0] + hit.b1 * t[1] + hit.b2 * t[2];
+                    uv.is_finite().then_some(uv)
+                });
                 SurfaceHit {
                     t: hit.t,
                     p,
@@ -366,8 +411,20 @@ impl Geometry {
                     n,
                     object,
                     slot: self.tri_slot[i],
+                    uv,
                 }
             }
         }
     }
+}
+
+/// Latitude-longitude texture coordinates of a unit direction from a sphere's centre (in the
+/// object's frame, y up): `u = 0.5 + atan2(x, z) / 2pi` (0.5 faces +z, growing toward +x, so
+/// an equirectangular image seen from +z is not mirrored), `v = 0.5 + asin(y) / pi` (1 at the
+/// north pole, the image's top row).
+#[inline]
+pub fn sphere_uv(d: Vec3) -> Vec2 {
+    let u = 0.5 + d.x.atan2(d.z) * (0.5 * std::f32::consts::FRAC_1_PI);
+    let v = 0.5 + d.y.clamp(-1.0, 1.0).asin() * std::f32::consts::FRAC_1_PI;
+    Vec2::new(u, v)
 }

@@ -1,7 +1,8 @@
 //! Render-ready materials: the description's values, validated and converted to vectors.
 
+use super::texture::TextureMap;
 use crate::scene_desc::{MaterialDesc, MaterialKind};
-use glam::Vec3;
+use glam::{Vec2, Vec3};
 
 /// A validated material. Weights satisfy `reflectivity + transparency <= 1`.
 #[derive(Clone, Debug, PartialEq)]
@@ -18,6 +19,8 @@ pub struct Material {
     pub transparency: f32,
     pub ior: f32,
     pub fresnel: bool,
+    /// The diffuse texture, loaded by the scene builder (None: `albedo` everywhere).
+    pub albedo_map: Option<TextureMap>,
 }
 
 impl Material {
@@ -32,6 +35,17 @@ impl Material {
             transparency: d.transparency,
             ior: d.ior,
             fresnel: d.fresnel,
+            albedo_map: None,
+        }
+    }
+
+    /// The diffuse reflectance at a surface point with texture coordinates `uv`: the texture
+    /// where there is one and the surface has coordinates, else `albedo`.
+    #[inline]
+    pub fn albedo_at(&self, uv: Option<Vec2>) -> Vec3 {
+        match (&self.albedo_map, uv) {
+            (Some(map), Some(uv)) => map.sample(uv),
+            _ => self.albedo,
         }
     }
 

@@ -11,6 +11,7 @@ pub mod light;
 pub mod material;
 pub mod normals;
 pub mod obj;
+pub mod texture;
 pub mod transform;
 
 pub use build::{SceneBuilder, SceneSource};

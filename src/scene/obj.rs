@@ -3,8 +3,8 @@
 //! names the line; memory is bounded by [`ObjLimits`] (checked as the file is read, so a huge
 //! file is refused at the line that crosses the limit, not after it filled memory).
 //!
-//! Deliberately not supported: texture coordinates (counted only to validate indices),
-//! free-form geometry, smoothing groups (`s` is ignored; computed normals are smooth across
+//! Texture coordinates (`vt u [v [w]]`, `w` ignored) are kept per corner like normals; a face
+//! without them on every corner has none. Deliberately not supported: free-form geometry, smoothing groups (`s` is ignored; computed normals are smooth across
 //! each group), line continuation with `\`.
 //!
 //! Vertices are numbered per group, as tinyobjloader and tobj do: a new `o`/`g` or a
@@ -15,14 +15,15 @@
 //! tinyobjloader, pbrt-v4's and Mitsuba 3's OBJ importers do (the Cornell box's published
 //! `Kd` values are measured linear reflectances). Mapping: `Kd` -> albedo, `Ks` -> specular
 //! (non-zero `Ks` makes the material Blinn-Phong), `Ns` -> shininess, `Ni` -> ior, `d` (or
-//! `1 - Tr`) -> `transparency = 1 - d`.
+//! `1 - Tr`) -> `transparency = 1 - d`, `map_Kd` -> `albedo_texture` (a path relative to the
+//! OBJ file's folder once read here; see the `mtl` module).
 
 mod mtl;
 
 pub use mtl::parse_mtl;
 
 use crate::scene_desc::MaterialDesc;
-use glam::Vec3;
+use glam::{Vec2, Vec3};
 use std::collections::HashMap;
 use std::io::BufRead;
 use std::path::Path;
@@ -67,6 +68,11 @@ pub struct ObjMesh {
     pub normals: Vec<Vec3>,
     /// Per-triangle normal indices into `normals`, or None where the face has none.
     pub normal_indices: Vec<Option<[u32; 3]>>,
+    /// Texture coordinates given by the file (may be empty).
+    pub texcoords: Vec<Vec2>,
+    /// Per-triangle indices into `texcoords`, or None where the face has none (or a
+    /// coordinate is not finite).
+    pub texcoord_indices: Vec<Option<[u32; 3]>>,
     /// Per-triangle index into `materials`, or None.
     pub triangle_material: Vec<Option<u32>>,
     pub materials: Vec<MaterialDesc>,
@@ -157,10 +163,12 @@ fn read_mtl_file(path: &Path) -> Result<Vec<u8>, String> {
     std::fs::read(path).map_err(|e| format!("cannot read: {e}"))
 }
 
-/// One face corner: 0-based indices of the position and (when given) the normal.
+/// One face corner: 0-based indices of the position and (when given) the texture
+/// coordinate and the normal.
 #[derive(Clone, Copy)]
 struct Corner {
     v: u32,
+    vt: Option<u32>,
     vn: Option<u32>,
 }
 
@@ -190,9 +198,10 @@ impl Renumber {
 struct ObjReader {
     file_positions: Vec<Vec3>,
     file_normals: Vec<Vec3>,
-    texcoords: usize,
+    file_texcoords: Vec<Vec2>,
     pos_renumber: Renumber,
     normal_renumber: Renumber,
+    texcoord_renumber: Renumber,
     group: u32,
     group_has_faces: bool,
     material: Option<u32>,
@@ -201,6 +210,7 @@ struct ObjReader {
     corners: Vec<Corner>,
     short_faces: usize,
     nonfinite_triangles: usize,
+    nonfinite_texcoords: usize,
     lines_and_points: usize,
     unknown_materials: Vec<String>,
 }
@@ -275,6 +285,19 @@ fn read_line(reader: &mut dyn BufRead, buf: &mut Vec<u8>, max: usize) -> Result<
     }
 }
 
+/// `vt u [v [w]]`: v defaults to 0 and w (3D textures) is ignored, as the OBJ spec allows.
+fn parse_texcoord(words: &mut std::str::SplitWhitespace<'_>) -> Result<Vec2, String> {
+    let mut uv = [0.0f32; 2];
+    for (k, c) in uv.iter_mut().enumerate() {
+        match words.next() {
+            Some(w) => *c = w.parse().map_err(|_| format!("`vt`: '{w}' is not a number"))?,
+            None if k == 0 => return Err("`vt` needs at least one number".into()),
+            None => break,
+        }
+    }
+    Ok(Vec2::from(uv))
+}
+
 fn parse_vec3(words: &mut std::str::SplitWhitespace<'_>, what: &str) -> Result<Vec3, String> {
     let mut v = [0.0f32; 3];
     for (k, c) in v.iter_mut().enumerate() {
@@ -339,7 +362,11 @@ impl ObjReader {
                 self.file_normals.push(n);
                 self.normal_renumber.push();
             }
-            "vt" => self.texcoords += 1,
+            "vt" => {
+                let uv = parse_texcoord(&mut words)?;
+                self.file_texcoords.push(uv);
+                self.texcoord_renumber.push();
+            }
             "f" => self.face(words, limits)?,
             "l" | "p" => self.lines_and_points += 1,
             "o" | "g" => self.new_group(),
@@ -374,14 +401,15 @@ impl ObjReader {
             }
             let mut parts = w.split('/');
             let v = resolve(parts.next().unwrap_or(""), self.file_positions.len(), VERTEX)?;
-            if let Some(t) = parts.next().filter(|t| !t.is_empty()) {
-                resolve(t, self.texcoords, TEXCOORD)?;
-            }
+            let vt = match parts.next().filter(|t| !t.is_empty()) {
+                Some(t) => Some(resolve(t, self.file_texcoords.len(), TEXCOORD)?),
+                None => None,
+            };
             let vn = match parts.next().filter(|t| !t.is_empty()) {
                 Some(n) => Some(resolve(n, self.file_normals.len(), NORMAL)?),
                 None => None,
             };
-            self.corners.push(Corner { v, vn });
+            self.corners.push(Corner { v, vt, vn });
         }
         if self.corners.len() < 3 {
             self.short_faces += 1;
@@ -414,8 +442,24 @@ impl ObjReader {
                 })),
                 _ => None,
             };
+            let tidx = match (tri[0].vt, tri[1].vt, tri[2].vt) {
+                (Some(a), Some(b), Some(c)) => {
+                    let corners = [a, b, c];
+                    if corners.iter().all(|&t| self.file_texcoords[t as usize].is_finite()) {
+                        Some(corners.map(|t| {
+                            self.texcoord_renumber
+                                .get(t, g, &self.file_texcoords, &mut self.mesh.texcoords)
+                        }))
+                    } else {
+                        self.nonfinite_texcoords += 1;
+                        None
+                    }
+                }
+                _ => None,
+            };
             self.mesh.triangles.push(idx);
             self.mesh.normal_indices.push(nidx);
+            self.mesh.texcoord_indices.push(tidx);
             self.mesh.triangle_material.push(self.material);
         }
         self.corners = corners;
@@ -452,7 +496,13 @@ impl ObjReader {
     fn add_materials(&mut self, bytes: &[u8], name: &str) {
         let (materials, warnings) = parse_mtl(bytes, name);
         self.mesh.warnings.extend(warnings);
-        for m in materials {
+        // map_Kd paths are relative to the MTL file; make them relative to the OBJ's folder,
+        // which the scene builder resolves against (an absolute path stays as it is).
+        let mtl_dir = Path::new(name).parent().unwrap_or(Path::new(""));
+        for mut m in materials {
+            if let Some(t) = m.albedo_texture.as_mut() {
+                *t = mtl_dir.join(&*t).to_string_lossy().into_owned();
+            }
             let index = self.mesh.materials.len() as u32;
             self.material_names.insert(m.name.clone(), index);
             self.mesh.materials.push(m);
@@ -499,6 +549,12 @@ impl ObjReader {
             w.push(format!(
                 "{} with NaN or infinite coordinates skipped",
                 count(self.nonfinite_triangles, "triangle", "triangles")
+            ));
+        }
+        if self.nonfinite_texcoords > 0 {
+            w.push(format!(
+                "{} NaN or infinite texture coordinates (untextured there)",
+                count(self.nonfinite_texcoords, "triangle has", "triangles have")
             ));
         }
         if zero_area > 0 {
@@ -638,6 +694,42 @@ mod tests {
     fn normals_only_where_every_corner_has_one() {
         let m = load("v 0 0 0\nv 1 0 0\nv 1 1 0\nvn 0 0 1\nf 1//1 2//1 3//1\nf 1 2 3\nf 1/ 2 3//1\n").expect("loads");
         assert_eq!(m.normal_indices, vec![Some([0, 0, 0]), None, None]);
+    }
+
+    #[test]
+    fn texcoords_attach_per_corner_and_follow_groups() {
+        let m = load(
+            "v 0 0 0\nv 1 0 0\nv 1 1 0\nvt 0 0\nvt 1 0 0.5\nvt 1\nvt nan 1\n\
+             f 1/1 2/2 3/3\nf 1 2 3\nf 1/1/ 2/2 3/4\ng b\nf 1/3 2/2 3/1\n",
+        )
+        .expect("loads");
+        assert_eq!(m.texcoord_indices[1], None);
+        // A NaN coordinate drops the face's coordinates, with a warning.
+        assert_eq!(m.texcoord_indices[2], None);
+        assert!(
+            m.warnings.iter().any(|w| w.contains("texture coordinates")),
+            "{:?}",
+            m.warnings
+        );
+        let uv = |t: usize| m.texcoord_indices[t].unwrap().map(|i| m.texcoords[i as usize]);
+        assert_eq!(uv(0), [Vec2::new(0.0, 0.0), Vec2::new(1.0, 0.0), Vec2::new(1.0, 0.0)]);
+        assert_eq!(uv(3), [Vec2::new(1.0, 0.0), Vec2::new(1.0, 0.0), Vec2::new(0.0, 0.0)]);
+        let e = load("v 0 0 0\nvt x 0\n").expect_err("bad vt");
+        assert_eq!(e.line, Some(2));
+        assert!(e.message.contains("'x'"), "{e}");
+        let e = load("v 0 0 0\nv 1 0 0\nv 1 1 0\nvt 0 0\nf 1/2 2/1 3/1\n").expect_err("vt range");
+        assert!(e.message.contains("texture coordinate index 2 is out of range"), "{e}");
+    }
+
+    #[test]
+    fn map_kd_paths_become_relative_to_the_obj() {
+        let mtl = b"newmtl t\nmap_Kd -s 2 2 1 tex/wood grain.png\n".to_vec();
+        let m = load_obj_bytes(b"mtllib mats/a.mtl\nv 0 0 0\nv 1 0 0\nv 1 1 0\nf 1 2 3\n", &|p| {
+            (p == Path::new("mats/a.mtl")).then(|| mtl.clone())
+        })
+        .expect("loads");
+        let want = Path::new("mats").join("tex/wood grain.png");
+        assert_eq!(m.materials[0].albedo_texture.as_deref(), want.to_str());
     }
 
     #[test]

@@ -193,6 +193,33 @@ pub struct MaterialDesc {
     /// Exact Fresnel split of the dielectric (true, default), or the paper's F = 0.
     #[serde(default = "default_true")]
     pub fresnel: bool,
+    /// Diffuse colour from an image file (PNG, JPEG or EXR; 8/16-bit images are sRGB and
+    /// decoded to linear), relative to the scene file, or for MTL materials (`map_Kd`) to the
+    /// MTL file. It replaces `albedo` on surfaces with texture coordinates (meshes with `vt`,
+    /// and spheres); elsewhere, or when the file cannot be read (a warning), `albedo` is used.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub albedo_texture: Option<String>,
+    /// How texture coordinates outside [0, 1] wrap: `repeat` (default) or `clamp`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub texture_wrap: Option<TextureWrap>,
+    /// Texture coordinates are mapped to `uv * texture_scale + texture_offset` before the
+    /// lookup (MTL `-s` and `-o`); e.g. `[8, 8]` tiles a texture eight times. Default `[1, 1]`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub texture_scale: Option<[f32; 2]>,
+    /// See `texture_scale`. Default `[0, 0]`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub texture_offset: Option<[f32; 2]>,
+}
+
+/// How a texture lookup outside [0, 1] is brought back into the image.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum TextureWrap {
+    /// Tile the image (the fractional part of the coordinate).
+    #[default]
+    Repeat,
+    /// Hold the edge texels.
+    Clamp,
 }
 
 impl MaterialDesc {
@@ -208,6 +235,10 @@ impl MaterialDesc {
             transparency: 0.0,
             ior: default_ior(),
             fresnel: true,
+            albedo_texture: None,
+            texture_wrap: None,
+            texture_scale: None,
+            texture_offset: None,
         }
     }
 }

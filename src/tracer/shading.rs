@@ -10,10 +10,18 @@ use crate::scene_desc::MaterialKind;
 use glam::Vec3;
 use std::f32::consts::{FRAC_1_PI, PI};
 
-/// The BRDF value for unit `wo`, `wi` and shading normal `n` (all on the same side).
+/// The BRDF value for unit `wo`, `wi` and shading normal `n` (all on the same side), with the
+/// material's constant albedo.
 #[inline]
 pub fn brdf(m: &Material, n: Vec3, wo: Vec3, wi: Vec3) -> Vec3 {
-    let diffuse = m.albedo * FRAC_1_PI;
+    brdf_with_albedo(m, m.albedo, n, wo, wi)
+}
+
+/// [`brdf`] with the diffuse reflectance at the shading point (textured materials: the
+/// texture's value there, from [`Material::albedo_at`]).
+#[inline]
+pub fn brdf_with_albedo(m: &Material, albedo: Vec3, n: Vec3, wo: Vec3, wi: Vec3) -> Vec3 {
+    let diffuse = albedo * FRAC_1_PI;
     match m.kind {
         MaterialKind::Lambert => diffuse,
         MaterialKind::BlinnPhong => diffuse + m.specular * blinn_phong_lobe(m.shininess, n, wo, wi),

@@ -5,8 +5,9 @@
 //! - normals: `0.5 n + 0.5` (world space, the side facing the camera);
 //! - depth: hit distance divided by `far` (camera to the far side of the scene's bounds),
 //!   1 for misses;
-//! - albedo: the hit material's albedo times its local weight, plus its mirror and
-//!   dielectric weights as grey (what the surface returns before lighting);
+//! - albedo: the hit material's albedo (its texture's value where it has one) times its local
+//!   weight, plus its mirror and dielectric weights as grey (what the surface returns before
+//!   lighting);
 //! - cost: BVH nodes visited plus primitives tested by the primary ray, through a
 //!   blue-green-yellow-red ramp where red is [`COST_SCALE`] or more.
 
@@ -80,7 +81,7 @@ pub fn view_value(scene: &Scene, view: View, ray: &Ray, far: f32) -> Vec3 {
         View::Depth => Vec3::splat((hit.t / far).min(1.0)),
         View::Albedo => {
             let m = scene.material_of(si.slot);
-            m.albedo * m.local_weight() + Vec3::splat(m.reflectivity + m.transparency)
+            m.albedo_at(si.uv) * m.local_weight() + Vec3::splat(m.reflectivity + m.transparency)
         }
         View::Shaded | View::Cost => Vec3::ZERO,
     }

@@ -1,11 +1,11 @@
-//! MTL parsing: the few statements Glint uses (`newmtl`, `Kd`, `Ks`, `Ns`, `Ni`, `d`, `Tr`),
-//! mapped onto [`MaterialDesc`]. A malformed statement is a warning, never a failure: a broken
+//! MTL parsing: the few statements Glint uses (`newmtl`, `Kd`, `Ks`, `Ns`, `Ni`, `d`, `Tr`,
+//! `map_Kd` with its `-s`, `-o` and `-clamp` options), mapped onto [`MaterialDesc`]. A malformed statement is a warning, never a failure: a broken
 //! material library must not stop a mesh from loading (the material falls back to defaults).
 //!
 //! Colour convention: `Kd` and `Ks` are reflectances, taken as linear RGB (see the parent
 //! module's docs).
 
-use crate::scene_desc::{MaterialDesc, MaterialKind};
+use crate::scene_desc::{MaterialDesc, MaterialKind, TextureWrap};
 
 /// The statements of one `newmtl` block, before mapping.
 #[derive(Default)]
@@ -17,6 +17,16 @@ struct RawMtl {
     ni: Option<f32>,
     d: Option<f32>,
     tr: Option<f32>,
+    map_kd: Option<TextureStatement>,
+}
+
+/// A `map_Kd` statement: the file and the options Glint applies.
+#[derive(Clone, Debug, Default, PartialEq)]
+struct TextureStatement {
+    file: String,
+    scale: Option<[f32; 2]>,
+    offset: Option<[f32; 2]>,
+    clamp: bool,
 }
 
 /// Parses MTL text; `label` names the file in warnings. Returns the materials in file order
@@ -55,6 +65,10 @@ pub fn parse_mtl(bytes: &[u8], label: &str) -> (Vec<MaterialDesc>, Vec<String>) 
                 Some(c) => cur.ks = Some(c),
                 None => bad(&mut warnings),
             },
+            "map_Kd" => match parse_texture_statement(&rest) {
+                Ok(t) => cur.map_kd = Some(t),
+                Err(why) => warnings.push(format!("{label}:{}: `{line}`: {why}; the texture is not used", i + 1)),
+            },
             "Ns" | "Ni" | "d" | "Tr" => match parse_scalar(&rest) {
                 Some(v) => match key {
                     "Ns" => cur.ns = Some(v),
@@ -81,6 +95,76 @@ fn parse_color(words: &[&str]) -> Option<[f32; 3]> {
     }
 }
 
+/// Options of texture statements and how many values each takes (MTL spec, section
+/// "Texture map statements"); only `-s`, `-o` and `-clamp` change what Glint does.
+const TEXTURE_OPTIONS: &[(&str, usize)] = &[
+    ("-blendu", 1),
+    ("-blendv", 1),
+    ("-boost", 1),
+    ("-mm", 2),
+    ("-o", 3),
+    ("-s", 3),
+    ("-t", 3),
+    ("-texres", 1),
+    ("-clamp", 1),
+    ("-bm", 1),
+    ("-imfchan", 1),
+    ("-type", 1),
+    ("-cc", 1),
+];
+
+/// `[options] file`: the file name is everything after the options (it may contain spaces;
+/// Windows separators are turned into `/`). `-s` and `-o` take one to three numbers.
+fn parse_texture_statement(words: &[&str]) -> Result<TextureStatement, String> {
+    let mut t = TextureStatement::default();
+    let mut i = 0;
+    while i < words.len() && words[i].starts_with('-') {
+        let opt = words[i];
+        let Some(&(_, max_args)) = TEXTURE_OPTIONS.iter().find(|(o, _)| *o == opt) else {
+            return Err(format!("unknown option {opt}"));
+        };
+        i += 1;
+        let mut args = Vec::new();
+        // -s/-o/-t take 1-3 numbers; stop at the first word that is not one.
+        while args.len() < max_args && i < words.len() {
+            let is_number = words[i].parse::<f32>().is_ok();
+            if !is_number && matches!(opt, "-s" | "-o" | "-t" | "-mm" | "-boost" | "-bm" | "-texres") {
+                break;
+            }
+            args.push(words[i]);
+            i += 1;
+        }
+        if args.is_empty() {
+            return Err(format!("{opt} needs a value"));
+        }
+        let uv = || -> Result<[f32; 2], String> {
+            let v: Vec<f32> = args
+                .iter()
+                .map(|a| a.parse::<f32>())
+                .collect::<Result<_, _>>()
+                .map_err(|_| format!("{opt}: not a number"))?;
+            let u = v[0];
+            let w = v.get(1).copied().unwrap_or(if opt == "-s" { 1.0 } else { 0.0 });
+            if !u.is_finite() || !w.is_finite() {
+                return Err(format!("{opt}: values must be finite"));
+            }
+            Ok([u, w])
+        };
+        match opt {
+            "-s" => t.scale = Some(uv()?),
+            "-o" => t.offset = Some(uv()?),
+            "-clamp" => t.clamp = args[0] == "on",
+            _ => {}
+        }
+    }
+    let file = words[i..].join(" ").replace('\\', "/");
+    if file.is_empty() {
+        return Err("no file name".into());
+    }
+    t.file = file;
+    Ok(t)
+}
+
 fn parse_scalar(words: &[&str]) -> Option<f32> {
     // `d -halo 0.5` is legal MTL; the value is the last word.
     words.last()?.parse().ok()
@@ -102,6 +186,12 @@ fn map_material(m: &RawMtl) -> MaterialDesc {
     if let Some(dv) = dissolve {
         d.transparency = (1.0 - dv).clamp(0.0, 1.0);
     }
+    if let Some(t) = &m.map_kd {
+        d.albedo_texture = Some(t.file.clone());
+        d.texture_scale = t.scale;
+        d.texture_offset = t.offset;
+        d.texture_wrap = t.clamp.then_some(TextureWrap::Clamp);
+    }
     d
 }
 
@@ -121,6 +211,29 @@ mod tests {
         assert_eq!(m[1].albedo, [0.5; 3]);
         assert_eq!(m[1].kind, MaterialKind::BlinnPhong);
         assert_eq!((m[1].shininess, m[1].ior, m[1].transparency), (100.0, 1.33, 0.75));
+    }
+
+    #[test]
+    fn map_kd_reads_options_and_file_names_with_spaces() {
+        let (m, w) = parse_mtl(
+            b"newmtl a\nmap_Kd -s 4 2 1 -o 0.5 -clamp on my tex.png\nnewmtl b\nmap_Kd dir\\wood.jpg\n\
+              newmtl c\nmap_Kd -bogus 1 x.png\nnewmtl d\nmap_Kd -s 2\n",
+            "t.mtl",
+        );
+        assert_eq!(m[0].albedo_texture.as_deref(), Some("my tex.png"));
+        assert_eq!(m[0].texture_scale, Some([4.0, 2.0]));
+        assert_eq!(m[0].texture_offset, Some([0.5, 0.0]));
+        assert_eq!(m[0].texture_wrap, Some(TextureWrap::Clamp));
+        assert_eq!(m[1].albedo_texture.as_deref(), Some("dir/wood.jpg"));
+        assert_eq!(m[1].texture_wrap, None);
+        // An unknown option or a missing file name is a warning naming the line.
+        assert_eq!(
+            (m[2].albedo_texture.as_deref(), m[3].albedo_texture.as_deref()),
+            (None, None)
+        );
+        assert_eq!(w.len(), 2, "{w:?}");
+        assert!(w[0].starts_with("t.mtl:6:") && w[0].contains("-bogus"), "{w:?}");
+        assert!(w[1].contains("no file name"), "{w:?}");
     }
 
     #[test]

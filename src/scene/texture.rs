@@ -1,0 +1,292 @@
+//! Image textures for the diffuse colour (`albedo_texture` in a scene, `map_Kd` in MTL):
+//! decoded once to linear RGB, sampled with bilinear filtering and repeat or clamp wrapping.
+//! Filtering across a pixel footprint comes from the anti-aliasing samples (every sample looks
+//! up its own point); there are no mipmaps.
+//!
+//! Conventions: `(u, v) = (0, 0)` is the image's bottom-left corner and `v` grows upward (OBJ's
+//! convention); texel centres sit at `(i + 0.5) / width`. 8- and 16-bit images are sRGB-encoded
+//! and decoded to linear here (the crate's colour convention); floating-point images (EXR) are
+//! already linear. Alpha is ignored.
+
+use crate::scene_desc::TextureWrap;
+use glam::{Vec2, Vec3};
+use std::path::Path;
+use std::sync::{Arc, OnceLock};
+
+/// Largest texture side accepted; bigger files are refused with a warning.
+pub const MAX_TEXTURE_SIDE: u32 = 16384;
+/// Bytes the decoder may allocate for one texture.
+pub const MAX_TEXTURE_BYTES: u64 = 1 << 30;
+
+/// Texel storage: 8-bit sRGB (decoded through a table when sampled, 3 bytes a texel) or linear
+/// floats (12 bytes a texel) for high-bit-depth and float images.
+#[derive(Clone, Debug, PartialEq)]
+enum Texels {
+    Srgb8(Vec<[u8; 3]>),
+    Linear(Vec<Vec3>),
+}
+
+/// A decoded image texture.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Texture {
+    width: u32,
+    height: u32,
+    texels: Texels,
+    /// Where the texture came from, for messages and the viewer.
+    pub label: String,
+}
+
+/// A material's diffuse texture: the image and how coordinates outside [0, 1] wrap.
+#[derive(Clone, Debug)]
+pub struct TextureMap {
+    pub texture: Arc<Texture>,
+    pub wrap: TextureWrap,
+    /// The lookup uses `uv * scale + offset` (MTL `-s`, `-o`; `texture_scale`, `texture_offset`).
+    pub scale: Vec2,
+    pub offset: Vec2,
+}
+
+impl PartialEq for TextureMap {
+    /// Two maps are the same when they use the same decoded image (by identity: comparing
+    /// texels would cost a pass over the image on every scene comparison) and wrap alike.
+    fn eq(&self, other: &Self) -> bool {
+        Arc::ptr_eq(&self.texture, &other.texture)
+            && (self.wrap, self.scale, self.offset) == (other.wrap, other.scale, other.offset)
+    }
+}
+
+impl TextureMap {
+    /// The linear RGB value at `uv`.
+    #[inline]
+    pub fn sample(&self, uv: Vec2) -> Vec3 {
+        self.texture.bilinear(uv * self.scale + self.offset, self.wrap)
+    }
+}
+
+/// The sRGB transfer function's inverse (IEC 61966-2-1).
+pub fn srgb_to_linear(c: f32) -> f32 {
+    if c <= 0.04045 {
+        c / 12.92
+    } else {
+        ((c + 0.055) / 1.055).powf(2.4)
+    }
+}
+
+fn srgb8_table() -> &'static [f32; 256] {
+    static TABLE: OnceLock<[f32; 256]> = OnceLock::new();
+    TABLE.get_or_init(|| std::array::from_fn(|i| srgb_to_linear(i as f32 / 255.0)))
+}
+
+impl Texture {
+    /// A texture from 8-bit sRGB texels, rows top to bottom.
+    pub fn from_srgb8(width: u32, height: u32, texels: Vec<[u8; 3]>, label: &str) -> Result<Self, String> {
+        check_size(width, height, texels.len())?;
+        Ok(Self {
+            width,
+            height,
+            texels: Texels::Srgb8(texels),
+            label: label.to_string(),
+        })
+    }
+
+    /// A texture from linear RGB texels, rows top to bottom. Non-finite or negative values
+    /// become 0, and values are clamped to 1: a texture is a reflectance.
+    pub fn from_linear(width: u32, height: u32, texels: Vec<Vec3>, label: &str) -> Result<Self, String> {
+        check_size(width, height, texels.len())?;
+        let texels = texels
+            .into_iter()
+            .map(|t| {
+                Vec3::from(
+                    t.to_array()
+                        .map(|c| if c.is_finite() { c.clamp(0.0, 1.0) } else { 0.0 }),
+                )
+            })
+            .collect();
+        Ok(Self {
+            width,
+            height,
+            texels: Texels::Linear(texels),
+            label: label.to_string(),
+        })
+    }
+
+    /// Reads a PNG, JPEG or EXR file. The error says why, for a warning that names the file.
+    pub fn load(path: &Path) -> Result<Self, String> {
+        let meta = std::fs::metadata(path).map_err(|e| format!("cannot open: {e}"))?;
+        if !meta.is_file() {
+            return Err("not a regular file".into());
+        }
+        let mut reader = image::ImageReader::open(path)
+            .map_err(|e| format!("cannot open: {e}"))?
+            .with_guessed_format()
+            .map_err(|e| format!("cannot read: {e}"))?;
+        let mut limits = image::Limits::default();
+        limits.max_image_width = Some(MAX_TEXTURE_SIDE);
+        limits.max_image_height = Some(MAX_TEXTURE_SIDE);
+        limits.max_alloc = Some(MAX_TEXTURE_BYTES);
+        reader.limits(limits);
+        let img = reader.decode().map_err(|e| format!("cannot decode: {e}"))?;
+        let label = path.display().to_string();
+        let (w, h) = (img.width(), img.height());
+        use image::DynamicImage as D;
+        match img {
+            D::ImageLuma8(_) | D::ImageLumaA8(_) | D::ImageRgb8(_) | D::ImageRgba8(_) => {
+                let rgb = img.into_rgb8();
+                let texels = rgb.pixels().map(|p| p.0).collect();
+                Self::from_srgb8(w, h, texels, &label)
+            }
+            D::ImageRgb32F(_) | D::ImageRgba32F(_) => {
+                let rgb = img.into_rgb32f();
+                let texels = rgb.pixels().map(|p| Vec3::from(p.0)).collect();
+                Self::from_linear(w, h, texels, &label)
+            }
+            // 16-bit integer images are sRGB-encoded like 8-bit ones; decode them exactly.
+            _ => {
+                let rgb = img.into_rgb16();
+                let texels = rgb
+                    .pixels()
+                    .map(|p| Vec3::from(p.0.map(|c| srgb_to_linear(c as f32 / 65535.0))))
+                    .collect();
+                Self::from_linear(w, h, texels, &label)
+            }
+        }
+    }
+
+    pub fn width(&self) -> u32 {
+        self.width
+    }
+
+    pub fn height(&self) -> u32 {
+        self.height
+    }
+
+    /// Bytes of texel data.
+    pub fn memory_bytes(&self) -> usize {
+        match &self.texels {
+            Texels::Srgb8(t) => t.len() * 3,
+            Texels::Linear(t) => t.len() * 12,
+        }
+    }
+
+    /// The linear value of texel (x, y), row 0 at the top.
+    #[inline]
+    pub fn texel(&self, x: u32, y: u32) -> Vec3 {
+        let i = (y * self.width + x) as usize;
+        match &self.texels {
+            Texels::Srgb8(t) => {
+                let lut = srgb8_table();
+                Vec3::from(t[i].map(|c| lut[c as usize]))
+            }
+            Texels::Linear(t) => t[i],
+        }
+    }
+
+    /// Bilinear interpolation of the four texels around `uv` (in linear space), wrapping
+    /// coordinates outside [0, 1] by `wrap`. Non-finite coordinates read texel (0, 0).
+    #[inline]
+    pub fn bilinear(&self, uv: Vec2, wrap: TextureWrap) -> Vec3 {
+        let (w, h) = (self.width as f32, self.height as f32);
+        // Continuous texel coordinates with texel centres at integers; v flipped so that
+        // v = 1 is row 0.
+        let x = uv.x * w - 0.5;
+        let y = (1.0 - uv.y) * h - 0.5;
+        if !x.is_finite() || !y.is_finite() {
+            return self.texel(0, 0);
+        }
+        let (x0, y0) = (x.floor(), y.floor());
+        let (fx, fy) = (x - x0, y - y0);
+        let ix = [wrap_index(x0, self.width, wrap), wrap_index(x0 + 1.0, self.width, wrap)];
+        let iy = [
+            wrap_index(y0, self.height, wrap),
+            wrap_index(y0 + 1.0, self.height, wrap),
+        ];
+        let top = self.texel(ix[0], iy[0]).lerp(self.texel(ix[1], iy[0]), fx);
+        let bottom = self.texel(ix[0], iy[1]).lerp(self.texel(ix[1], iy[1]), fx);
+        top.lerp(bottom, fy)
+    }
+}
+
+/// The texel index for integer coordinate `i` (as a float, possibly far outside the image).
+#[inline]
+fn wrap_index(i: f32, n: u32, wrap: TextureWrap) -> u32 {
+    let nf = n as f32;
+    let k = match wrap {
+        TextureWrap::Repeat => i - (i / nf).floor() * nf,
+        TextureWrap::Clamp => i.clamp(0.0, nf - 1.0),
+    };
+    // `rem` can round up to exactly n for tiny negative i; the min keeps it in range.
+    (k as u32).min(n - 1)
+}
+
+fn check_size(width: u32, height: u32, len: usize) -> Result<(), String> {
+    if width == 0 || height == 0 {
+        return Err(format!("{width}x{height}: an empty image"));
+    }
+    if width > MAX_TEXTURE_SIDE || height > MAX_TEXTURE_SIDE {
+        return Err(format!(
+            "{width}x{height}: larger than {MAX_TEXTURE_SIDE} texels a side"
+        ));
+    }
+    if len != width as usize * height as usize {
+        return Err(format!(
+            "{width}x{height} needs {} texels, got {len}",
+            width as usize * height as usize
+        ));
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn gradient() -> Texture {
+        // 2x2: linear values chosen so that bilinear results are easy to state.
+        let t = vec![Vec3::splat(0.0), Vec3::splat(0.2), Vec3::splat(0.4), Vec3::splat(0.6)];
+        Texture::from_linear(2, 2, t, "g").unwrap()
+    }
+
+    #[test]
+    fn texel_centres_return_texels_and_midpoints_blend() {
+        let t = gradient();
+        // Top-left texel centre is (0.25, 0.75) in uv (v up).
+        assert_eq!(t.bilinear(Vec2::new(0.25, 0.75), TextureWrap::Clamp), Vec3::splat(0.0));
+        assert_eq!(t.bilinear(Vec2::new(0.75, 0.25), TextureWrap::Clamp), Vec3::splat(0.6));
+        let mid = t.bilinear(Vec2::new(0.5, 0.5), TextureWrap::Clamp);
+        assert!((mid - Vec3::splat(0.3)).abs().max_element() < 1e-6, "{mid}");
+    }
+
+    #[test]
+    fn repeat_wraps_and_clamp_holds_the_edge() {
+        let t = gradient();
+        // uv (0, 0.75) lies halfway between the left texel and, wrapped, the right one.
+        let r = t.bilinear(Vec2::new(0.0, 0.75), TextureWrap::Repeat);
+        assert!((r - Vec3::splat(0.1)).abs().max_element() < 1e-6, "{r}");
+        let c = t.bilinear(Vec2::new(0.0, 0.75), TextureWrap::Clamp);
+        assert_eq!(c, Vec3::splat(0.0));
+        // Whole periods away give the same value; far-away and non-finite inputs stay in range.
+        let a = t.bilinear(Vec2::new(0.3, 0.6), TextureWrap::Repeat);
+        let b = t.bilinear(Vec2::new(-6.7, 13.6), TextureWrap::Repeat);
+        assert!((a - b).abs().max_element() < 1e-5, "{a} {b}");
+        let _ = t.bilinear(Vec2::new(-1e30, 1e30), TextureWrap::Repeat);
+        assert_eq!(t.bilinear(Vec2::new(f32::NAN, 0.5), TextureWrap::Repeat), Vec3::ZERO);
+    }
+
+    #[test]
+    fn srgb_texels_decode_to_linear() {
+        let t = Texture::from_srgb8(1, 1, vec![[255, 188, 0]], "s").unwrap();
+        let v = t.texel(0, 0);
+        assert_eq!(v.x, 1.0);
+        // sRGB 188/255 = 0.7373 decodes to 0.5029.
+        assert!((v.y - 0.50289).abs() < 1e-4, "{v}");
+        assert_eq!(v.z, 0.0);
+    }
+
+    #[test]
+    fn bad_sizes_are_refused() {
+        assert!(Texture::from_srgb8(0, 1, vec![], "z").is_err());
+        assert!(Texture::from_srgb8(2, 2, vec![[0; 3]; 3], "short").is_err());
+        let t = Texture::from_linear(1, 1, vec![Vec3::new(f32::NAN, -1.0, 7.0)], "n").unwrap();
+        assert_eq!(t.texel(0, 0), Vec3::new(0.0, 0.0, 1.0));
+    }
+}
