@@ -131,6 +131,12 @@ pub struct GlintApp {
     pub(super) wake: Wake,
     /// The viewport rectangle the image was drawn in last frame (screen points).
     pub(super) viewport_rect: Option<egui::Rect>,
+    /// Snapshot A, the loaded reference and the comparison shown (display only).
+    pub compare: super::compare::CompareState,
+    /// Figures of the current generation for the statistics panel.
+    pub render_stats: super::stats_panel::RenderStats,
+    /// The ray-tree inspector: mode, inspected pixel and its tree (display only).
+    pub ray_tree: super::ray_tree::RayTreeState,
 }
 
 /// What a native file dialog was opened for.
@@ -138,6 +144,8 @@ pub struct GlintApp {
 pub enum DialogPurpose {
     Open,
     SaveAs,
+    /// The albedo texture of material `i`.
+    AlbedoTexture(usize),
 }
 
 impl GlintApp {
@@ -203,6 +211,9 @@ impl GlintApp {
             title: String::new(),
             wake,
             viewport_rect: None,
+            compare: Default::default(),
+            render_stats: Default::default(),
+            ray_tree: super::ray_tree::RayTreeState::new(),
         };
         let initial = scene.or_else(|| default_path.is_file().then(|| default_path.to_path_buf()));
         match initial {
@@ -415,6 +426,7 @@ impl GlintApp {
                     }
                     self.progress.pass_index = s.pass_index + 1;
                     self.progress.tiles_this_pass = 0;
+                    self.render_stats.observe(&s);
                     self.status = Some(s);
                 }
                 WorkerEvent::Error { message, .. } => {
@@ -455,6 +467,7 @@ impl GlintApp {
                     self.save_path = p.display().to_string();
                     self.save_as(p);
                 }
+                (Some(p), DialogPurpose::AlbedoTexture(i)) => self.set_albedo_texture(i, &p),
                 (None, _) => self
                     .messages
                     .push("no file chosen (no native dialog is available here: type a path)".into()),
@@ -462,9 +475,27 @@ impl GlintApp {
         }
     }
 
-    /// A `.toml` opens as the scene; an `.obj` is added as a mesh object.
+    /// Sets material `i`'s albedo texture to an image file (stored as an absolute path, like
+    /// added meshes, so the scene still finds it when saved elsewhere).
+    pub(super) fn set_albedo_texture(&mut self, i: usize, path: &Path) {
+        if let Some(m) = self.desc.materials.get_mut(i) {
+            m.albedo_texture = Some(absolute(path).display().to_string());
+        }
+    }
+
+    /// A `.toml` opens as the scene; an `.obj` is added as a mesh object; an image becomes
+    /// the selected material's texture.
     pub(super) fn open_dropped_or_picked(&mut self, path: PathBuf) {
         let ext = path.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase);
+        if super::material_texture::is_texture_file(&path) {
+            match self.selection {
+                Selection::Material(i) => self.set_albedo_texture(i, &path),
+                _ => self
+                    .messages
+                    .push("select a material first to drop a texture on it".into()),
+            }
+            return;
+        }
         match ext.as_deref() {
             Some("obj") => self.add_mesh(&path.display().to_string()),
             _ => self.guarded(Guarded::Open(path)),

@@ -4,13 +4,20 @@
 
 mod app;
 mod camera_ctl;
+mod compare;
 mod history;
 mod image_view;
+mod material_texture;
 mod panels;
+mod ray_tree;
+mod stats_panel;
 mod tasks;
 
 pub use app::{AppOptions, GlintApp, Guarded, Selection};
 pub use camera_ctl::{dolly, frame, orbit, pan};
+pub use compare::{CompareMode, CompareState, Side};
+pub use ray_tree::RayTreeState;
+pub use stats_panel::RenderStats;
 pub use tasks::{default_recovery_dir, read_recovery, recovery_file, write_recovery};
 
 use std::path::PathBuf;

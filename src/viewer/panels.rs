@@ -73,6 +73,22 @@ impl GlintApp {
             .show(ui, |ui| {
                 egui::ScrollArea::vertical().show(ui, |ui| self.inspector_ui(ui));
             });
+        egui::Panel::right("glint-tools")
+            .resizable(true)
+            .default_size(270.0)
+            .show(ui, |ui| {
+                egui::ScrollArea::vertical().id_salt("glint-tools-scroll").show(ui, |ui| {
+                    egui::CollapsingHeader::new("Compare")
+                        .default_open(true)
+                        .show(ui, |ui| self.compare_ui(ui));
+                    egui::CollapsingHeader::new("Statistics")
+                        .default_open(true)
+                        .show(ui, |ui| self.stats_ui(ui));
+                    egui::CollapsingHeader::new("Ray tree")
+                        .default_open(true)
+                        .show(ui, |ui| self.ray_tree_ui(ui));
+                });
+            });
         egui::CentralPanel::default().show(ui, |ui| self.viewport_ui(ui));
     }
 
@@ -473,6 +489,11 @@ impl GlintApp {
             ui.radio_value(&mut m.kind, MaterialKind::BlinnPhong, "Blinn-Phong");
         });
         color(ui, "albedo", &mut m.albedo, 1.0);
+        if super::material_texture::albedo_texture_ui(ui, i, m) && self.dialog.is_none() {
+            let rx = super::tasks::file_dialog(false, self.wake.clone());
+            self.dialog = Some((DialogPurpose::AlbedoTexture(i), rx));
+        }
+        let m = &mut self.desc.materials[i];
         if m.kind == MaterialKind::BlinnPhong {
             color(ui, "specular", &mut m.specular, 1.0);
             num(ui, "shininess", &mut m.shininess, 0.5, 0.0..=1e6);
@@ -662,6 +683,7 @@ impl GlintApp {
                 Color32::WHITE,
             );
         }
+        self.compare_viewport_ui(ui, rect);
         // Navigation.
         if response.dragged() {
             let d = response.drag_delta();
@@ -696,13 +718,16 @@ impl GlintApp {
         {
             let fx = (p.x - rect.min.x) / scale;
             let fy = (p.y - rect.min.y) / scale;
-            if ui.input(|i| i.modifiers.command) {
+            if self.ray_tree.inspect_mode || ui.input(|i| i.modifiers.alt) {
+                self.inspect_at(fx, fy);
+            } else if ui.input(|i| i.modifiers.command) {
                 self.focus_at(fx, fy);
             } else {
                 self.pick(fx, fy);
             }
         }
         self.overlay_ui(ui, rect, scale);
+        self.ray_tree_overlay_ui(ui, rect, scale);
     }
 
     /// Marks the selection: a projected bounding box (meshes), a circle (spheres), a glyph

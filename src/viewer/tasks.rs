@@ -269,6 +269,17 @@ pub fn file_dialog(save: bool, wake: Wake) -> Receiver<Option<PathBuf>> {
     rx
 }
 
+/// Like [`file_dialog`], for picking a PNG or EXR image (the reference to compare with).
+pub fn image_file_dialog(wake: Wake) -> Receiver<Option<PathBuf>> {
+    let (tx, rx) = channel();
+    let _ = std::thread::Builder::new().name("glint-dialog".into()).spawn(move || {
+        let picked = rfd::FileDialog::new().add_filter("image", &["png", "exr"]).pick_file();
+        let _ = tx.send(picked);
+        wake();
+    });
+    rx
+}
+
 /// Where autosaved edits go: `$GLINT_RECOVERY_DIR`, else `$XDG_STATE_HOME/glint`, else
 /// `~/.local/state/glint`.
 pub fn default_recovery_dir() -> Option<PathBuf> {
