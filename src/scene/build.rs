@@ -90,7 +90,7 @@ pub struct SceneBuilder {
     meshes: HashMap<PathBuf, (Option<SystemTime>, Arc<ObjMesh>)>,
     /// Decoded textures (or why they could not be read) by path and modification time, so
     /// a material edit does not decode its image again.
-    textures: HashMap<PathBuf, (Option<SystemTime>, Result<Arc<Texture>, String>)>,
+    textures: HashMap<PathBuf, (Option<SystemTime>, TextureLoad)>,
     last_geometry: Option<(Vec<String>, Arc<Geometry>)>,
     /// Whether small sphere sets skip the BVH (on by default; off only to test the skip).
     pub disable_sphere_linear: bool,
@@ -98,6 +98,9 @@ pub struct SceneBuilder {
     /// (about every 1% of a large file). None (default): no progress reports.
     pub load_progress: Option<LoadProgress>,
 }
+
+/// A decoded texture, or why it could not be read.
+type TextureLoad = Result<Arc<Texture>, String>;
 
 /// A mesh-loading progress callback: the file and the fraction of it read.
 pub type LoadProgress = Arc<dyn Fn(&Path, f64) + Send + Sync>;

@@ -711,7 +711,7 @@ mod tests {
             "{:?}",
             m.warnings
         );
-        let uv = |t: usize| m.texcoord_indices[t].unwrap().map(|i| m.texcoords[i as usize]);
+        let uv = |t: usize| m.texcoord_indices[t].expect("has uv").map(|i| m.texcoords[i as usize]);
         assert_eq!(uv(0), [Vec2::new(0.0, 0.0), Vec2::new(1.0, 0.0), Vec2::new(1.0, 0.0)]);
         assert_eq!(uv(3), [Vec2::new(1.0, 0.0), Vec2::new(1.0, 0.0), Vec2::new(0.0, 0.0)]);
         let e = load("v 0 0 0\nvt x 0\n").expect_err("bad vt");

@@ -243,7 +243,7 @@ mod tests {
     fn gradient() -> Texture {
         // 2x2: linear values chosen so that bilinear results are easy to state.
         let t = vec![Vec3::splat(0.0), Vec3::splat(0.2), Vec3::splat(0.4), Vec3::splat(0.6)];
-        Texture::from_linear(2, 2, t, "g").unwrap()
+        Texture::from_linear(2, 2, t, "g").expect("valid")
     }
 
     #[test]
@@ -274,7 +274,7 @@ mod tests {
 
     #[test]
     fn srgb_texels_decode_to_linear() {
-        let t = Texture::from_srgb8(1, 1, vec![[255, 188, 0]], "s").unwrap();
+        let t = Texture::from_srgb8(1, 1, vec![[255, 188, 0]], "s").expect("valid");
         let v = t.texel(0, 0);
         assert_eq!(v.x, 1.0);
         // sRGB 188/255 = 0.7373 decodes to 0.5029.
@@ -286,7 +286,7 @@ mod tests {
     fn bad_sizes_are_refused() {
         assert!(Texture::from_srgb8(0, 1, vec![], "z").is_err());
         assert!(Texture::from_srgb8(2, 2, vec![[0; 3]; 3], "short").is_err());
-        let t = Texture::from_linear(1, 1, vec![Vec3::new(f32::NAN, -1.0, 7.0)], "n").unwrap();
+        let t = Texture::from_linear(1, 1, vec![Vec3::new(f32::NAN, -1.0, 7.0)], "n").expect("valid");
         assert_eq!(t.texel(0, 0), Vec3::new(0.0, 0.0, 1.0));
     }
 }
