@@ -17,7 +17,7 @@ pub use app::{AppOptions, GlintApp, Guarded, Selection};
 pub use camera_ctl::{dolly, frame, orbit, pan};
 pub use compare::{CompareMode, CompareState, Side};
 pub use ray_tree::RayTreeState;
-pub use stats_panel::RenderStats;
+pub use stats_panel::{RenderStats, rate};
 pub use tasks::{default_recovery_dir, read_recovery, recovery_file, write_recovery};
 
 use std::path::PathBuf;
