@@ -4,7 +4,7 @@
 //! (`schedule(1, true)`: coarse 1/8, 1/4, 1/2 previews, then full resolution at 1 spp) over
 //! `tiles_centre_first` with `trace_tile`.
 //!
-//! Reports, per edit (`camera`, `material`, `light_move`), the median time from the edit to
+//! Reports, per edit (`camera`, `material`, `light_color`, `light_move`), the median time from the edit to
 //! the first coarse image and to the full-resolution 1-spp image. Validates that the
 //! progressive film equals a headless `render_image` of the same scene bit for bit.
 //! The same edits are then timed through the viewer's `RenderWorker` (display values and tile
@@ -16,7 +16,10 @@ use glint::scene::{SceneBuilder, SceneSource};
 use glint::scene_desc::SceneDesc;
 use glint::tracer::film::Film;
 use glint::tracer::integrator::Tracer;
-use glint::tracer::render::{RenderOptions, apply_tile, render_image, thread_pool, tiles_centre_first, trace_tile};
+use glint::tracer::render::{
+    RenderOptions, apply_tile, render_image, thread_pool, tiles_centre_first, trace_tile_cached,
+};
+use glint::tracer::reshade::{PrimaryCache, Reuse};
 use glint::tracer::schedule::{Pass, schedule};
 use glint::tracer::worker::{JobScope, RenderWorker, WorkerEvent};
 use rayon::prelude::*;
@@ -29,6 +32,8 @@ use std::time::Instant;
 const THREADS: usize = 2;
 
 thread_local! {
+    /// Rays traced by the API path since the last reset.
+    static RAYS: std::cell::RefCell<glint::tracer::RayCounters> = std::cell::RefCell::new(Default::default());
     /// Snapshot rebuild times of the runs so far (part of both reported latencies).
     static BUILD_MS: std::cell::RefCell<Vec<f64>> = const { std::cell::RefCell::new(Vec::new()) };
 }
@@ -41,25 +46,36 @@ fn edit_to_image(
     src: &SceneSource,
     pool: &rayon::ThreadPool,
     film: &mut Film,
-) -> (f64, f64) {
+    cache: &mut PrimaryCache,
+) -> (f64, f64, Reuse) {
     let start = Instant::now();
     let scene = builder.build(desc, src).expect("scene builds");
     BUILD_MS.with(|b| b.borrow_mut().push(start.elapsed().as_secs_f64() * 1e3));
     let tracer = Tracer::new(&scene);
     let (w, h) = (scene.settings.width, scene.settings.height);
+    // As the worker does: re-shade from the previous edit's primary hits where they still hold.
+    let reuse = cache.prepare(&scene);
+    let cache = &*cache;
     // As the worker does: clear what the 1/8 pass reads, the rest of the film after it.
     pool.install(|| film.reset_grid(w, h, 8));
-    let tiles = tiles_centre_first(w, h, 32);
+    // The worker's tiles: 32 px, and 4x that for the coarse passes.
+    let (tiles, coarse_tiles) = (tiles_centre_first(w, h, 32), tiles_centre_first(w, h, 128));
     let mut first_coarse = None;
     for pass in schedule(1, true) {
+        let tiles = if matches!(pass, Pass::Coarse { .. }) {
+            &coarse_tiles
+        } else {
+            &tiles
+        };
         let results: Vec<_> = pool.install(|| {
             tiles
                 .par_iter()
-                .filter_map(|&t| trace_tile(&tracer, film, t, pass, &|| true))
+                .filter_map(|&t| trace_tile_cached(&tracer, film, t, pass, &|| true, Some(cache)))
                 .collect()
         });
         for r in &results {
             apply_tile(film, r);
+            RAYS.with(|c| c.borrow_mut().add(&r.counters));
         }
         if matches!(pass, Pass::Coarse { .. }) && first_coarse.is_none() {
             first_coarse = Some(start.elapsed().as_secs_f64() * 1e3);
@@ -67,7 +83,7 @@ fn edit_to_image(
         }
     }
     let full = start.elapsed().as_secs_f64() * 1e3;
-    (first_coarse.unwrap_or(full), full)
+    (first_coarse.unwrap_or(full), full, reuse)
 }
 
 /// The same latencies through the viewer's [`RenderWorker`] (display values, tile events and
@@ -130,12 +146,13 @@ fn main() {
     let mut builder = SceneBuilder::default();
     // Warm the mesh and geometry caches (the viewer has the scene loaded before any edit).
     let mut film = Film::new(0, 0);
-    edit_to_image(&mut builder, &desc, &src, &pool, &mut film);
+    let mut cache = PrimaryCache::new();
+    edit_to_image(&mut builder, &desc, &src, &pool, &mut film, &mut cache);
     let mut worker = RenderWorker::spawn(Arc::new(|| {}));
     edit_to_image_worker(&mut builder, &desc, &src, &mut worker);
 
     type Edit = (&'static str, fn(&mut SceneDesc, usize));
-    let edits: [Edit; 3] = [
+    let edits: [Edit; 4] = [
         ("camera", |d, i| {
             d.camera.position[0] += 0.05 * (i as f32 + 1.0);
         }),
@@ -147,6 +164,10 @@ fn main() {
                 .expect("porcelain");
             m.albedo = [0.2 + 0.05 * (i % 10) as f32, 0.3, 0.6];
         }),
+        ("light_color", |d, i| {
+            d.lights[0].color = [1.0, 0.95 - 0.03 * (i % 10) as f32, 0.85];
+            d.lights[1].intensity = 0.8 + 0.05 * (i % 10) as f32;
+        }),
         ("light_move", |d, i| {
             let p = d.lights[0].position.as_mut().expect("point light");
             p[1] += 0.02 * (i as f32 + 1.0);
@@ -154,24 +175,50 @@ fn main() {
     ];
     let mut rows = Vec::new();
     println!(
-        "{:<11} {:>16} {:>14} {:>12} {:>18} {:>16}   (1280x720, {THREADS} threads, median of {reps})",
-        "edit", "first coarse ms", "full-res ms", "rebuild ms", "worker coarse ms", "worker full ms"
+        "{:<11} {:>16} {:>14} {:>12} {:>18} {:>16} {:>16} {:>16}  {}   (1280x720, {THREADS} threads, median of {reps})",
+        "edit",
+        "first coarse ms",
+        "full-res ms",
+        "rebuild ms",
+        "worker coarse ms",
+        "worker full ms",
+        "no-cache coarse",
+        "no-cache full",
+        "reuse"
     );
     for (name, edit) in edits {
         let (mut coarse, mut full) = (Vec::new(), Vec::new());
         let (mut w_coarse, mut w_full, mut streamed) = (Vec::new(), Vec::new(), Vec::new());
         let mut last = None;
+        let mut reuse = Reuse::Nothing;
+        let (mut rays, mut plain_rays) = Default::default();
+        let (mut plain_coarse, mut plain_full) = (Vec::new(), Vec::new());
+        // Each row starts from the unedited scene, and each edit follows the previous one of
+        // its kind, as when a slider is dragged in the viewer.
+        edit_to_image(&mut builder, &desc, &src, &pool, &mut film, &mut cache);
+        edit_to_image_worker(&mut builder, &desc, &src, &mut worker);
         BUILD_MS.with(|b| b.borrow_mut().clear());
         for i in 0..reps {
             let mut d = desc.clone();
             edit(&mut d, i);
-            let (c, f) = edit_to_image(&mut builder, &d, &src, &pool, &mut film);
+            RAYS.with(|c| *c.borrow_mut() = Default::default());
+            let (c, f, r) = edit_to_image(&mut builder, &d, &src, &pool, &mut film, &mut cache);
+            rays = RAYS.with(|c| *c.borrow());
+            reuse = r;
             coarse.push(c);
             full.push(f);
             let (c, f, image) = edit_to_image_worker(&mut builder, &d, &src, &mut worker);
             w_coarse.push(c);
             w_full.push(f);
             streamed = image;
+            // The same edit without re-shading (before / after in the same time window); it
+            // records the cache again for this scene, so the next edit re-shades from it.
+            cache.clear();
+            RAYS.with(|c| *c.borrow_mut() = Default::default());
+            let (c, f, _) = edit_to_image(&mut builder, &d, &src, &pool, &mut film, &mut cache);
+            plain_rays = RAYS.with(|c| *c.borrow());
+            plain_coarse.push(c);
+            plain_full.push(f);
             last = Some(d);
         }
         // Validation: the progressive film is the headless render, bit for bit.
@@ -201,10 +248,30 @@ fn main() {
         let (wc, wf) = (median(w_coarse), median(w_full));
         let (c, f) = (median(coarse), median(full));
         let b = median(BUILD_MS.with(|b| b.borrow().clone()));
-        println!("{name:<11} {c:>16.1} {f:>14.1} {b:>12.2} {wc:>18.1} {wf:>16.1}");
+        let (pc, pf) = (median(plain_coarse), median(plain_full));
+        let reuse = match reuse {
+            Reuse::Nothing => "nothing",
+            Reuse::Hits => "hits",
+            Reuse::HitsAndShadows => "hits_and_shadows",
+        };
+        println!("{name:<11} {c:>16.1} {f:>14.1} {b:>12.2} {wc:>18.1} {wf:>16.1} {pc:>16.1} {pf:>16.1}  {reuse}");
+        let show = |r: &glint::tracer::RayCounters| {
+            format!(
+                "primary {} shadow {} reflection {} refraction {}",
+                r.primary, r.shadow, r.reflection, r.refraction
+            )
+        };
+        println!(
+            "            rays traced: {} (without re-shading: {})",
+            show(&rays),
+            show(&plain_rays)
+        );
         rows.push(
             json!({ "edit": name, "first_coarse_ms": c, "full_res_ms": f, "snapshot_rebuild_ms": b,
-            "worker_first_coarse_ms": wc, "worker_full_res_ms": wf, "width": 1280, "height": 720, "threads": THREADS }),
+            "worker_first_coarse_ms": wc, "worker_full_res_ms": wf,
+            "no_reshade_first_coarse_ms": pc, "no_reshade_full_res_ms": pf, "reuse": reuse,
+            "rays": rays.total_rays(), "no_reshade_rays": plain_rays.total_rays(),
+            "width": 1280, "height": 720, "threads": THREADS }),
         );
     }
     let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("target/bench");

@@ -134,7 +134,10 @@ fn coarse_tiles_fill_blocks_from_their_anchor() {
             }
         }
     }
-    assert_eq!(tiles, 2, "one preview pass of two 32x32 tiles");
+    assert_eq!(
+        tiles, 1,
+        "one preview pass of one tile (coarse tiles are 4x the 32-pixel tile size)"
+    );
 }
 
 #[test]

@@ -7,6 +7,7 @@ pub mod inspect;
 pub mod integrator;
 pub mod optics;
 pub mod render;
+pub mod reshade;
 pub mod schedule;
 pub mod shading;
 pub mod stats;

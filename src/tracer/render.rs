@@ -4,7 +4,8 @@
 //! every pixel belongs to exactly one tile and accumulates its samples in index order.
 
 use super::film::{Film, PixelAccum};
-use super::integrator::{SampleKey, Skips, Tracer};
+use super::integrator::{NoRecorder, RayRecorder, SampleKey, Skips, Tracer};
+use super::reshade::PrimaryCache;
 use super::schedule::{Pass, schedule};
 use super::stats::RayCounters;
 use super::views::{depth_far, view_value};
@@ -68,6 +69,9 @@ pub struct RenderOptions {
     pub threads: usize,
     pub tile_size: u32,
     pub skips: Skips,
+    /// Re-shade from the previous render's primary hits when only shading changed
+    /// (`tracer::reshade`); the image is the same either way. Default on.
+    pub reshade: bool,
 }
 
 impl Default for RenderOptions {
@@ -76,6 +80,7 @@ impl Default for RenderOptions {
             threads: 0,
             tile_size: 32,
             skips: Skips::default(),
+            reshade: true,
         }
     }
 }
@@ -146,6 +151,19 @@ impl TileResult {
 /// One camera sample: the deterministic (seed, pixel, index) sample point, traced.
 #[inline]
 pub fn trace_sample(tracer: &Tracer, x: u32, y: u32, index: u32, c: &mut RayCounters) -> Vec3 {
+    trace_sample_rec(tracer, x, y, index, c, &mut NoRecorder)
+}
+
+/// [`trace_sample`] with a recorder (re-shading's cache answers the primary hit through it).
+#[inline]
+pub fn trace_sample_rec<R: RayRecorder>(
+    tracer: &Tracer,
+    x: u32,
+    y: u32,
+    index: u32,
+    c: &mut RayCounters,
+    rec: &mut R,
+) -> Vec3 {
     let scene = tracer.scene;
     let sampler = PixelSampler::new(scene.settings.seed, x, y);
     let (u, v) = sampler.pixel_offset(index);
@@ -159,7 +177,7 @@ pub fn trace_sample(tracer: &Tracer, x: u32, y: u32, index: u32, c: &mut RayCoun
         sample: SampleKey { sampler, index },
         ..*tracer
     };
-    tracer.radiance_primary(&ray, c)
+    tracer.radiance_primary_rec(&ray, c, rec)
 }
 
 /// Whether adaptive sampling has stopped this pixel.
@@ -179,6 +197,19 @@ pub fn trace_tile(
     pass: Pass,
     keep_going: &dyn Fn() -> bool,
 ) -> Option<TileResult> {
+    trace_tile_cached(tracer, film, tile, pass, keep_going, None)
+}
+
+/// [`trace_tile`], with each pixel's sample 0 answered from (and recorded into) `cache` when
+/// one is given ([`PrimaryCache::prepare`] must have been called for `tracer.scene`).
+pub fn trace_tile_cached(
+    tracer: &Tracer,
+    film: &Film,
+    tile: Tile,
+    pass: Pass,
+    keep_going: &dyn Fn() -> bool,
+    cache: Option<&PrimaryCache>,
+) -> Option<TileResult> {
     let scene = tracer.scene;
     let mut counters = RayCounters::default();
     let stride = match pass {
@@ -194,6 +225,7 @@ pub fn trace_tile(
         }
         let y = grid.y0 + j * stride;
         let row = film.index(grid.x0, y);
+        let mut cached = cache.map(|c| c.read_row(y, grid.x0, tile.x1, stride));
         for i in 0..grid.columns {
             let x = grid.x0 + i * stride;
             let mut p = film.pixels[row + (i * stride) as usize];
@@ -208,7 +240,10 @@ pub fn trace_tile(
                 }
             };
             while p.taken < target {
-                let l = trace_sample(tracer, x, y, p.taken, &mut counters);
+                let l = match cached.as_mut().and_then(|c| c.recorder(x)) {
+                    Some(mut rec) if p.taken == 0 => trace_sample_rec(tracer, x, y, 0, &mut counters, &mut rec),
+                    _ => trace_sample(tracer, x, y, p.taken, &mut counters),
+                };
                 p.taken += 1;
                 samples += 1;
                 if l.is_finite() {
@@ -218,6 +253,13 @@ pub fn trace_tile(
                 }
             }
             pixels.push(p);
+        }
+        if let (Some(c), Some(entries)) = (cache, cached) {
+            // Counters count rays traced, not those answered from the cache.
+            let (hits, shadows) = entries.reused();
+            counters.primary -= hits;
+            counters.shadow -= shadows;
+            c.write_row(entries);
         }
     }
     Some(TileResult {

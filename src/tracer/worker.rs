@@ -10,7 +10,8 @@
 
 use super::film::Film;
 use super::integrator::Tracer;
-use super::render::{RenderOptions, Tile, TileResult, apply_tile, thread_pool, tiles_centre_first, trace_tile};
+use super::render::{RenderOptions, Tile, TileResult, apply_tile, thread_pool, tiles_centre_first, trace_tile_cached};
+use super::reshade::PrimaryCache;
 use super::schedule::{Pass, schedule};
 use super::stats::RayCounters;
 use crate::scene::Scene;
@@ -27,6 +28,9 @@ const JOB_CHANNEL: usize = 4;
 /// Capacity of the event channel. Render threads block when it is full, which bounds the
 /// worker's memory whatever the client does; stale generations are never queued.
 const EVENT_CHANNEL: usize = 512;
+
+/// Coarse passes use tiles this many times the job's tile size on a side.
+const COARSE_TILE_FACTOR: u32 = 4;
 
 /// How much of the schedule a job runs.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -82,7 +86,8 @@ pub enum WorkerEvent {
         generation: u64,
         width: u32,
         height: u32,
-        /// Tiles per pass and passes in the job's schedule (for progress bars).
+        /// Tiles per full-resolution or sample pass (coarse previews use fewer, larger ones),
+        /// and passes in the job's schedule (for progress bars).
         tiles: usize,
         passes: usize,
     },
@@ -154,6 +159,7 @@ impl RenderWorker {
                     wake,
                     pool: None,
                     film: Film::new(0, 0),
+                    cache: PrimaryCache::new(),
                 };
                 w.run();
                 let _ = exit_tx.send(());
@@ -276,6 +282,8 @@ struct WorkerLoop {
     pool: Option<(usize, Arc<rayon::ThreadPool>)>,
     /// The film, kept between jobs so a new job does not pay for fresh memory.
     film: Film,
+    /// Sample 0's primary hits and shadow results, for re-shading after shading-only edits.
+    cache: PrimaryCache,
 }
 
 /// Why a job stopped.
@@ -342,12 +350,20 @@ impl WorkerLoop {
 
     fn render(&mut self, job: &Job) -> Stop {
         let mut film = std::mem::replace(&mut self.film, Film::new(0, 0));
-        let stop = self.render_into(job, &mut film);
+        let mut cache = std::mem::take(&mut self.cache);
+        let use_cache = job.options.reshade && job.scene.settings.view == crate::scene_desc::View::Shaded;
+        if use_cache {
+            cache.prepare(&job.scene);
+        } else {
+            cache.clear();
+        }
+        let stop = self.render_into(job, &mut film, use_cache.then_some(&cache));
         self.film = film;
+        self.cache = cache;
         stop
     }
 
-    fn render_into(&mut self, job: &Job, film: &mut Film) -> Stop {
+    fn render_into(&mut self, job: &Job, film: &mut Film, cache: Option<&PrimaryCache>) -> Stop {
         let scene = &*job.scene;
         let (w, h) = (scene.settings.width, scene.settings.height);
         let generation = job.generation;
@@ -357,6 +373,9 @@ impl WorkerLoop {
         // are aligned to the largest (8x8) preview block.
         let tile_size = job.options.tile_size.max(8).next_multiple_of(8);
         let tiles = tiles_centre_first(w, h, tile_size);
+        // Coarse passes trace few pixels per tile; larger tiles mean 16x fewer tile events
+        // (60 instead of 920 at 1280x720) for the same image.
+        let coarse_tiles = tiles_centre_first(w, h, tile_size * COARSE_TILE_FACTOR);
         let passes: Vec<Pass> = match job.scope {
             JobScope::Full => schedule(scene.settings.spp, true),
             JobScope::PreviewOnly { finest_block } => schedule(1, true)
@@ -399,6 +418,10 @@ impl WorkerLoop {
             let panic_message: Mutex<Option<String>> = Mutex::new(None);
             let failed = std::sync::atomic::AtomicBool::new(false);
             let keep_going = || current() && !failed.load(Ordering::Relaxed);
+            let tiles = match pass {
+                Pass::Coarse { .. } => &coarse_tiles,
+                Pass::Samples { .. } => &tiles,
+            };
             let results: Vec<TileResult> = pool.install(|| {
                 tiles
                     .par_iter()
@@ -406,7 +429,9 @@ impl WorkerLoop {
                         if !keep_going() || disconnected.load(Ordering::Relaxed) {
                             return None;
                         }
-                        let traced = catch_unwind(AssertUnwindSafe(|| trace_tile(&tracer, film, t, pass, &keep_going)));
+                        let traced = catch_unwind(AssertUnwindSafe(|| {
+                            trace_tile_cached(&tracer, film, t, pass, &keep_going, cache)
+                        }));
                         let r = match traced {
                             Ok(r) => r?,
                             Err(payload) => {
