@@ -71,6 +71,11 @@ pub fn clip_to_front(a: Vec3, b: Vec3, eye: Vec3, forward: Vec3, near: f32) -> O
 }
 
 impl GlintApp {
+    /// Where the viewport image was drawn last frame (screen points), for tests that click it.
+    pub fn viewport_rect(&self) -> Option<Rect> {
+        self.viewport_rect
+    }
+
     /// Traces the pixel under film position (`fx`, `fy`) into the ray-tree panel.
     pub fn inspect_at(&mut self, fx: f32, fy: f32) {
         if fx < 0.0 || fy < 0.0 {
