@@ -330,3 +330,20 @@ fn sphere_texture_coordinates_turn_with_the_object() {
     assert!((uv(Vec3::X) - Vec2::new(0.75, 0.5)).length() < 1e-6);
     assert!((uv(Vec3::Y) - Vec2::new(0.5, 1.0)).length() < 1e-6);
 }
+
+#[test]
+fn the_shipped_textured_scene_finds_its_textures() {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/textured.toml");
+    let scene = Scene::load(&path).unwrap_or_else(|e| panic!("{e}"));
+    assert!(scene.warnings.is_empty(), "{:?}", scene.warnings);
+    let textured: Vec<&str> = scene
+        .materials
+        .iter()
+        .filter(|m| m.albedo_map.is_some())
+        .map(|m| m.name.as_str())
+        .collect();
+    assert_eq!(textured, ["spot", "globe", "floor"]);
+    // Spot's file coordinates reach the geometry: every one of its triangles has them.
+    let with_uv = scene.geometry.tri_uv.iter().filter(|t| t[0].is_finite()).count();
+    assert_eq!(with_uv, 5856 + 2);
+}

@@ -83,3 +83,8 @@ fn golden_bunny() {
 fn golden_spheres() {
     check("spheres");
 }
+
+#[test]
+fn golden_textured() {
+    check("textured");
+}
