@@ -167,6 +167,14 @@ fn snapshot_and_split_are_display_only_and_a_stays_unchanged() {
     let m = settled_metrics(&mut h);
     assert!(m.rmse > 0.0, "{m:?}");
     assert!(h.query_by_label_contains("RMSE vs A").is_some());
+    // After a resolution change A no longer fits: a message, not a panic or a stretched A.
+    h.get_by_label("width").set_value_accesskit(80.0);
+    let g = h.state().generation;
+    step_until(&mut h, "the wider render", |a| a.generation > g && converged(a));
+    steps(&mut h, 2);
+    let problem = h.state().compare_problem().expect("a size message");
+    assert!(problem.contains("A is 64x48, the image 80x48"), "{problem}");
+    assert!(h.query_by_label_contains("A is 64x48").is_some());
 }
 
 #[test]

@@ -469,3 +469,18 @@ impl GlintApp {
         })
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn columns_left_of_the_divider_show_a() {
+        let mut c = CompareState::default();
+        assert_eq!((c.side_at(31.9, 64.0), c.side_at(32.0, 64.0)), (Side::A, Side::Live));
+        c.split = 0.0;
+        assert_eq!(c.side_at(0.0, 64.0), Side::Live);
+        c.split = 2.0;
+        assert_eq!(c.side_at(63.9, 64.0), Side::A);
+    }
+}

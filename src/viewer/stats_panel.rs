@@ -153,3 +153,48 @@ fn converged_text(s: &WorkerStatus, scene: Option<&crate::scene::Scene>) -> Stri
         },
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn status(generation: u64, pass: Pass, elapsed_s: f64, primary: u64) -> WorkerStatus {
+        WorkerStatus {
+            generation,
+            pass,
+            pass_index: 0,
+            pass_count: 3,
+            spp_reached: 0,
+            spp_target: 4,
+            elapsed_s,
+            last_pass_s: 0.01,
+            mrays_per_s: 0.0,
+            counters: RayCounters {
+                primary,
+                ..Default::default()
+            },
+            pixels_stopped: None,
+            converged: false,
+        }
+    }
+
+    #[test]
+    fn a_generation_keeps_its_first_image_time_and_a_new_one_starts_over() {
+        let mut st = RenderStats::default();
+        st.observe(&status(3, Pass::Coarse { block: 8 }, 0.02, 100));
+        st.observe(&status(3, Pass::Samples { target: 1 }, 0.5, 1100));
+        assert_eq!(st.first_image_s, Some(0.02));
+        assert_eq!(st.passes.len(), 2);
+        assert!((st.rays_per_s()[0].1 - 2200.0).abs() < 1e-9);
+        st.observe(&status(4, Pass::Coarse { block: 8 }, 0.03, 10));
+        assert_eq!((st.generation, st.first_image_s, st.passes.len()), (4, Some(0.03), 1));
+    }
+
+    #[test]
+    fn units() {
+        assert_eq!(rate(2.5e6), "2.50 M/s");
+        assert_eq!(rate(1500.0), "1.5 k/s");
+        assert_eq!(bytes(3 * 1024 * 1024), "3.0 MiB");
+        assert_eq!(bytes(100), "100 B");
+    }
+}
