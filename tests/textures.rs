@@ -347,3 +347,57 @@ fn the_shipped_textured_scene_finds_its_textures() {
     let with_uv = scene.geometry.tri_uv.iter().filter(|t| t[0].is_finite()).count();
     assert_eq!(with_uv, 5856 + 2);
 }
+
+/// Hostile texture files are warnings, never panics or huge allocations: a PNG header that
+/// claims 100000 x 100000 texels (a decompression bomb), an empty file, a directory, a device.
+#[test]
+fn hostile_texture_files_warn_without_decoding() {
+    let dir = scratch("hostile");
+    let mut bomb = b"\x89PNG\r\n\x1a\n".to_vec();
+    let ihdr: Vec<u8> = [
+        &b"IHDR"[..],
+        &100_000u32.to_be_bytes(),
+        &100_000u32.to_be_bytes(),
+        &[8, 2, 0, 0, 0],
+    ]
+    .concat();
+    bomb.extend((13u32).to_be_bytes());
+    bomb.extend(&ihdr);
+    bomb.extend(crc32(&ihdr).to_be_bytes());
+    // A token IDAT (an empty zlib stream) and IEND: a complete-looking file.
+    for chunk in [
+        &[&b"IDAT"[..], &[0x78, 0x9c, 0x03, 0x00, 0x00, 0x00, 0x00, 0x01]].concat(),
+        &b"IEND".to_vec(),
+    ] {
+        bomb.extend((chunk.len() as u32 - 4).to_be_bytes());
+        bomb.extend(chunk);
+        bomb.extend(crc32(chunk).to_be_bytes());
+    }
+    std::fs::write(dir.join("bomb.png"), &bomb).expect("write");
+    std::fs::write(dir.join("empty.png"), b"").expect("write");
+    std::fs::create_dir_all(dir.join("folder.png")).expect("dir");
+    let cases = [
+        ("bomb.png", "100000"),
+        ("empty.png", "empty.png"),
+        ("folder.png", "not a regular file"),
+        ("/dev/zero", "not a regular file"),
+    ];
+    for (file, says) in cases {
+        let scene = quad_scene(&dir, &format!("albedo_texture = \"{file}\""), "albedo", 1);
+        let w = scene.warnings.join("\n");
+        assert!(w.contains(file) && w.contains(says), "{file}: {w}");
+        assert!(scene.materials[0].albedo_map.is_none());
+    }
+}
+
+/// CRC-32 (IEEE) for the PNG chunk above; bitwise, as this test needs a single chunk.
+fn crc32(bytes: &[u8]) -> u32 {
+    let mut c = !0u32;
+    for &b in bytes {
+        c ^= b as u32;
+        for _ in 0..8 {
+            c = if c & 1 != 0 { 0xEDB8_8320 ^ (c >> 1) } else { c >> 1 };
+        }
+    }
+    !c
+}

@@ -116,6 +116,12 @@ impl Texture {
         if !meta.is_file() {
             return Err("not a regular file".into());
         }
+        // The header first: a file claiming absurd dimensions is refused with its size named,
+        // before any texel memory is reserved.
+        let (w, h) = image::image_dimensions(path).map_err(|e| format!("cannot read: {e}"))?;
+        if w > MAX_TEXTURE_SIDE || h > MAX_TEXTURE_SIDE {
+            return Err(format!("{w}x{h} texels, above the limit of {MAX_TEXTURE_SIDE} a side"));
+        }
         let mut reader = image::ImageReader::open(path)
             .map_err(|e| format!("cannot open: {e}"))?
             .with_guessed_format()
