@@ -208,9 +208,32 @@ pub struct DiffHeatMap {
     pub scale: f32,
 }
 
+/// The share of pixels the automatic heat-map scale keeps below full ramp: the scale is this
+/// quantile of the difference luminance, so a few fireflies or specular highlights saturate
+/// instead of turning every other difference black.
+pub const AUTO_SCALE_QUANTILE: f64 = 0.99;
+
+/// The automatic heat-map scale of per-pixel differences: their [`AUTO_SCALE_QUANTILE`]
+/// quantile, or the largest difference when fewer than 1% of the pixels differ at all (0 for
+/// identical images).
+pub fn auto_scale(diff: &[f32]) -> f32 {
+    if diff.is_empty() {
+        return 0.0;
+    }
+    let mut v = diff.to_vec();
+    let k = ((AUTO_SCALE_QUANTILE * v.len() as f64).ceil() as usize).clamp(1, v.len()) - 1;
+    let (_, q, _) = v.select_nth_unstable_by(k, f32::total_cmp);
+    let q = *q;
+    if q > 0.0 {
+        q
+    } else {
+        diff.iter().copied().fold(0.0, f32::max)
+    }
+}
+
 /// The heat map of `image` against `reference`. `scale` is the difference luminance shown at
-/// full ramp; `None` picks the largest difference in the image (an all-black map when the
-/// images are identical, with a scale of 0).
+/// full ramp (larger differences saturate); `None` picks [`auto_scale`] (an all-black map
+/// with a scale of 0 when the images are identical).
 pub fn heat_map(
     width: u32,
     height: u32,
@@ -224,7 +247,7 @@ pub fn heat_map(
         .zip(reference)
         .map(|(a, b)| luminance((*a - *b).abs()))
         .collect();
-    let scale = scale.unwrap_or_else(|| diff.iter().copied().fold(0.0, f32::max));
+    let scale = scale.unwrap_or_else(|| auto_scale(&diff));
     let inv = if scale > 0.0 { 1.0 / scale } else { 0.0 };
     let rgb = diff.iter().flat_map(|&d| ramp_color(d * inv)).collect();
     Ok(DiffHeatMap {
@@ -331,6 +354,20 @@ mod tests {
             ..reference
         };
         assert!((compare_to_reference(&image, &exr).expect("ok").max_abs_diff - 2.0).abs() < 1e-6);
+    }
+
+    #[test]
+    fn auto_scale_is_the_99th_percentile_or_the_largest_difference() {
+        // 1000 pixels: 985 differ by 0.1, 10 by 0.2, 5 fireflies by 50.
+        let mut d = vec![0.1f32; 985];
+        d.extend([0.2; 10]);
+        d.extend([50.0; 5]);
+        assert_eq!(auto_scale(&d), 0.2);
+        // Only 3 of 1000 pixels differ: the largest difference.
+        let mut d = vec![0.0f32; 997];
+        d.extend([0.3, 0.7, 0.5]);
+        assert_eq!(auto_scale(&d), 0.7);
+        assert_eq!(auto_scale(&[0.0; 4]), 0.0);
     }
 
     #[test]

@@ -49,8 +49,13 @@ pub struct CompareState {
     pub reference_path: String,
     /// The live image against the current target, or why it cannot be compared.
     pub metrics: Option<Result<Metrics, String>>,
-    /// Difference luminance at the top of the heat map's ramp (the largest difference).
+    /// Difference luminance at the top of the heat map's ramp, as last drawn.
     pub heat_scale: f32,
+    /// Whether the heat map's scale follows the image ([`compare::auto_scale`], the 99th
+    /// percentile) or is `heat_scale_manual`.
+    pub heat_scale_auto: bool,
+    /// The fixed full-ramp difference luminance when not automatic (default 0.1).
+    pub heat_scale_manual: f32,
     /// Times the metrics were recomputed (for tests).
     pub updates: u64,
     pub(super) dialog: Option<Receiver<Option<PathBuf>>>,
@@ -73,6 +78,8 @@ impl Default for CompareState {
             reference_path: String::new(),
             metrics: None,
             heat_scale: 0.0,
+            heat_scale_auto: true,
+            heat_scale_manual: 0.1,
             updates: 0,
             dialog: None,
             snapshot_texture: None,
@@ -215,6 +222,10 @@ impl GlintApp {
         }
     }
 
+    fn heat_scale(&self) -> Option<f32> {
+        (!self.compare.heat_scale_auto).then_some(self.compare.heat_scale_manual.max(1e-6))
+    }
+
     /// The metrics of the live image against the target, and the heat map in the difference
     /// modes.
     fn compare_now(&self) -> (Result<Metrics, String>, Option<compare::DiffHeatMap>) {
@@ -241,7 +252,7 @@ impl GlintApp {
             self.compare.mode,
             CompareMode::DiffSnapshot | CompareMode::DiffReference
         )
-        .then(|| compare::heat_map_to_reference(&live, target, None).ok())
+        .then(|| compare::heat_map_to_reference(&live, target, self.heat_scale()).ok())
         .flatten();
         (metrics, map)
     }
@@ -292,6 +303,24 @@ impl GlintApp {
         });
         if c.mode == CompareMode::Split {
             ui.add(egui::Slider::new(&mut c.split, 0.0..=1.0).text("split position"));
+        }
+        if matches!(c.mode, CompareMode::DiffSnapshot | CompareMode::DiffReference) {
+            let before = (c.heat_scale_auto, c.heat_scale_manual);
+            ui.horizontal(|ui| {
+                ui.checkbox(&mut c.heat_scale_auto, "auto scale");
+                if !c.heat_scale_auto {
+                    let l = ui.label("heat map scale");
+                    ui.add(
+                        egui::DragValue::new(&mut c.heat_scale_manual)
+                            .speed(0.001)
+                            .range(1e-6..=1e6),
+                    )
+                    .labelled_by(l.id);
+                }
+            });
+            if (c.heat_scale_auto, c.heat_scale_manual) != before {
+                c.inputs += 1;
+            }
         }
         ui.horizontal(|ui| {
             let l = ui.label("reference path");
@@ -354,8 +383,13 @@ impl GlintApp {
                     self.compare.mode,
                     CompareMode::DiffSnapshot | CompareMode::DiffReference
                 ) {
+                    let how = if self.compare.heat_scale_auto {
+                        "auto: 99% of pixels below it"
+                    } else {
+                        "fixed"
+                    };
                     ui.weak(format!(
-                        "heat map: black = equal, pale yellow = luminance difference {:.4} (the largest)",
+                        "heat map: black = equal, pale yellow = luminance difference {:.4} or more ({how})",
                         self.compare.heat_scale
                     ));
                 }
