@@ -149,8 +149,16 @@ fn inspect_mode_click_shows_the_pixels_ray_tree() {
         h.query_all_by_label_contains(&summary).next().is_some(),
         "panel shows '{summary}'"
     );
-    assert!(h.query_all_by_label_contains("primary (depth 0").next().is_some());
-    assert!(h.query_all_by_label_contains("refraction (depth 1").next().is_some());
+    assert!(
+        h.query_all_by_label_contains("primary (depth 0) -> glass ball")
+            .next()
+            .is_some()
+    );
+    assert!(
+        h.query_all_by_label_contains("refraction (depth 1) -> glass ball")
+            .next()
+            .is_some()
+    );
     // Inspect mode does not select.
     assert_eq!(h.state().selection, Selection::None);
 }
@@ -166,7 +174,7 @@ fn alt_click_inspects_and_a_plain_click_still_selects() {
     assert_eq!(tree.rays.total(), expected_rays(app, pixel));
     assert!(tree.rays.reflection >= 1, "the mirror ball reflects");
     assert!(
-        h.query_all_by_label_contains("mirror reflection (depth 1")
+        h.query_all_by_label_contains("mirror reflection (depth 1)")
             .next()
             .is_some()
     );

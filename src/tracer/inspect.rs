@@ -269,10 +269,14 @@ impl RayTree {
         out
     }
 
-    /// The segments to draw, one per ray.
+    /// The segments to draw, one per traced ray.
     pub fn segments(&self) -> Vec<Segment> {
         let mut out = Vec::new();
         self.root.walk(&mut |n| {
+            // A light behind the surface needed no ray.
+            if n.shadow.as_ref().is_some_and(|s| !s.traced) {
+                return;
+            }
             out.push(Segment {
                 kind: n.kind,
                 from: Vec3::from(n.origin),

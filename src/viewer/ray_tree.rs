@@ -7,7 +7,7 @@
 use super::app::GlintApp;
 use crate::scene::Scene;
 use crate::tracer::Skips;
-use crate::tracer::inspect::{RayNode, RayTree, SceneNames, hit_line, inspect_pixel, node_title};
+use crate::tracer::inspect::{RayNode, RayTree, SceneNames, inspect_pixel};
 use crate::tracer::integrator::RayKind;
 use egui::{Color32, Rect, Shape, Stroke, Ui, Vec2};
 use glam::Vec3;
@@ -155,7 +155,10 @@ impl GlintApp {
             r.refraction
         ));
         ui.label(format!("radiance {}", rgb(tree.radiance)));
-        node_ui(ui, &tree.root, "root");
+        // Scrolls sideways rather than widening the panel (and shrinking the viewport).
+        egui::ScrollArea::horizontal()
+            .id_salt("glint-ray-tree-scroll")
+            .show(ui, |ui| node_ui(ui, &tree.root, "root"));
     }
 
     /// Draws the inspected tree's rays over the viewport image at `rect` (`scale` screen
@@ -213,17 +216,39 @@ fn legend_ui(ui: &mut Ui) {
             ("shadow", SHADOW_COLOR),
             ("blocked (dashed)", BLOCKED_COLOR),
         ] {
-            let (r, _) = ui.allocate_exact_size(egui::vec2(12.0, 12.0), egui::Sense::hover());
-            ui.painter().rect_filled(r, 2.0, c);
-            ui.label(name);
+            // Swatch and name wrap together.
+            ui.horizontal(|ui| {
+                let (r, _) = ui.allocate_exact_size(egui::vec2(12.0, 12.0), egui::Sense::hover());
+                ui.painter().rect_filled(r, 2.0, c);
+                ui.label(name);
+            });
         }
     });
+}
+
+/// A header line: the ray, where it went, what it gives the pixel.
+pub fn short_title(n: &RayNode) -> String {
+    let gives = rgb(n.contribution);
+    if let Some(s) = &n.shadow {
+        let state = match (&s.blocker, s.traced, s.blocked) {
+            (_, false, _) => "behind the surface".to_string(),
+            (Some(b), _, true) => format!("blocked by {}", b.object_name),
+            (None, _, true) => "blocked".to_string(),
+            _ => "lit".to_string(),
+        };
+        return format!("shadow -> {}: {state}, gives {gives}", s.light_name);
+    }
+    let target = match &n.hit {
+        Some(h) => h.object_name.clone(),
+        None => "background".to_string(),
+    };
+    format!("{} (depth {}) -> {target}, gives {gives}", n.branch.name(), n.depth)
 }
 
 /// One ray: a header in its colour, the terms in a grid, then its children.
 fn node_ui(ui: &mut Ui, n: &RayNode, path: &str) {
     let blocked = n.shadow.as_ref().is_some_and(|s| s.blocked);
-    let title = egui::RichText::new(node_title(n)).color(ray_color(n.kind, blocked));
+    let title = egui::RichText::new(short_title(n)).color(ray_color(n.kind, blocked));
     egui::CollapsingHeader::new(title)
         .id_salt(path)
         .default_open(n.kind != RayKind::Shadow && n.depth < 2)
@@ -247,7 +272,11 @@ fn node_ui(ui: &mut Ui, n: &RayNode, path: &str) {
                         row("miss", format!("background {}", rgb(b)));
                     }
                     if let Some(h) = &n.hit {
-                        row("hit", hit_line(h));
+                        row("object", format!("{} (object {})", h.object_name, h.object));
+                        row("material", h.material.clone());
+                        row("primitive", format!("{} {}", h.primitive, h.primitive_index));
+                        row("distance", format!("{:.4}", h.distance));
+                        row("point", rgb(h.point));
                         row("shading normal", rgb(h.shading_normal));
                         row("geometric normal", rgb(h.geometric_normal));
                         row("side", if h.front_face { "front" } else { "back" }.into());
@@ -299,7 +328,9 @@ fn node_ui(ui: &mut Ui, n: &RayNode, path: &str) {
                         row("diffuse", rgb(s.diffuse));
                         row("specular", rgb(s.specular));
                         if let Some(b) = &s.blocker {
-                            row("blocked by", hit_line(b));
+                            let by = format!("{} (object {}), t = {:.4}", b.object_name, b.object, b.distance);
+                            row("blocked by", by);
+                            row("blocker point", rgb(b.point));
                         }
                     }
                     for note in &n.notes {
