@@ -9,7 +9,8 @@
 //! progressive film equals a headless `render_image` of the same scene bit for bit.
 //! The same edits are then timed through the viewer's `RenderWorker` (display values and tile
 //! events included; `worker_*` fields), whose streamed image must equal the headless one.
-//! Writes `target/bench/interactive.json`.
+//! Writes `target/bench/interactive.json`. `GLINT_BENCH_EDITS=material,camera` runs only
+//! those rows.
 
 use glam::Vec3;
 use glint::scene::{SceneBuilder, SceneSource};
@@ -19,7 +20,7 @@ use glint::tracer::integrator::Tracer;
 use glint::tracer::render::{
     RenderOptions, apply_tile, render_image, thread_pool, tiles_centre_first, trace_tile_cached,
 };
-use glint::tracer::reshade::{PrimaryCache, Reuse};
+use glint::tracer::reshade::PrimaryCache;
 use glint::tracer::schedule::{Pass, schedule};
 use glint::tracer::worker::{JobScope, RenderWorker, WorkerEvent};
 use rayon::prelude::*;
@@ -47,14 +48,14 @@ fn edit_to_image(
     pool: &rayon::ThreadPool,
     film: &mut Film,
     cache: &mut PrimaryCache,
-) -> (f64, f64, Reuse) {
+) -> (f64, f64, (u64, u64)) {
     let start = Instant::now();
     let scene = builder.build(desc, src).expect("scene builds");
     BUILD_MS.with(|b| b.borrow_mut().push(start.elapsed().as_secs_f64() * 1e3));
     let tracer = Tracer::new(&scene);
     let (w, h) = (scene.settings.width, scene.settings.height);
     // As the worker does: re-shade from the previous edit's primary hits where they still hold.
-    let reuse = cache.prepare(&scene);
+    cache.prepare(&scene);
     let cache = &*cache;
     // As the worker does: clear what the 1/8 pass reads, the rest of the film after it.
     pool.install(|| film.reset_grid(w, h, 8));
@@ -83,7 +84,7 @@ fn edit_to_image(
         }
     }
     let full = start.elapsed().as_secs_f64() * 1e3;
-    (first_coarse.unwrap_or(full), full, reuse)
+    (first_coarse.unwrap_or(full), full, cache.reused())
 }
 
 /// The same latencies through the viewer's [`RenderWorker`] (display values, tile events and
@@ -175,7 +176,7 @@ fn main() {
     ];
     let mut rows = Vec::new();
     println!(
-        "{:<11} {:>16} {:>14} {:>12} {:>18} {:>16} {:>16} {:>16}  {}   (1280x720, {THREADS} threads, median of {reps})",
+        "{:<11} {:>16} {:>14} {:>12} {:>18} {:>16} {:>16} {:>16}  from the cache   (1280x720, {THREADS} threads, median of {reps})",
         "edit",
         "first coarse ms",
         "full-res ms",
@@ -184,13 +185,17 @@ fn main() {
         "worker full ms",
         "no-cache coarse",
         "no-cache full",
-        "reuse"
     );
+    // GLINT_BENCH_EDITS=material,light_color runs only those rows (for profiling).
+    let only = std::env::var("GLINT_BENCH_EDITS").ok();
     for (name, edit) in edits {
+        if only.as_deref().is_some_and(|o| !o.split(',').any(|e| e == name)) {
+            continue;
+        }
         let (mut coarse, mut full) = (Vec::new(), Vec::new());
         let (mut w_coarse, mut w_full, mut streamed) = (Vec::new(), Vec::new(), Vec::new());
         let mut last = None;
-        let mut reuse = Reuse::Nothing;
+        let mut reuse = (0, 0);
         let (mut rays, mut plain_rays) = Default::default();
         let (mut plain_coarse, mut plain_full) = (Vec::new(), Vec::new());
         // Each row starts from the unedited scene, and each edit follows the previous one of
@@ -249,11 +254,8 @@ fn main() {
         let (c, f) = (median(coarse), median(full));
         let b = median(BUILD_MS.with(|b| b.borrow().clone()));
         let (pc, pf) = (median(plain_coarse), median(plain_full));
-        let reuse = match reuse {
-            Reuse::Nothing => "nothing",
-            Reuse::Hits => "hits",
-            Reuse::HitsAndShadows => "hits_and_shadows",
-        };
+        let (reused_hits, reused_shadows) = reuse;
+        let reuse = format!("{reused_hits} hits + {reused_shadows} shadow rays");
         println!("{name:<11} {c:>16.1} {f:>14.1} {b:>12.2} {wc:>18.1} {wf:>16.1} {pc:>16.1} {pf:>16.1}  {reuse}");
         let show = |r: &glint::tracer::RayCounters| {
             format!(
@@ -261,19 +263,22 @@ fn main() {
                 r.primary, r.shadow, r.reflection, r.refraction
             )
         };
+        // The counters count rays evaluated; those answered from the cache were not traced.
+        let traced = rays.total_rays() - reused_hits - reused_shadows;
         println!(
-            "            rays traced: {} (without re-shading: {})",
+            "            rays evaluated: {} of which {traced} traced (without re-shading: {})",
             show(&rays),
             show(&plain_rays)
         );
         rows.push(
             json!({ "edit": name, "first_coarse_ms": c, "full_res_ms": f, "snapshot_rebuild_ms": b,
             "worker_first_coarse_ms": wc, "worker_full_res_ms": wf,
-            "no_reshade_first_coarse_ms": pc, "no_reshade_full_res_ms": pf, "reuse": reuse,
-            "rays": rays.total_rays(), "no_reshade_rays": plain_rays.total_rays(),
+            "no_reshade_first_coarse_ms": pc, "no_reshade_full_res_ms": pf, "reused_hits": reused_hits, "reused_shadow_rays": reused_shadows,
+            "rays_traced": traced, "no_reshade_rays_traced": plain_rays.total_rays(),
             "width": 1280, "height": 720, "threads": THREADS }),
         );
     }
+    println!("re-shading cache: {:.1} MB", cache.bytes() as f64 / 1e6);
     let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("target/bench");
     std::fs::create_dir_all(&dir).expect("target/bench");
     let out = dir.join("interactive.json");

@@ -1,7 +1,8 @@
-//! Re-shading from cached primary hits (`tracer::reshade`): after a shading-only edit the
-//! image must be bit-identical to a fresh render of the edited scene, the cache must actually
-//! answer the primary rays (and, for shading-only edits, their shadow rays), and switching it
-//! off (`RenderOptions::reshade = false`) must give the same image.
+//! Re-shading from cached hits (`tracer::reshade`): after an edit the image must be
+//! bit-identical to a fresh render of the edited scene, the cache must actually answer the
+//! rays that did not change (all of them after a shading-only edit, all but the moved light's
+//! shadow rays after a light move, none after a camera move), and switching it off
+//! (`RenderOptions::reshade = false`) must give the same image.
 
 #[path = "common/worker_events.rs"]
 mod worker_events;
@@ -13,8 +14,9 @@ use glint::scene_desc::{SceneDesc, parse_scene_str};
 use glint::tracer::film::Film;
 use glint::tracer::integrator::Tracer;
 use glint::tracer::render::{RenderOptions, apply_tile, render_image, tiles_centre_first, trace_tile_cached};
-use glint::tracer::reshade::{PrimaryCache, Reuse};
+use glint::tracer::reshade::PrimaryCache;
 use glint::tracer::schedule::schedule;
+use glint::tracer::stats::RayCounters;
 use glint::tracer::worker::{JobScope, RenderWorker, WorkerEvent};
 use std::path::Path;
 use std::sync::Arc;
@@ -144,21 +146,51 @@ fn fresh(scene: &Scene) -> Film {
     render_image(scene, &RenderOptions::default(), &|_| {}).film
 }
 
-/// Renders the base scene, then the edited one through the same cache; returns the edited
-/// film, what the cache said it reused, and (primary hits, shadow results) answered from it.
-fn edit_and_render(edit: impl FnOnce(&mut SceneDesc)) -> (Film, Film, Reuse, (u64, u64)) {
+/// The rays of every pixel's sample 0 (what the cache logs).
+fn sample0_rays(scene: &Scene) -> RayCounters {
+    let mut one = scene.clone();
+    one.settings.spp = 1;
+    render_image(&one, &RenderOptions::default(), &|_| {}).counters
+}
+
+struct Edited {
+    film: Film,
+    reference: Film,
+    /// Closest hits and shadow results answered from the cache.
+    reused: (u64, u64),
+    /// Sample 0's rays in the edited scene.
+    rays: RayCounters,
+}
+
+/// Renders the base scene, then the edited one through the same cache.
+fn edit_and_render(edit: impl FnOnce(&mut SceneDesc)) -> Edited {
     let (base, src) = desc();
     let mut builder = SceneBuilder::default();
     let mut cache = PrimaryCache::new();
     let s0 = builder.build(&base, &src).expect("builds");
-    assert_eq!(cache.prepare(&s0), Reuse::Nothing);
+    assert!(!cache.prepare(&s0), "nothing to keep at first");
     render_cached(&s0, &cache);
+    assert_eq!(cache.reused(), (0, 0));
     let mut edited = base.clone();
     edit(&mut edited);
     let s1 = builder.build(&edited, &src).expect("builds");
-    let reuse = cache.prepare(&s1);
+    assert!(cache.prepare(&s1), "same geometry: the logs are kept");
     let film = render_cached(&s1, &cache);
-    (film, fresh(&s1), reuse, cache.reused())
+    Edited {
+        film,
+        reference: fresh(&s1),
+        reused: cache.reused(),
+        rays: sample0_rays(&s1),
+    }
+}
+
+/// At least 97% of `total`, and no more than it.
+fn most(reused: u64, total: u64) -> bool {
+    reused <= total && reused as f64 >= 0.97 * total as f64
+}
+
+fn closest_hits(r: &RayCounters) -> u64 {
+    r.primary + r.reflection + r.refraction
 }
 
 fn assert_same_bits(a: &Film, b: &Film, what: &str) {
@@ -167,13 +199,23 @@ fn assert_same_bits(a: &Film, b: &Film, what: &str) {
 }
 
 fn shading_only(what: &str, edit: impl FnOnce(&mut SceneDesc)) {
-    let (film, reference, reuse, (hits, shadows)) = edit_and_render(edit);
-    assert_eq!(reuse, Reuse::HitsAndShadows, "{what}");
-    assert_same_bits(&film, &reference, what);
-    // Every pixel's sample 0 was shaded from its cached primary hit, and the lit ones from
-    // cached shadow rays.
-    assert_eq!(hits, (W * H) as u64, "{what}: primary hits reused");
-    assert!(shadows > (W * H) as u64, "{what}: only {shadows} shadow results reused");
+    let e = edit_and_render(edit);
+    assert_same_bits(&e.film, &e.reference, what);
+    // The rays of every pixel's sample 0 were answered from the cache: only shading ran
+    // (but for the deepest glass trees, whose rays past `MAX_LOGGED_RAYS` are not logged).
+    let (hits, shadows) = e.reused;
+    assert!(hits >= (W * H) as u64, "{what}: every primary hit reused");
+    assert!(
+        most(hits, closest_hits(&e.rays)),
+        "{what}: {hits} closest hits reused of {:?}",
+        e.rays
+    );
+    assert!(
+        most(shadows, e.rays.shadow),
+        "{what}: {shadows} shadow rays reused of {:?}",
+        e.rays
+    );
+    assert!(e.rays.reflection > 0 && e.rays.refraction > 0 && e.rays.shadow > 0);
 }
 
 #[test]
@@ -196,42 +238,58 @@ fn light_intensity_edit_is_the_fresh_render() {
 
 #[test]
 fn mirror_and_weight_edits_retrace_their_branches() {
-    // The mirror's colour and the floor's reflectivity change what the reflection branches
-    // carry (and whether the floor's mirror branch is traced at all): those are re-traced.
-    shading_only("mirror colour and floor reflectivity", |d| {
-        material(d, "mirror").albedo = [0.9, 0.5, 0.2];
+    shading_only("mirror colour", |d| material(d, "mirror").albedo = [0.9, 0.5, 0.2]);
+    // Weights change the trees: the floor's mirror branch goes, the mirror's local term
+    // grows. Rays are answered only up to where a tree differs from its log.
+    let e = edit_and_render(|d| {
         material(d, "mirror").reflectivity = 0.5;
         material(d, "floor").reflectivity = 0.0;
     });
-    // The glass turns opaque: its local shading now needs shadow rays it never traced.
-    let (film, reference, reuse, (hits, _)) = edit_and_render(|d| {
+    assert_same_bits(&e.film, &e.reference, "mirror and floor reflectivity");
+    let (hits, _) = e.reused;
+    assert!(
+        hits >= (W * H) as u64 && hits <= closest_hits(&e.rays),
+        "{hits} of {:?}",
+        e.rays
+    );
+    // The glass turns partly opaque: its local shading now needs shadow rays it never
+    // traced, and its tree changes from there.
+    let e = edit_and_render(|d| {
         let g = material(d, "glass");
         g.transparency = 0.3;
         g.albedo = [0.6, 0.6, 0.2];
     });
-    assert_eq!(reuse, Reuse::HitsAndShadows);
-    assert_eq!(hits, (W * H) as u64);
-    assert_same_bits(&film, &reference, "glass made partly opaque");
+    assert_same_bits(&e.film, &e.reference, "glass made partly opaque");
+    let (hits, shadows) = e.reused;
+    assert!(
+        hits >= (W * H) as u64 && hits < closest_hits(&e.rays),
+        "{hits} of {:?}",
+        e.rays
+    );
+    assert!(shadows < e.rays.shadow);
 }
 
 #[test]
 fn light_move_reuses_hits_but_traces_shadows() {
-    let (film, reference, reuse, (hits, shadows)) = edit_and_render(|d| {
+    let e = edit_and_render(|d| {
         let p = d.lights[0].position.as_mut().expect("point light");
         p[1] += 0.5;
     });
-    assert_eq!(reuse, Reuse::Hits);
-    assert_same_bits(&film, &reference, "light move");
-    assert_eq!(hits, (W * H) as u64);
-    assert_eq!(shadows, 0, "shadow rays toward a moved light must be traced again");
+    assert_same_bits(&e.film, &e.reference, "light move");
+    let (hits, shadows) = e.reused;
+    assert!(
+        most(hits, closest_hits(&e.rays)),
+        "the trees do not depend on the lights"
+    );
+    // The other two lights' shadow rays are reused, the moved one's traced again.
+    assert!(shadows > 0 && shadows < e.rays.shadow, "{shadows} of {}", e.rays.shadow);
 }
 
 #[test]
 fn camera_move_reuses_nothing() {
-    let (film, reference, reuse, reused) = edit_and_render(|d| d.camera.position[0] += 0.1);
-    assert_eq!(reuse, Reuse::Nothing);
-    assert_eq!(reused, (0, 0));
-    assert_same_bits(&film, &reference, "camera move");
+    let e = edit_and_render(|d| d.camera.position[0] += 0.1);
+    assert_eq!(e.reused, (0, 0));
+    assert_same_bits(&e.film, &e.reference, "camera move");
 }
 
 /// The viewer's path: two jobs through the worker, with re-shading on and off.
@@ -277,4 +335,21 @@ fn worker_reshades_to_the_fresh_render_and_can_be_switched_off() {
     assert_eq!(on, reference, "re-shading on");
     let (off, reference) = worker_image(false);
     assert_eq!(off, reference, "re-shading off");
+}
+
+#[test]
+fn geometry_edit_forgets_the_logs() {
+    let (base, src) = desc();
+    let mut builder = SceneBuilder::default();
+    let mut cache = PrimaryCache::new();
+    let s0 = builder.build(&base, &src).expect("builds");
+    cache.prepare(&s0);
+    render_cached(&s0, &cache);
+    let mut d = base.clone();
+    d.objects[2].center = Some([-1.3, 0.7, 0.2]);
+    let s1 = builder.build(&d, &src).expect("builds");
+    assert!(!cache.prepare(&s1), "a new geometry snapshot invalidates every log");
+    let film = render_cached(&s1, &cache);
+    assert_eq!(cache.reused(), (0, 0));
+    assert_same_bits(&film, &fresh(&s1), "sphere moved");
 }

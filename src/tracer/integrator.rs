@@ -178,16 +178,16 @@ pub trait RayRecorder {
     fn note(&mut self, _note: NoteKind) {}
     /// The current ray returns `radiance`.
     fn end(&mut self, _radiance: Vec3) {}
-    /// The closest hit of the ray at `depth`: `trace()` unless already known (re-shading,
-    /// `tracer::reshade`, answers the primary ray from a cache). Called whatever `ACTIVE` is.
+    /// The closest hit of `ray` (at `depth`): `trace()` unless already known (re-shading,
+    /// `tracer::reshade`, answers from a cache). Called whatever `ACTIVE` is.
     #[inline]
-    fn intersect(&mut self, _depth: u32, trace: impl FnOnce() -> Option<Hit>) -> Option<Hit> {
+    fn intersect(&mut self, _ray: &Ray, _depth: u32, trace: impl FnOnce() -> Option<Hit>) -> Option<Hit> {
         trace()
     }
-    /// Whether the shadow ray toward light `light` from the hit at `depth` is blocked:
-    /// `trace()` unless already known. Called whatever `ACTIVE` is.
+    /// Whether the shadow ray `ray` (to `t_max`, toward light `light`, from the hit at
+    /// `depth`) is blocked: `trace()` unless already known. Called whatever `ACTIVE` is.
     #[inline]
-    fn occluded(&mut self, _depth: u32, _light: usize, trace: impl FnOnce() -> bool) -> bool {
+    fn occluded(&mut self, _ray: &Ray, _t_max: f32, _light: usize, _depth: u32, trace: impl FnOnce() -> bool) -> bool {
         trace()
     }
 }
@@ -289,7 +289,7 @@ impl<'a> Tracer<'a> {
     ) -> Vec3 {
         let scene = self.scene;
         let mut cost = TraversalCost::default();
-        let Some(hit) = rec.intersect(depth, || scene.geometry.intersect(ray, f32::INFINITY, &mut cost)) else {
+        let Some(hit) = rec.intersect(ray, depth, || scene.geometry.intersect(ray, f32::INFINITY, &mut cost)) else {
             if R::ACTIVE {
                 rec.miss(scene.settings.background);
             }
@@ -508,7 +508,11 @@ impl<'a> Tracer<'a> {
                 (ls.wi, f32::INFINITY)
             };
             c.shadow += 1;
-            let blocked = cos > 0.0 && rec.occluded(depth, li, || self.scene.geometry.occluded(&Ray::new(o, d), t_max));
+            let shadow_ray = Ray::new(o, d);
+            let blocked = cos > 0.0
+                && rec.occluded(&shadow_ray, t_max, li, depth, || {
+                    self.scene.geometry.occluded(&shadow_ray, t_max)
+                });
             if cos <= 0.0 || blocked {
                 if R::ACTIVE {
                     let record = shadow_record(li, Ray::new(o, d), t_max, si.p, &ls, cos, m.local_weight());

@@ -254,11 +254,9 @@ pub fn trace_tile_cached(
             }
             pixels.push(p);
         }
+        // Counters count the rays the tracer evaluated, answered from the cache or not
+        // (`PrimaryCache::reused` says how many were).
         if let (Some(c), Some(entries)) = (cache, cached) {
-            // Counters count rays traced, not those answered from the cache.
-            let (hits, shadows) = entries.reused();
-            counters.primary -= hits;
-            counters.shadow -= shadows;
             c.write_row(entries);
         }
     }
