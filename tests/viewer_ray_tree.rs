@@ -130,9 +130,10 @@ fn expected_rays(app: &GlintApp, pixel: (u32, u32)) -> u32 {
 fn inspect_mode_click_shows_the_pixels_ray_tree() {
     let (mut h, _dir) = open("mode");
     // The glass ball: primary, refraction through it, reflections and shadow rays.
-    let (pos, pixel) = screen_of(h.state(), Vec3::new(0.9, 0.5, 0.5));
     h.get_by_label("inspect mode").click();
     h.step();
+    h.step();
+    let (pos, pixel) = screen_of(h.state(), Vec3::new(0.9, 0.5, 0.5));
     assert!(h.state().ray_tree.inspect_mode);
     click(&mut h, pos, egui::Modifiers::NONE);
     let app = h.state();
@@ -143,6 +144,9 @@ fn inspect_mode_click_shows_the_pixels_ray_tree() {
     assert_eq!(tree.rays.total(), want);
     assert!(tree.rays.refraction >= 1 && tree.rays.shadow >= 1);
     assert_eq!(tree.root.hit.as_ref().expect("hit").object_name, "glass ball");
+    // At 1 spp the pixel shown is that one sample: the tree's total is what the viewer shows.
+    let shown = app.image.linear[pixel.1 as usize * app.image.width as usize + pixel.0 as usize];
+    assert_eq!(shown.to_array(), tree.radiance);
     // The panel: the summary line with the count and one header per ray kind.
     let summary = format!("pixel ({}, {}) sample 0: {want} rays", pixel.0, pixel.1);
     assert!(
