@@ -127,7 +127,7 @@ pub fn summary(c: &CompareJson) -> String {
     }
     if let (Some(d), Some(k)) = (&c.diff, c.diff_scale) {
         s.push_str(&format!(
-            "\ndifference heat map: {d} (full scale = luminance difference {k:.6})"
+            "\ndifference heat map: {d} (full scale = luminance difference {k:.6}; larger ones saturate)"
         ));
     }
     s
