@@ -436,3 +436,47 @@ fn cli_rejects_bad_and_out_of_range_pixels() {
     let o = glint(&["inspect", "/nonexistent/scene.toml", "--pixel", "1,1"]);
     assert_eq!(o.status.code(), Some(1));
 }
+
+#[test]
+fn shadow_rays_aim_at_the_sampled_light_point() {
+    let (s, names) = scene();
+    let (x, y) = pixel_of(&s, Vec3::new(0.5, 0.0, 1.0));
+    for k in 0..4 {
+        let t = inspect_pixel(&s, &names, x, y, k, Skips::default()).expect("inside");
+        let lights: Vec<_> = t
+            .root
+            .children
+            .iter()
+            .filter_map(|c| Some((c, c.shadow.as_ref()?)))
+            .collect();
+        assert_eq!(lights.len(), 3, "one shadow ray per light");
+        for (node, sh) in lights {
+            let d = Vec3::from(node.direction);
+            match sh.light_name.as_str() {
+                // On the sphere light's surface, a different point for each sample.
+                "soft" => {
+                    let p = Vec3::from(sh.light_point.expect("area light point"));
+                    assert!(((p - Vec3::new(3.0, 3.0, 3.0)).length() - 0.4).abs() < 1e-4, "{p}");
+                    assert!((d - (p - Vec3::from(node.origin)).normalize()).length() < 1e-4);
+                    assert_eq!(sh.light_kind, "sphere");
+                }
+                "key" => {
+                    let p = Vec3::from(sh.light_point.expect("point light"));
+                    assert!((p - Vec3::new(0.0, 4.0, 2.0)).length() < 1e-5, "{p}");
+                    assert_eq!(sh.light_kind, "point");
+                }
+                "sun" => {
+                    assert!(sh.light_point.is_none());
+                    assert!((d - Vec3::new(0.3, 1.0, 0.2).normalize()).length() < 1e-6);
+                }
+                other => panic!("unknown light {other}"),
+            }
+            // A lit light's share is f * E * cos: diffuse is albedo / pi of it.
+            if sh.traced && !sh.blocked {
+                let e = Vec3::from(sh.irradiance) * sh.cos_theta;
+                let want = Vec3::new(0.7, 0.6, 0.5) * std::f32::consts::FRAC_1_PI * e;
+                assert!(close(Vec3::from(sh.diffuse), want, 1e-5));
+            }
+        }
+    }
+}
