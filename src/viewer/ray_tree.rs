@@ -125,6 +125,14 @@ impl GlintApp {
                 .add(egui::DragValue::new(&mut st.sample).range(0..=65535))
                 .labelled_by(l.id)
                 .changed();
+            if let Some(t) = &st.tree
+                && ui
+                    .button("Copy as text")
+                    .on_hover_text("The tree as `glint inspect` prints it")
+                    .clicked()
+            {
+                ui.ctx().copy_text(t.to_text());
+            }
             if st.tree.is_some() && ui.button("Clear").clicked() {
                 st.tree = None;
                 st.pixel = None;
@@ -164,6 +172,9 @@ impl GlintApp {
     /// Draws the inspected tree's rays over the viewport image at `rect` (`scale` screen
     /// points per pixel).
     pub(super) fn ray_tree_overlay_ui(&self, ui: &Ui, rect: Rect, scale: f32) {
+        if self.ray_tree.inspect_mode && ui.rect_contains_pointer(rect) {
+            ui.ctx().set_cursor_icon(egui::CursorIcon::Crosshair);
+        }
         let (Some(tree), Some(scene)) = (&self.ray_tree.tree, &self.scene) else {
             return;
         };
