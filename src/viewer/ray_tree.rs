@@ -163,6 +163,14 @@ impl GlintApp {
             r.refraction
         ));
         ui.label(format!("radiance {}", rgb(tree.radiance)));
+        if let Some(s) = &self.scene
+            && s.settings.view != crate::scene_desc::View::Shaded
+        {
+            ui.weak(format!(
+                "The image shows the {} view; the tree is the shaded radiance.",
+                s.settings.view.name()
+            ));
+        }
         // Scrolls sideways rather than widening the panel (and shrinking the viewport).
         egui::ScrollArea::horizontal()
             .id_salt("glint-ray-tree-scroll")
