@@ -480,3 +480,45 @@ fn shadow_rays_aim_at_the_sampled_light_point() {
         }
     }
 }
+
+/// The repository's mesh scenes (smooth and flat triangle meshes, MTL materials): every pixel's
+/// tree at a small resolution is the renderer's sample, and names the mesh it hit.
+#[test]
+fn mesh_scenes_trees_match_the_renderer() {
+    for file in ["scenes/default.toml", "scenes/cornell.toml"] {
+        let path = Path::new(env!("CARGO_MANIFEST_DIR")).join(file);
+        let desc = glint::scene_desc::load_scene_file(&path).unwrap_or_else(|e| panic!("{e}"));
+        let names = SceneNames::from_desc(&desc);
+        let s = Scene::load(&path)
+            .unwrap_or_else(|e| panic!("{e}"))
+            .with_resolution(48, 36);
+        let base = Tracer::new(&s);
+        let mut triangles = 0;
+        for y in 0..36 {
+            for x in 0..48 {
+                let t = inspect_pixel(&s, &names, x, y, 1, Skips::default()).expect("inside");
+                let l = trace_sample(&base, x, y, 1, &mut RayCounters::default());
+                assert_eq!(
+                    t.radiance.map(f32::to_bits),
+                    l.to_array().map(f32::to_bits),
+                    "{file} ({x}, {y})"
+                );
+                assert!(close(t.leaf_sum(), l, 1e-4), "{file} ({x}, {y})");
+                if let Some(h) = &t.root.hit
+                    && h.primitive == "triangle"
+                {
+                    triangles += 1;
+                    assert!(!h.object_name.is_empty() && !h.material.is_empty());
+                    let (n, ng) = (Vec3::from(h.shading_normal), Vec3::from(h.geometric_normal));
+                    assert!((n.length() - 1.0).abs() < 1e-4 && (ng.length() - 1.0).abs() < 1e-4);
+                    // Both turned toward the camera ray.
+                    assert!(ng.dot(Vec3::from(t.root.direction)) <= 0.0);
+                }
+            }
+        }
+        assert!(
+            triangles > 100,
+            "{file}: the meshes fill the view ({triangles} triangle hits)"
+        );
+    }
+}
