@@ -6,7 +6,13 @@
 //! agree exactly; the bench panics otherwise. obvhs is also timed with its own (non-watertight)
 //! Moller-Trumbore test, for reference ("obvhs_native", hit counts may differ by a few edge rays).
 //!
-//! Writes `target/bench/throughput.json`. `GLINT_BENCH_QUICK=1` runs fewer repetitions.
+//! The multi-bunny meshes are single meshes (copies merged into one OBJ mesh), so both engines
+//! see one flat set of triangles. A second table measures the same 16 copies as 16 instances of
+//! one bunny BLAS (Glint's two-level structure): the top-level rebuild a transform edit costs,
+//! and traversal through the top level against the flat mesh, with hit counts compared.
+//!
+//! Writes `target/bench/throughput.json` and `target/bench/instancing.json`.
+//! `GLINT_BENCH_QUICK=1` runs fewer repetitions.
 
 use glam::{Vec3, Vec3A};
 use glint::accel::triangle::{TriRay, intersect_triangle};
@@ -50,29 +56,13 @@ fn load(path: &str) -> Arc<ObjMesh> {
 fn scenes() -> Vec<BenchScene> {
     let bunny = load("assets/stanford-bunny.obj");
     let cornell = load("assets/cornell_box.obj");
-    let b = {
-        let mut lo = Vec3::splat(f32::INFINITY);
-        let mut hi = Vec3::splat(f32::NEG_INFINITY);
-        for &p in &bunny.positions {
-            lo = lo.min(p);
-            hi = hi.max(p);
-        }
-        hi - lo
-    };
-    // Copies side by side, each offset by 0.8 of the bunny's extent so neighbours interlock a
-    // little (overlapping bounds are the hard case for a BVH).
+    let b = bunny_extent(&bunny);
     let grid = |nx: usize, ny: usize| -> Vec<ObjectShape> {
-        let mut v = Vec::new();
-        for j in 0..ny {
-            for i in 0..nx {
-                v.push(mesh_object(
-                    &bunny,
-                    1.0,
-                    Vec3::new(i as f32 * b.x * 0.8, j as f32 * b.y * 0.8, (i + j) as f32 * b.z * 0.1),
-                ));
-            }
-        }
-        v
+        vec![mesh_object(
+            &merged_copies(&bunny, &grid_offsets(b, nx, ny)),
+            1.0,
+            Vec3::ZERO,
+        )]
     };
     vec![
         BenchScene {
@@ -94,6 +84,48 @@ fn scenes() -> Vec<BenchScene> {
             objects: vec![mesh_object(&cornell, 1.0, Vec3::ZERO)],
         },
     ]
+}
+
+/// Copies side by side, each offset by 0.8 of the bunny's extent so neighbours interlock a
+/// little (overlapping bounds are the hard case for a BVH).
+fn grid_offsets(extent: Vec3, nx: usize, ny: usize) -> Vec<Vec3> {
+    let mut v = Vec::new();
+    for j in 0..ny {
+        for i in 0..nx {
+            v.push(Vec3::new(
+                i as f32 * extent.x * 0.8,
+                j as f32 * extent.y * 0.8,
+                (i + j) as f32 * extent.z * 0.1,
+            ));
+        }
+    }
+    v
+}
+
+/// One mesh holding a copy of `mesh` at each offset.
+fn merged_copies(mesh: &ObjMesh, offsets: &[Vec3]) -> Arc<ObjMesh> {
+    let mut m = ObjMesh::default();
+    for &off in offsets {
+        let base = m.positions.len() as u32;
+        m.positions.extend(mesh.positions.iter().map(|&p| p + off));
+        m.triangles.extend(mesh.triangles.iter().map(|t| t.map(|i| i + base)));
+        m.normal_indices.extend(std::iter::repeat_n(None, mesh.triangles.len()));
+        m.texcoord_indices
+            .extend(std::iter::repeat_n(None, mesh.triangles.len()));
+        m.triangle_material
+            .extend(std::iter::repeat_n(None, mesh.triangles.len()));
+    }
+    Arc::new(m)
+}
+
+fn bunny_extent(bunny: &ObjMesh) -> Vec3 {
+    let mut lo = Vec3::splat(f32::INFINITY);
+    let mut hi = Vec3::splat(f32::NEG_INFINITY);
+    for &p in &bunny.positions {
+        lo = lo.min(p);
+        hi = hi.max(p);
+    }
+    hi - lo
 }
 
 /// Primary rays of a pinhole camera framing the geometry's bounds (bounding box fills the
@@ -206,22 +238,22 @@ fn main() {
                 .num_threads(threads)
                 .build()
                 .expect("pool");
-            // Glint: Geometry::build (world-space triangles, normals, BVH), then the BVH build
-            // alone timed on the same triangles as obvhs gets (bounds computed inside both).
+            // Glint: Geometry::build (the mesh's BLAS: triangles, normals, BVH), then the BVH
+            // build alone timed on the same triangles as obvhs gets (bounds computed inside both).
             let g = pool.install(|| Geometry::build(&sc.objects));
+            let tri_p = g.world_triangles();
             let mut g_build = f64::INFINITY;
             for _ in 0..reps {
                 let t = Instant::now();
                 let bvh = pool.install(|| {
-                    let b: Vec<glint::accel::Aabb> = g
-                        .tri_p
+                    let b: Vec<glint::accel::Aabb> = tri_p
                         .iter()
                         .map(|t| glint::accel::Aabb::from_point(t[0]).grow(t[1]).grow(t[2]))
                         .collect();
                     glint::accel::Bvh::build(&b)
                 });
                 g_build = g_build.min(t.elapsed().as_secs_f64());
-                assert_eq!(bvh.nodes, g.bvh.nodes, "deterministic build");
+                assert_eq!(bvh.nodes, g.instances[0].blas.bvh.nodes, "deterministic build");
             }
             let tris = g.triangle_count();
             let bytes_per_tri = glint_bytes(&g) as f64 / tris as f64;
@@ -229,8 +261,7 @@ fn main() {
             let shadow = pool.install(|| shadow_rays(&g, &primary));
 
             // obvhs on the same (leaf-ordered) triangles.
-            let otris: Vec<obvhs::triangle::Triangle> = g
-                .tri_p
+            let otris: Vec<obvhs::triangle::Triangle> = tri_p
                 .iter()
                 .map(|t| obvhs::triangle::Triangle {
                     v0: Vec3A::from(t[0]),
@@ -248,7 +279,7 @@ fn main() {
             }
             let obvh = obvh.expect("built");
             // Reorder triangles to obvhs's leaf order, as its examples do.
-            let o_p: Vec<[Vec3; 3]> = obvh.primitive_indices.iter().map(|&i| g.tri_p[i as usize]).collect();
+            let o_p: Vec<[Vec3; 3]> = obvh.primitive_indices.iter().map(|&i| tri_p[i as usize]).collect();
             let o_native: Vec<obvhs::triangle::Triangle> =
                 obvh.primitive_indices.iter().map(|&i| otris[i as usize]).collect();
             let to_o = |r: &Ray, t_max: f32| obvhs::ray::Ray::new(Vec3A::from(r.o), Vec3A::from(r.d), 0.0, t_max);
@@ -284,7 +315,7 @@ fn main() {
             // be rare (obvhs's box test can drop hits a few ULPs from the ray origin).
             let brute_any = |r: &Ray, t_max: f32| {
                 let tr = TriRay::new(r.o, r.d);
-                g.tri_p
+                tri_p
                     .par_iter()
                     .any(|p| intersect_triangle(&tr, p[0], p[1], p[2], t_max).is_some())
             };
@@ -383,6 +414,12 @@ fn main() {
     std::fs::create_dir_all(&dir).expect("target/bench");
     let out = dir.join("throughput.json");
     std::fs::write(&out, serde_json::to_string_pretty(&rows).expect("json")).expect("write throughput.json");
+    let inst = instancing(reps);
+    std::fs::write(
+        dir.join("instancing.json"),
+        serde_json::to_string_pretty(&inst).expect("json"),
+    )
+    .expect("write instancing.json");
     println!("wrote {}", out.display());
 }
 
@@ -393,5 +430,75 @@ fn obvh_bytes(b: &obvhs::cwbvh::CwBvh) -> usize {
 }
 
 fn glint_bytes(g: &Geometry) -> usize {
-    g.bvh.memory_bytes() + g.tri_p.len() * 36
+    g.instances.iter().map(|i| i.blas.bvh.memory_bytes()).sum::<usize>()
+        + g.tlas.memory_bytes()
+        + g.triangle_count() * 36
+}
+
+/// The 16 copies as 16 instances of one bunny BLAS against the same copies merged into one
+/// mesh: build cost of a transform edit (the top level only) and traversal speed, 2 threads.
+fn instancing(reps: usize) -> serde_json::Value {
+    let bunny = load("assets/stanford-bunny.obj");
+    let offsets = grid_offsets(bunny_extent(&bunny), 4, 4);
+    let flat = vec![mesh_object(&merged_copies(&bunny, &offsets), 1.0, Vec3::ZERO)];
+    let inst: Vec<ObjectShape> = offsets.iter().map(|&o| mesh_object(&bunny, 1.0, o)).collect();
+    let pool = rayon::ThreadPoolBuilder::new().num_threads(2).build().expect("pool");
+    let mut cache = glint::scene::instance::BlasCache::default();
+    let time_build = |objects: &[ObjectShape], cache: &mut glint::scene::instance::BlasCache| {
+        let mut best = f64::INFINITY;
+        let mut g = None;
+        for _ in 0..reps {
+            let t = Instant::now();
+            g = Some(pool.install(|| Geometry::build_cached(objects, cache)));
+            best = best.min(t.elapsed().as_secs_f64());
+        }
+        (g.expect("built"), best)
+    };
+    let (gf, flat_build) = time_build(&flat, &mut glint::scene::instance::BlasCache::default());
+    // A transform edit: every instance moved, the BLAS taken from the cache.
+    pool.install(|| Geometry::build_cached(&inst, &mut cache));
+    let moved: Vec<ObjectShape> = offsets
+        .iter()
+        .map(|&o| mesh_object(&bunny, 1.0, o + Vec3::new(1e-3, 0.0, 0.0)))
+        .collect();
+    let (gi, edit_build) = time_build(&moved, &mut cache);
+    let (gi0, _) = time_build(&inst, &mut cache);
+    let primary = primary_rays(&gf);
+    let hit = |g: &Geometry, r: &Ray| g.intersect(r, f32::INFINITY, &mut TraversalCost::default()).is_some();
+    let (flat_s, flat_hits) = time_rays(&pool, reps, &primary, |r| hit(&gf, r));
+    let (inst_s, inst_hits) = time_rays(&pool, reps, &primary, |r| hit(&gi0, r));
+    let shadow = pool.install(|| shadow_rays(&gf, &primary));
+    let (flat_ss, flat_sh) = time_rays(&pool, reps, &shadow, |s| gf.occluded(&s.ray, s.t_max));
+    let (inst_ss, inst_sh) = time_rays(&pool, reps, &shadow, |s| gi0.occluded(&s.ray, s.t_max));
+    // The instanced copies are the same triangles (translations by exact offsets are applied
+    // per ray instead of per vertex), so hits agree up to rays grazing an edge.
+    let (dp, ds) = (flat_hits.abs_diff(inst_hits), flat_sh.abs_diff(inst_sh));
+    assert!(
+        dp * 10_000 <= primary.len() as u64 && ds * 10_000 <= shadow.len() as u64,
+        "instanced and flat hits differ too much: {dp} primary, {ds} shadow"
+    );
+    assert_eq!(gi.instances.len(), 16);
+    println!(
+        "instancing, 16 bunnies, 2 threads: flat mesh build {:.1} ms, transform edit (top level only) {:.3} ms; \
+         primary {:.2} (flat) vs {:.2} (instanced) Mr/s, shadow {:.2} vs {:.2}; memory {:.1} vs {:.1} MB; hits differ by {dp}/{ds}",
+        flat_build * 1e3,
+        edit_build * 1e3,
+        mrays(primary.len(), flat_s),
+        mrays(primary.len(), inst_s),
+        mrays(shadow.len(), flat_ss),
+        mrays(shadow.len(), inst_ss),
+        gf.memory_bytes() as f64 / 1e6,
+        gi0.memory_bytes() as f64 / 1e6,
+    );
+    json!({
+        "scene": "16 bunnies",
+        "triangles": gf.triangle_count(),
+        "threads": 2,
+        "flat_build_ms": flat_build * 1e3,
+        "transform_edit_build_ms": edit_build * 1e3,
+        "flat": { "primary_mrays_s": mrays(primary.len(), flat_s), "shadow_mrays_s": mrays(shadow.len(), flat_ss),
+                  "hits": { "primary": flat_hits, "shadow": flat_sh }, "memory_bytes": gf.memory_bytes() },
+        "instanced": { "primary_mrays_s": mrays(primary.len(), inst_s), "shadow_mrays_s": mrays(shadow.len(), inst_ss),
+                       "hits": { "primary": inst_hits, "shadow": inst_sh }, "memory_bytes": gi0.memory_bytes() },
+    })
 }

@@ -344,7 +344,9 @@ fn the_shipped_textured_scene_finds_its_textures() {
         .collect();
     assert_eq!(textured, ["spot", "globe", "floor"]);
     // Spot's file coordinates reach the geometry: every one of its triangles has them.
-    let with_uv = scene.geometry.tri_uv.iter().filter(|t| t[0].is_finite()).count();
+    let with_uv: usize = (scene.geometry.instances.iter())
+        .map(|i| i.blas.tri_uv.iter().filter(|t| t[0].is_finite()).count())
+        .sum();
     assert_eq!(with_uv, 5856 + 2);
 }
 

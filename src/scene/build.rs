@@ -4,6 +4,7 @@
 //! geometry is reused when no object's shape changed.
 
 use super::geometry::{Geometry, ObjectShape};
+use super::instance::BlasCache;
 use super::obj::{ObjLimits, ObjMesh, load_obj_bytes, load_obj_file_with};
 use super::texture::{Texture, TextureMap};
 use super::transform::Transform;
@@ -92,6 +93,8 @@ pub struct SceneBuilder {
     /// a material edit does not decode its image again.
     textures: HashMap<PathBuf, (Option<SystemTime>, TextureLoad)>,
     last_geometry: Option<(Vec<String>, Arc<Geometry>)>,
+    /// Mesh BVHs kept across builds: a transform edit rebuilds only the top level.
+    blas: BlasCache,
     /// Whether small sphere sets skip the BVH (on by default; off only to test the skip).
     pub disable_sphere_linear: bool,
     /// Called while a mesh file is read with its path and the fraction read, in [0, 1]
@@ -170,7 +173,8 @@ impl SceneBuilder {
         let geometry = match &self.last_geometry {
             Some((k, g)) if *k == keys && g.spheres_linear != self.disable_sphere_linear => g.clone(),
             _ => {
-                let mut g = Geometry::build(&shapes);
+                let mut g = Geometry::build_cached(&shapes, &mut self.blas);
+                self.blas.retain_used(&g.instances);
                 g.spheres_linear = !self.disable_sphere_linear;
                 let g = Arc::new(g);
                 self.last_geometry = Some((keys, g.clone()));

@@ -1,10 +1,12 @@
-//! World-space geometry: spheres and the triangles of every mesh (transformed once), their
-//! BVHs, and the queries the tracer needs (closest hit, any hit, surface details).
+//! The world's geometry: spheres (in world space, tested one by one or through their own BVH)
+//! and mesh instances (object-space BLAS under a top-level BVH; see [`super::instance`]), and
+//! the queries the tracer needs (closest hit, any hit, surface details).
 //!
 //! Geometry is immutable and shared through `Arc`; it is rebuilt only when an object's shape,
-//! transform or file changes, never for material, light, camera or shading edits.
+//! transform or file changes, never for material, light, camera or shading edits, and a
+//! transform edit rebuilds only the top level (the mesh BLAS come from a [`BlasCache`]).
 
-use super::normals::vertex_normals;
+use super::instance::{BlasCache, Instance, MeshBlas};
 use super::obj::ObjMesh;
 use super::transform::Transform;
 use crate::accel::sphere::{intersect_sphere, sphere_hit_point};
@@ -96,32 +98,37 @@ pub struct TraversalCost {
 pub struct Geometry {
     pub spheres: Vec<SpherePrim>,
     sphere_bvh: Bvh,
-    /// Triangle vertices in BVH leaf order.
-    pub tri_p: Vec<[Vec3; 3]>,
-    /// Per-corner unit shading normals (world space), same order.
-    pub tri_n: Vec<[Vec3; 3]>,
-    /// Per-corner texture coordinates, same order; empty when no mesh has any (the common
-    /// case costs no memory), NaN for triangles without them.
-    pub tri_uv: Vec<[Vec2; 3]>,
     /// Per sphere: its object's inverse linear transform, for texture coordinates.
     pub sphere_object_from_world: Vec<Mat3>,
-    pub tri_object: Vec<u32>,
-    pub tri_slot: Vec<u32>,
-    pub bvh: Bvh,
+    /// Meshes placed in the world, in object order; their triangles are numbered globally
+    /// (instance `k`'s local triangle `i` is `instances[k].first_tri + i`).
+    pub instances: Vec<Instance>,
+    /// The top-level BVH over instance bounds: the only BVH a transform edit rebuilds.
+    pub tlas: Bvh,
     pub slots: Vec<MaterialSlot>,
     pub bounds: Aabb,
     /// Whether small sphere sets skip the BVH (the "skip" can be switched off for tests).
     pub spheres_linear: bool,
+    /// Seconds this geometry took to build: new BLAS (a cached one costs nothing), the TLAS
+    /// and the sphere BVH.
     pub build_seconds: f64,
+    triangle_count: usize,
 }
 
 impl Geometry {
-    /// Transforms every object into world space and builds the acceleration structures.
+    /// Builds the world's geometry, building every mesh's BLAS afresh.
     pub fn build(objects: &[ObjectShape]) -> Geometry {
+        Self::build_cached(objects, &mut BlasCache::default())
+    }
+
+    /// Builds the world's geometry, taking mesh BLAS from `cache` (and adding new ones to
+    /// it): when only transforms changed, only the top level is built.
+    pub fn build_cached(objects: &[ObjectShape], cache: &mut BlasCache) -> Geometry {
         let mut g = Geometry {
             spheres_linear: true,
             ..Default::default()
         };
+        let start = std::time::Instant::now();
         for (oi, obj) in objects.iter().enumerate() {
             let object = oi as u32;
             match obj {
@@ -144,13 +151,26 @@ impl Geometry {
                     mesh,
                     transform,
                     weighting,
-                } => g.add_mesh(object, mesh, transform, *weighting),
+                } => {
+                    let slot_base = g.slots.len() as u32;
+                    g.slots.push(MaterialSlot { object, mtl: None });
+                    for i in 0..mesh.materials.len() {
+                        g.slots.push(MaterialSlot {
+                            object,
+                            mtl: Some(i as u32),
+                        });
+                    }
+                    let blas = cache.get(mesh, *weighting);
+                    let first_tri = g.triangle_count as u32;
+                    g.triangle_count += blas.triangle_count();
+                    g.instances
+                        .push(Instance::new(blas, transform, object, slot_base, first_tri));
+                }
             }
         }
-        let start = std::time::Instant::now();
-        g.build_bvhs();
+        g.build_top_level();
         g.build_seconds = start.elapsed().as_secs_f64();
-        g.bounds = g.bvh.bounds();
+        g.bounds = g.instances.iter().fold(Aabb::EMPTY, |b, i| b.union(i.bounds));
         for s in &g.spheres {
             g.bounds = g.bounds.union(Aabb {
                 min: s.center - Vec3::splat(s.radius),
@@ -160,85 +180,9 @@ impl Geometry {
         g
     }
 
-    fn add_mesh(&mut self, object: u32, mesh: &ObjMesh, transform: &Transform, weighting: NormalWeighting) {
-        let slot_base = self.slots.len() as u32;
-        self.slots.push(MaterialSlot { object, mtl: None });
-        for i in 0..mesh.materials.len() {
-            self.slots.push(MaterialSlot {
-                object,
-                mtl: Some(i as u32),
-            });
-        }
-        let computed = vertex_normals(&mesh.positions, &mesh.triangles, weighting);
-        // From the first mesh with coordinates on, every triangle has an entry (earlier ones
-        // are filled with "none").
-        let with_uv = !mesh.texcoords.is_empty() || !self.tri_uv.is_empty();
-        if with_uv {
-            self.tri_uv.resize(self.tri_p.len(), [Vec2::NAN; 3]);
-        }
-        let world: Vec<Vec3> = mesh.positions.iter().map(|&p| transform.point(p)).collect();
-        for (ti, tri) in mesh.triangles.iter().enumerate() {
-            let mut idx = *tri;
-            let mut nidx = mesh.normal_indices[ti];
-            let mut tidx = mesh.texcoord_indices.get(ti).copied().flatten();
-            // A mirroring transform reverses the winding; swap two corners so the geometric
-            // normal stays on the same (outer) side.
-            if transform.flips_winding {
-                idx.swap(1, 2);
-                if let Some(n) = nidx.as_mut() {
-                    n.swap(1, 2);
-                }
-                if let Some(t) = tidx.as_mut() {
-                    t.swap(1, 2);
-                }
-            }
-            if with_uv {
-                self.tri_uv
-                    .push(tidx.map_or([Vec2::NAN; 3], |t| t.map(|k| mesh.texcoords[k as usize])));
-            }
-            let p = idx.map(|i| world[i as usize]);
-            let face = (p[1] - p[0]).cross(p[2] - p[0]).normalize_or_zero();
-            let mut n = [Vec3::ZERO; 3];
-            for k in 0..3 {
-                let from_file = nidx
-                    .map(|ni| mesh.normals[ni[k] as usize])
-                    .filter(|v| v.is_finite() && v.length_squared() > 0.0)
-                    .map(|v| transform.normal(v));
-                let computed_n = transform.normal(computed[idx[k] as usize]);
-                n[k] = match from_file {
-                    Some(v) if v != Vec3::ZERO => v,
-                    _ if computed_n != Vec3::ZERO => computed_n,
-                    _ => face,
-                };
-            }
-            self.tri_p.push(p);
-            self.tri_n.push(n);
-            self.tri_object.push(object);
-            let local = mesh.triangle_material[ti].map_or(0, |m| m + 1);
-            self.tri_slot.push(slot_base + local);
-        }
-    }
-
-    fn build_bvhs(&mut self) {
-        let bounds: Vec<Aabb> = self
-            .tri_p
-            .iter()
-            .map(|t| Aabb::from_point(t[0]).grow(t[1]).grow(t[2]))
-            .collect();
-        let mut bvh = Bvh::build(&bounds);
-        // Store triangles in leaf order so a leaf's triangles are contiguous in memory; the
-        // order then becomes the identity (traversal hands out leaf slots = triangle indices). Triangles the builder skipped (non-finite) go.
-        let order = std::mem::take(&mut bvh.order);
-        self.tri_p = order.iter().map(|&i| self.tri_p[i as usize]).collect();
-        self.tri_n = order.iter().map(|&i| self.tri_n[i as usize]).collect();
-        if !self.tri_uv.is_empty() {
-            debug_assert_eq!(self.tri_uv.len(), self.tri_n.len());
-            self.tri_uv = order.iter().map(|&i| self.tri_uv[i as usize]).collect();
-        }
-        self.tri_object = order.iter().map(|&i| self.tri_object[i as usize]).collect();
-        self.tri_slot = order.iter().map(|&i| self.tri_slot[i as usize]).collect();
-        bvh.order = (0..order.len() as u32).collect();
-        self.bvh = bvh;
+    fn build_top_level(&mut self) {
+        let bounds: Vec<Aabb> = self.instances.iter().map(|i| i.bounds).collect();
+        self.tlas = Bvh::build(&bounds);
         // Built for any sphere count, so that switching the linear-test skip off (which the
         // builder decides after this) really walks a BVH.
         if !self.spheres.is_empty() {
@@ -255,15 +199,70 @@ impl Geometry {
     }
 
     pub fn triangle_count(&self) -> usize {
-        self.tri_p.len()
+        self.triangle_count
     }
 
-    /// Bytes of triangle data and BVH nodes.
+    /// Distinct BLAS of this geometry (an instanced mesh counts once).
+    fn unique_blas(&self) -> Vec<&MeshBlas> {
+        let mut seen: Vec<&Arc<MeshBlas>> = Vec::new();
+        for i in &self.instances {
+            if !seen.iter().any(|b| Arc::ptr_eq(b, &i.blas)) {
+                seen.push(&i.blas);
+            }
+        }
+        seen.into_iter().map(|b| b.as_ref()).collect()
+    }
+
+    /// Bytes of triangle data and BVH nodes (a mesh used by several objects counts once).
     pub fn memory_bytes(&self) -> usize {
-        self.tri_p.len() * (std::mem::size_of::<[Vec3; 3]>() * 2 + 8)
-            + self.tri_uv.len() * std::mem::size_of::<[Vec2; 3]>()
-            + self.bvh.memory_bytes()
+        self.unique_blas().iter().map(|b| b.memory_bytes()).sum::<usize>()
+            + self.instances.len() * std::mem::size_of::<Instance>()
+            + self.tlas.memory_bytes()
             + self.sphere_bvh.memory_bytes()
+    }
+
+    /// BVH nodes of every level (each distinct BLAS once, the TLAS and the sphere BVH).
+    pub fn bvh_node_count(&self) -> usize {
+        self.unique_blas().iter().map(|b| b.bvh.nodes.len()).sum::<usize>()
+            + self.tlas.nodes.len()
+            + self.sphere_bvh.nodes.len()
+    }
+
+    /// The instance holding global triangle `i`, and `i`'s index within it.
+    #[inline]
+    pub fn instance_of(&self, i: u32) -> (&Instance, usize) {
+        let k = self
+            .instances
+            .partition_point(|inst| inst.first_tri <= i)
+            .saturating_sub(1);
+        let inst = &self.instances[k];
+        (inst, (i - inst.first_tri) as usize)
+    }
+
+    /// The object global triangle `i` belongs to.
+    pub fn triangle_object(&self, i: u32) -> u32 {
+        self.instance_of(i).0.object
+    }
+
+    /// World-space vertices of global triangle `i`.
+    pub fn world_triangle(&self, i: u32) -> [Vec3; 3] {
+        let (inst, local) = self.instance_of(i);
+        inst.world_triangle(local)
+    }
+
+    /// World-space unit vertex normals of global triangle `i`.
+    pub fn world_vertex_normals(&self, i: u32) -> [Vec3; 3] {
+        let (inst, local) = self.instance_of(i);
+        inst.world_normals(local)
+    }
+
+    /// Every triangle in world space, in global order (for tests, benchmarks and oracles).
+    pub fn world_triangles(&self) -> Vec<[Vec3; 3]> {
+        let mut out = Vec::with_capacity(self.triangle_count);
+        for inst in &self.instances {
+            out.extend((0..inst.blas.triangle_count()).map(|i| inst.world_triangle(i)));
+        }
+        out
     }
 
     fn use_sphere_bvh(&self) -> bool {
@@ -306,23 +305,51 @@ impl Geometry {
                 }
             }
         }
-        if !self.bvh.is_empty() {
-            let tr = TriRay::new(ray.o, ray.d);
-            let mut prims = 0;
-            cost.nodes += self.bvh.traverse_closest(ray.o, ray.d, t_best, |i, tm| {
-                prims += 1;
-                let p = &self.tri_p[i as usize];
-                let h = intersect_triangle(&tr, p[0], p[1], p[2], tm)?;
-                best = Some(Hit {
-                    t: h.t,
-                    prim: PrimRef::Triangle(i),
-                    b1: h.b1,
-                    b2: h.b2,
+        match self.instances.len() {
+            0 => {}
+            // One mesh: no top level to walk.
+            1 => {
+                if let Some(h) = self.intersect_instance(&self.instances[0], ray, t_best, cost) {
+                    best = Some(h);
+                }
+            }
+            _ => {
+                cost.nodes += self.tlas.traverse_closest(ray.o, ray.d, t_best, |slot, tm| {
+                    let inst = &self.instances[self.tlas.order[slot as usize] as usize];
+                    let h = self.intersect_instance(inst, ray, tm, cost)?;
+                    best = Some(h);
+                    Some(h.t)
                 });
-                Some(h.t)
-            });
-            cost.prims += prims;
+            }
         }
+        best
+    }
+
+    /// The closest hit on one instance's triangles in (0, t_max), with a global triangle id
+    /// and the world-space distance.
+    #[inline]
+    fn intersect_instance(&self, inst: &Instance, ray: &Ray, t_max: f32, cost: &mut TraversalCost) -> Option<Hit> {
+        let (o, d) = match &inst.transform {
+            None => (ray.o, ray.d),
+            Some(t) => t.ray_to_object(ray.o, ray.d),
+        };
+        let blas = &inst.blas;
+        let tr = TriRay::new(o, d);
+        let mut best = None;
+        let mut prims = 0;
+        cost.nodes += blas.bvh.traverse_closest(o, d, t_max, |i, tm| {
+            prims += 1;
+            let p = &blas.tri_p[i as usize];
+            let h = intersect_triangle(&tr, p[0], p[1], p[2], tm)?;
+            best = Some(Hit {
+                t: h.t,
+                prim: PrimRef::Triangle(inst.first_tri + i),
+                b1: h.b1,
+                b2: h.b2,
+            });
+            Some(h.t)
+        });
+        cost.prims += prims;
         best
     }
 
@@ -339,14 +366,13 @@ impl Geometry {
         } else if self.spheres.iter().any(sphere_hit) {
             return true;
         }
-        if self.bvh.is_empty() {
-            return false;
+        match self.instances.len() {
+            0 => false,
+            1 => occluded_instance(&self.instances[0], ray, t_max),
+            _ => self.tlas.traverse_any(ray.o, ray.d, t_max, |slot| {
+                occluded_instance(&self.instances[self.tlas.order[slot as usize] as usize], ray, t_max)
+            }),
         }
-        let tr = TriRay::new(ray.o, ray.d);
-        self.bvh.traverse_any(ray.o, ray.d, t_max, |i| {
-            let p = &self.tri_p[i as usize];
-            intersect_triangle(&tr, p[0], p[1], p[2], t_max).is_some()
-        })
     }
 
     /// Surface details of a hit. `smooth` says whether the hit object uses interpolated
@@ -374,8 +400,9 @@ impl Geometry {
                 }
             }
             PrimRef::Triangle(i) => {
-                let i = i as usize;
-                let [p0, p1, p2] = self.tri_p[i];
+                let (inst, local) = self.instance_of(i);
+                let blas = &inst.blas;
+                let [p0, p1, p2] = blas.tri_p[local];
                 let b0 = 1.0 - hit.b1 - hit.b2;
                 let th = crate::accel::triangle::TriHit {
                     t: hit.t,
@@ -383,26 +410,43 @@ impl Geometry {
                     b1: hit.b1,
                     b2: hit.b2,
                 };
+                // Point and normals in object space, then moved to the world with the
+                // transform's rounding added to the point's error bound.
                 let (p, p_error) = hit_point(p0, p1, p2, &th);
-                let mut ng = (p1 - p0).cross(p2 - p0).normalize_or_zero();
+                let face = (p1 - p0).cross(p2 - p0);
+                let object = inst.object;
+                // Corner normals go to the world before they are interpolated, so a transformed
+                // mesh shades exactly like the same mesh written out pre-transformed (under a
+                // non-uniform scale, interpolating first would weight the corners differently).
+                let corners = smooth(object).then(|| match &inst.transform {
+                    None => blas.tri_n[local],
+                    Some(t) => blas.tri_n[local].map(|n| t.normal(n)),
+                });
+                let interp = corners.map_or(Vec3::ZERO, |c| {
+                    (b0 * c[0] + hit.b1 * c[1] + hit.b2 * c[2]).normalize_or_zero()
+                });
+                let (p, p_error, mut ng) = match &inst.transform {
+                    None => (p, p_error, face.normalize_or_zero()),
+                    Some(t) => {
+                        let (wp, werr) = t.point_to_world(p, p_error);
+                        (wp, werr, t.normal(face))
+                    }
+                };
                 if ng == Vec3::ZERO {
                     ng = -ray.d;
                 }
-                let object = self.tri_object[i];
-                let mut n = ng;
-                if smooth(object) {
-                    let c = self.tri_n[i];
-                    let interp = (b0 * c[0] + hit.b1 * c[1] + hit.b2 * c[2]).normalize_or_zero();
-                    if interp != Vec3::ZERO {
-                        // Keep the shading normal in the geometric hemisphere: OBJ normals that
-                        // disagree with the winding are flipped rather than trusted blindly.
-                        n = if interp.dot(ng) < 0.0 { -interp } else { interp };
-                    }
-                }
-                let uv = self.tri_uv.get(i).and_then(|t| {
+                // Keep the shading normal in the geometric hemisphere: OBJ normals that
+                // disagree with the winding are flipped rather than trusted blindly.
+                let n = match interp {
+                    Vec3::ZERO => ng,
+                    v if v.dot(ng) < 0.0 => -v,
+                    v => v,
+                };
+                let uv = blas.tri_uv.get(local).and_then(|t| {
                     let uv = b0 * t[0] + hit.b1 * t[1] + hit.b2 * t[2];
                     uv.is_finite().then_some(uv)
                 });
+                let local_slot = blas.tri_mtl[local];
                 SurfaceHit {
                     t: hit.t,
                     p,
@@ -410,12 +454,27 @@ impl Geometry {
                     ng,
                     n,
                     object,
-                    slot: self.tri_slot[i],
+                    slot: inst.slot_base + local_slot,
                     uv,
                 }
             }
         }
     }
+}
+
+/// Whether anything in one instance blocks the ray in (0, t_max).
+#[inline]
+fn occluded_instance(inst: &Instance, ray: &Ray, t_max: f32) -> bool {
+    let (o, d) = match &inst.transform {
+        None => (ray.o, ray.d),
+        Some(t) => t.ray_to_object(ray.o, ray.d),
+    };
+    let blas = &inst.blas;
+    let tr = TriRay::new(o, d);
+    blas.bvh.traverse_any(o, d, t_max, |i| {
+        let p = &blas.tri_p[i as usize];
+        intersect_triangle(&tr, p[0], p[1], p[2], t_max).is_some()
+    })
 }
 
 /// Latitude-longitude texture coordinates of a unit direction from a sphere's centre (in the

@@ -7,6 +7,7 @@ pub mod assets;
 mod build;
 pub mod camera;
 pub mod geometry;
+pub mod instance;
 pub mod light;
 pub mod material;
 pub mod normals;

@@ -79,7 +79,7 @@ pub enum Shading {
 }
 
 /// How computed vertex normals weight the faces around a vertex.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum NormalWeighting {
     /// By the face's corner angle at the vertex (independent of tessellation; default).

@@ -438,7 +438,7 @@ impl<'a> Tracer<'a> {
             return (si.p, si.p_error);
         }
         let g = &scene.geometry;
-        let (v, vn) = (g.tri_p[i as usize], g.tri_n[i as usize]);
+        let (v, vn) = (g.world_triangle(i), g.world_vertex_normals(i));
         let b = [1.0 - hit.b1 - hit.b2, hit.b1, hit.b2];
         let mut lift = Vec3::ZERO;
         for k in 0..3 {

@@ -625,7 +625,7 @@ impl GlintApp {
         let hit = scene.geometry.intersect(&ray, f32::INFINITY, &mut cost);
         self.selection = match hit.map(|h| h.prim) {
             Some(PrimRef::Sphere(i)) => Selection::Object(scene.geometry.spheres[i as usize].object as usize),
-            Some(PrimRef::Triangle(i)) => Selection::Object(scene.geometry.tri_object[i as usize] as usize),
+            Some(PrimRef::Triangle(i)) => Selection::Object(scene.geometry.triangle_object(i) as usize),
             None => Selection::None,
         };
     }
@@ -654,11 +654,11 @@ impl GlintApp {
             min = min.min(s.center - s.radius);
             max = max.max(s.center + s.radius);
         }
-        for (p, _) in g.tri_p.iter().zip(&g.tri_object).filter(|(_, o)| **o as usize == index) {
-            for v in p {
-                min = min.min(*v);
-                max = max.max(*v);
-            }
+        // A mesh's box is its instance's: the transformed object-space box (exact for an
+        // untransformed mesh, a little loose for a rotated one), with no pass over triangles.
+        for inst in g.instances.iter().filter(|i| i.object as usize == index) {
+            min = min.min(inst.bounds.min);
+            max = max.max(inst.bounds.max);
         }
         min.cmple(max).all().then_some((min, max))
     }

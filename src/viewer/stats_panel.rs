@@ -113,7 +113,7 @@ impl GlintApp {
                     ui.label(g.triangle_count().to_string());
                     ui.end_row();
                     ui.label("BVH nodes (4-wide)");
-                    ui.label(g.bvh.nodes.len().to_string());
+                    ui.label(g.bvh_node_count().to_string());
                     ui.end_row();
                     ui.label("geometry + BVH build");
                     ui.label(format!("{:.1} ms", g.build_seconds * 1e3));

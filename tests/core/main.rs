@@ -4,6 +4,7 @@
 mod closed_form;
 mod determinism;
 mod golden;
+mod instancing;
 mod obj_mtl;
 mod shading_modes;
 mod support;

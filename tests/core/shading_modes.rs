@@ -153,8 +153,11 @@ fn area_weighting_is_available_and_differs_on_irregular_meshes() {
             "[camera]\nposition = [0.0, 0.0, 4.0]\nlook_at = [0.0, 0.0, 0.0]\n[[materials]]\nname = \"m\"\n[[objects]]\nkind = \"mesh\"\npath = \"irregular.obj\"\nmaterial = \"m\"\nshading = \"smooth\"\nnormal_weighting = \"{weighting}\"\n"
         );
         let scene = scene_from(&text, &dir);
-        for c in scene.geometry.tri_n.iter().flatten() {
-            assert!((c.length() - 1.0).abs() < 1e-5);
+        let g = &scene.geometry;
+        for i in 0..g.triangle_count() as u32 {
+            for c in g.world_vertex_normals(i) {
+                assert!((c.length() - 1.0).abs() < 1e-5);
+            }
         }
     }
 }

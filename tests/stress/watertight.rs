@@ -155,7 +155,7 @@ fn run(rays_per_mesh: u64, only: Option<&str>) -> (serde_json::Value, u64, u64) 
         }
         let scene = mesh_scene(path, *tr, *s);
         let g = &scene.geometry;
-        let tris = g.tri_p.clone();
+        let tris = g.world_triangles();
         let mut rng = Rng::new(100 + i as u64);
         let origins = interior_points(&tris, 32, &mut rng);
         assert!(!origins.is_empty(), "{name}: no interior points found");
@@ -235,7 +235,7 @@ fn edge_on_triangle_seen_from_inside_is_hit() {
     // The f64 reference distance to the mesh along this ray.
     let reference = scene
         .geometry
-        .tri_p
+        .world_triangles()
         .iter()
         .filter_map(|t| ray_tri_f64(o.as_dvec3(), d.as_dvec3(), t.map(|v| v.as_dvec3())))
         .filter(|&t| t > 0.0)

@@ -1,0 +1,174 @@
+//! Two-level geometry (issue 4): meshes are built once as object-space BLAS, shared by every
+//! object using them, and a transform edit rebuilds only the top level. Checked: the BLAS is
+//! reused (same allocation) across a transform edit and the image equals a fresh build's bit
+//! for bit; instanced copies count their triangles once in memory; and closest hits through
+//! rotated, non-uniformly scaled and mirrored instances agree with brute force over the
+//! world-space triangles.
+
+use super::support::{root, scene_from};
+use glam::Vec3;
+use glint::accel::triangle::{TriRay, intersect_triangle};
+use glint::math::Ray;
+use glint::scene::geometry::TraversalCost;
+use glint::scene::{SceneBuilder, SceneSource};
+use glint::scene_desc::parse_scene_str;
+use glint::tracer::render::{RenderOptions, render_image};
+use std::sync::Arc;
+
+fn scene_text(bunny_translate: [f32; 3]) -> String {
+    let teapot = root().join("assets/teapot.obj");
+    let bunny = root().join("assets/stanford-bunny.obj");
+    format!(
+        r#"
+[camera]
+position = [0.0, 1.5, 6.0]
+look_at = [0.0, 0.5, 0.0]
+[render]
+width = 48
+height = 32
+spp = 2
+[[materials]]
+name = "m"
+kind = "blinn_phong"
+[[lights]]
+kind = "point"
+position = [2.0, 5.0, 4.0]
+intensity = 40.0
+[[objects]]
+kind = "mesh"
+path = "{teapot}"
+material = "m"
+shading = "smooth"
+scale = 0.5
+rotate_deg = [0.0, 30.0, 0.0]
+[[objects]]
+kind = "mesh"
+path = "{bunny}"
+material = "m"
+scale = [8.0, 8.0, -8.0]
+translate = {bunny_translate:?}
+[[objects]]
+kind = "mesh"
+path = "{bunny}"
+material = "m"
+scale = 6.0
+rotate_deg = [10.0, -40.0, 5.0]
+translate = [-1.5, -0.2, 0.0]
+"#,
+        teapot = teapot.display(),
+        bunny = bunny.display(),
+    )
+}
+
+fn build(builder: &mut SceneBuilder, text: &str) -> glint::scene::Scene {
+    let file = root().join("instancing.toml");
+    let desc = parse_scene_str(text, &file).unwrap_or_else(|e| panic!("{e}"));
+    let src = SceneSource::for_file(&file, Some(text.to_string()));
+    builder.build(&desc, &src).unwrap_or_else(|e| panic!("{e}"))
+}
+
+#[test]
+fn a_transform_edit_reuses_every_mesh_bvh_and_renders_like_a_fresh_build() {
+    let mut builder = SceneBuilder::default();
+    let before = build(&mut builder, &scene_text([1.2, -0.3, 0.5]));
+    let after_text = scene_text([1.0, -0.1, 0.9]);
+    let after = build(&mut builder, &after_text);
+    let (a, b) = (&before.geometry.instances, &after.geometry.instances);
+    assert_eq!((a.len(), b.len()), (3, 3));
+    for (x, y) in a.iter().zip(b) {
+        assert!(
+            Arc::ptr_eq(&x.blas, &y.blas),
+            "the edit rebuilt object {}'s mesh BVH",
+            x.object
+        );
+    }
+    // Two objects use the bunny: one BLAS between them.
+    assert!(Arc::ptr_eq(&b[1].blas, &b[2].blas));
+    assert_ne!(a[1].bounds, b[1].bounds, "the edited instance moved");
+
+    let fresh = build(&mut SceneBuilder::default(), &after_text);
+    let opts = RenderOptions::default();
+    let img = |s: &glint::scene::Scene| render_image(s, &opts, &|_| {}).film.linear_image();
+    let (edited, fresh_img) = (img(&after), img(&fresh));
+    assert!(
+        edited
+            .iter()
+            .zip(&fresh_img)
+            .all(|(x, y)| x.to_array().map(f32::to_bits) == y.to_array().map(f32::to_bits)),
+        "an edited scene must render exactly like the same scene built from scratch"
+    );
+    assert!(
+        edited.iter().any(|p| p.max_element() > 0.01),
+        "the view shows the meshes"
+    );
+}
+
+#[test]
+fn instanced_copies_share_their_triangles_in_memory() {
+    let s = scene_from(&scene_text([1.2, -0.3, 0.5]), &root());
+    let g = &s.geometry;
+    let bunny = g.instances[1].blas.triangle_count();
+    let teapot = g.instances[0].blas.triangle_count();
+    assert_eq!(g.triangle_count(), teapot + 2 * bunny);
+    let one_bunny = g.instances[1].blas.memory_bytes();
+    assert!(
+        g.memory_bytes() < g.instances[0].blas.memory_bytes() + one_bunny * 3 / 2,
+        "the second bunny must not count its triangles again"
+    );
+}
+
+/// Closest hits through transformed instances (rotation, non-uniform and mirroring scale)
+/// against brute force over every world-space triangle, in f64-checked f32: the same
+/// triangle (up to rounding of the transformed vertices) at the same distance.
+#[test]
+fn instanced_hits_agree_with_brute_force_over_world_triangles() {
+    let s = scene_from(&scene_text([1.2, -0.3, 0.5]), &root());
+    let g = &s.geometry;
+    let world = g.world_triangles();
+    let (lo, hi) = (g.bounds.min, g.bounds.max);
+    let mut state = 0x2545_f491_4f6c_dd1du64;
+    let mut next = || {
+        state ^= state << 13;
+        state ^= state >> 7;
+        state ^= state << 17;
+        (state >> 40) as f32 / (1u64 << 24) as f32
+    };
+    let (mut hits, mut misses, mut disagree) = (0, 0, 0);
+    for _ in 0..3000 {
+        // From outside the bounds toward a random point inside them.
+        let target = lo + (hi - lo) * Vec3::new(next(), next(), next());
+        let dir = Vec3::new(next() - 0.5, next() - 0.5, next() - 0.5).normalize_or_zero();
+        if dir == Vec3::ZERO {
+            continue;
+        }
+        let o = target - dir * (hi - lo).length() * 2.0;
+        let ray = Ray::new(o, dir);
+        let ours = g.intersect(&ray, f32::INFINITY, &mut TraversalCost::default());
+        let tr = TriRay::new(o, dir);
+        let brute = world
+            .iter()
+            .filter_map(|p| intersect_triangle(&tr, p[0], p[1], p[2], f32::INFINITY).map(|h| h.t))
+            .fold(f32::INFINITY, f32::min);
+        match ours {
+            Some(h) => {
+                hits += 1;
+                // Rounding of the transformed vertices moves surfaces by ~1e-6 relative.
+                if (h.t - brute).abs() > 1e-4 * brute.max(1.0) {
+                    disagree += 1;
+                }
+            }
+            None if brute.is_finite() => disagree += 1,
+            None => misses += 1,
+        }
+    }
+    assert!(
+        hits > 500 && misses > 100,
+        "{hits} hits, {misses} misses: rays must test both"
+    );
+    // Only rays grazing an edge (within vertex rounding of it) may see a different answer.
+    assert!(
+        disagree <= 3,
+        "{disagree} of {} rays disagree with brute force",
+        hits + misses
+    );
+}
