@@ -47,7 +47,7 @@ fn edit_to_image(
     src: &SceneSource,
     pool: &rayon::ThreadPool,
     film: &mut Film,
-    cache: &mut PrimaryCache,
+    cache: Option<&mut PrimaryCache>,
 ) -> (f64, f64, (u64, u64)) {
     let start = Instant::now();
     let scene = builder.build(desc, src).expect("scene builds");
@@ -55,8 +55,10 @@ fn edit_to_image(
     let tracer = Tracer::new(&scene);
     let (w, h) = (scene.settings.width, scene.settings.height);
     // As the worker does: re-shade from the previous edit's primary hits where they still hold.
-    cache.prepare(&scene);
-    let cache = &*cache;
+    let cache = cache.map(|c| {
+        c.prepare(&scene);
+        &*c
+    });
     // As the worker does: clear what the 1/8 pass reads, the rest of the film after it.
     pool.install(|| film.reset_grid(w, h, 8));
     // The worker's tiles: 32 px, and 4x that for the coarse passes.
@@ -71,7 +73,7 @@ fn edit_to_image(
         let results: Vec<_> = pool.install(|| {
             tiles
                 .par_iter()
-                .filter_map(|&t| trace_tile_cached(&tracer, film, t, pass, &|| true, Some(cache)))
+                .filter_map(|&t| trace_tile_cached(&tracer, film, t, pass, &|| true, cache))
                 .collect()
         });
         for r in &results {
@@ -84,7 +86,11 @@ fn edit_to_image(
         }
     }
     let full = start.elapsed().as_secs_f64() * 1e3;
-    (first_coarse.unwrap_or(full), full, cache.reused())
+    (
+        first_coarse.unwrap_or(full),
+        full,
+        cache.map_or((0, 0), PrimaryCache::reused),
+    )
 }
 
 /// The same latencies through the viewer's [`RenderWorker`] (display values, tile events and
@@ -148,7 +154,7 @@ fn main() {
     // Warm the mesh and geometry caches (the viewer has the scene loaded before any edit).
     let mut film = Film::new(0, 0);
     let mut cache = PrimaryCache::new();
-    edit_to_image(&mut builder, &desc, &src, &pool, &mut film, &mut cache);
+    edit_to_image(&mut builder, &desc, &src, &pool, &mut film, Some(&mut cache));
     let mut worker = RenderWorker::spawn(Arc::new(|| {}));
     edit_to_image_worker(&mut builder, &desc, &src, &mut worker);
 
@@ -200,14 +206,22 @@ fn main() {
         let (mut plain_coarse, mut plain_full) = (Vec::new(), Vec::new());
         // Each row starts from the unedited scene, and each edit follows the previous one of
         // its kind, as when a slider is dragged in the viewer.
-        edit_to_image(&mut builder, &desc, &src, &pool, &mut film, &mut cache);
+        edit_to_image(&mut builder, &desc, &src, &pool, &mut film, Some(&mut cache));
         edit_to_image_worker(&mut builder, &desc, &src, &mut worker);
         BUILD_MS.with(|b| b.borrow_mut().clear());
         for i in 0..reps {
             let mut d = desc.clone();
             edit(&mut d, i);
+            // The same edit without re-shading (before / after in the same time window); it
+            // neither reads nor records the cache, so the edit below re-shades from the
+            // previous edit's.
             RAYS.with(|c| *c.borrow_mut() = Default::default());
-            let (c, f, r) = edit_to_image(&mut builder, &d, &src, &pool, &mut film, &mut cache);
+            let (c, f, _) = edit_to_image(&mut builder, &d, &src, &pool, &mut film, None);
+            plain_rays = RAYS.with(|c| *c.borrow());
+            plain_coarse.push(c);
+            plain_full.push(f);
+            RAYS.with(|c| *c.borrow_mut() = Default::default());
+            let (c, f, r) = edit_to_image(&mut builder, &d, &src, &pool, &mut film, Some(&mut cache));
             rays = RAYS.with(|c| *c.borrow());
             reuse = r;
             coarse.push(c);
@@ -216,14 +230,6 @@ fn main() {
             w_coarse.push(c);
             w_full.push(f);
             streamed = image;
-            // The same edit without re-shading (before / after in the same time window); it
-            // records the cache again for this scene, so the next edit re-shades from it.
-            cache.clear();
-            RAYS.with(|c| *c.borrow_mut() = Default::default());
-            let (c, f, _) = edit_to_image(&mut builder, &d, &src, &pool, &mut film, &mut cache);
-            plain_rays = RAYS.with(|c| *c.borrow());
-            plain_coarse.push(c);
-            plain_full.push(f);
             last = Some(d);
         }
         // Validation: the progressive film is the headless render, bit for bit.

@@ -7,6 +7,11 @@
 //! compare it between tiles and rows (`trace_tile`'s `keep_going`) and drop stale work, so an
 //! edit never waits for the tracer. A panic in a render thread becomes [`WorkerEvent::Error`].
 //! When a job has converged the worker blocks on its channel (no CPU use).
+//!
+//! The worker keeps its film, its thread pool and a [`PrimaryCache`] between jobs: after an
+//! edit that leaves the geometry snapshot alone, each pixel's sample 0 is re-shaded from the
+//! previous job's logged rays where they still apply (`tracer::reshade`;
+//! `RenderOptions::reshade`).
 
 use super::film::Film;
 use super::integrator::Tracer;
