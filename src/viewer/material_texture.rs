@@ -42,7 +42,7 @@ pub fn albedo_texture_ui(ui: &mut Ui, index: usize, m: &mut MaterialDesc) -> boo
             ui.data_mut(|d| d.insert_temp(id, text));
         }
         browse = ui.button("Browse…").clicked();
-        if m.albedo_texture.is_some() && ui.button("✕").on_hover_text("Remove the texture").clicked() {
+        if m.albedo_texture.is_some() && ui.button("Remove").on_hover_text("Remove the texture").clicked() {
             m.albedo_texture = None;
         }
     });

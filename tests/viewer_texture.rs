@@ -1,0 +1,148 @@
+//! The viewer's texture controls (issue 7): typing a texture path on the selected material and
+//! pressing Enter re-renders the ball with the texture's colour; dropping an image on the
+//! window while a material is selected does the same (and is refused with a message when no
+//! material is selected).
+#![cfg(feature = "gui")]
+
+use egui_kittest::Harness;
+use egui_kittest::kittest::Queryable;
+use glint::viewer::{AppOptions, GlintApp};
+use std::path::{Path, PathBuf};
+use std::time::Duration;
+
+const SCENE: &str = r#"
+[camera]
+position = [0.0, 0.0, 4.0]
+look_at = [0.0, 0.0, 0.0]
+vfov_deg = 30.0
+[render]
+width = 48
+height = 36
+spp = 1
+[[materials]]
+name = "red"
+albedo = [0.8, 0.1, 0.1]
+[[lights]]
+kind = "directional"
+direction = [0.0, 0.0, -1.0]
+intensity = 3.0
+[[objects]]
+kind = "sphere"
+name = "ball"
+center = [0.0, 0.0, 0.0]
+radius = 1.0
+material = "red"
+"#;
+
+fn setup(name: &str) -> (Harness<'static, GlintApp>, PathBuf) {
+    let dir = std::env::temp_dir().join(format!("glint-viewer-texture-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).expect("temp dir");
+    std::fs::write(dir.join("scene.toml"), SCENE).expect("scene");
+    // A uniform green texture: wherever it is looked up, the ball turns green.
+    image::RgbImage::from_pixel(8, 4, image::Rgb([20, 200, 40]))
+        .save(dir.join("green.png"))
+        .expect("png");
+    let ctx = egui::Context::default();
+    let app = GlintApp::new(&ctx, Some(dir.join("scene.toml")), AppOptions::default());
+    let mut h = Harness::builder()
+        .with_size(egui::vec2(1280.0, 900.0))
+        .build_ui_state(|ui, app: &mut GlintApp| app.frame_ui(ui), app);
+    step_until(&mut h, "the scene to render", converged);
+    (h, dir)
+}
+
+fn step_until(h: &mut Harness<'static, GlintApp>, what: &str, cond: impl Fn(&GlintApp) -> bool) {
+    for _ in 0..30_000 {
+        h.step();
+        if cond(h.state()) {
+            return;
+        }
+        std::thread::sleep(Duration::from_millis(4));
+    }
+    panic!("timed out waiting for {what}");
+}
+
+fn converged(app: &GlintApp) -> bool {
+    app.status.as_ref().is_some_and(|s| s.converged) && !app.is_busy()
+}
+
+/// The linear colour at the image centre (the ball's middle).
+fn centre(app: &GlintApp) -> glam::Vec3 {
+    let (w, h) = (app.image.width as usize, app.image.height as usize);
+    app.image.linear[(h / 2) * w + w / 2]
+}
+
+/// A file dropped on the window (egui hands the app a trait object).
+#[derive(Debug)]
+struct Dropped(PathBuf);
+
+impl egui::DroppedFile for Dropped {
+    fn path(&self) -> &Path {
+        &self.0
+    }
+    fn bytes(&self) -> Result<Vec<u8>, String> {
+        std::fs::read(&self.0).map_err(|e| e.to_string())
+    }
+}
+
+fn textured(app: &GlintApp) -> bool {
+    app.scene.as_ref().is_some_and(|s| s.materials[0].albedo_map.is_some())
+}
+
+#[test]
+fn typing_a_texture_path_and_enter_textures_the_material() {
+    let (mut h, dir) = setup("typed");
+    assert!(centre(h.state()).x > 2.0 * centre(h.state()).y, "the ball starts red");
+    h.get_by_label("red").click();
+    h.step();
+    let field = h.get_by_label("albedo texture");
+    field.focus();
+    field.type_text("green.png");
+    h.step();
+    // Typing alone does not start a render: the path applies on Enter.
+    assert_eq!(h.state().desc.materials[0].albedo_texture, None);
+    h.key_press(egui::Key::Enter);
+    let old = h.state().generation;
+    step_until(&mut h, "the textured render", |a| {
+        a.generation > old && textured(a) && converged(a)
+    });
+    let app = h.state();
+    assert_eq!(app.desc.materials[0].albedo_texture.as_deref(), Some("green.png"));
+    let c = centre(app);
+    assert!(c.y > 2.0 * c.x, "the ball is now green: {c}");
+    // Wrap, scale and offset controls appear once there is a texture.
+    assert!(h.query_by_label("clamp").is_some());
+    assert!(h.query_all_by_label("texture scale").count() >= 1);
+    assert!(h.query_all_by_label("texture offset").count() >= 1);
+    let _ = std::fs::remove_dir_all(dir);
+}
+
+#[test]
+fn dropping_an_image_on_a_selected_material_textures_it() {
+    let (mut h, dir) = setup("dropped");
+    // Nothing selected: the drop is refused with a message, the scene is unchanged.
+    h.input_mut()
+        .dropped_files
+        .push(std::sync::Arc::new(Dropped(dir.join("green.png"))));
+    h.step();
+    assert_eq!(h.state().desc.materials[0].albedo_texture, None);
+    assert!(h.state().messages.iter().any(|m| m.contains("select a material")));
+    h.get_by_label("red").click();
+    h.step();
+    h.input_mut()
+        .dropped_files
+        .push(std::sync::Arc::new(Dropped(dir.join("green.png"))));
+    let old = h.state().generation;
+    step_until(&mut h, "the textured render", |a| {
+        a.generation > old && textured(a) && converged(a)
+    });
+    let want = std::path::absolute(dir.join("green.png")).expect("absolute");
+    assert_eq!(
+        h.state().desc.materials[0].albedo_texture.as_deref().map(Path::new),
+        Some(want.as_path())
+    );
+    let c = centre(h.state());
+    assert!(c.y > 2.0 * c.x, "the ball is now green: {c}");
+    let _ = std::fs::remove_dir_all(dir);
+}
