@@ -15,7 +15,7 @@
 //! `GLINT_BENCH_QUICK=1` runs fewer repetitions.
 
 use glam::{Vec3, Vec3A};
-use glint::accel::triangle::{TriRay, intersect_triangle};
+use glint::accel::triangle::{TriRay, intersect_triangle, occludes_triangle};
 use glint::math::Ray;
 use glint::math::float::offset_ray_origin;
 use glint::scene::Geometry;
@@ -296,11 +296,17 @@ fn main() {
                     intersect_triangle(&tr, p[0], p[1], p[2], ray.tmax).map_or(f32::INFINITY, |h| h.t)
                 })
             });
+            // Shadow rays: both engines use the occlusion form of the same watertight test
+            // (obvhs's miss query takes any distance below tmax as a hit).
             let (os_s, os_hits) = time_rays(&pool, reps, &shadow, |s| {
                 let tr = TriRay::new(s.ray.o, s.ray.d);
                 !obvh.ray_traverse_miss(to_o(&s.ray, s.t_max), |ray, id| {
                     let p = &o_p[id];
-                    intersect_triangle(&tr, p[0], p[1], p[2], ray.tmax).map_or(f32::INFINITY, |h| h.t)
+                    if occludes_triangle(&tr, p[0], p[1], p[2], ray.tmax) {
+                        0.0
+                    } else {
+                        f32::INFINITY
+                    }
                 })
             });
             let (np_s, np_hits) = time_rays(&pool, reps, &primary, |r| {

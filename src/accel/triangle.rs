@@ -90,6 +90,20 @@ fn difference_of_products(a: f32, b: f32, c: f32, d: f32) -> f32 {
 /// Intersects the triangle (p0, p1, p2) with the ray in (0, t_max).
 #[inline(always)]
 pub fn intersect_triangle(r: &TriRay, p0: Vec3, p1: Vec3, p2: Vec3, t_max: f32) -> Option<TriHit> {
+    triangle_test::<false>(r, p0, p1, p2, t_max)
+}
+
+/// Whether the triangle blocks the ray in (0, t_max): [`intersect_triangle`]'s decision
+/// without its results (for shadow rays, the sign and range of t are decided before the
+/// division, and no barycentrics are formed).
+#[inline(always)]
+pub fn occludes_triangle(r: &TriRay, p0: Vec3, p1: Vec3, p2: Vec3, t_max: f32) -> bool {
+    triangle_test::<true>(r, p0, p1, p2, t_max).is_some()
+}
+
+/// The watertight test; `ANY` (occlusion) returns a placeholder hit without dividing.
+#[inline(always)]
+fn triangle_test<const ANY: bool>(r: &TriRay, p0: Vec3, p1: Vec3, p2: Vec3, t_max: f32) -> Option<TriHit> {
     let (kx, ky, kz) = (r.kx, r.ky, r.kz);
     let a = p0 - r.o;
     let b = p1 - r.o;
@@ -127,10 +141,8 @@ pub fn intersect_triangle(r: &TriRay, p0: Vec3, p1: Vec3, p2: Vec3, t_max: f32) 
     if (det < 0.0 && t_scaled < t_max * det) || (det > 0.0 && t_scaled > t_max * det) {
         return None;
     }
-    let inv_det = 1.0 / det;
-    let mut t = t_scaled * inv_det;
 
-    // Conservative bound on t's rounding error (pbrt-v4 6.8.4).
+    // Conservative bound on t's rounding error (pbrt-v4 6.8.4), times |det|.
     let max_zt = az.abs().max(bz.abs()).max(cz.abs());
     let max_xt = ax.abs().max(bx.abs()).max(cx.abs());
     let max_yt = ay.abs().max(by.abs()).max(cy.abs());
@@ -139,7 +151,27 @@ pub fn intersect_triangle(r: &TriRay, p0: Vec3, p1: Vec3, p2: Vec3, t_max: f32) 
     let delta_y = gamma(5) * (max_yt + max_zt);
     let delta_e = 2.0 * (gamma(2) * max_xt * max_yt + delta_y * max_xt + delta_x * max_yt);
     let max_e = e0.abs().max(e1.abs()).max(e2.abs());
-    let delta_t = 3.0 * (gamma(3) * max_e * max_zt + delta_e * max_zt + delta_z * max_e) * inv_det.abs();
+    let delta_t_det = 3.0 * (gamma(3) * max_e * max_zt + delta_e * max_zt + delta_z * max_e);
+    if ANY {
+        // t = t_scaled / det and delta_t = delta_t_det / |det|: compare before dividing.
+        let t_signed = if det < 0.0 { -t_scaled } else { t_scaled };
+        // See the closest-hit path below for the NaN test and the uncertain band.
+        if t_signed.is_nan() || t_signed < -delta_t_det {
+            return None;
+        }
+        if t_signed <= delta_t_det && plane_distance_f64(r.o, r.d(), p0, p1, p2).is_none_or(|t| t > t_max) {
+            return None;
+        }
+        return Some(TriHit {
+            t: 0.0,
+            b0: 0.0,
+            b1: 0.0,
+            b2: 0.0,
+        });
+    }
+    let inv_det = 1.0 / det;
+    let mut t = t_scaled * inv_det;
+    let delta_t = delta_t_det * inv_det.abs();
     // A ray with a zero, NaN or infinite direction makes every edge function NaN, and NaN
     // passes all the sign tests above: without the NaN test it would hit at distance NaN.
     if t.is_nan() || t < -delta_t {
@@ -200,6 +232,46 @@ mod tests {
         assert!(intersect_triangle(&r, a, b, c, 10.0).is_none());
         let r = TriRay::new(Vec3::new(0.0, 0.0, -3.0), Vec3::Z);
         assert!(intersect_triangle(&r, a, b, c, 2.0).is_none());
+    }
+
+    #[test]
+    fn occlusion_decides_like_the_closest_hit_test() {
+        // Random rays and triangles, including origins on and near the plane and t_max at
+        // the hit: the occlusion test must agree with intersect_triangle every time.
+        let mut s = 0x9e37_79b9_7f4a_7c15u64;
+        let mut f = || {
+            s ^= s << 13;
+            s ^= s >> 7;
+            s ^= s << 17;
+            (s >> 40) as f32 / (1u64 << 23) as f32 - 1.0
+        };
+        let mut hits = 0;
+        for i in 0..200_000 {
+            let p = [
+                Vec3::new(f(), f(), f()),
+                Vec3::new(f(), f(), f()),
+                Vec3::new(f(), f(), f()),
+            ];
+            let o = if i % 4 == 0 {
+                // On the triangle's plane, as a ray leaving the surface starts.
+                let (u, v) = (f().abs() * 0.5, f().abs() * 0.5);
+                p[0] + u * (p[1] - p[0]) + v * (p[2] - p[0])
+            } else {
+                Vec3::new(f(), f(), f()) * 3.0
+            };
+            let d = Vec3::new(f(), f(), f());
+            let r = TriRay::new(o, d);
+            let full = intersect_triangle(&r, p[0], p[1], p[2], f32::INFINITY);
+            let t_max = match (full, i % 3) {
+                (Some(h), 0) => h.t,
+                (Some(h), 1) => h.t * 0.999,
+                _ => 10.0,
+            };
+            let want = intersect_triangle(&r, p[0], p[1], p[2], t_max).is_some();
+            assert_eq!(occludes_triangle(&r, p[0], p[1], p[2], t_max), want, "ray {i}");
+            hits += want as u32;
+        }
+        assert!(hits > 10_000, "{hits}");
     }
 
     #[test]

@@ -10,7 +10,7 @@ use super::instance::{BlasCache, Instance, MeshBlas};
 use super::obj::ObjMesh;
 use super::transform::Transform;
 use crate::accel::sphere::{intersect_sphere, sphere_hit_point};
-use crate::accel::triangle::{TriRay, hit_point, intersect_triangle};
+use crate::accel::triangle::{TriRay, hit_point, intersect_triangle, occludes_triangle};
 use crate::accel::{Aabb, Bvh};
 use crate::math::Ray;
 use crate::scene_desc::NormalWeighting;
@@ -473,7 +473,7 @@ fn occluded_instance(inst: &Instance, ray: &Ray, t_max: f32) -> bool {
     let tr = TriRay::new(o, d);
     blas.bvh.traverse_any(o, d, t_max, |i| {
         let p = &blas.tri_p[i as usize];
-        intersect_triangle(&tr, p[0], p[1], p[2], t_max).is_some()
+        occludes_triangle(&tr, p[0], p[1], p[2], t_max)
     })
 }
 
