@@ -450,25 +450,29 @@ fn instancing(reps: usize) -> serde_json::Value {
     let inst: Vec<ObjectShape> = offsets.iter().map(|&o| mesh_object(&bunny, 1.0, o)).collect();
     let pool = rayon::ThreadPoolBuilder::new().num_threads(2).build().expect("pool");
     let mut cache = glint::scene::instance::BlasCache::default();
-    let time_build = |objects: &[ObjectShape], cache: &mut glint::scene::instance::BlasCache| {
+    // `fresh`: every repetition starts from an empty cache (a full build).
+    let time_build = |objects: &[ObjectShape], cache: &mut glint::scene::instance::BlasCache, fresh: bool| {
         let mut best = f64::INFINITY;
         let mut g = None;
         for _ in 0..reps {
+            if fresh {
+                *cache = Default::default();
+            }
             let t = Instant::now();
             g = Some(pool.install(|| Geometry::build_cached(objects, cache)));
             best = best.min(t.elapsed().as_secs_f64());
         }
         (g.expect("built"), best)
     };
-    let (gf, flat_build) = time_build(&flat, &mut glint::scene::instance::BlasCache::default());
+    let (gf, flat_build) = time_build(&flat, &mut Default::default(), true);
     // A transform edit: every instance moved, the BLAS taken from the cache.
     pool.install(|| Geometry::build_cached(&inst, &mut cache));
     let moved: Vec<ObjectShape> = offsets
         .iter()
         .map(|&o| mesh_object(&bunny, 1.0, o + Vec3::new(1e-3, 0.0, 0.0)))
         .collect();
-    let (gi, edit_build) = time_build(&moved, &mut cache);
-    let (gi0, _) = time_build(&inst, &mut cache);
+    let (gi, edit_build) = time_build(&moved, &mut cache, false);
+    let (gi0, _) = time_build(&inst, &mut cache, false);
     let primary = primary_rays(&gf);
     let hit = |g: &Geometry, r: &Ray| g.intersect(r, f32::INFINITY, &mut TraversalCost::default()).is_some();
     let (flat_s, flat_hits) = time_rays(&pool, reps, &primary, |r| hit(&gf, r));
