@@ -52,21 +52,22 @@ pub struct AppOptions {
     pub recovery_dir: Option<PathBuf>,
 }
 
-/// Progress of the current generation, from the worker's events.
+/// Progress of the current generation, from the worker's events. Counted in pixels, not
+/// tiles: coarse passes stream fewer, larger tiles than sample passes.
 #[derive(Clone, Debug, Default)]
 pub struct Progress {
     pub pass_index: usize,
     pub passes: usize,
-    pub tiles_per_pass: usize,
-    pub tiles_this_pass: usize,
+    pub pixels_per_pass: u64,
+    pub pixels_this_pass: u64,
 }
 
 impl Progress {
     pub fn fraction(&self) -> f32 {
-        if self.passes == 0 || self.tiles_per_pass == 0 {
+        if self.passes == 0 || self.pixels_per_pass == 0 {
             return 0.0;
         }
-        let pass = self.tiles_this_pass.min(self.tiles_per_pass) as f32 / self.tiles_per_pass as f32;
+        let pass = self.pixels_this_pass.min(self.pixels_per_pass) as f32 / self.pixels_per_pass as f32;
         ((self.pass_index as f32 + pass) / self.passes as f32).min(1.0)
     }
 }
@@ -393,18 +394,14 @@ impl GlintApp {
             }
             match e {
                 WorkerEvent::Started {
-                    width,
-                    height,
-                    tiles,
-                    passes,
-                    ..
+                    width, height, passes, ..
                 } => {
                     self.image.ensure_size(ctx, width, height);
                     self.progress = Progress {
                         pass_index: 0,
                         passes,
-                        tiles_per_pass: tiles,
-                        tiles_this_pass: 0,
+                        pixels_per_pass: width as u64 * height as u64,
+                        pixels_this_pass: 0,
                     };
                 }
                 WorkerEvent::Tile {
@@ -415,9 +412,9 @@ impl GlintApp {
                 } => {
                     if pass_index != self.progress.pass_index {
                         self.progress.pass_index = pass_index;
-                        self.progress.tiles_this_pass = 0;
+                        self.progress.pixels_this_pass = 0;
                     }
-                    self.progress.tiles_this_pass += 1;
+                    self.progress.pixels_this_pass += tile.width() as u64 * tile.height() as u64;
                     self.image.write_tile(tile, &pixels);
                 }
                 WorkerEvent::Status(s) => {
@@ -425,7 +422,7 @@ impl GlintApp {
                         self.coarse8_s = Some(s.last_pass_s);
                     }
                     self.progress.pass_index = s.pass_index + 1;
-                    self.progress.tiles_this_pass = 0;
+                    self.progress.pixels_this_pass = 0;
                     self.render_stats.observe(&s);
                     self.status = Some(s);
                 }
