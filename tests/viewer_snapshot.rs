@@ -5,6 +5,7 @@
 #![cfg(feature = "gui")]
 
 use egui_kittest::Harness;
+use egui_kittest::kittest::Queryable;
 use egui_kittest::wgpu::WgpuTestRenderer;
 use glint::viewer::{AppOptions, GlintApp};
 use std::path::Path;
@@ -49,6 +50,12 @@ fn whole_ui_snapshot_through_wgpu() {
         std::thread::sleep(Duration::from_millis(4));
     }
     assert!(done, "the default scene never converged");
+    // The statistics panel is all timings (rays/s, ms per pass) that differ from run to run:
+    // fold it so the snapshot compares the layout, not the machine's speed.
+    h.get_by_label("Statistics").click();
+    for _ in 0..3 {
+        h.step();
+    }
     let image = h.render().expect("wgpu render");
     // The viewport is not blank: the rendered scene has many distinct colours.
     let mut colours: Vec<[u8; 4]> = image.pixels().map(|p| p.0).collect();
