@@ -126,7 +126,9 @@ pub fn parse_args(args: impl IntoIterator<Item = String>) -> Result<Command, Cli
             "--stats" => a.stats = Some(PathBuf::from(it.next().ok_or_else(|| usage("--stats: missing file"))?)),
             "--quiet" | "-q" => a.quiet = true,
             "--reference" => {
-                a.reference = Some(PathBuf::from(it.next().ok_or_else(|| usage("--reference: missing file"))?))
+                a.reference = Some(PathBuf::from(
+                    it.next().ok_or_else(|| usage("--reference: missing file"))?,
+                ))
             }
             "--view" => {
                 let name = it.next().ok_or_else(|| usage("--view: missing view name"))?;

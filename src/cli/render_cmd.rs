@@ -104,7 +104,11 @@ pub fn run_render(a: &RenderArgs) -> Result<RenderStatsJson, CliError> {
         eprintln!("warning: {w}");
     }
     let reference = match &a.reference {
-        Some(p) => Some(super::compare_cmd::load_reference(p, scene.settings.width, scene.settings.height)?),
+        Some(p) => Some(super::compare_cmd::load_reference(
+            p,
+            scene.settings.width,
+            scene.settings.height,
+        )?),
         None => None,
     };
     let last = std::sync::Mutex::new(-1i64);
@@ -174,7 +178,9 @@ pub fn run_render(a: &RenderArgs) -> Result<RenderStatsJson, CliError> {
     if let (Some(p), Some(r)) = (&a.reference, &reference) {
         // Measured as written: exposure applied (and clamped for an 8-bit reference).
         let shown = linear.iter().map(|c| *c * s.exposure_ev.exp2()).collect();
-        stats.reference = Some(super::compare_cmd::reference_metrics(p, r, shown, s.width, s.height, a.quiet)?);
+        stats.reference = Some(super::compare_cmd::reference_metrics(
+            p, r, shown, s.width, s.height, a.quiet,
+        )?);
     }
     if let Some(path) = &a.stats {
         let json = serde_json::to_string_pretty(&stats).map_err(|e| CliError::Output(e.to_string()))?;

@@ -77,17 +77,19 @@ impl GlintApp {
             .resizable(true)
             .default_size(270.0)
             .show(ui, |ui| {
-                egui::ScrollArea::vertical().id_salt("glint-tools-scroll").show(ui, |ui| {
-                    egui::CollapsingHeader::new("Compare")
-                        .default_open(true)
-                        .show(ui, |ui| self.compare_ui(ui));
-                    egui::CollapsingHeader::new("Statistics")
-                        .default_open(true)
-                        .show(ui, |ui| self.stats_ui(ui));
-                    egui::CollapsingHeader::new("Ray tree")
-                        .default_open(true)
-                        .show(ui, |ui| self.ray_tree_ui(ui));
-                });
+                egui::ScrollArea::vertical()
+                    .id_salt("glint-tools-scroll")
+                    .show(ui, |ui| {
+                        egui::CollapsingHeader::new("Compare")
+                            .default_open(true)
+                            .show(ui, |ui| self.compare_ui(ui));
+                        egui::CollapsingHeader::new("Statistics")
+                            .default_open(true)
+                            .show(ui, |ui| self.stats_ui(ui));
+                        egui::CollapsingHeader::new("Ray tree")
+                            .default_open(true)
+                            .show(ui, |ui| self.ray_tree_ui(ui));
+                    });
             });
         egui::CentralPanel::default().show(ui, |ui| self.viewport_ui(ui));
     }
