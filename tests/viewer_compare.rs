@@ -5,89 +5,23 @@
 //! a message, and the statistics show nonzero rays per second after a pass.
 #![cfg(feature = "gui")]
 
+#[path = "common/viewer_harness.rs"]
+mod viewer_harness;
+use viewer_harness::{converged, harness, step_until, temp_dir};
+
 use egui_kittest::Harness;
 use egui_kittest::kittest::Queryable;
 use glint::compare::EIGHT_BIT_TOLERANCE;
-use glint::viewer::{AppOptions, CompareMode, GlintApp, Side};
-use std::path::{Path, PathBuf};
+use glint::viewer::{CompareMode, GlintApp, Side};
+use std::path::PathBuf;
 use std::time::Duration;
 
-const SCENE: &str = r#"
-[camera]
-position = [0.0, 1.2, 5.0]
-look_at = [0.0, 0.6, 0.0]
-vfov_deg = 40.0
-[render]
-width = 64
-height = 48
-spp = 2
-max_depth = 2
-background = [0.1, 0.1, 0.15]
-[[materials]]
-name = "red"
-albedo = [0.8, 0.1, 0.1]
-[[materials]]
-name = "pot"
-albedo = [0.7, 0.7, 0.7]
-[[lights]]
-kind = "point"
-position = [2.0, 4.0, 4.0]
-intensity = 30.0
-[[objects]]
-kind = "sphere"
-name = "ball"
-center = [-0.9, 0.5, 0.0]
-radius = 0.5
-material = "red"
-[[objects]]
-kind = "mesh"
-name = "teapot"
-path = "TEAPOT"
-material = "pot"
-shading = "smooth"
-translate = [0.8, 0.0, 0.0]
-scale = 0.4
-"#;
-
-fn temp_dir(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("glint-compare-{name}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).expect("temp dir");
-    d
-}
-
 fn open(name: &str, extra_render: &str) -> (Harness<'static, GlintApp>, PathBuf) {
-    let dir = temp_dir(name);
-    let teapot = Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/teapot.obj");
-    let text = SCENE
-        .replace("TEAPOT", &teapot.display().to_string())
-        .replace("spp = 2\n", &format!("spp = 2\n{extra_render}"));
-    let scene = dir.join("scene.toml");
-    std::fs::write(&scene, text).expect("write scene");
-    let ctx = egui::Context::default();
-    let app = GlintApp::new(&ctx, Some(scene), AppOptions::default());
-    let mut h = Harness::builder()
-        .with_size(egui::vec2(1280.0, 900.0))
-        .build_ui_state(|ui, app: &mut GlintApp| app.frame_ui(ui), app);
+    let dir = temp_dir("compare", name);
+    let scene = viewer_harness::write_ball_and_teapot(&dir, extra_render);
+    let mut h = harness(&scene);
     step_until(&mut h, "the scene to render", converged);
     (h, dir)
-}
-
-/// Steps frames (the worker keeps requesting repaints, so `run` would never settle) until
-/// `cond` holds; a generous frame limit turns a hang into a failure.
-fn step_until(h: &mut Harness<'static, GlintApp>, what: &str, cond: impl Fn(&GlintApp) -> bool) {
-    for _ in 0..30_000 {
-        h.step();
-        if cond(h.state()) {
-            return;
-        }
-        std::thread::sleep(Duration::from_millis(4));
-    }
-    panic!("timed out waiting for {what}");
-}
-
-fn converged(app: &GlintApp) -> bool {
-    app.status.as_ref().is_some_and(|s| s.converged) && !app.is_busy()
 }
 
 fn steps(h: &mut Harness<'static, GlintApp>, n: usize) {

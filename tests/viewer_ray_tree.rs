@@ -3,14 +3,17 @@
 //! Alt+click inspects without the mode, and a plain click outside the mode still selects.
 #![cfg(feature = "gui")]
 
+#[path = "common/viewer_harness.rs"]
+mod viewer_harness;
+use viewer_harness::{converged, harness, step_until, temp_dir};
+
 use egui_kittest::Harness;
 use egui_kittest::kittest::Queryable;
 use glam::Vec3;
 use glint::tracer::Skips;
 use glint::tracer::inspect::{SceneNames, inspect_pixel};
-use glint::viewer::{AppOptions, GlintApp, Selection};
+use glint::viewer::{GlintApp, Selection};
 use std::path::PathBuf;
-use std::time::Duration;
 
 /// A mirror ball beside a glass ball on a floor, one light: every ray kind in a small image.
 const SCENE: &str = r#"
@@ -58,31 +61,14 @@ material = "floor"
 "#;
 
 fn open(name: &str) -> (Harness<'static, GlintApp>, PathBuf) {
-    let dir = std::env::temp_dir().join(format!("glint-viewer-ray-tree-{name}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).expect("temp dir");
+    let dir = temp_dir("viewer-ray-tree", name);
     let scene = dir.join("scene.toml");
     std::fs::write(&scene, SCENE).expect("scene");
-    let ctx = egui::Context::default();
-    let app = GlintApp::new(&ctx, Some(scene), AppOptions::default());
-    let mut h = Harness::builder()
-        .with_size(egui::vec2(1280.0, 900.0))
-        .build_ui_state(|ui, app: &mut GlintApp| app.frame_ui(ui), app);
+    let mut h = harness(&scene);
     step_until(&mut h, "the scene to render", |a| {
-        a.status.as_ref().is_some_and(|s| s.converged) && !a.is_busy() && a.viewport_rect().is_some()
+        converged(a) && a.viewport_rect().is_some()
     });
     (h, dir)
-}
-
-fn step_until(h: &mut Harness<'static, GlintApp>, what: &str, cond: impl Fn(&GlintApp) -> bool) {
-    for _ in 0..30_000 {
-        h.step();
-        if cond(h.state()) {
-            return;
-        }
-        std::thread::sleep(Duration::from_millis(4));
-    }
-    panic!("timed out waiting for {what}");
 }
 
 /// The screen point of world point `p`, and its pixel.

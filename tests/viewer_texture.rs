@@ -4,11 +4,14 @@
 //! material is selected).
 #![cfg(feature = "gui")]
 
+#[path = "common/viewer_harness.rs"]
+mod viewer_harness;
+use viewer_harness::{converged, harness, step_until, temp_dir};
+
 use egui_kittest::Harness;
 use egui_kittest::kittest::Queryable;
-use glint::viewer::{AppOptions, GlintApp};
+use glint::viewer::GlintApp;
 use std::path::{Path, PathBuf};
-use std::time::Duration;
 
 const SCENE: &str = r#"
 [camera]
@@ -35,36 +38,15 @@ material = "red"
 "#;
 
 fn setup(name: &str) -> (Harness<'static, GlintApp>, PathBuf) {
-    let dir = std::env::temp_dir().join(format!("glint-viewer-texture-{name}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).expect("temp dir");
+    let dir = temp_dir("viewer-texture", name);
     std::fs::write(dir.join("scene.toml"), SCENE).expect("scene");
     // A uniform green texture: wherever it is looked up, the ball turns green.
     image::RgbImage::from_pixel(8, 4, image::Rgb([20, 200, 40]))
         .save(dir.join("green.png"))
         .expect("png");
-    let ctx = egui::Context::default();
-    let app = GlintApp::new(&ctx, Some(dir.join("scene.toml")), AppOptions::default());
-    let mut h = Harness::builder()
-        .with_size(egui::vec2(1280.0, 900.0))
-        .build_ui_state(|ui, app: &mut GlintApp| app.frame_ui(ui), app);
+    let mut h = harness(&dir.join("scene.toml"));
     step_until(&mut h, "the scene to render", converged);
     (h, dir)
-}
-
-fn step_until(h: &mut Harness<'static, GlintApp>, what: &str, cond: impl Fn(&GlintApp) -> bool) {
-    for _ in 0..30_000 {
-        h.step();
-        if cond(h.state()) {
-            return;
-        }
-        std::thread::sleep(Duration::from_millis(4));
-    }
-    panic!("timed out waiting for {what}");
-}
-
-fn converged(app: &GlintApp) -> bool {
-    app.status.as_ref().is_some_and(|s| s.converged) && !app.is_busy()
 }
 
 /// The linear colour at the image centre (the ball's middle).

@@ -56,11 +56,13 @@ pub struct RenderArgs {
     pub reference: Option<PathBuf>,
 }
 
-fn usage(msg: impl Into<String>) -> CliError {
+pub(super) fn usage(msg: impl Into<String>) -> CliError {
     CliError::Usage(msg.into())
 }
 
-fn number<T: std::str::FromStr>(
+/// A flag's value parsed as `T` and checked by `ok`; the error names the flag and says
+/// what was expected.
+pub(super) fn number<T: std::str::FromStr>(
     flag: &str,
     v: Option<String>,
     what: &str,

@@ -3,6 +3,7 @@
 //! [`crate::compare`]; this file parses, loads, prints and writes.
 
 use super::CliError;
+use super::args::usage;
 use crate::compare::{Image, Metrics, compare_to_reference, heat_map_to_reference};
 use serde::Serialize;
 use std::path::{Path, PathBuf};
@@ -35,10 +36,6 @@ pub struct CompareJson {
     pub diff: Option<String>,
     #[serde(skip_serializing_if = "Option::is_none")]
     pub diff_scale: Option<f32>,
-}
-
-fn usage(msg: impl Into<String>) -> CliError {
-    CliError::Usage(msg.into())
 }
 
 /// Parses the arguments after `compare`.

@@ -2,6 +2,7 @@
 //! one camera sample of one pixel, printed as an indented tree (and written as JSON).
 
 use super::CliError;
+use super::args::{number, usage};
 use crate::scene::{SceneBuilder, SceneSource};
 use crate::tracer::Skips;
 use crate::tracer::inspect::{InspectError, RayTree, SceneNames, inspect_pixel};
@@ -25,27 +26,10 @@ pub struct InspectArgs {
     pub quiet: bool,
 }
 
-fn usage(msg: impl Into<String>) -> CliError {
-    CliError::Usage(msg.into())
-}
-
 /// `X,Y` as two whole numbers.
 fn parse_pixel(v: &str) -> Option<(u32, u32)> {
     let (x, y) = v.split_once(',')?;
     Some((x.trim().parse().ok()?, y.trim().parse().ok()?))
-}
-
-fn whole<T: std::str::FromStr>(
-    flag: &str,
-    v: Option<String>,
-    what: &str,
-    ok: impl Fn(&T) -> bool,
-) -> Result<T, CliError> {
-    let v = v.ok_or_else(|| usage(format!("{flag}: missing value (expected {what})")))?;
-    match v.parse::<T>() {
-        Ok(n) if ok(&n) => Ok(n),
-        _ => Err(usage(format!("{flag}: expected {what}, got '{v}'"))),
-    }
 }
 
 /// Parses the arguments after `inspect`.
@@ -63,11 +47,11 @@ pub fn parse_inspect(args: impl IntoIterator<Item = String>) -> Result<InspectAr
                     ))
                 })?);
             }
-            "--sample" => a.sample = whole(&arg, it.next(), "a sample index >= 0", |_: &u32| true)?,
+            "--sample" => a.sample = number(&arg, it.next(), "a sample index >= 0", |_: &u32| true)?,
             "--json" => a.json = Some(PathBuf::from(it.next().ok_or_else(|| usage("--json: missing file"))?)),
-            "--width" => a.width = Some(whole(&arg, it.next(), "a width in pixels >= 1", |&n: &u32| n >= 1)?),
-            "--height" => a.height = Some(whole(&arg, it.next(), "a height in pixels >= 1", |&n: &u32| n >= 1)?),
-            "--seed" => a.seed = Some(whole(&arg, it.next(), "a whole number", |_: &u64| true)?),
+            "--width" => a.width = Some(number(&arg, it.next(), "a width in pixels >= 1", |&n: &u32| n >= 1)?),
+            "--height" => a.height = Some(number(&arg, it.next(), "a height in pixels >= 1", |&n: &u32| n >= 1)?),
+            "--seed" => a.seed = Some(number(&arg, it.next(), "a whole number", |_: &u64| true)?),
             "--quiet" | "-q" => a.quiet = true,
             f if f.starts_with('-') => return Err(usage(format!("inspect: unknown option '{f}'"))),
             _ if scene.is_none() => scene = Some(PathBuf::from(arg)),
