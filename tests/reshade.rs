@@ -353,3 +353,13 @@ fn geometry_edit_forgets_the_logs() {
     assert_eq!(cache.reused(), (0, 0));
     assert_same_bits(&film, &fresh(&s1), "sphere moved");
 }
+
+/// The cache's memory is bounded: images above `MAX_CACHED_PIXELS` are rendered without it.
+#[test]
+fn large_images_are_not_cached() {
+    let (d, src) = desc();
+    let scene = SceneBuilder::default().build(&d, &src).expect("scene");
+    assert!(glint::tracer::reshade::cacheable(&scene));
+    assert!(glint::tracer::reshade::cacheable(&scene.with_resolution(1920, 1080)));
+    assert!(!glint::tracer::reshade::cacheable(&scene.with_resolution(2560, 1440)));
+}

@@ -23,6 +23,17 @@ use std::sync::atomic::{AtomicU64, Ordering};
 /// At most this many rays of one sample's tree are logged (the rest are always traced).
 const MAX_LOGGED_RAYS: usize = 24;
 
+/// Images larger than this (1920 x 1080 and a little more) are not cached: a log holds up to
+/// `MAX_LOGGED_RAYS` 24-byte entries a pixel (about 190 bytes a pixel on the default scene,
+/// 600 at most), so the cache stays under about 1.3 GB at worst. Larger renders trace every
+/// ray, as with re-shading off.
+pub const MAX_CACHED_PIXELS: u64 = 2_100_000;
+
+/// Whether a render of `scene` may use the cache (its size is within [`MAX_CACHED_PIXELS`]).
+pub fn cacheable(scene: &Scene) -> bool {
+    scene.settings.width as u64 * scene.settings.height as u64 <= MAX_CACHED_PIXELS
+}
+
 /// One logged ray: its key and what it found, 24 bytes.
 #[derive(Clone, Copy, Debug)]
 struct Op {

@@ -356,7 +356,9 @@ impl WorkerLoop {
     fn render(&mut self, job: &Job) -> Stop {
         let mut film = std::mem::replace(&mut self.film, Film::new(0, 0));
         let mut cache = std::mem::take(&mut self.cache);
-        let use_cache = job.options.reshade && job.scene.settings.view == crate::scene_desc::View::Shaded;
+        let use_cache = job.options.reshade
+            && job.scene.settings.view == crate::scene_desc::View::Shaded
+            && super::reshade::cacheable(&job.scene);
         if use_cache {
             cache.prepare(&job.scene);
         } else {
