@@ -36,8 +36,6 @@ pub struct MeshBlas {
     /// Per triangle: 0 for no MTL material, `k + 1` for the mesh's MTL material `k`.
     pub tri_mtl: Vec<u32>,
     pub bvh: Bvh,
-    /// Seconds the BVH build took.
-    pub build_seconds: f64,
 }
 
 impl MeshBlas {
@@ -79,9 +77,7 @@ impl MeshBlas {
             .iter()
             .map(|t| Aabb::from_point(t[0]).grow(t[1]).grow(t[2]))
             .collect();
-        let start = std::time::Instant::now();
         let mut bvh = Bvh::build(&bounds);
-        let build_seconds = start.elapsed().as_secs_f64();
         // Triangles in leaf order, so a leaf's triangles are contiguous in memory; the order
         // then becomes the identity (traversal hands out leaf slots = triangle indices).
         // Triangles the builder skipped (non-finite) go.
@@ -93,7 +89,6 @@ impl MeshBlas {
             tri_uv: order.iter().filter(|_| with_uv).map(|&i| tri_uv[i as usize]).collect(),
             tri_mtl: order.iter().map(|&i| tri_mtl[i as usize]).collect(),
             bvh,
-            build_seconds,
         }
     }
 
