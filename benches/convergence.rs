@@ -6,8 +6,10 @@
 //! after every pass the cumulative seconds, mean spp, RMSE (display range: exposure, clamp,
 //! sRGB, in [0, 1]) and relMSE (linear, `(x - r)^2 / (r^2 + 0.01)`) against the reference.
 //! Uniform and adaptive (`adaptive_threshold` = ADAPTIVE_THRESHOLD, `adaptive_min_spp` =
-//! ADAPTIVE_MIN_SPP) run side by side. Reports the time each mode needs to reach an RMSE of
-//! 0.5/255 (interpolated in log-log between passes).
+//! ADAPTIVE_MIN_SPP, `adaptive_radius` = ADAPTIVE_RADIUS) run side by side. Reports the time
+//! and the mean spp each mode needs to reach an RMSE of 0.5/255 (interpolated in log-log
+//! between passes), and their ratios: the time one is what a user waits, the samples one is
+//! the same comparison without the machine's load in it.
 //!
 //! Writes `target/bench/convergence.csv` and the log-log plot `target/bench/convergence.png`
 //! (x: seconds, y: RMSE, both log10, one decade per grid line; solid = uniform, dashed =
@@ -26,10 +28,11 @@ use std::time::Instant;
 
 const WIDTH: u32 = 320;
 const REFERENCE_SPP: u32 = 256;
-// Overridable with GLINT_ADAPTIVE_THRESHOLD / GLINT_ADAPTIVE_MIN_SPP for tuning.
+// Overridable with GLINT_ADAPTIVE_THRESHOLD / GLINT_ADAPTIVE_MIN_SPP / GLINT_ADAPTIVE_RADIUS for tuning.
 const MAX_SPP: u32 = 128;
 const ADAPTIVE_THRESHOLD: f32 = 0.002;
-const ADAPTIVE_MIN_SPP: u32 = 12;
+const ADAPTIVE_MIN_SPP: u32 = 4;
+const ADAPTIVE_RADIUS: u32 = 1;
 const TARGET_RMSE: f64 = 0.5 / 255.0;
 const THREADS: usize = 2;
 
@@ -91,13 +94,14 @@ fn progressive(scene: &Scene, reference: &[Vec3], pool: &rayon::ThreadPool) -> V
     points
 }
 
-/// Seconds to reach `target` RMSE, interpolated log-log between passes (None if never).
-fn time_to(points: &[Point], target: f64) -> Option<f64> {
+/// Where along `axis` (seconds or mean spp) the RMSE reaches `target`, interpolated log-log
+/// between passes (None if never).
+fn crossing(points: &[Point], target: f64, axis: impl Fn(&Point) -> f64) -> Option<f64> {
     if points.first()?.rmse <= target {
-        return Some(points[0].seconds);
+        return Some(axis(&points[0]));
     }
     points.windows(2).find(|p| p[1].rmse <= target).map(|p| {
-        let (x0, x1) = (p[0].seconds.ln(), p[1].seconds.ln());
+        let (x0, x1) = (axis(&p[0]).ln(), axis(&p[1]).ln());
         let (y0, y1) = (p[0].rmse.ln(), p[1].rmse.ln());
         let f = if y1 == y0 { 1.0 } else { (target.ln() - y0) / (y1 - y0) };
         (x0 + f * (x1 - x0)).exp()
@@ -116,8 +120,8 @@ fn main() {
     let mut csv = String::from("scene,mode,pass,seconds,spp,rmse,rel_mse\n");
     let mut series: Vec<(usize, bool, Vec<Point>)> = Vec::new();
     println!(
-        "{:<14} {:>9} | {:>18} {:>18} | {:>7}   (time to RMSE 0.5/255, {WIDTH} px wide, {THREADS} threads)",
-        "scene", "ref spp", "uniform s (spp)", "adaptive s (spp)", "speedup"
+        "{:<14} {:>9} | {:>18} {:>18} | {:>7} {:>7}   (to RMSE 0.5/255, {WIDTH} px wide, {THREADS} threads)",
+        "scene", "ref spp", "uniform s (spp)", "adaptive s (spp)", "time", "samples"
     );
     for (si, file) in files.iter().enumerate() {
         let name = file
@@ -156,6 +160,7 @@ fn main() {
                 let env = |k: &str| std::env::var(k).ok().and_then(|v| v.parse::<f32>().ok());
                 d.render.adaptive_threshold = env("GLINT_ADAPTIVE_THRESHOLD").unwrap_or(ADAPTIVE_THRESHOLD);
                 d.render.adaptive_min_spp = env("GLINT_ADAPTIVE_MIN_SPP").map_or(ADAPTIVE_MIN_SPP, |v| v as u32);
+                d.render.adaptive_radius = env("GLINT_ADAPTIVE_RADIUS").map_or(ADAPTIVE_RADIUS, |v| v as u32);
             }
             let scene = builder.build(&d, &src).expect("scene");
             let pts = progressive(&scene, &reference, &pool);
@@ -173,8 +178,10 @@ fn main() {
                     p.seconds, p.spp, p.rmse, p.rel_mse
                 );
             }
-            let t = time_to(&pts, TARGET_RMSE);
-            let spp_at = t.map(|t| pts.iter().find(|p| p.seconds >= t).map_or(last.spp, |p| p.spp));
+            let t = crossing(&pts, TARGET_RMSE, |p| p.seconds);
+            // Samples to the target: the same crossing on the spp axis, which, unlike
+            // seconds, does not depend on the machine's load.
+            let spp_at = crossing(&pts, TARGET_RMSE, |p| p.spp);
             row.push((t, spp_at, last.rmse));
             series.push((si, adaptive, pts));
         }
@@ -182,12 +189,13 @@ fn main() {
             (Some(t), Some(s)) => format!("{t:>8.3} ({s:>6.1})"),
             _ => format!("never, {last:.1e}"),
         };
-        let speed = match (row[0].0, row[1].0) {
+        let ratio = |u: Option<f64>, a: Option<f64>| match (u, a) {
             (Some(u), Some(a)) => format!("{:>6.2}x", u / a),
-            _ => "   n/a".into(),
+            _ => "    n/a".into(),
         };
+        let (speed, samples) = (ratio(row[0].0, row[1].0), ratio(row[0].1, row[1].1));
         println!(
-            "{name:<14} {REFERENCE_SPP:>9} | {:>18} {:>18} | {speed}",
+            "{name:<14} {REFERENCE_SPP:>9} | {:>18} {:>18} | {speed} {samples}",
             fmt(row[0]),
             fmt(row[1])
         );

@@ -77,6 +77,14 @@ fn bad_flags_and_values_are_usage_errors_naming_them() {
         &["render", &s, "-o", &out, "--adaptive", "inf"],
         &["--adaptive", "'inf'"],
     );
+    assert_usage(
+        &["render", &s, "-o", &out, "--adaptive-min-spp", "0"],
+        &["--adaptive-min-spp", "'0'"],
+    );
+    assert_usage(
+        &["render", &s, "-o", &out, "--adaptive-radius", "9"],
+        &["--adaptive-radius", "'9'"],
+    );
     assert_usage(&["render", &s, "-o", &out, "--stats"], &["--stats", "missing"]);
     assert_usage(&["a.toml", "b.toml"], &["'b.toml'"]);
     // A resolution set by flags is refused by the flags' names, with the memory it needs.
@@ -272,4 +280,44 @@ fn an_unpruned_ray_tree_is_warned_about() {
         &unpruned.replace("min_contribution = 0.0", "min_contribution = 0.001")
     ));
     assert!(!warned(&unpruned.replace("transparency = 1.0\n", "")));
+}
+
+/// `--adaptive`, `--adaptive-min-spp` and `--adaptive-radius` reach the render: the sample
+/// count in `--stats` falls with adaptive sampling and a wider neighbourhood takes more.
+#[test]
+fn adaptive_flags_reach_the_render() {
+    let dir = folder("adaptive");
+    let s = scene_file(
+        &dir,
+        &SCENE.replace("width = 16\nheight = 12\nspp = 2", "width = 48\nheight = 36\nspp = 16"),
+    );
+    let samples = |extra: &[&str]| {
+        let (out, stats) = (dir.join("a.png"), dir.join("a.json"));
+        let mut args = vec!["render", &s, "-o", out.to_str().expect("utf8"), "--quiet"];
+        args.extend(["--stats", stats.to_str().expect("utf8")]);
+        args.extend(extra);
+        let o = glint(&args);
+        assert!(o.status.success(), "{extra:?}: {}", stderr(&o));
+        let v: serde_json::Value = serde_json::from_slice(&std::fs::read(&stats).expect("stats")).expect("json");
+        v["samples"].as_u64().expect("samples")
+    };
+    let uniform = samples(&[]);
+    assert_eq!(uniform, 48 * 36 * 16);
+    let pixel = samples(&[
+        "--adaptive",
+        "0.01",
+        "--adaptive-min-spp",
+        "2",
+        "--adaptive-radius",
+        "0",
+    ]);
+    let wide = samples(&[
+        "--adaptive",
+        "0.01",
+        "--adaptive-min-spp",
+        "2",
+        "--adaptive-radius",
+        "3",
+    ]);
+    assert!(pixel < wide && wide < uniform, "{pixel} / {wide} / {uniform}");
 }

@@ -153,6 +153,7 @@ fn keys_of(table: &str) -> &'static [(&'static str, f64)] {
             ("min_contribution", 0.2),
             ("adaptive_threshold", 0.2),
             ("adaptive_min_spp", 0.2),
+            ("adaptive_radius", 0.2),
             ("exposure_ev", 0.2),
         ],
         "materials" => &[
@@ -213,6 +214,7 @@ fn value_for(table: &'static str, key: &'static str) -> BoxedStrategy<Val> {
             .boxed(),
         (_, "spp" | "adaptive_min_spp") => (1i64..3).prop_map(Val::Int).boxed(),
         (_, "max_depth") => (0i64..8).prop_map(Val::Int).boxed(),
+        (_, "adaptive_radius") => (0i64..10).prop_map(Val::Int).boxed(),
         (_, "seed") => (0i64..1000).prop_map(Val::Int).boxed(),
         (_, "reflectivity" | "transparency" | "min_contribution" | "adaptive_threshold" | "aperture_radius") => {
             (0.0f32..0.5).prop_map(Val::Float).boxed()

@@ -21,6 +21,8 @@ options for render:
   --seed S              sample sequence seed
   --exposure EV         display exposure in stops (PNG and EXR)
   --adaptive T          adaptive sampling threshold (relative error; 0 = off)
+  --adaptive-min-spp N  samples before adaptive sampling may stop a pixel (>= 1)
+  --adaptive-radius R   a pixel stops only with its neighbours within R pixels (0-8)
   --view NAME           shaded (default), normals, geometric_normals, depth, albedo, cost
   --stats FILE.json     write render statistics as JSON
   --reference REF       also print the RMSE etc. against REF.png|REF.exr (and add it to --stats)
@@ -48,6 +50,8 @@ pub struct RenderArgs {
     pub seed: Option<u64>,
     pub exposure_ev: Option<f32>,
     pub adaptive_threshold: Option<f32>,
+    pub adaptive_min_spp: Option<u32>,
+    pub adaptive_radius: Option<u32>,
     pub stats: Option<PathBuf>,
     pub quiet: bool,
     /// What the image shows (`--view`); the scene's `[render] view` when absent.
@@ -124,6 +128,12 @@ pub fn parse_args(args: impl IntoIterator<Item = String>) -> Result<Command, Cli
                 a.adaptive_threshold = Some(number(&arg, it.next(), "a threshold >= 0", |v: &f32| {
                     v.is_finite() && *v >= 0.0
                 })?)
+            }
+            "--adaptive-min-spp" => {
+                a.adaptive_min_spp = Some(number(&arg, it.next(), "a whole number >= 1", |v: &u32| *v >= 1)?)
+            }
+            "--adaptive-radius" => {
+                a.adaptive_radius = Some(number(&arg, it.next(), "pixels in 0..=8", |v: &u32| *v <= 8)?)
             }
             "--stats" => a.stats = Some(PathBuf::from(it.next().ok_or_else(|| usage("--stats: missing file"))?)),
             "--quiet" | "-q" => a.quiet = true,

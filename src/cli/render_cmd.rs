@@ -78,6 +78,12 @@ pub fn run_render(a: &RenderArgs) -> Result<RenderStatsJson, CliError> {
     if let Some(t) = a.adaptive_threshold {
         desc.render.adaptive_threshold = t;
     }
+    if let Some(n) = a.adaptive_min_spp {
+        desc.render.adaptive_min_spp = n;
+    }
+    if let Some(r) = a.adaptive_radius {
+        desc.render.adaptive_radius = r;
+    }
     if let Some(v) = a.view {
         desc.render.view = v;
     }

@@ -427,6 +427,10 @@ impl SceneBuilder {
 /// Depth beyond which an unpruned ray tree (2^depth branches) is worth a warning.
 const UNPRUNED_DEPTH_WARNING: u32 = 12;
 
+/// Largest `render.adaptive_radius`: a (2r+1)^2 neighbourhood is read for every stopped pixel
+/// of every sample pass.
+pub const MAX_ADAPTIVE_RADIUS: u32 = 8;
+
 /// A dielectric splits every hit into a reflected and a refracted branch; with no
 /// contribution cutoff, both are traced to `max_depth`, so a sample can cost 2^max_depth rays.
 /// Valid, but slow enough to look like a hang, so the user is told.
@@ -495,6 +499,12 @@ fn validate_render(desc: &SceneDesc, src: &SceneSource) -> Result<RenderSettings
     if r.adaptive_min_spp == 0 {
         return Err(src.err("render.adaptive_min_spp", "must be at least 1"));
     }
+    if r.adaptive_radius > MAX_ADAPTIVE_RADIUS {
+        return Err(src.err(
+            "render.adaptive_radius",
+            format!("must be 0..={MAX_ADAPTIVE_RADIUS}, got {}", r.adaptive_radius),
+        ));
+    }
     Ok(RenderSettings {
         width: r.width,
         height: r.height,
@@ -506,6 +516,7 @@ fn validate_render(desc: &SceneDesc, src: &SceneSource) -> Result<RenderSettings
         min_contribution: in_range(r.min_contribution, 0.0, 1.0, "render.min_contribution", src)?,
         adaptive_threshold: in_range(r.adaptive_threshold, 0.0, 1e3, "render.adaptive_threshold", src)?,
         adaptive_min_spp: r.adaptive_min_spp,
+        adaptive_radius: r.adaptive_radius,
         exposure_ev: in_range(r.exposure_ev, -40.0, 40.0, "render.exposure_ev", src)?,
         view: r.view,
     })

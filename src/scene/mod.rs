@@ -39,6 +39,7 @@ pub struct RenderSettings {
     pub min_contribution: f32,
     pub adaptive_threshold: f32,
     pub adaptive_min_spp: u32,
+    pub adaptive_radius: u32,
     pub exposure_ev: f32,
     pub view: crate::scene_desc::View,
 }

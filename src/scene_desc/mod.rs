@@ -113,8 +113,14 @@ pub struct RenderDesc {
     /// Adaptive sampling: a pixel stops taking samples once its estimated relative error is
     /// below this (after `adaptive_min_spp`). 0 (default) samples every pixel uniformly.
     pub adaptive_threshold: f32,
-    /// Minimum samples before adaptive sampling may stop a pixel. Default 8.
+    /// Minimum samples before adaptive sampling may stop a pixel. Default 4 (the
+    /// neighbourhood rule, `adaptive_radius`, is what makes so few safe).
     pub adaptive_min_spp: u32,
+    /// Adaptive sampling stops a pixel only when every pixel within this many pixels of it
+    /// (a square neighbourhood) has converged too, so an edge whose first samples agree by
+    /// chance in one pixel keeps sampling while its neighbours along the edge disagree.
+    /// 0 = each pixel on its own estimate. Default 1.
+    pub adaptive_radius: u32,
     /// Display exposure in stops (multiplies radiance by 2^ev before sRGB). Default 0.
     pub exposure_ev: f32,
     /// What the image shows: `shaded` (default), `normals`, `geometric_normals`, `depth`,
@@ -147,7 +153,8 @@ impl Default for RenderDesc {
             seed: 0,
             min_contribution: 1e-4,
             adaptive_threshold: 0.0,
-            adaptive_min_spp: 8,
+            adaptive_min_spp: 4,
+            adaptive_radius: 1,
             exposure_ev: 0.0,
             view: View::Shaded,
         }

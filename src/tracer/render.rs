@@ -10,7 +10,7 @@ use super::schedule::{Pass, schedule};
 use super::stats::RayCounters;
 use super::views::{depth_far, view_value};
 use crate::math::sampling::PixelSampler;
-use crate::scene::Scene;
+use crate::scene::{RenderSettings, Scene};
 use crate::scene_desc::View;
 use glam::Vec3;
 use rayon::prelude::*;
@@ -180,11 +180,33 @@ pub fn trace_sample_rec<R: RayRecorder>(
     tracer.radiance_primary_rec(&ray, c, rec)
 }
 
-/// Whether adaptive sampling has stopped this pixel.
+/// Whether adaptive sampling has stopped pixel `(x, y)`: it and every pixel within
+/// `adaptive_radius` of it have taken `adaptive_min_spp` samples and estimate their error below
+/// the threshold. Reads only the film as it was before the pass (tiles never write it while a
+/// pass runs), so the decision, and the image, do not depend on the order tiles finish in.
+///
+/// Why the neighbourhood: a pixel's own estimate from a few samples can be small by chance
+/// (an edge or a thin refracted feature that its first samples all missed or all hit); edges
+/// are continuous, so one of the neighbours along it almost always disagrees and keeps it
+/// sampling. That makes a low `adaptive_min_spp` safe, and the flat interior, which needs
+/// few samples, is where adaptive sampling saves its time.
 #[inline]
-fn converged(scene: &Scene, p: &PixelAccum) -> bool {
-    let s = &scene.settings;
-    s.adaptive_threshold > 0.0 && p.taken >= s.adaptive_min_spp && p.relative_error() < s.adaptive_threshold as f64
+pub fn converged(s: &RenderSettings, film: &Film, x: u32, y: u32) -> bool {
+    if s.adaptive_threshold <= 0.0 {
+        return false;
+    }
+    let threshold = s.adaptive_threshold as f64;
+    let alone = |p: &PixelAccum| p.taken >= s.adaptive_min_spp && p.relative_error() < threshold;
+    if !alone(film.pixel(x, y)) {
+        return false;
+    }
+    let r = s.adaptive_radius;
+    let (x0, x1) = (x.saturating_sub(r), (x + r).min(film.width - 1));
+    let (y0, y1) = (y.saturating_sub(r), (y + r).min(film.height - 1));
+    (y0..=y1).all(|qy| {
+        let row = film.index(0, qy);
+        film.pixels[row + x0 as usize..=row + x1 as usize].iter().all(alone)
+    })
 }
 
 /// Runs `pass` over `tile`, reading the current pixels from `film`. `keep_going` is polled
@@ -232,7 +254,7 @@ pub fn trace_tile_cached(
             let target = match pass {
                 Pass::Coarse { .. } => u32::from(p.taken == 0),
                 Pass::Samples { target } => {
-                    if converged(scene, &p) {
+                    if converged(&scene.settings, film, x, y) {
                         0
                     } else {
                         target
