@@ -201,4 +201,18 @@ fn statistics_count_pixels_adaptive_sampling_stopped() {
     // The flat background converges at once: many pixels stop, the edges do not.
     assert!(stopped > total / 4 && stopped < total, "{stopped} of {total}");
     assert!(h.query_by_label_contains(&format!("({stopped} of {total})")).is_some());
+    // The render panel's neighbourhood radius reaches the render: a pixel now stops only with
+    // every pixel within 3 of it, so fewer stop.
+    h.get_by_label("adaptive radius").set_value_accesskit(3.0);
+    let g = h.state().generation;
+    step_until(&mut h, "the radius-3 render", |a| a.generation > g && converged(a));
+    assert_eq!(h.state().desc.render.adaptive_radius, 3);
+    let (wide, _) = h
+        .state()
+        .status
+        .clone()
+        .expect("status")
+        .pixels_stopped
+        .expect("counted");
+    assert!(wide < stopped, "radius 3 stopped {wide}, radius 1 {stopped}");
 }

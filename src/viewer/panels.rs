@@ -647,6 +647,18 @@ impl GlintApp {
         num(ui, "target spp", &mut r.spp, 1.0, 1..=65536);
         num(ui, "max depth", &mut r.max_depth, 1.0, 0..=64);
         num(ui, "seed", &mut r.seed, 1.0, 0..=u64::MAX);
+        // Adaptive sampling (docs/performance.md): stop pixels whose neighbourhood converged.
+        num(
+            ui,
+            "adaptive threshold (0 = off)",
+            &mut r.adaptive_threshold,
+            0.0005,
+            0.0..=1.0,
+        );
+        if r.adaptive_threshold > 0.0 {
+            num(ui, "adaptive min spp", &mut r.adaptive_min_spp, 1.0, 1..=1024);
+            num(ui, "adaptive radius", &mut r.adaptive_radius, 0.1, 0..=8);
+        }
         ui.add(egui::Slider::new(&mut r.exposure_ev, -8.0..=8.0).text("exposure (EV)"));
         color(ui, "background", &mut r.background, 100.0);
         ui.horizontal_wrapped(|ui| {
