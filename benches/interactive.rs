@@ -1,7 +1,7 @@
 //! Edit-to-image latency on the default scene at 1280x720 with 2 threads, through the public
 //! tracer API the viewer's worker uses: rebuild the snapshot with `SceneBuilder` (which reuses
 //! the cached geometry when no object changed), then run the progressive schedule
-//! (`schedule(1, true)`: coarse 1/8, 1/4, 1/2 previews, then full resolution at 1 spp) over
+//! (`schedule(1, true)`: coarse 1/16, 1/8, 1/4, 1/2 previews, then full resolution at 1 spp) over
 //! `tiles_centre_first` with `trace_tile`.
 //!
 //! Reports, per edit (`camera`, `material`, `light_color`, `light_move`), the median time from the edit to
@@ -21,8 +21,8 @@ use glint::tracer::render::{
     RenderOptions, apply_tile, render_image, thread_pool, tiles_centre_first, trace_tile_cached,
 };
 use glint::tracer::reshade::PrimaryCache;
-use glint::tracer::schedule::{Pass, schedule};
-use glint::tracer::worker::{JobScope, RenderWorker, WorkerEvent};
+use glint::tracer::schedule::{COARSE_BLOCKS, Pass, schedule};
+use glint::tracer::worker::{JobScope, RenderWorker, WorkerEvent, tile_blocks};
 use rayon::prelude::*;
 use serde_json::json;
 use std::path::Path;
@@ -59,8 +59,9 @@ fn edit_to_image(
         c.prepare(&scene);
         &*c
     });
-    // As the worker does: clear what the 1/8 pass reads, the rest of the film after it.
-    pool.install(|| film.reset_grid(w, h, 8));
+    // As the worker does: clear what the first (1/16) pass reads, the rest of the film after it.
+    let first_block = COARSE_BLOCKS[0];
+    pool.install(|| film.reset_grid(w, h, first_block));
     // The worker's tiles: 32 px, and 4x that for the coarse passes.
     let (tiles, coarse_tiles) = (tiles_centre_first(w, h, 32), tiles_centre_first(w, h, 128));
     let mut first_coarse = None;
@@ -82,7 +83,7 @@ fn edit_to_image(
         }
         if matches!(pass, Pass::Coarse { .. }) && first_coarse.is_none() {
             first_coarse = Some(start.elapsed().as_secs_f64() * 1e3);
-            pool.install(|| film.clear_off_grid(8));
+            pool.install(|| film.clear_off_grid(first_block));
         }
     }
     let full = start.elapsed().as_secs_f64() * 1e3;
@@ -95,13 +96,15 @@ fn edit_to_image(
 
 /// The same latencies through the viewer's [`RenderWorker`] (display values, tile events and
 /// all): (ms to the first coarse pass's status, ms to the full-resolution pass's status, the
-/// streamed full-resolution image).
+/// streamed full-resolution image, and the streamed first coarse image: kept only when
+/// `keep_coarse`, since the copy is taken between the two timings).
 fn edit_to_image_worker(
     builder: &mut SceneBuilder,
     desc: &SceneDesc,
     src: &SceneSource,
     worker: &mut RenderWorker,
-) -> (f64, f64, Vec<Vec3>) {
+    keep_coarse: bool,
+) -> (f64, f64, Vec<Vec3>, Vec<Vec3>) {
     let start = Instant::now();
     let scene = Arc::new(builder.build(desc, src).expect("scene builds"));
     let (w, h) = (scene.settings.width, scene.settings.height);
@@ -112,22 +115,30 @@ fn edit_to_image_worker(
     let generation = worker.submit(scene, opts, JobScope::Full);
     let mut image = vec![Vec3::splat(f32::NAN); w as usize * h as usize];
     let mut first_coarse = None;
+    let mut coarse_image = Vec::new();
     loop {
         let e = worker.recv_timeout(Duration::from_secs(60)).expect("worker event");
         assert_eq!(e.generation(), generation, "no stale events");
         match e {
-            WorkerEvent::Tile { tile, pixels, .. } => {
-                let tw = tile.width() as usize;
-                for (row, y) in (tile.y0..tile.y1).enumerate() {
-                    let at = y as usize * w as usize + tile.x0 as usize;
-                    image[at..at + tw].copy_from_slice(&pixels[row * tw..(row + 1) * tw]);
+            // As the viewer does: coarse tiles arrive at anchor resolution and are expanded.
+            WorkerEvent::Tile {
+                tile, stride, pixels, ..
+            } => {
+                for (b, v) in tile_blocks(tile, stride).zip(pixels) {
+                    for y in b.y0..b.y1 {
+                        let at = y as usize * w as usize;
+                        image[at + b.x0 as usize..at + b.x1 as usize].fill(v);
+                    }
                 }
             }
             WorkerEvent::Status(s) => {
                 let ms = start.elapsed().as_secs_f64() * 1e3;
+                if first_coarse.is_none() && keep_coarse {
+                    coarse_image = image.clone();
+                }
                 first_coarse.get_or_insert(ms);
                 if s.converged {
-                    return (first_coarse.unwrap_or(ms), ms, image);
+                    return (first_coarse.unwrap_or(ms), ms, image, coarse_image);
                 }
             }
             WorkerEvent::Error { message, .. } => panic!("worker failed: {message}"),
@@ -156,7 +167,7 @@ fn main() {
     let mut cache = PrimaryCache::new();
     edit_to_image(&mut builder, &desc, &src, &pool, &mut film, Some(&mut cache));
     let mut worker = RenderWorker::spawn(Arc::new(|| {}));
-    edit_to_image_worker(&mut builder, &desc, &src, &mut worker);
+    edit_to_image_worker(&mut builder, &desc, &src, &mut worker, false);
 
     type Edit = (&'static str, fn(&mut SceneDesc, usize));
     let edits: [Edit; 4] = [
@@ -200,6 +211,7 @@ fn main() {
         }
         let (mut coarse, mut full) = (Vec::new(), Vec::new());
         let (mut w_coarse, mut w_full, mut streamed) = (Vec::new(), Vec::new(), Vec::new());
+        let mut streamed_coarse = Vec::new();
         let mut last = None;
         let mut reuse = (0, 0);
         let (mut rays, mut plain_rays) = Default::default();
@@ -207,7 +219,7 @@ fn main() {
         // Each row starts from the unedited scene, and each edit follows the previous one of
         // its kind, as when a slider is dragged in the viewer.
         edit_to_image(&mut builder, &desc, &src, &pool, &mut film, Some(&mut cache));
-        edit_to_image_worker(&mut builder, &desc, &src, &mut worker);
+        edit_to_image_worker(&mut builder, &desc, &src, &mut worker, false);
         BUILD_MS.with(|b| b.borrow_mut().clear());
         for i in 0..reps {
             let mut d = desc.clone();
@@ -226,10 +238,11 @@ fn main() {
             reuse = r;
             coarse.push(c);
             full.push(f);
-            let (c, f, image) = edit_to_image_worker(&mut builder, &d, &src, &mut worker);
+            let (c, f, image, coarse) = edit_to_image_worker(&mut builder, &d, &src, &mut worker, i + 1 == reps);
             w_coarse.push(c);
             w_full.push(f);
             streamed = image;
+            streamed_coarse = coarse;
             last = Some(d);
         }
         // Validation: the progressive film is the headless render, bit for bit.
@@ -255,6 +268,18 @@ fn main() {
                 .zip(&reference)
                 .all(|(a, b)| a.to_array().map(f32::to_bits) == b.to_array().map(f32::to_bits)),
             "{name}: the worker's streamed image differs from the headless render"
+        );
+        // The first coarse image shows each block's anchor's sample 0 (black if not finite),
+        // which is the headless 1-spp render's sample there.
+        let block = COARSE_BLOCKS[0];
+        let anchor = |i: usize| {
+            let (x, y) = ((i % 1280) as u32 & !(block - 1), (i / 1280) as u32 & !(block - 1));
+            head.film.pixel(x, y).mean().unwrap_or(Vec3::ZERO)
+        };
+        assert!(
+            streamed_coarse.len() == reference.len()
+                && streamed_coarse.iter().enumerate().all(|(i, v)| *v == anchor(i)),
+            "{name}: the worker's first coarse image is not the anchors' values"
         );
         let (wc, wf) = (median(w_coarse), median(w_full));
         let (c, f) = (median(coarse), median(full));

@@ -17,7 +17,7 @@ use glint::tracer::render::{RenderOptions, apply_tile, render_image, tiles_centr
 use glint::tracer::reshade::PrimaryCache;
 use glint::tracer::schedule::schedule;
 use glint::tracer::stats::RayCounters;
-use glint::tracer::worker::{JobScope, RenderWorker, WorkerEvent};
+use glint::tracer::worker::{JobScope, RenderWorker, WorkerEvent, expand_tile};
 use std::path::Path;
 use std::sync::Arc;
 
@@ -314,11 +314,13 @@ fn worker_image(reshade: bool) -> (Vec<Vec3>, Vec<Vec3>) {
         if let WorkerEvent::Tile {
             generation,
             tile,
+            stride,
             pixels,
             ..
         } = e
         {
             assert_eq!(generation, g);
+            let pixels = expand_tile(tile, stride, &pixels);
             for (i, y) in (tile.y0..tile.y1).enumerate() {
                 for (j, x) in (tile.x0..tile.x1).enumerate() {
                     image[(y * W + x) as usize] = pixels[i * tile.width() as usize + j];

@@ -12,7 +12,7 @@ use glint::scene::{Scene, SceneBuilder, SceneSource};
 use glint::scene_desc::parse_scene_str;
 use glint::tracer::Pass;
 use glint::tracer::render::{RenderOptions, render_image};
-use glint::tracer::worker::{JobScope, RenderWorker, WorkerEvent};
+use glint::tracer::worker::{JobScope, RenderWorker, WorkerEvent, expand_tile};
 use std::path::Path;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicU64, Ordering};
@@ -81,7 +81,10 @@ fn streamed_tiles_assemble_the_headless_render() {
     for e in &events {
         assert_eq!(e.generation(), g);
         match e {
-            WorkerEvent::Tile { tile, pixels, .. } => {
+            WorkerEvent::Tile {
+                tile, stride, pixels, ..
+            } => {
+                let pixels = expand_tile(*tile, *stride, pixels);
                 for (i, y) in (tile.y0..tile.y1).enumerate() {
                     for (j, x) in (tile.x0..tile.x1).enumerate() {
                         image[(y * 72 + x) as usize] = pixels[i * tile.width() as usize + j];
@@ -96,6 +99,7 @@ fn streamed_tiles_assemble_the_headless_render() {
     assert_eq!(
         passes_seen,
         vec![
+            Pass::Coarse { block: 16 },
             Pass::Coarse { block: 8 },
             Pass::Coarse { block: 4 },
             Pass::Coarse { block: 2 },
@@ -118,25 +122,44 @@ fn streamed_tiles_assemble_the_headless_render() {
 }
 
 #[test]
-fn coarse_tiles_fill_blocks_from_their_anchor() {
+fn coarse_tiles_arrive_at_anchor_resolution() {
     let s = Arc::new(scene(64, 32, 1, 0.8));
     let (mut w, _) = worker();
-    w.submit(s, RenderOptions::default(), JobScope::PreviewOnly { finest_block: 8 });
+    w.submit(
+        s.clone(),
+        RenderOptions::default(),
+        JobScope::PreviewOnly { finest_block: 4 },
+    );
     let events = collect_until(&mut w, converged);
-    let mut tiles = 0;
+    // A preview anchor's sample is sample 0 of that pixel, which the headless 1-spp render
+    // shows there.
+    let reference = render_image(&s, &RenderOptions::default(), &|_| {}).film.linear_image();
+    let mut strides = Vec::new();
     for e in &events {
-        if let WorkerEvent::Tile { tile, pixels, .. } = e {
-            tiles += 1;
-            let tw = tile.width() as usize;
-            for (i, p) in pixels.iter().enumerate() {
-                let (x, y) = (i % tw, i / tw);
-                assert_eq!(*p, pixels[(y & !7) * tw + (x & !7)], "pixel ({x}, {y}) of {tile:?}");
+        if let WorkerEvent::Tile {
+            tile, stride, pixels, ..
+        } = e
+        {
+            strides.push(*stride);
+            let blocks = (tile.width().div_ceil(*stride) * tile.height().div_ceil(*stride)) as usize;
+            assert_eq!(
+                pixels.len(),
+                blocks,
+                "one value per {stride}x{stride} block of {tile:?}"
+            );
+            let shown = expand_tile(*tile, *stride, pixels);
+            let tw = tile.width();
+            for (i, p) in shown.iter().enumerate() {
+                let (x, y) = (tile.x0 + i as u32 % tw, tile.y0 + i as u32 / tw);
+                let anchor = (y & !(stride - 1)) * 64 + (x & !(stride - 1));
+                assert_eq!(*p, reference[anchor as usize], "pass 1/{stride} pixel ({x}, {y})");
             }
         }
     }
     assert_eq!(
-        tiles, 1,
-        "one preview pass of one tile (coarse tiles are 4x the 32-pixel tile size)"
+        strides,
+        vec![16, 8, 4],
+        "one tile per preview pass (coarse tiles are 4x the 32-pixel tile size)"
     );
 }
 

@@ -1,10 +1,18 @@
 //! The progressive pass schedule shared by the viewer and `glint render`.
 //!
-//! Coarse passes trace sample 0 of one "anchor" pixel per 8x8, then 4x4, then 2x2 block; the
-//! full-resolution pass traces sample 0 of every remaining pixel; sample passes then add
+//! Coarse passes trace sample 0 of one "anchor" pixel per 16x16, then 8x8, 4x4 and 2x2 block
+//! (the 1/16 pass is a quarter of the 1/8 pass's work, which is what puts the first image of an
+//! edit within a 60 Hz frame); the full-resolution pass traces sample 0 of every remaining pixel; sample passes then add
 //! samples in doubling batches up to the target. Each pixel's samples are the same (seed,
 //! pixel, index) sequence in the same order whichever passes ran, so coarse work is reused
 //! and a headless render (which skips the coarse passes) has the same bits.
+
+/// The coarse previews' blocks, coarsest first. [`Film::display_value`] fills blocks of up to 8
+/// pixels from their anchors; the 1/16 preview is shown from its anchors alone (the worker
+/// streams one value per anchor), and every 16-anchor is also an 8-anchor.
+///
+/// [`Film::display_value`]: super::film::Film::display_value
+pub const COARSE_BLOCKS: [u32; 4] = [16, 8, 4, 2];
 
 /// One pass over the image.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -41,7 +49,7 @@ pub fn sample_targets(spp: u32) -> Vec<u32> {
 pub fn schedule(spp: u32, with_previews: bool) -> Vec<Pass> {
     let mut passes = Vec::new();
     if with_previews {
-        passes.extend([8, 4, 2].map(|block| Pass::Coarse { block }));
+        passes.extend(COARSE_BLOCKS.map(|block| Pass::Coarse { block }));
     }
     passes.extend(sample_targets(spp).into_iter().map(|target| Pass::Samples { target }));
     passes
@@ -56,5 +64,25 @@ mod tests {
         assert_eq!(sample_targets(1), vec![1]);
         assert_eq!(sample_targets(16), vec![1, 2, 4, 8, 16]);
         assert_eq!(sample_targets(10), vec![1, 2, 4, 8, 10]);
+    }
+
+    #[test]
+    fn previews_come_first_coarsest_first() {
+        let coarse = |block| Pass::Coarse { block };
+        assert_eq!(
+            schedule(2, true),
+            vec![
+                coarse(16),
+                coarse(8),
+                coarse(4),
+                coarse(2),
+                Pass::Samples { target: 1 },
+                Pass::Samples { target: 2 }
+            ]
+        );
+        assert_eq!(
+            schedule(2, false),
+            vec![Pass::Samples { target: 1 }, Pass::Samples { target: 2 }]
+        );
     }
 }

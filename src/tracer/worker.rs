@@ -15,7 +15,9 @@
 
 use super::film::Film;
 use super::integrator::Tracer;
-use super::render::{RenderOptions, Tile, TileResult, apply_tile, thread_pool, tiles_centre_first, trace_tile_cached};
+use super::render::{
+    RenderOptions, Tile, TileGrid, TileResult, apply_tile, thread_pool, tiles_centre_first, trace_tile_cached,
+};
 use super::reshade::PrimaryCache;
 use super::schedule::{Pass, schedule};
 use super::stats::RayCounters;
@@ -96,13 +98,20 @@ pub enum WorkerEvent {
         tiles: usize,
         passes: usize,
     },
-    /// A finished tile: linear display values (coarse blocks filled from their anchor pixel,
-    /// exposure not applied), row-major within `tile`.
+    /// A finished tile: linear display values (exposure not applied) at the pass's resolution.
     Tile {
         generation: u64,
         /// Index of the pass in the job's schedule.
         pass_index: usize,
         tile: Tile,
+        /// Side in pixels of the square blocks `pixels` holds one value each for: the block of
+        /// a coarse preview (every pixel of a block shows its anchor's value), 1 for
+        /// full-resolution and sample passes. `tile.x0` and `tile.y0` are multiples of it;
+        /// blocks at the tile's right and bottom edges are clipped to it.
+        stride: u32,
+        /// One value per block of [`tile_blocks`]`(tile, stride)`, in its order (row-major);
+        /// for `stride` 1 one per pixel, row-major within `tile`. [`expand_tile`] gives one
+        /// value per pixel whatever the stride.
         pixels: Vec<Vec3>,
     },
     Status(WorkerStatus),
@@ -376,12 +385,14 @@ impl WorkerLoop {
         let generation = job.generation;
         let shared = self.generation.clone();
         let current = || shared.load(Ordering::Acquire) == generation;
-        // Coarse display values fill blocks from anchors inside the same tile only if tiles
-        // are aligned to the largest (8x8) preview block.
+        // Display values fall back to anchors inside the same tile only if tiles are aligned
+        // to the largest block `Film::display_value` fills (8x8).
         let tile_size = job.options.tile_size.max(8).next_multiple_of(8);
         let tiles = tiles_centre_first(w, h, tile_size);
         // Coarse passes trace few pixels per tile; larger tiles mean 16x fewer tile events
-        // (60 instead of 920 at 1280x720) for the same image.
+        // (60 instead of 920 at 1280x720) for the same image. They are multiples of 32 pixels,
+        // so each starts on an anchor of every preview block (16 at most) and a coarse tile
+        // event is exactly its anchors' values.
         let coarse_tiles = tiles_centre_first(w, h, tile_size * COARSE_TILE_FACTOR);
         let passes: Vec<Pass> = match job.scope {
             JobScope::Full => schedule(scene.settings.spp, true),
@@ -461,6 +472,7 @@ impl WorkerLoop {
                                 generation,
                                 pass_index,
                                 tile: t,
+                                stride: r.stride,
                                 pixels,
                             })
                             .is_err()
@@ -491,9 +503,6 @@ impl WorkerLoop {
                 counters.add(&r.counters);
             }
             drop(results);
-            if pass_index == 0 {
-                pool.install(|| film.clear_off_grid(first_stride));
-            }
             let last_pass_s = pass_start.elapsed().as_secs_f64();
             let elapsed_s = start.elapsed().as_secs_f64();
             let spp_reached = match pass {
@@ -520,18 +529,23 @@ impl WorkerLoop {
             if !self.send(WorkerEvent::Status(status)) {
                 return Stop::Disconnected;
             }
+            // After the status, so the first preview is reported without waiting for it (it
+            // writes the whole film: 44 MB at 1280x720); the next pass reads what it clears.
+            if pass_index == 0 {
+                pool.install(|| film.clear_off_grid(first_stride));
+            }
         }
         Stop::Done
     }
 }
 
-/// Linear display values of a traced tile: what [`Film::display_value`] gives once the tile
-/// is applied to `film` (the film the pass read). Tiles are aligned to 8 pixels, so every
-/// coarse anchor of a pixel lies in the pixel's own tile. After a coarse pass with block `b`,
-/// every pixel of a `b`-block shows the same value (its finer anchors other than the block's
-/// own are not sampled yet), so the value is resolved once per anchor and filled in.
+/// Linear display values of a traced tile, one per pixel of its result's grid (the anchors of
+/// a coarse pass, every pixel of a sample pass): what [`Film::display_value`] gives there once
+/// the tile is applied to `film` (the film the pass read). Tiles are aligned to 8 pixels, so
+/// every coarse anchor of a pixel lies in the pixel's own tile. After a coarse pass with block
+/// `b`, every pixel of a `b`-block shows its anchor's value (its finer anchors are not sampled
+/// yet), so one value per anchor is the whole tile.
 fn tile_display_values(film: &Film, r: &TileResult) -> Vec<Vec3> {
-    let t = r.tile;
     let g = r.grid();
     let accum = |x: u32, y: u32| match g.index(x, y) {
         Some(i) => &r.pixels[i],
@@ -545,27 +559,44 @@ fn tile_display_values(film: &Film, r: &TileResult) -> Vec<Vec3> {
         }
         Vec3::ZERO
     };
-    let (w, h) = (t.width() as usize, t.height() as usize);
-    if g.stride == 1 {
-        let mut out = Vec::with_capacity(w * h);
-        for y in t.y0..t.y1 {
-            for x in t.x0..t.x1 {
-                out.push(value(x, y));
-            }
-        }
-        return out;
-    }
-    let mut out = vec![Vec3::ZERO; w * h];
-    let b = g.stride;
+    let mut out = Vec::with_capacity(r.pixels.len());
     for j in 0..g.rows {
-        let ay = g.y0 + j * b;
-        for i in 0..g.columns {
-            let ax = g.x0 + i * b;
-            let v = value(ax, ay);
-            for y in ay..(ay + b).min(t.y1) {
-                let row = (y - t.y0) as usize * w;
-                out[row + (ax - t.x0) as usize..row + ((ax + b).min(t.x1) - t.x0) as usize].fill(v);
+        let y = g.y0 + j * g.stride;
+        out.extend((0..g.columns).map(|i| value(g.x0 + i * g.stride, y)));
+    }
+    out
+}
+
+/// The blocks of a tile event with this `stride`, in the order of its values: `stride`-pixel
+/// squares from the tile's corner, row-major, clipped at the tile's right and bottom edges.
+pub fn tile_blocks(tile: Tile, stride: u32) -> impl Iterator<Item = Tile> {
+    let b = stride.max(1);
+    let g = TileGrid::new(tile, b);
+    (0..g.rows).flat_map(move |j| {
+        (0..g.columns).map(move |i| {
+            let (x0, y0) = (g.x0 + i * b, g.y0 + j * b);
+            Tile {
+                x0,
+                y0,
+                x1: (x0 + b).min(tile.x1),
+                y1: (y0 + b).min(tile.y1),
             }
+        })
+    })
+}
+
+/// A tile event's values expanded to one per pixel, row-major within `tile`: what the viewer
+/// shows. Values missing from a malformed event are black.
+pub fn expand_tile(tile: Tile, stride: u32, values: &[Vec3]) -> Vec<Vec3> {
+    if stride <= 1 {
+        return values.to_vec();
+    }
+    let tw = tile.width() as usize;
+    let mut out = vec![Vec3::ZERO; tw * tile.height() as usize];
+    for (block, &v) in tile_blocks(tile, stride).zip(values) {
+        for y in block.y0..block.y1 {
+            let row = (y - tile.y0) as usize * tw;
+            out[row + (block.x0 - tile.x0) as usize..row + (block.x1 - tile.x0) as usize].fill(v);
         }
     }
     out
@@ -585,16 +616,16 @@ fn panic_text(payload: &(dyn std::any::Any + Send)) -> String {
 mod tests {
     use super::*;
     use crate::tracer::film::PixelAccum;
-    use crate::tracer::render::TileGrid;
 
-    /// The streamed display values equal the film's own resolve after every pass, including
-    /// pixels whose sample was not finite (they fall back to a coarser anchor).
+    /// The streamed display values, expanded from one per anchor, equal the film's own resolve
+    /// pixel by pixel after every pass, including pixels whose sample was not finite (they fall
+    /// back to a coarser anchor).
     #[test]
     fn tile_display_values_match_the_film() {
         let (w, h) = (40, 24);
         let mut film = Film::new(w, h);
         let tiles = tiles_centre_first(w, h, 16);
-        let passes = [8, 4, 2, 1];
+        let passes = [16, 8, 4, 2, 1];
         for (k, &stride) in passes.iter().enumerate() {
             let mut results = Vec::new();
             for &t in &tiles {
@@ -626,12 +657,17 @@ mod tests {
             for (_, r) in &results {
                 apply_tile(&mut film, r);
             }
-            for (shown, r) in &results {
+            for (values, r) in &results {
                 let t = r.tile;
+                assert_eq!(values.len(), r.pixels.len(), "one value per anchor");
+                let shown = expand_tile(t, r.stride, values);
                 let mut i = 0;
                 for y in t.y0..t.y1 {
                     for x in t.x0..t.x1 {
-                        assert_eq!(shown[i], film.display_value(x, y), "pass {stride} pixel ({x}, {y})");
+                        // The film fills blocks of up to 8 pixels; the 1/16 preview shows its
+                        // anchors (`schedule::COARSE_BLOCKS`).
+                        let (ax, ay) = if stride == 16 { (x & !15, y & !15) } else { (x, y) };
+                        assert_eq!(shown[i], film.display_value(ax, ay), "pass {stride} pixel ({x}, {y})");
                         i += 1;
                     }
                 }

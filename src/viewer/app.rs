@@ -113,8 +113,11 @@ pub struct GlintApp {
     /// Render threads (0 = all cores); a viewer setting, not saved in the scene.
     pub threads: usize,
     pub(super) camera_dragging: bool,
-    /// Seconds the 1/8 preview pass last took: the measured cost that picks the drag preview.
+    /// Seconds the 1/16 and 1/8 preview passes last took together (every 8-anchor traced):
+    /// the measured cost that picks the drag preview.
     pub(super) coarse8_s: Option<f64>,
+    /// Seconds the 1/16 preview pass of the current generation took (part of `coarse8_s`).
+    coarse16_s: f64,
     pub(super) open_path: String,
     pub(super) save_path: String,
     pub(super) mesh_path: String,
@@ -196,6 +199,7 @@ impl GlintApp {
             threads: 0,
             camera_dragging: false,
             coarse8_s: None,
+            coarse16_s: 0.0,
             open_path: String::new(),
             save_path: String::new(),
             mesh_path: String::new(),
@@ -310,8 +314,9 @@ impl GlintApp {
         self.progress = Progress::default();
     }
 
-    /// The finest preview block whose cumulative cost fits the frame budget: a 1/b pass costs
-    /// about 64/b^2 times the measured 1/8 pass (summing 8, 4, 2 gives 1x, 4x, 16x).
+    /// The finest preview block whose cumulative cost fits the frame budget: a 1/b grid costs
+    /// about 64/b^2 times the measured 1/8 grid (the 1/16 and 1/8 passes; adding 4 and 2 gives
+    /// 4x and 16x).
     pub fn preview_block(&self) -> u32 {
         match self.coarse8_s {
             Some(c) if c * 16.0 <= PREVIEW_BUDGET_S => 2,
@@ -406,6 +411,7 @@ impl GlintApp {
                 }
                 WorkerEvent::Tile {
                     tile,
+                    stride,
                     pixels,
                     pass_index,
                     ..
@@ -415,11 +421,16 @@ impl GlintApp {
                         self.progress.pixels_this_pass = 0;
                     }
                     self.progress.pixels_this_pass += tile.width() as u64 * tile.height() as u64;
-                    self.image.write_tile(tile, &pixels);
+                    self.image.write_tile(tile, stride, &pixels);
                 }
                 WorkerEvent::Status(s) => {
-                    if s.pass == (crate::tracer::Pass::Coarse { block: 8 }) {
-                        self.coarse8_s = Some(s.last_pass_s);
+                    // The 1/16 and 1/8 passes together trace every 8-anchor once.
+                    match s.pass {
+                        crate::tracer::Pass::Coarse { block: 16 } => self.coarse16_s = s.last_pass_s,
+                        crate::tracer::Pass::Coarse { block: 8 } => {
+                            self.coarse8_s = Some(self.coarse16_s + s.last_pass_s);
+                        }
+                        _ => {}
                     }
                     self.progress.pass_index = s.pass_index + 1;
                     self.progress.pixels_this_pass = 0;

@@ -1,9 +1,11 @@
-//! The viewport image: the linear display values streamed by the worker, resolved to sRGB at
-//! the current exposure and uploaded tile by tile with `TextureHandle::set_partial`. Exposure
-//! changes re-resolve the stored linear image; they never re-trace.
+//! The viewport image: the linear display values streamed by the worker (coarse previews at
+//! anchor resolution, expanded here), resolved to sRGB at the current exposure and uploaded
+//! tile by tile with `TextureHandle::set_partial`. Exposure changes re-resolve the stored
+//! linear image; they never re-trace.
 
 use crate::tracer::film::to_srgb8;
-use crate::tracer::render::Tile;
+use crate::tracer::render::{Tile, TileGrid};
+use crate::tracer::worker::tile_blocks;
 use egui::{Color32, ColorImage, TextureHandle, TextureOptions};
 use glam::Vec3;
 
@@ -57,18 +59,46 @@ impl ImageView {
         self.texture = Some(ctx.load_texture("glint-viewport", img, TextureOptions::LINEAR));
     }
 
-    /// Stores a tile's linear values and uploads its pixels.
-    pub fn write_tile(&mut self, tile: Tile, pixels: &[Vec3]) {
-        if tile.x1 > self.width || tile.y1 > self.height || pixels.len() as u64 != tile.pixel_count() {
+    /// Stores a worker tile event's linear values and uploads its pixels. `values` holds one
+    /// value per `stride`-pixel block ([`tile_blocks`] order; per pixel for stride 1): coarse
+    /// previews arrive at anchor resolution and are expanded here, each block's colour
+    /// resolved once. A malformed tile (outside the image, misaligned, wrong length) is
+    /// ignored.
+    pub fn write_tile(&mut self, tile: Tile, stride: u32, values: &[Vec3]) {
+        let stride = stride.max(1);
+        let blocks = TileGrid::new(tile, stride);
+        if tile.x1 > self.width
+            || tile.y1 > self.height
+            || tile.x0 >= tile.x1
+            || tile.y0 >= tile.y1
+            || !tile.x0.is_multiple_of(stride)
+            || !tile.y0.is_multiple_of(stride)
+            || values.len() != blocks.columns as usize * blocks.rows as usize
+        {
             return;
         }
         let tw = tile.width() as usize;
-        let mut colors = Vec::with_capacity(pixels.len());
-        for (row, y) in (tile.y0..tile.y1).enumerate() {
-            let start = y as usize * self.width as usize + tile.x0 as usize;
-            let src = &pixels[row * tw..(row + 1) * tw];
-            self.linear[start..start + tw].copy_from_slice(src);
-            colors.extend(src.iter().map(|&c| self.srgb(c)));
+        let width = self.width as usize;
+        let at = |x: u32, y: u32| y as usize * width + x as usize;
+        let mut colors = Vec::with_capacity(tw * tile.height() as usize);
+        if stride == 1 {
+            for (row, y) in (tile.y0..tile.y1).enumerate() {
+                let start = at(tile.x0, y);
+                let src = &values[row * tw..(row + 1) * tw];
+                self.linear[start..start + tw].copy_from_slice(src);
+                colors.extend(src.iter().map(|&c| self.srgb(c)));
+            }
+        } else {
+            colors.resize(tw * tile.height() as usize, Color32::BLACK);
+            for (b, &v) in tile_blocks(tile, stride).zip(values) {
+                let c = self.srgb(v);
+                let (bx0, bx1) = ((b.x0 - tile.x0) as usize, (b.x1 - tile.x0) as usize);
+                for y in b.y0..b.y1 {
+                    self.linear[at(b.x0, y)..at(b.x1, y)].fill(v);
+                    let row = (y - tile.y0) as usize * tw;
+                    colors[row + bx0..row + bx1].fill(c);
+                }
+            }
         }
         if let Some(t) = &mut self.texture {
             let img = ColorImage::new([tw, tile.height() as usize], colors);
