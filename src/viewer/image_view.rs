@@ -135,3 +135,68 @@ impl Default for ImageView {
         Self::new()
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::tracer::render::tiles_centre_first;
+    use crate::tracer::worker::expand_tile;
+
+    fn view(ctx: &egui::Context, w: u32, h: u32) -> ImageView {
+        let mut v = ImageView::new();
+        v.ensure_size(ctx, w, h);
+        v
+    }
+
+    /// Values with a different colour in every block, bright enough to leave the sRGB range.
+    fn values(tile: Tile, stride: u32) -> Vec<Vec3> {
+        tile_blocks(tile, stride)
+            .map(|b| Vec3::new(b.x0 as f32 / 40.0, b.y0 as f32 / 24.0, 0.3 + stride as f32 * 0.1))
+            .collect()
+    }
+
+    /// A coarse tile at anchor resolution shows exactly what the same tile expanded to one
+    /// value per pixel shows, clipped edge tiles included.
+    #[test]
+    fn coarse_tiles_expand_to_the_per_pixel_image() {
+        let ctx = egui::Context::default();
+        let (w, h) = (72, 40);
+        for stride in [16, 8, 4, 2] {
+            let (mut coarse, mut full) = (view(&ctx, w, h), view(&ctx, w, h));
+            for tile in tiles_centre_first(w, h, 32) {
+                let v = values(tile, stride);
+                coarse.write_tile(tile, stride, &v);
+                full.write_tile(tile, 1, &expand_tile(tile, stride, &v));
+            }
+            assert_eq!(coarse.linear, full.linear, "stride {stride}");
+            assert!(coarse.linear.iter().all(|c| c.z > 0.0), "every pixel written");
+            for (x, y) in [(0, 0), (17, 9), (71, 39), (40, 31)] {
+                assert_eq!(coarse.shown_color(x, y), full.shown_color(x, y));
+                let anchor = (y & !(stride - 1)) * w + (x & !(stride - 1));
+                assert_eq!(coarse.linear[(y * w + x) as usize], coarse.linear[anchor as usize]);
+            }
+            assert_eq!(coarse.tiles_uploaded, full.tiles_uploaded);
+        }
+    }
+
+    #[test]
+    fn malformed_tiles_are_ignored() {
+        let ctx = egui::Context::default();
+        let mut v = view(&ctx, 64, 32);
+        let tile = Tile {
+            x0: 8,
+            y0: 0,
+            x1: 40,
+            y1: 32,
+        };
+        // One value short, misaligned to the stride, outside the image.
+        v.write_tile(tile, 8, &values(tile, 8)[1..]);
+        v.write_tile(tile, 16, &values(tile, 16));
+        let outside = Tile { x1: 72, ..tile };
+        v.write_tile(outside, 8, &values(outside, 8));
+        assert_eq!(v.tiles_uploaded, 0);
+        assert!(v.linear.iter().all(|c| *c == Vec3::ZERO));
+        v.write_tile(tile, 8, &values(tile, 8));
+        assert_eq!(v.tiles_uploaded, 1);
+    }
+}
