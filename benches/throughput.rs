@@ -12,7 +12,9 @@
 //! and traversal through the top level against the flat mesh, with hit counts compared.
 //!
 //! Writes `target/bench/throughput.json` and `target/bench/instancing.json`.
-//! `GLINT_BENCH_QUICK=1` runs fewer repetitions.
+//! `GLINT_BENCH_QUICK=1` runs fewer repetitions, `GLINT_BENCH_REPS=n` sets them. For profiling,
+//! `GLINT_BENCH_SCENES=bunny,cornell box` and `GLINT_BENCH_THREADS=1` run only those rows
+//! (such a filtered run prints its table and writes no JSON).
 
 use glam::{Vec3, Vec3A};
 use glint::accel::triangle::{TriRay, intersect_triangle, occludes_triangle};
@@ -226,14 +228,30 @@ fn mrays(n: usize, s: f64) -> f64 {
 
 fn main() {
     let quick = std::env::var_os("GLINT_BENCH_QUICK").is_some();
-    let reps = if quick { 1 } else { 3 };
+    let reps = std::env::var("GLINT_BENCH_REPS")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(if quick { 1 } else { 3 });
+    let list = |var: &str| {
+        std::env::var(var)
+            .ok()
+            .map(|v| v.split(',').map(str::to_owned).collect::<Vec<_>>())
+    };
+    let (only_scenes, only_threads) = (list("GLINT_BENCH_SCENES"), list("GLINT_BENCH_THREADS"));
+    let filtered = only_scenes.is_some() || only_threads.is_some();
     let mut rows = Vec::new();
     println!(
         "{:<24} {:>9} {:>3} | {:>27} | {:>27} | {:>15} | {:>9} | {:>8}",
         "scene", "tris", "thr", "glint build/prim/shadow", "obvhs build/prim/shadow", "obvhs-native", "B/tri", "hits"
     );
     for sc in scenes() {
+        if only_scenes.as_ref().is_some_and(|o| !o.iter().any(|n| n == sc.name)) {
+            continue;
+        }
         for threads in [1usize, 2] {
+            if only_threads.as_ref().is_some_and(|o| !o.contains(&threads.to_string())) {
+                continue;
+            }
             let pool = rayon::ThreadPoolBuilder::new()
                 .num_threads(threads)
                 .build()
@@ -415,6 +433,9 @@ fn main() {
                 },
             }));
         }
+    }
+    if filtered {
+        return;
     }
     let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("target/bench");
     std::fs::create_dir_all(&dir).expect("target/bench");

@@ -1,6 +1,6 @@
 //! A BVH built with the binned surface area heuristic (Wald 2007) as a binary tree, then
-//! collapsed into a 4-wide tree (each node stores its children's boxes as structure-of-arrays
-//! `[f32; 4]` lanes, so one node's four slab tests compile to vector instructions) and
+//! collapsed into an 8-wide tree (each node stores its children's boxes as structure-of-arrays
+//! `[f32; 8]` lanes, so one node's eight slab tests compile to vector instructions) and
 //! traversed front to back (closest hit) or in any order with early exit (any hit).
 //!
 //! The builder only sees primitive bounds; callers supply the primitive test, so one BVH type
@@ -21,20 +21,19 @@ pub struct BvhNode {
     pub count: u32,
 }
 
-/// A 4-wide node: the boxes of up to four children, one lane each, and the child references.
-/// `child[i]` is a node index, or when its top bit is set a leaf: primitives
-/// `first .. first + count` with `first = (c & !LEAF_BIT) >> 3` and `count = (c & 7) + 1`.
-/// Lanes `n..4` are unused (their boxes never hit).
+/// Children per wide node.
+pub const WIDTH: usize = 8;
+
+/// A wide node: the boxes of up to [`WIDTH`] children, one lane each, and the child
+/// references. `bounds` rows are min x, min y, min z, max x, max y, max z. `child[i]` is a node
+/// index, or when its top bit is set a leaf: primitives `first .. first + count` with
+/// `first = (c & !LEAF_BIT) >> 3` and `count = (c & 7) + 1`. Lanes `n..WIDTH` are empty boxes
+/// (min +inf, max -inf), which the slab test never hits whatever the ray.
 #[derive(Clone, Copy, Debug, PartialEq)]
 #[repr(C, align(64))]
 pub struct WideNode {
-    pub min_x: [f32; 4],
-    pub min_y: [f32; 4],
-    pub min_z: [f32; 4],
-    pub max_x: [f32; 4],
-    pub max_y: [f32; 4],
-    pub max_z: [f32; 4],
-    pub child: [u32; 4],
+    pub bounds: [[f32; WIDTH]; 6],
+    pub child: [u32; WIDTH],
     pub n: u32,
 }
 
@@ -55,11 +54,13 @@ fn leaf_range(c: u32) -> std::ops::Range<u32> {
 /// The hierarchy and the primitive order its leaves index into.
 #[derive(Clone, Debug, Default)]
 pub struct Bvh {
-    /// 4-wide nodes; node 0 is the root.
+    /// Wide nodes; node 0 is the root.
     pub nodes: Vec<WideNode>,
     /// `order[i]` is the caller's primitive index for leaf slot `i`.
     pub order: Vec<u32>,
     bounds: Aabb,
+    /// Traversal stack entries this tree can need: (WIDTH - 1) per level of wide nodes.
+    stack_need: usize,
 }
 
 const BINS: usize = 16;
@@ -104,8 +105,10 @@ impl Bvh {
             return Bvh::default();
         }
         let binary = build_tree(&mut prims);
+        let (nodes, depth) = collapse(&binary);
         Bvh {
-            nodes: collapse(&binary),
+            nodes,
+            stack_need: (WIDTH - 1) * depth + 1,
             order: prims.iter().map(|p| p.index).collect(),
             bounds: Aabb {
                 min: binary[0].min,
@@ -132,23 +135,36 @@ impl Bvh {
     /// primitive `order[slot]`) and returns the distance of a hit closer than `t_max`,
     /// recording it on the caller's side. Returns the number of box tests done.
     #[inline]
-    #[allow(clippy::needless_range_loop)] // lanes index parallel arrays
-    pub fn traverse_closest(
-        &self,
-        o: Vec3,
-        d: Vec3,
-        mut t_max: f32,
-        mut test: impl FnMut(u32, f32) -> Option<f32>,
-    ) -> u32 {
+    pub fn traverse_closest(&self, o: Vec3, d: Vec3, t_max: f32, test: impl FnMut(u32, f32) -> Option<f32>) -> u32 {
         if self.nodes.is_empty() {
             return 0;
         }
-        if slab_entry(self.bounds.min, self.bounds.max, &RayBoxPrecomp::new(o, d), t_max).is_infinite() {
+        let p = RayBoxPrecomp::new(o, d);
+        if slab_entry(self.bounds.min, self.bounds.max, &p, t_max).is_infinite() {
             return 1;
         }
-        let r = WideRay::new(o, d);
+        let r = WideRay::new(&p);
+        // One call site, so the primitive test inlines into the traversal loop.
+        let mut small = [(0, 0.0); SMALL_STACK];
+        let mut big = Vec::new();
+        let stack: &mut [(u32, f32)] = if self.stack_need <= SMALL_STACK {
+            &mut small
+        } else {
+            big.resize(self.stack_need, (0, 0.0));
+            &mut big
+        };
+        self.closest_with(stack, &r, t_max, test)
+    }
+
+    #[inline(always)]
+    fn closest_with(
+        &self,
+        stack: &mut [(u32, f32)],
+        r: &WideRay,
+        mut t_max: f32,
+        mut test: impl FnMut(u32, f32) -> Option<f32>,
+    ) -> u32 {
         let mut visited = 1;
-        let mut stack = [(0u32, 0.0f32); STACK];
         let mut sp = 0usize;
         let mut cur = 0u32;
         loop {
@@ -161,12 +177,14 @@ impl Bvh {
             } else {
                 let node = &self.nodes[cur as usize];
                 visited += node.n;
-                let t = r.entries(node, t_max);
-                // Hit children sorted near to far (insertion sort of at most four).
-                let mut hits = [(0u32, 0.0f32); 4];
-                let mut k = 0usize;
-                for i in 0..node.n as usize {
-                    if t[i].is_finite() {
+                let (t, mut mask) = r.entries(node, t_max);
+                if mask != 0 {
+                    // Hit children sorted near to far (insertion sort), the nearest visited next.
+                    let mut hits = [(0u32, 0.0f32); WIDTH];
+                    let mut k = 0usize;
+                    while mask != 0 {
+                        let i = mask.trailing_zeros() as usize;
+                        mask &= mask - 1;
                         let mut j = k;
                         while j > 0 && hits[j - 1].1 > t[i] {
                             hits[j] = hits[j - 1];
@@ -175,8 +193,6 @@ impl Bvh {
                         hits[j] = (node.child[i], t[i]);
                         k += 1;
                     }
-                }
-                if k > 0 {
                     for h in hits[1..k].iter().rev() {
                         stack[sp] = *h;
                         sp += 1;
@@ -202,121 +218,157 @@ impl Bvh {
 
     /// Any-hit traversal: stops at the first leaf slot for which `test(slot)` returns true.
     #[inline]
-    #[allow(clippy::needless_range_loop)] // lanes index parallel arrays
-    pub fn traverse_any(&self, o: Vec3, d: Vec3, t_max: f32, mut test: impl FnMut(u32) -> bool) -> bool {
-        if self.nodes.is_empty()
-            || slab_entry(self.bounds.min, self.bounds.max, &RayBoxPrecomp::new(o, d), t_max).is_infinite()
-        {
+    pub fn traverse_any(&self, o: Vec3, d: Vec3, t_max: f32, test: impl FnMut(u32) -> bool) -> bool {
+        if self.nodes.is_empty() {
             return false;
         }
-        let r = WideRay::new(o, d);
-        let mut stack = [0u32; STACK];
-        let mut t_of = [0.0f32; STACK];
-        let mut sp = 1usize;
+        let p = RayBoxPrecomp::new(o, d);
+        if slab_entry(self.bounds.min, self.bounds.max, &p, t_max).is_infinite() {
+            return false;
+        }
+        let r = WideRay::new(&p);
+        let mut small = [0; SMALL_STACK];
+        let mut big = Vec::new();
+        let stack: &mut [u32] = if self.stack_need <= SMALL_STACK {
+            &mut small
+        } else {
+            big.resize(self.stack_need, 0);
+            &mut big
+        };
+        self.any_with(stack, &r, t_max, test)
+    }
+
+    #[inline(always)]
+    fn any_with(&self, stack: &mut [u32], r: &WideRay, t_max: f32, mut test: impl FnMut(u32) -> bool) -> bool {
+        let mut sp = 0usize;
+        let mut cur = 0u32;
         loop {
-            if sp == 0 {
-                return false;
-            }
-            sp -= 1;
-            let cur = stack[sp];
             if cur & LEAF_BIT != 0 {
                 for slot in leaf_range(cur) {
                     if test(slot) {
                         return true;
                     }
                 }
-                continue;
-            }
-            let node = &self.nodes[cur as usize];
-            let t = r.entries(node, t_max);
-            // Nearest child on top of the stack: an occluder near the origin ends the walk
-            // before the far subtrees are opened.
-            let base = sp;
-            for i in 0..node.n as usize {
-                if t[i].is_finite() {
-                    let mut j = sp;
-                    while j > base && t_of[j - 1] < t[i] {
-                        stack[j] = stack[j - 1];
-                        t_of[j - 1 + 1] = t_of[j - 1];
-                        j -= 1;
+            } else {
+                let node = &self.nodes[cur as usize];
+                let (t, mut mask) = r.entries(node, t_max);
+                if mask != 0 {
+                    // The nearest child next: an occluder near the origin ends the walk before
+                    // the far subtrees are opened. The others go on the stack in lane order.
+                    let mut near = mask.trailing_zeros() as usize;
+                    mask &= mask - 1;
+                    while mask != 0 {
+                        let i = mask.trailing_zeros() as usize;
+                        mask &= mask - 1;
+                        let far = if t[i] < t[near] {
+                            std::mem::replace(&mut near, i)
+                        } else {
+                            i
+                        };
+                        stack[sp] = node.child[far];
+                        sp += 1;
                     }
-                    stack[j] = node.child[i];
-                    t_of[j] = t[i];
-                    sp += 1;
+                    cur = node.child[near];
+                    continue;
                 }
             }
+            if sp == 0 {
+                return false;
+            }
+            sp -= 1;
+            cur = stack[sp];
         }
     }
 }
 
-/// Traversal stack depth: each level of the wide tree pushes at most three entries, and the
-/// tree is at most MAX_DEPTH SAH levels plus 28 median-split levels deep.
-const STACK: usize = 3 * (MAX_DEPTH + 30) + 8;
+/// Stack entries kept on the call stack; deeper trees (rare: degenerate inputs) use a
+/// heap-allocated stack of the size they need.
+const SMALL_STACK: usize = 128;
 
-/// Per-ray constants of the 4-lane slab test: the ray's origin and inverse direction per
-/// axis, and per axis which box side is entered first.
+/// Per-ray constants of the wide slab test: the ray's origin and inverse direction per axis,
+/// and per axis the `bounds` rows of the box side entered first and last.
 struct WideRay {
     o: [f32; 3],
     inv: [f32; 3],
-    neg: [bool; 3],
+    near: [usize; 3],
+    far: [usize; 3],
 }
 
 impl WideRay {
     #[inline(always)]
-    fn new(o: Vec3, d: Vec3) -> Self {
-        let p = RayBoxPrecomp::new(o, d);
+    fn new(p: &RayBoxPrecomp) -> Self {
+        let inv = p.inv_d.to_array();
+        let near = std::array::from_fn(|a| if inv[a] < 0.0 { a + 3 } else { a });
         Self {
             o: p.o.to_array(),
-            inv: p.inv_d.to_array(),
-            neg: [p.inv_d.x < 0.0, p.inv_d.y < 0.0, p.inv_d.z < 0.0],
+            inv,
+            near,
+            far: near.map(|k| (k + 3) % 6),
         }
     }
 
-    /// Entry distances of the four child boxes within [0, t_max] (infinity for a miss or an
-    /// unused lane): the same arithmetic as [`slab_entry`], four lanes at once.
+    /// Entry distances of the child boxes within [0, t_max] and the mask of lanes hit: the
+    /// same arithmetic as [`slab_entry`], all lanes at once.
     #[inline(always)]
-    fn entries(&self, n: &WideNode, t_max: f32) -> [f32; 4] {
-        let sel = |lo: &[f32; 4], hi: &[f32; 4], neg: bool| if neg { (*hi, *lo) } else { (*lo, *hi) };
-        let (nx, fx) = sel(&n.min_x, &n.max_x, self.neg[0]);
-        let (ny, fy) = sel(&n.min_y, &n.max_y, self.neg[1]);
-        let (nz, fz) = sel(&n.min_z, &n.max_z, self.neg[2]);
-        let mut out = [f32::INFINITY; 4];
-        for i in 0..4 {
+    fn entries(&self, n: &WideNode, t_max: f32) -> ([f32; WIDTH], u32) {
+        let b = &n.bounds;
+        let (nx, ny, nz) = (&b[self.near[0]], &b[self.near[1]], &b[self.near[2]]);
+        let (fx, fy, fz) = (&b[self.far[0]], &b[self.far[1]], &b[self.far[2]]);
+        let mut t = [0.0f32; WIDTH];
+        let mut mask = 0u32;
+        for i in 0..WIDTH {
             let tnx = (nx[i] - self.o[0]) * self.inv[0];
             let tny = (ny[i] - self.o[1]) * self.inv[1];
             let tnz = (nz[i] - self.o[2]) * self.inv[2];
             let tfx = (fx[i] - self.o[0]) * self.inv[0];
             let tfy = (fy[i] - self.o[1]) * self.inv[1];
             let tfz = (fz[i] - self.o[2]) * self.inv[2];
-            let tnear = tnx.max(tny).max(tnz).max(0.0);
-            let tfar = tfx.min(tfy).min(tfz) * SLAB_WIDEN;
-            let hit = tnear <= tfar && tnear <= t_max && (i as u32) < n.n;
-            out[i] = if hit { tnear } else { f32::INFINITY };
+            // Plain compare-and-select min / max (one instruction each): no operand is NaN for
+            // a finite ray (empty lanes give infinities), where they equal f32::min / max.
+            let tnear = fmax(fmax(fmax(tnx, tny), tnz), 0.0);
+            let tfar = fmin(fmin(tfx, tfy), tfz) * SLAB_WIDEN;
+            t[i] = tnear;
+            mask |= ((tnear <= tfar && tnear <= t_max) as u32) << i;
         }
-        out
+        (t, mask)
     }
 }
 
-/// Collapses the binary tree into 4-wide nodes: each wide node adopts its binary node's
+#[inline(always)]
+fn fmax(a: f32, b: f32) -> f32 {
+    if a > b { a } else { b }
+}
+
+#[inline(always)]
+fn fmin(a: f32, b: f32) -> f32 {
+    if a < b { a } else { b }
+}
+
+/// Collapses the binary tree into wide nodes: each wide node adopts its binary node's
 /// children, then repeatedly opens the interior child with the largest surface area until
-/// it has four. Deterministic (ties broken by child order).
-fn collapse(binary: &[BvhNode]) -> Vec<WideNode> {
-    let mut out: Vec<WideNode> = Vec::with_capacity(binary.len() / 2 + 1);
+/// it has [`WIDTH`]. Deterministic (ties broken by child order). Returns the nodes and the
+/// depth of the wide tree (levels of wide nodes).
+fn collapse(binary: &[BvhNode]) -> (Vec<WideNode>, usize) {
+    let mut out: Vec<WideNode> = Vec::with_capacity(binary.len() / 4 + 1);
     let root = &binary[0];
     if root.count > 0 {
         let mut w = empty_wide();
         set_lane(&mut w, 0, root, leaf_ref(root.first, root.count));
         w.n = 1;
         out.push(w);
-        return out;
+        return (out, 1);
     }
-    // (wide node index, binary node index) still to fill.
-    let mut todo = vec![(0usize, 0usize)];
+    // (wide node index, binary node index, depth) still to fill.
+    let mut todo = vec![(0usize, 0usize, 1usize)];
+    let mut max_depth = 1;
     out.push(empty_wide());
-    while let Some((wi, bi)) = todo.pop() {
+    let mut kids = Vec::with_capacity(WIDTH);
+    while let Some((wi, bi, depth)) = todo.pop() {
+        max_depth = max_depth.max(depth);
         let b = &binary[bi];
-        let mut kids = vec![b.first as usize, b.first as usize + 1];
-        while kids.len() < 4 {
+        kids.clear();
+        kids.extend([b.first as usize, b.first as usize + 1]);
+        while kids.len() < WIDTH {
             let best = kids
                 .iter()
                 .enumerate()
@@ -344,36 +396,30 @@ fn collapse(binary: &[BvhNode]) -> Vec<WideNode> {
             } else {
                 let idx = out.len();
                 out.push(empty_wide());
-                todo.push((idx, k));
+                todo.push((idx, k, depth + 1));
                 idx as u32
             };
             set_lane(&mut w, lane, n, c);
         }
         out[wi] = w;
     }
-    out
+    (out, max_depth)
 }
 
 fn empty_wide() -> WideNode {
+    let (e, ne) = ([f32::INFINITY; WIDTH], [f32::NEG_INFINITY; WIDTH]);
     WideNode {
-        min_x: [f32::INFINITY; 4],
-        min_y: [f32::INFINITY; 4],
-        min_z: [f32::INFINITY; 4],
-        max_x: [f32::NEG_INFINITY; 4],
-        max_y: [f32::NEG_INFINITY; 4],
-        max_z: [f32::NEG_INFINITY; 4],
-        child: [0; 4],
+        bounds: [e, e, e, ne, ne, ne],
+        child: [0; WIDTH],
         n: 0,
     }
 }
 
 fn set_lane(w: &mut WideNode, lane: usize, n: &BvhNode, child: u32) {
-    w.min_x[lane] = n.min.x;
-    w.min_y[lane] = n.min.y;
-    w.min_z[lane] = n.min.z;
-    w.max_x[lane] = n.max.x;
-    w.max_y[lane] = n.max.y;
-    w.max_z[lane] = n.max.z;
+    for a in 0..3 {
+        w.bounds[a][lane] = n.min[a];
+        w.bounds[a + 3][lane] = n.max[a];
+    }
     w.child[lane] = child;
 }
 
@@ -730,10 +776,10 @@ mod tests {
         let c = two.install(|| Bvh::build(&b));
         assert_eq!(a.nodes, c.nodes);
         assert_eq!(a.order, c.order);
-        // Every slot is in exactly one leaf, and every wide node has 2..=4 lanes.
+        // Every slot is in exactly one leaf, and every wide node has 1..=WIDTH lanes.
         let mut covered = vec![0u32; b.len()];
         for n in &a.nodes {
-            assert!((1..=4).contains(&n.n));
+            assert!((1..=WIDTH as u32).contains(&n.n));
             for &c in &n.child[..n.n as usize] {
                 if c & LEAF_BIT != 0 {
                     let r = leaf_range(c);
@@ -745,6 +791,48 @@ mod tests {
             }
         }
         assert!(covered.iter().all(|&c| c == 1));
+    }
+
+    #[test]
+    fn heap_stack_for_deep_trees_gives_the_same_hits() {
+        // Trees whose stack bound exceeds SMALL_STACK traverse with a heap stack: force that
+        // path on an ordinary tree and compare with the call-stack path.
+        let tris = random_triangles(2000, 21);
+        let small = Bvh::build(&bounds(&tris));
+        assert!(small.stack_need <= SMALL_STACK);
+        let mut big = small.clone();
+        big.stack_need = SMALL_STACK + 1;
+        let mut k = 0u32;
+        let mut r = || {
+            k += 1;
+            unit_f32(hash4(8, k, 0, 0, 0))
+        };
+        let mut hits = 0;
+        for _ in 0..500 {
+            let o = Vec3::new(r(), r(), r()) * 20.0 - 10.0;
+            let d = (Vec3::new(r(), r(), r()) - 0.5).normalize();
+            let tr = TriRay::new(o, d);
+            let closest = |b: &Bvh| {
+                let mut best = None;
+                b.traverse_closest(o, d, f32::INFINITY, |slot, t_max| {
+                    let t = &tris[b.order[slot as usize] as usize];
+                    let h = intersect_triangle(&tr, t[0], t[1], t[2], t_max)?;
+                    best = Some(h.t);
+                    Some(h.t)
+                });
+                best
+            };
+            let any = |b: &Bvh| {
+                b.traverse_any(o, d, f32::INFINITY, |slot| {
+                    let t = &tris[b.order[slot as usize] as usize];
+                    intersect_triangle(&tr, t[0], t[1], t[2], f32::INFINITY).is_some()
+                })
+            };
+            assert_eq!(closest(&small), closest(&big));
+            assert_eq!(any(&small), any(&big));
+            hits += any(&big) as u32;
+        }
+        assert!(hits > 50, "{hits}");
     }
 
     #[test]
