@@ -425,117 +425,127 @@ impl WorkerLoop {
             Some(Pass::Coarse { block }) => *block,
             _ => 1,
         };
-        pool.install(|| film.reset_grid(w, h, first_stride));
-        for (pass_index, &pass) in passes.iter().enumerate() {
-            if !current() {
-                return Stop::Stale;
-            }
-            let pass_start = Instant::now();
-            let done = AtomicU64::new(0);
-            let disconnected = std::sync::atomic::AtomicBool::new(false);
-            let panic_message: Mutex<Option<String>> = Mutex::new(None);
-            let failed = std::sync::atomic::AtomicBool::new(false);
-            let keep_going = || current() && !failed.load(Ordering::Relaxed);
-            let tiles = match pass {
-                Pass::Coarse { .. } => &coarse_tiles,
-                Pass::Samples { .. } => &tiles,
-            };
-            let results: Vec<TileResult> = pool.install(|| {
-                tiles
-                    .par_iter()
-                    .filter_map(|&t| {
-                        if !keep_going() || disconnected.load(Ordering::Relaxed) {
-                            return None;
-                        }
-                        let traced = catch_unwind(AssertUnwindSafe(|| {
-                            trace_tile_cached(&tracer, film, t, pass, &keep_going, cache)
-                        }));
-                        let r = match traced {
-                            Ok(r) => r?,
-                            Err(payload) => {
-                                if let Ok(mut m) = panic_message.lock() {
-                                    m.get_or_insert_with(|| panic_text(&*payload));
-                                }
-                                // Stop the other tiles of this generation.
-                                failed.store(true, Ordering::Relaxed);
+        let send = |e: WorkerEvent| {
+            let ok = events.send(e).is_ok();
+            wake();
+            ok
+        };
+        // The whole job runs inside the pool (its parallel loops on the calling pool thread and
+        // the others), so the worker thread hands over to the pool once per job instead of
+        // twice per pass (each hand-over is a thread wake-up, which a loaded machine delays).
+        pool.install(|| {
+            film.reset_grid(w, h, first_stride);
+            for (pass_index, &pass) in passes.iter().enumerate() {
+                if !current() {
+                    return Stop::Stale;
+                }
+                let pass_start = Instant::now();
+                let done = AtomicU64::new(0);
+                let disconnected = std::sync::atomic::AtomicBool::new(false);
+                let panic_message: Mutex<Option<String>> = Mutex::new(None);
+                let failed = std::sync::atomic::AtomicBool::new(false);
+                let keep_going = || current() && !failed.load(Ordering::Relaxed);
+                let tiles = match pass {
+                    Pass::Coarse { .. } => &coarse_tiles,
+                    Pass::Samples { .. } => &tiles,
+                };
+                let results: Vec<TileResult> = {
+                    tiles
+                        .par_iter()
+                        .filter_map(|&t| {
+                            if !keep_going() || disconnected.load(Ordering::Relaxed) {
                                 return None;
                             }
-                        };
-                        // A stale tile is never sent: this check and the client's generation
-                        // filter together guarantee no tile of N is shown after N+1 started.
-                        if !current() {
-                            return None;
-                        }
-                        let pixels = tile_display_values(film, &r);
-                        if events
-                            .send(WorkerEvent::Tile {
-                                generation,
-                                pass_index,
-                                tile: t,
-                                stride: r.stride,
-                                pixels,
-                            })
-                            .is_err()
-                        {
-                            disconnected.store(true, Ordering::Relaxed);
-                        }
-                        done.fetch_add(1, Ordering::Relaxed);
-                        wake();
-                        Some(r)
-                    })
-                    .collect()
-            });
-            if let Some(message) = panic_message.into_inner().ok().flatten() {
-                let sent = self.send(WorkerEvent::Error {
+                            let traced = catch_unwind(AssertUnwindSafe(|| {
+                                trace_tile_cached(&tracer, film, t, pass, &keep_going, cache)
+                            }));
+                            let r = match traced {
+                                Ok(r) => r?,
+                                Err(payload) => {
+                                    if let Ok(mut m) = panic_message.lock() {
+                                        m.get_or_insert_with(|| panic_text(&*payload));
+                                    }
+                                    // Stop the other tiles of this generation.
+                                    failed.store(true, Ordering::Relaxed);
+                                    return None;
+                                }
+                            };
+                            // A stale tile is never sent: this check and the client's generation
+                            // filter together guarantee no tile of N is shown after N+1 started.
+                            if !current() {
+                                return None;
+                            }
+                            let pixels = tile_display_values(film, &r);
+                            if events
+                                .send(WorkerEvent::Tile {
+                                    generation,
+                                    pass_index,
+                                    tile: t,
+                                    stride: r.stride,
+                                    pixels,
+                                })
+                                .is_err()
+                            {
+                                disconnected.store(true, Ordering::Relaxed);
+                            }
+                            done.fetch_add(1, Ordering::Relaxed);
+                            wake();
+                            Some(r)
+                        })
+                        .collect()
+                };
+                if let Some(message) = panic_message.into_inner().ok().flatten() {
+                    let sent = send(WorkerEvent::Error {
+                        generation,
+                        message: format!("the render thread panicked: {message}"),
+                    });
+                    return if sent { Stop::Done } else { Stop::Disconnected };
+                }
+                if disconnected.load(Ordering::Relaxed) {
+                    return Stop::Disconnected;
+                }
+                if !current() || results.len() != tiles.len() {
+                    return Stop::Stale;
+                }
+                for r in &results {
+                    apply_tile(film, r);
+                    counters.add(&r.counters);
+                }
+                drop(results);
+                let last_pass_s = pass_start.elapsed().as_secs_f64();
+                let elapsed_s = start.elapsed().as_secs_f64();
+                let spp_reached = match pass {
+                    Pass::Coarse { .. } => 0,
+                    Pass::Samples { target } => target,
+                };
+                let status = WorkerStatus {
                     generation,
-                    message: format!("the render thread panicked: {message}"),
-                });
-                return if sent { Stop::Done } else { Stop::Disconnected };
+                    pass,
+                    pass_index,
+                    pass_count: passes.len(),
+                    spp_reached,
+                    spp_target: scene.settings.spp,
+                    elapsed_s,
+                    last_pass_s,
+                    mrays_per_s: counters.total_rays() as f64 / elapsed_s.max(1e-9) / 1e6,
+                    counters,
+                    pixels_stopped: (scene.settings.adaptive_threshold > 0.0 && spp_reached > 0).then(|| {
+                        let stopped = film.pixels.par_iter().filter(|p| p.taken < spp_reached).count();
+                        (stopped as u64, film.pixels.len() as u64)
+                    }),
+                    converged: pass_index + 1 == passes.len(),
+                };
+                if !send(WorkerEvent::Status(status)) {
+                    return Stop::Disconnected;
+                }
+                // After the status, so the first preview is reported without waiting for it (it
+                // writes the whole film: 44 MB at 1280x720); the next pass reads what it clears.
+                if pass_index == 0 {
+                    film.clear_off_grid(first_stride);
+                }
             }
-            if disconnected.load(Ordering::Relaxed) {
-                return Stop::Disconnected;
-            }
-            if !current() || results.len() != tiles.len() {
-                return Stop::Stale;
-            }
-            for r in &results {
-                apply_tile(film, r);
-                counters.add(&r.counters);
-            }
-            drop(results);
-            let last_pass_s = pass_start.elapsed().as_secs_f64();
-            let elapsed_s = start.elapsed().as_secs_f64();
-            let spp_reached = match pass {
-                Pass::Coarse { .. } => 0,
-                Pass::Samples { target } => target,
-            };
-            let status = WorkerStatus {
-                generation,
-                pass,
-                pass_index,
-                pass_count: passes.len(),
-                spp_reached,
-                spp_target: scene.settings.spp,
-                elapsed_s,
-                last_pass_s,
-                mrays_per_s: counters.total_rays() as f64 / elapsed_s.max(1e-9) / 1e6,
-                counters,
-                pixels_stopped: (scene.settings.adaptive_threshold > 0.0 && spp_reached > 0).then(|| {
-                    let stopped = pool.install(|| film.pixels.par_iter().filter(|p| p.taken < spp_reached).count());
-                    (stopped as u64, film.pixels.len() as u64)
-                }),
-                converged: pass_index + 1 == passes.len(),
-            };
-            if !self.send(WorkerEvent::Status(status)) {
-                return Stop::Disconnected;
-            }
-            // After the status, so the first preview is reported without waiting for it (it
-            // writes the whole film: 44 MB at 1280x720); the next pass reads what it clears.
-            if pass_index == 0 {
-                pool.install(|| film.clear_off_grid(first_stride));
-            }
-        }
-        Stop::Done
+            Stop::Done
+        })
     }
 }
 
