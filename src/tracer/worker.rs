@@ -44,8 +44,8 @@ const COARSE_TILE_FACTOR: u32 = 4;
 pub enum JobScope {
     /// Coarse previews, full resolution, then sample passes up to the scene's spp.
     Full,
-    /// Coarse previews only, down to `finest_block` (8, 4 or 2): used while the camera is
-    /// being dragged, so interaction stays fluid.
+    /// Coarse previews only, from 1/16 down to `finest_block` (16, 8, 4 or 2): used while the
+    /// camera is being dragged, so interaction stays fluid.
     PreviewOnly { finest_block: u32 },
 }
 
