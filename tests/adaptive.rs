@@ -3,11 +3,16 @@
 //! depend on threads or tiles; and against a converged reference the neighbourhood rule
 //! reaches an RMSE of 0.5/255 on glass edges with far fewer samples than uniform sampling.
 
+#[path = "common/worker_events.rs"]
+mod worker_events;
+
 use glam::Vec3;
 use glint::scene::{RenderSettings, Scene, SceneBuilder, SceneSource};
 use glint::tracer::film::{Film, PixelAccum, srgb_encode};
 use glint::tracer::render::{RenderOptions, converged, render_image};
+use glint::tracer::worker::{JobScope, RenderWorker, WorkerEvent, expand_tile};
 use std::path::Path;
+use std::sync::Arc;
 
 const CAMERA: &str = "[camera]\nposition = [0.0, 0.0, 5.0]\nlook_at = [0.0, 0.0, 0.0]\n";
 
@@ -142,6 +147,54 @@ fn adaptive_images_are_identical_for_any_thread_count_and_tile_size() {
                 .all(|(a, b)| a.to_array().map(f32::to_bits) == b.to_array().map(f32::to_bits)),
             "{threads} threads, tile {tile}: image differs"
         );
+    }
+}
+
+/// The viewer's worker (coarse previews first, tiles streamed as they finish, its own tile
+/// size) stops the same pixels: its last pass shows the headless adaptive image bit for bit.
+#[test]
+fn the_viewer_worker_streams_the_headless_adaptive_image() {
+    let (mut d, s) = shipped("spheres.toml", 64, 16, 5);
+    d.render.adaptive_threshold = 0.005;
+    d.render.adaptive_min_spp = 2;
+    let scene = Arc::new(SceneBuilder::default().build(&d, &s).expect("scene builds"));
+    let (w, h) = (scene.settings.width, scene.settings.height);
+    let headless = render_image(&scene, &RenderOptions::default(), &|_| {});
+    let (_, samples) = headless.film.sample_counts();
+    assert!(samples < (w * h * 16) as u64, "adaptive sampling stopped nothing");
+    let mut worker = RenderWorker::spawn(Arc::new(|| {}));
+    let options = RenderOptions {
+        threads: 2,
+        tile_size: 24,
+        ..Default::default()
+    };
+    worker.submit(scene.clone(), options, JobScope::Full);
+    let events = worker_events::collect_until(&mut worker, worker_events::converged);
+    let mut image = vec![Vec3::splat(-1.0); (w * h) as usize];
+    for e in &events {
+        if let WorkerEvent::Tile {
+            tile, stride, pixels, ..
+        } = e
+        {
+            let pixels = expand_tile(*tile, *stride, pixels);
+            for (i, y) in (tile.y0..tile.y1).enumerate() {
+                for (j, x) in (tile.x0..tile.x1).enumerate() {
+                    image[(y * w + x) as usize] = pixels[i * tile.width() as usize + j];
+                }
+            }
+        }
+    }
+    let expected: Vec<Vec3> = (0..h)
+        .flat_map(|y| (0..w).map(move |x| (x, y)))
+        .map(|(x, y)| headless.film.display_value(x, y))
+        .collect();
+    assert_eq!(image, expected);
+    match events.last() {
+        Some(WorkerEvent::Status(st)) => {
+            let (stopped, total) = st.pixels_stopped.expect("counted with adaptive sampling");
+            assert!(stopped > 0 && stopped < total, "{stopped} of {total}");
+        }
+        other => panic!("the last event is not a status: {other:?}"),
     }
 }
 
