@@ -219,6 +219,8 @@ fn final_render_png_is_byte_identical_to_glint_render() {
         seed: None,
         exposure_ev: None,
         adaptive_threshold: None,
+        adaptive_min_spp: None,
+        adaptive_radius: None,
         stats: None,
         quiet: true,
         view: None,
