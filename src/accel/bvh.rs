@@ -281,9 +281,9 @@ impl Bvh {
     }
 }
 
-/// Stack entries kept on the call stack; deeper trees (rare: degenerate inputs) use a
-/// heap-allocated stack of the size they need.
-const SMALL_STACK: usize = 128;
+/// Stack entries kept on the call stack (13 wide levels; 1.1M bunny triangles need 8); deeper
+/// trees (degenerate inputs) use a heap-allocated stack of the size they need.
+const SMALL_STACK: usize = 96;
 
 /// Per-ray constants of the wide slab test: the ray's origin and inverse direction per axis,
 /// and per axis the `bounds` rows of the box side entered first and last.
