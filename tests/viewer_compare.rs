@@ -183,7 +183,8 @@ fn statistics_show_rays_per_second_after_a_pass() {
     assert!(st.counters.primary >= 64 * 48 * 2);
     let shown = glint::viewer::rate(primary);
     assert!(h.query_by_label(&shown).is_some(), "no label '{shown}'");
-    assert!(h.query_by_label("BVH nodes (4-wide)").is_some());
+    let label = format!("BVH nodes ({}-wide)", glint::accel::bvh::WIDTH);
+    assert!(h.query_by_label(&label).is_some());
     let nodes = app.scene.as_ref().expect("scene").geometry.bvh_node_count();
     assert!(nodes > 0 && h.query_by_label(&nodes.to_string()).is_some());
 }

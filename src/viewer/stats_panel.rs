@@ -112,7 +112,7 @@ impl GlintApp {
                     ui.label("triangles");
                     ui.label(g.triangle_count().to_string());
                     ui.end_row();
-                    ui.label("BVH nodes (4-wide)");
+                    ui.label(format!("BVH nodes ({}-wide)", crate::accel::bvh::WIDTH));
                     ui.label(g.bvh_node_count().to_string());
                     ui.end_row();
                     ui.label("geometry + BVH build");
