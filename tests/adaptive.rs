@@ -10,7 +10,7 @@ use glam::Vec3;
 use glint::scene::{RenderSettings, Scene, SceneBuilder, SceneSource};
 use glint::tracer::film::{Film, PixelAccum, srgb_encode};
 use glint::tracer::render::{RenderOptions, converged, render_image};
-use glint::tracer::worker::{JobScope, RenderWorker, WorkerEvent, expand_tile};
+use glint::tracer::worker::{JobScope, RenderWorker, WorkerEvent};
 use std::path::Path;
 use std::sync::Arc;
 
@@ -172,17 +172,7 @@ fn the_viewer_worker_streams_the_headless_adaptive_image() {
     let events = worker_events::collect_until(&mut worker, worker_events::converged);
     let mut image = vec![Vec3::splat(-1.0); (w * h) as usize];
     for e in &events {
-        if let WorkerEvent::Tile {
-            tile, stride, pixels, ..
-        } = e
-        {
-            let pixels = expand_tile(*tile, *stride, pixels);
-            for (i, y) in (tile.y0..tile.y1).enumerate() {
-                for (j, x) in (tile.x0..tile.x1).enumerate() {
-                    image[(y * w + x) as usize] = pixels[i * tile.width() as usize + j];
-                }
-            }
-        }
+        worker_events::paint_tile(&mut image, w, e);
     }
     let expected: Vec<Vec3> = (0..h)
         .flat_map(|y| (0..w).map(move |x| (x, y)))

@@ -6,7 +6,7 @@
 
 #[path = "common/worker_events.rs"]
 mod worker_events;
-use worker_events::{collect_until, converged};
+use worker_events::{collect_until, converged, paint_tile};
 
 use glam::Vec3;
 use glint::scene::{Scene, SceneBuilder, SceneSource};
@@ -17,7 +17,7 @@ use glint::tracer::render::{RenderOptions, apply_tile, render_image, tiles_centr
 use glint::tracer::reshade::PrimaryCache;
 use glint::tracer::schedule::schedule;
 use glint::tracer::stats::RayCounters;
-use glint::tracer::worker::{JobScope, RenderWorker, WorkerEvent, expand_tile};
+use glint::tracer::worker::{JobScope, RenderWorker, WorkerEvent};
 use std::path::Path;
 use std::sync::Arc;
 
@@ -311,22 +311,10 @@ fn worker_image(reshade: bool) -> (Vec<Vec3>, Vec<Vec3>) {
     let g = w.submit(s1.clone(), opts, JobScope::Full);
     let mut image = vec![Vec3::splat(-1.0); (W * H) as usize];
     for e in collect_until(&mut w, converged) {
-        if let WorkerEvent::Tile {
-            generation,
-            tile,
-            stride,
-            pixels,
-            ..
-        } = e
-        {
+        if let WorkerEvent::Tile { generation, .. } = e {
             assert_eq!(generation, g);
-            let pixels = expand_tile(tile, stride, &pixels);
-            for (i, y) in (tile.y0..tile.y1).enumerate() {
-                for (j, x) in (tile.x0..tile.x1).enumerate() {
-                    image[(y * W + x) as usize] = pixels[i * tile.width() as usize + j];
-                }
-            }
         }
+        paint_tile(&mut image, W, &e);
     }
     (image, fresh(&s1).linear_image())
 }

@@ -5,7 +5,7 @@
 
 #[path = "common/worker_events.rs"]
 mod worker_events;
-use worker_events::{collect_until, converged};
+use worker_events::{collect_until, converged, paint_tile};
 
 use glam::Vec3;
 use glint::scene::{Scene, SceneBuilder, SceneSource};
@@ -81,16 +81,7 @@ fn streamed_tiles_assemble_the_headless_render() {
     for e in &events {
         assert_eq!(e.generation(), g);
         match e {
-            WorkerEvent::Tile {
-                tile, stride, pixels, ..
-            } => {
-                let pixels = expand_tile(*tile, *stride, pixels);
-                for (i, y) in (tile.y0..tile.y1).enumerate() {
-                    for (j, x) in (tile.x0..tile.x1).enumerate() {
-                        image[(y * 72 + x) as usize] = pixels[i * tile.width() as usize + j];
-                    }
-                }
-            }
+            WorkerEvent::Tile { .. } => paint_tile(&mut image, 72, e),
             WorkerEvent::Status(st) => passes_seen.push(st.pass),
             WorkerEvent::Error { message, .. } => panic!("unexpected error {message}"),
             WorkerEvent::Started { width, height, .. } => assert_eq!((*width, *height), (72, 40)),
