@@ -110,12 +110,12 @@ fn main() {
     let on = run(&scene, Skips::default());
     let off = run(&build(&ds, &s, false), Skips::default());
     report("flat_no_interpolation", &on, &off);
-    // Adaptive sampling at 32 spp: threshold 0.002, min 12 spp, vs uniform 32 spp.
+    // Adaptive sampling at 32 spp with the convergence bench's threshold (0.008) and the scene
+    // defaults for the minimum (4 spp) and the neighbourhood radius (1), vs uniform 32 spp.
     let mut du = d.clone();
     du.render.spp = 32;
     let mut da = du.clone();
-    da.render.adaptive_threshold = 0.002;
-    da.render.adaptive_min_spp = 12;
+    da.render.adaptive_threshold = 0.008;
     let (u, a) = (
         run(&build(&du, &s, false), Skips::default()),
         run(&build(&da, &s, false), Skips::default()),
