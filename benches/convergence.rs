@@ -12,8 +12,8 @@
 //! the same comparison without the machine's load in it.
 //!
 //! Writes `target/bench/convergence.csv` and the log-log plot `target/bench/convergence.png`
-//! (x: seconds, y: RMSE, both log10, one decade per grid line; solid = uniform, dashed =
-//! adaptive, one colour per scene, the 0.5/255 level as a grey line).
+//! (x: seconds, y: RMSE, both log10, one labelled decade per grid line; solid = uniform, dashed =
+//! adaptive, one colour per scene named in the legend, the 0.5/255 level as a grey line).
 
 use glam::Vec3;
 use glint::scene::{Scene, SceneBuilder, SceneSource};
@@ -119,6 +119,7 @@ fn main() {
     let pool = thread_pool(THREADS);
     let mut csv = String::from("scene,mode,pass,seconds,spp,rmse,rel_mse\n");
     let mut series: Vec<(usize, bool, Vec<Point>)> = Vec::new();
+    let mut names = Vec::new();
     println!(
         "{:<14} {:>9} | {:>18} {:>18} | {:>7} {:>7}   (to RMSE 0.5/255, {WIDTH} px wide, {THREADS} threads)",
         "scene", "ref spp", "uniform s (spp)", "adaptive s (spp)", "time", "samples"
@@ -128,6 +129,7 @@ fn main() {
             .file_stem()
             .map(|s| s.to_string_lossy().into_owned())
             .unwrap_or_default();
+        names.push(name.clone());
         let (mut desc, src) = SceneSource::read(file).unwrap_or_else(|e| panic!("{}: {e}", file.display()));
         let (w0, h0) = (desc.render.width, desc.render.height);
         desc.render.width = WIDTH;
@@ -203,12 +205,97 @@ fn main() {
     let dir = root.join("target/bench");
     std::fs::create_dir_all(&dir).expect("target/bench");
     std::fs::write(dir.join("convergence.csv"), csv).expect("csv");
-    plot(&series, &dir.join("convergence.png"));
+    plot(&series, &names, &dir.join("convergence.png"));
     println!("wrote {} and convergence.png", dir.join("convergence.csv").display());
 }
 
-/// A log-log plot drawn with the `image` crate: grid lines at decades, one colour per scene.
-fn plot(series: &[(usize, bool, Vec<Point>)], path: &Path) {
+/// Rows of a 3x5 glyph (bit 2 = left column), for the plot's labels: digits, capitals and a
+/// few signs; anything else is blank.
+fn glyph(c: char) -> [u8; 5] {
+    const DIGITS: [[u8; 5]; 10] = [
+        [7, 5, 5, 5, 7],
+        [2, 6, 2, 2, 7],
+        [7, 1, 7, 4, 7],
+        [7, 1, 3, 1, 7],
+        [5, 5, 7, 1, 1],
+        [7, 4, 7, 1, 7],
+        [7, 4, 7, 5, 7],
+        [7, 1, 1, 1, 1],
+        [7, 5, 7, 5, 7],
+        [7, 5, 7, 1, 7],
+    ];
+    const LETTERS: [[u8; 5]; 26] = [
+        [2, 5, 7, 5, 5],
+        [6, 5, 6, 5, 6],
+        [7, 4, 4, 4, 7],
+        [6, 5, 5, 5, 6],
+        [7, 4, 6, 4, 7],
+        [7, 4, 6, 4, 4],
+        [7, 4, 5, 5, 7],
+        [5, 5, 7, 5, 5],
+        [7, 2, 2, 2, 7],
+        [1, 1, 1, 5, 7],
+        [5, 5, 6, 5, 5],
+        [4, 4, 4, 4, 7],
+        [5, 7, 7, 5, 5],
+        [6, 5, 5, 5, 5],
+        [7, 5, 5, 5, 7],
+        [7, 5, 7, 4, 4],
+        [7, 5, 5, 7, 1],
+        [6, 5, 6, 5, 5],
+        [7, 4, 7, 1, 7],
+        [7, 2, 2, 2, 2],
+        [5, 5, 5, 5, 7],
+        [5, 5, 5, 5, 2],
+        [5, 5, 7, 7, 5],
+        [5, 5, 2, 5, 5],
+        [5, 5, 2, 2, 2],
+        [7, 1, 2, 4, 7],
+    ];
+    match c.to_ascii_uppercase() {
+        d @ '0'..='9' => DIGITS[d as usize - '0' as usize],
+        l @ 'A'..='Z' => LETTERS[l as usize - 'A' as usize],
+        '.' => [0, 0, 0, 0, 2],
+        '-' => [0, 0, 7, 0, 0],
+        '/' => [1, 1, 2, 4, 4],
+        ':' => [0, 2, 0, 2, 0],
+        ',' => [0, 0, 0, 2, 4],
+        '(' => [1, 2, 2, 2, 1],
+        ')' => [4, 2, 2, 2, 4],
+        _ => [0; 5],
+    }
+}
+
+/// Draws `text` with its top-left corner at (x, y), each glyph cell 2x2 pixels.
+fn draw_text(img: &mut image::RgbImage, x: i64, y: i64, text: &str, c: [u8; 3]) {
+    for (i, ch) in text.chars().enumerate() {
+        for (row, bits) in glyph(ch).iter().enumerate() {
+            for col in 0..3 {
+                if bits & (4 >> col) != 0 {
+                    for (dx, dy) in [(0, 0), (1, 0), (0, 1), (1, 1)] {
+                        let (px, py) = (x + 8 * i as i64 + 2 * col + dx, y + 2 * row as i64 + dy);
+                        if px >= 0 && py >= 0 && (px as u32) < img.width() && (py as u32) < img.height() {
+                            img.put_pixel(px as u32, py as u32, image::Rgb(c));
+                        }
+                    }
+                }
+            }
+        }
+    }
+}
+
+/// A decade's label: 10^d written out ("0.01", "1", "100"), or as "1E-5" past 4 digits.
+fn decade(d: i64) -> String {
+    match d {
+        0..=3 => 10i64.pow(d as u32).to_string(),
+        -3..=-1 => format!("{:.*}", (-d) as usize, 10f64.powi(d as i32)),
+        _ => format!("1E{d}"),
+    }
+}
+
+/// A log-log plot drawn with the `image` crate: grid lines at decades (labelled), one colour per
+/// scene (named in the legend), solid uniform and dashed adaptive sampling.
+fn plot(series: &[(usize, bool, Vec<Point>)], names: &[String], path: &Path) {
     let (w, h, m) = (900u32, 600u32, 50i64);
     let mut img = image::RgbImage::from_pixel(w, h, image::Rgb([255, 255, 255]));
     let all = series.iter().flat_map(|s| s.2.iter()).filter(|p| p.rmse > 0.0);
@@ -262,8 +349,23 @@ fn plot(series: &[(usize, bool, Vec<Point>)], path: &Path) {
             false,
         );
     }
+    let grey = [90, 90, 90];
+    for d in (x0 as i64)..=(x1 as i64) {
+        let (px, py) = to_px(d as f64, y0);
+        draw_text(&mut img, px - 8, py + 6, &decade(d), grey);
+    }
+    for d in (y0 as i64)..=(y1 as i64) {
+        let (px, py) = to_px(x0, d as f64);
+        let label = decade(d);
+        draw_text(&mut img, px - 6 - 8 * label.len() as i64, py - 5, &label, grey);
+    }
+    draw_text(&mut img, w as i64 / 2 - 60, h as i64 - 22, "SECONDS (LOG)", grey);
+    draw_text(&mut img, 4, 28, "RMSE (LOG)", grey);
+    draw_text(&mut img, m + 480, 28, "SOLID UNIFORM, DASHED ADAPTIVE", grey);
     let t = TARGET_RMSE.log10();
     line(&mut img, to_px(x0, t), to_px(x1, t), [120, 120, 120], true);
+    let (tx, ty) = to_px(x1, t);
+    draw_text(&mut img, tx - 64, ty - 14, "0.5/255", grey);
     line(&mut img, to_px(x0, y0), to_px(x1, y0), [0, 0, 0], false);
     line(&mut img, to_px(x0, y0), to_px(x0, y1), [0, 0, 0], false);
     let colours = [
@@ -282,12 +384,14 @@ fn plot(series: &[(usize, bool, Vec<Point>)], path: &Path) {
             let b = to_px(p[1].seconds.log10(), p[1].rmse.log10());
             line(&mut img, a, b, c, *adaptive);
         }
-        // Legend swatch: scenes in file order along the top.
+        // Legend: scenes in file order along the top, a swatch and the name.
+        let lx = m + 110 * *si as i64;
         for dx in 0..14 {
             for dy in 0..8 {
-                put(&mut img, m + 20 * *si as i64 + dx, 12 + dy, c);
+                put(&mut img, lx + dx, 12 + dy, c);
             }
         }
+        draw_text(&mut img, lx + 18, 11, names.get(*si).map_or("", |n| n.as_str()), c);
     }
     img.save(path).expect("write convergence.png");
 }
