@@ -14,7 +14,8 @@
 //! Writes `target/bench/throughput.json` and `target/bench/instancing.json`.
 //! `GLINT_BENCH_QUICK=1` runs fewer repetitions, `GLINT_BENCH_REPS=n` sets them. For profiling,
 //! `GLINT_BENCH_SCENES=bunny,cornell box` and `GLINT_BENCH_THREADS=1` run only those rows
-//! (such a filtered run prints its table and writes no JSON).
+//! (such a filtered run prints its table and writes no JSON); `GLINT_BENCH_BUILD_ONLY=1` times the
+//! two builds only (no rays, no JSON).
 
 use glam::{Vec3, Vec3A};
 use glint::accel::triangle::{TriRay, intersect_triangle, occludes_triangle};
@@ -238,7 +239,9 @@ fn main() {
             .map(|v| v.split(',').map(str::to_owned).collect::<Vec<_>>())
     };
     let (only_scenes, only_threads) = (list("GLINT_BENCH_SCENES"), list("GLINT_BENCH_THREADS"));
-    let filtered = only_scenes.is_some() || only_threads.is_some();
+    // Builds only, no rays (for profiling the build).
+    let build_only = std::env::var_os("GLINT_BENCH_BUILD_ONLY").is_some();
+    let filtered = only_scenes.is_some() || only_threads.is_some() || build_only;
     let mut rows = Vec::new();
     println!(
         "{:<24} {:>9} {:>3} | {:>27} | {:>27} | {:>15} | {:>9} | {:>8}",
@@ -260,24 +263,6 @@ fn main() {
             // build alone timed on the same triangles as obvhs gets (bounds computed inside both).
             let g = pool.install(|| Geometry::build(&sc.objects));
             let tri_p = g.world_triangles();
-            let mut g_build = f64::INFINITY;
-            for _ in 0..reps {
-                let t = Instant::now();
-                let bvh = pool.install(|| {
-                    let b: Vec<glint::accel::Aabb> = tri_p
-                        .iter()
-                        .map(|t| glint::accel::Aabb::from_point(t[0]).grow(t[1]).grow(t[2]))
-                        .collect();
-                    glint::accel::Bvh::build(&b)
-                });
-                g_build = g_build.min(t.elapsed().as_secs_f64());
-                assert_eq!(bvh.nodes, g.instances[0].blas.bvh.nodes, "deterministic build");
-            }
-            let tris = g.triangle_count();
-            let bytes_per_tri = glint_bytes(&g) as f64 / tris as f64;
-            let primary = primary_rays(&g);
-            let shadow = pool.install(|| shadow_rays(&g, &primary));
-
             // obvhs on the same (leaf-ordered) triangles.
             let otris: Vec<obvhs::triangle::Triangle> = tri_p
                 .iter()
@@ -287,15 +272,52 @@ fn main() {
                     v2: Vec3A::from(t[2]),
                 })
                 .collect();
-            let mut o_build = f64::INFINITY;
+            // The two builds alternate, repetition by repetition, so that a busy spell on the
+            // machine slows both.
+            let (mut g_build, mut o_build) = (f64::INFINITY, f64::INFINITY);
             let mut obvh = None;
+            let mut ratios = Vec::new();
             for _ in 0..reps {
                 let t = Instant::now();
+                let bvh = pool.install(|| {
+                    let b: Vec<glint::accel::Aabb> = tri_p
+                        .iter()
+                        .map(|t| glint::accel::Aabb::from_point(t[0]).grow(t[1]).grow(t[2]))
+                        .collect();
+                    glint::accel::Bvh::build(&b)
+                });
+                let gt = t.elapsed().as_secs_f64();
+                assert_eq!(bvh.nodes, g.instances[0].blas.bvh.nodes, "deterministic build");
+                drop(bvh);
+                let t = Instant::now();
                 let b = build_cwbvh_from_tris(&otris, BvhBuildParams::medium_build(), &mut Duration::default());
-                o_build = o_build.min(t.elapsed().as_secs_f64());
+                let ot = t.elapsed().as_secs_f64();
+                (g_build, o_build) = (g_build.min(gt), o_build.min(ot));
+                ratios.push(gt / ot);
                 obvh = Some(b);
             }
+            let tris = g.triangle_count();
+            let bytes_per_tri = glint_bytes(&g) as f64 / tris as f64;
             let obvh = obvh.expect("built");
+            if build_only {
+                println!(
+                    "{:<24} {:>9} {:>3} | build {:>7.1} ms glint, {:>7.1} ms obvhs (best {:.2}x, median pair {:.2}x), {:.0} B/tri",
+                    sc.name,
+                    tris,
+                    threads,
+                    g_build * 1e3,
+                    o_build * 1e3,
+                    g_build / o_build,
+                    {
+                        ratios.sort_by(f64::total_cmp);
+                        ratios[ratios.len() / 2]
+                    },
+                    bytes_per_tri
+                );
+                continue;
+            }
+            let primary = primary_rays(&g);
+            let shadow = pool.install(|| shadow_rays(&g, &primary));
             // Reorder triangles to obvhs's leaf order, as its examples do.
             let o_p: Vec<[Vec3; 3]> = obvh.primitive_indices.iter().map(|&i| tri_p[i as usize]).collect();
             let o_native: Vec<obvhs::triangle::Triangle> =

@@ -8,7 +8,7 @@
 //! tree (parallel recursion splits work, never decisions).
 
 use super::aabb::{Aabb, RayBoxPrecomp, SLAB_WIDEN, slab_entry};
-use glam::{Vec3, Vec3A};
+use glam::{Vec3, Vec3A, Vec4};
 
 /// A node of the binary build tree: a leaf when `count > 0` (primitives `first .. first +
 /// count` of the order), else an interior node whose children are nodes `first` and `first + 1`.
@@ -63,7 +63,11 @@ pub struct Bvh {
     stack_need: usize,
 }
 
+/// Bins per axis of large nodes; a node of n < BINS primitives uses max(n, MIN_BINS) bins (as
+/// many candidate planes as a sweep over its primitives would have, at a fraction of the fixed
+/// cost of 16 bins, which dominates the build where most nodes are small).
 const BINS: usize = 16;
+const MIN_BINS: usize = 4;
 /// Leaves never hold more than this many primitives.
 const MAX_LEAF: usize = 8;
 /// SAH costs relative to one primitive test.
@@ -73,11 +77,36 @@ const PARALLEL_THRESHOLD: usize = 4096;
 /// The traversal stack depth; the builder caps the tree depth below it.
 pub const MAX_DEPTH: usize = 60;
 
+/// A primitive as the builder sees it, 32 bytes so that binning and partitioning move half
+/// the memory of a box plus centroid: its box, with the caller's index in the `w` lane of the
+/// minimum (the box operations only read x, y, z). The builder bins twice the centroid,
+/// `min + max` (exact: `(min + max) * 0.5` only halves that), so no centroid is stored.
 #[derive(Clone, Copy)]
+#[repr(C)]
 struct BuildPrim {
-    b: Box3A,
-    c: Vec3A,
-    index: u32,
+    lo: Vec4,
+    hi: Vec3A,
+}
+
+impl BuildPrim {
+    #[inline(always)]
+    fn b(&self) -> Box3A {
+        Box3A {
+            min: Vec3A::from_vec4(self.lo),
+            max: self.hi,
+        }
+    }
+
+    /// Twice the centroid.
+    #[inline(always)]
+    fn c2(&self) -> Vec3A {
+        Vec3A::from_vec4(self.lo) + self.hi
+    }
+
+    #[inline(always)]
+    fn index(&self) -> u32 {
+        self.lo.w.to_bits()
+    }
 }
 
 /// Leaf slots must fit the 28 bits of a leaf reference.
@@ -92,12 +121,8 @@ impl Bvh {
             .enumerate()
             .filter(|(_, b)| !b.is_empty() && b.min.is_finite() && b.max.is_finite())
             .map(|(i, b)| BuildPrim {
-                b: Box3A {
-                    min: b.min.into(),
-                    max: b.max.into(),
-                },
-                c: b.centroid().into(),
-                index: i as u32,
+                lo: b.min.extend(f32::from_bits(i as u32)),
+                hi: b.max.into(),
             })
             .take(MAX_PRIMS)
             .collect();
@@ -109,7 +134,7 @@ impl Bvh {
         Bvh {
             nodes,
             stack_need: (WIDTH - 1) * depth + 1,
-            order: prims.iter().map(|p| p.index).collect(),
+            order: prims.iter().map(BuildPrim::index).collect(),
             bounds: Aabb {
                 min: binary[0].min,
                 max: binary[0].max,
@@ -462,6 +487,14 @@ impl Box3A {
         }
     }
 
+    /// [`Self::half_area`] of a box known to be non-empty (or whose area is then unused:
+    /// the SAH sweep weights it by a zero count).
+    #[inline(always)]
+    fn half_area_nonempty(&self) -> f32 {
+        let e = self.max - self.min;
+        e.x * e.y + e.y * e.z + e.z * e.x
+    }
+
     #[inline(always)]
     fn half_area(&self) -> f32 {
         let e = self.extent();
@@ -478,11 +511,11 @@ fn leaf(bounds: Box3A, first: usize, count: usize) -> BvhNode {
     }
 }
 
-/// Bounds of the primitives' boxes and of their centroids.
+/// Bounds of the primitives' boxes and of their doubled centroids.
 fn bounds_of(prims: &[BuildPrim]) -> (Box3A, Box3A) {
-    prims
-        .iter()
-        .fold((Box3A::EMPTY, Box3A::EMPTY), |(b, c), p| (b.union(p.b), c.grow(p.c)))
+    prims.iter().fold((Box3A::EMPTY, Box3A::EMPTY), |(b, c), p| {
+        (b.union(p.b()), c.grow(p.c2()))
+    })
 }
 
 /// Builds the whole binary tree: root at 0, sibling children adjacent.
@@ -522,7 +555,7 @@ fn build_node(
             // the widest axis. Always progresses, so leaves never exceed MAX_LEAF (which the
             // leaf reference encoding relies on); this adds at most log2(n) levels.
             let axis = bounds.extent().max_position();
-            prims.sort_by(|a, b| a.c[axis].total_cmp(&b.c[axis]).then(a.index.cmp(&b.index)));
+            prims.sort_by(|a, b| a.c2()[axis].total_cmp(&b.c2()[axis]).then(a.index().cmp(&b.index())));
             let mid = n / 2;
             (mid, bounds_of(&prims[..mid]), bounds_of(&prims[mid..]))
         }
@@ -570,13 +603,16 @@ fn build_node(
 struct Bins {
     bounds: [[Box3A; BINS]; 3],
     count: [[u32; BINS]; 3],
+    /// Bins in use: `bins..BINS` stay empty.
+    bins: usize,
 }
 
 impl Bins {
-    fn new() -> Self {
+    fn new(bins: usize) -> Self {
         Self {
             bounds: [[Box3A::EMPTY; BINS]; 3],
             count: [[0; BINS]; 3],
+            bins,
         }
     }
 
@@ -584,7 +620,7 @@ impl Bins {
     /// gives the same bins as a sequential one.
     fn merge(mut self, o: &Bins) -> Bins {
         for a in 0..3 {
-            for i in 0..BINS {
+            for i in 0..self.bins {
                 self.bounds[a][i] = self.bounds[a][i].union(o.bounds[a][i]);
                 self.count[a][i] += o.count[a][i];
             }
@@ -593,6 +629,8 @@ impl Bins {
     }
 }
 
+/// Binning of at least this many primitives alternates between two sets of bins.
+const TWO_BIN_SETS: usize = 64;
 /// Binning above this many primitives runs in parallel chunks.
 const PARALLEL_BINNING: usize = 1 << 15;
 /// Subtrees are built in parallel only this close to the root (enough tasks for any core
@@ -605,34 +643,53 @@ const PARALLEL_DEPTH: usize = 6;
 #[allow(clippy::type_complexity, clippy::needless_range_loop)]
 fn sah_split(prims: &mut [BuildPrim], bounds: Box3A, cb: Box3A) -> Option<(usize, (Box3A, Box3A), (Box3A, Box3A))> {
     let ext = cb.extent();
+    let nb = prims.len().clamp(MIN_BINS, BINS);
     let mut scale = [0.0f32; 3];
     for a in 0..3 {
         if ext[a] > 0.0 && ext[a].is_finite() {
-            scale[a] = BINS as f32 / ext[a];
+            scale[a] = nb as f32 / ext[a];
         }
     }
     if scale == [0.0; 3] {
         return None;
     }
     let cmin = cb.min;
-    let bin_of = move |c: Vec3A, a: usize| (((c[a] - cmin[a]) * scale[a]) as usize).min(BINS - 1);
-    let bin_chunk = |chunk: &[BuildPrim]| {
-        let mut bins = Bins::new();
-        for p in chunk {
-            for a in 0..3 {
-                let b = bin_of(p.c, a);
-                bins.bounds[a][b] = bins.bounds[a][b].union(p.b);
-                bins.count[a][b] += 1;
-            }
+    let scale_v = Vec3A::from(scale);
+    let top = Vec3A::splat((nb - 1) as f32);
+    // All three axes' bins of a primitive at once (the values are >= 0: centroids lie in cb).
+    let bins_of = move |c: Vec3A| ((c - cmin) * scale_v).min(top).to_array().map(|f| f as usize);
+    let bin_of = move |c: Vec3A, a: usize| bins_of(c)[a];
+    let add = |bins: &mut Bins, p: &BuildPrim| {
+        let (k, b) = (bins_of(p.c2()), p.b());
+        for a in 0..3 {
+            bins.bounds[a][k[a]] = bins.bounds[a][k[a]].union(b);
+            bins.count[a][k[a]] += 1;
         }
-        bins
+    };
+    let bin_chunk = |chunk: &[BuildPrim]| {
+        let mut bins = Bins::new(nb);
+        if chunk.len() < TWO_BIN_SETS {
+            chunk.iter().for_each(|p| add(&mut bins, p));
+            return bins;
+        }
+        // Neighbouring primitives often share a bin: alternating between two sets of bins
+        // halves the chain of dependent read-modify-writes through one bin.
+        let mut odd = Bins::new(nb);
+        let pairs = chunk.chunks_exact(2);
+        let rest = pairs.remainder();
+        for pair in pairs {
+            add(&mut bins, &pair[0]);
+            add(&mut odd, &pair[1]);
+        }
+        rest.iter().for_each(|p| add(&mut bins, p));
+        bins.merge(&odd)
     };
     let bins = if prims.len() > PARALLEL_BINNING {
         use rayon::prelude::*;
         prims
             .par_chunks(PARALLEL_BINNING / 4)
             .map(bin_chunk)
-            .reduce(Bins::new, |a, b| a.merge(&b))
+            .reduce(|| Bins::new(nb), |a, b| a.merge(&b))
     } else {
         bin_chunk(prims)
     };
@@ -647,21 +704,21 @@ fn sah_split(prims: &mut [BuildPrim], bounds: Box3A, cb: Box3A) -> Option<(usize
         let mut right_count = [0u32; BINS];
         let mut acc = Box3A::EMPTY;
         let mut cnt = 0;
-        for i in (1..BINS).rev() {
+        for i in (1..nb).rev() {
             acc = acc.union(bb[i]);
             cnt += bc[i];
-            right_area[i] = acc.half_area();
+            right_area[i] = acc.half_area_nonempty();
             right_count[i] = cnt;
         }
         let mut acc = Box3A::EMPTY;
         let mut cnt = 0;
-        for i in 0..BINS - 1 {
+        for i in 0..nb - 1 {
             acc = acc.union(bb[i]);
             cnt += bc[i];
             if cnt == 0 || right_count[i + 1] == 0 {
                 continue;
             }
-            let cost = acc.half_area() * cnt as f32 + right_area[i + 1] * right_count[i + 1] as f32;
+            let cost = acc.half_area_nonempty() * cnt as f32 + right_area[i + 1] * right_count[i + 1] as f32;
             if best.is_none_or(|(c, _, _)| cost < c) {
                 best = Some((cost, axis, i));
             }
@@ -679,12 +736,12 @@ fn sah_split(prims: &mut [BuildPrim], bounds: Box3A, cb: Box3A) -> Option<(usize
     let mut mid = 0;
     for i in 0..n {
         let p = prims[i];
-        if bin_of(p.c, axis) <= split {
-            l = (l.0.union(p.b), l.1.grow(p.c));
+        if bin_of(p.c2(), axis) <= split {
+            l = (l.0.union(p.b()), l.1.grow(p.c2()));
             prims.swap(i, mid);
             mid += 1;
         } else {
-            r = (r.0.union(p.b), r.1.grow(p.c));
+            r = (r.0.union(p.b()), r.1.grow(p.c2()));
         }
     }
     (mid > 0 && mid < n).then_some((mid, l, r))
