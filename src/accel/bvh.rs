@@ -310,11 +310,12 @@ impl Bvh {
 /// trees (degenerate inputs) use a heap-allocated stack of the size they need.
 const SMALL_STACK: usize = 96;
 
-/// Per-ray constants of the wide slab test: the ray's origin and inverse direction per axis,
-/// and per axis the `bounds` rows of the box side entered first and last.
+/// Per-ray constants of the wide slab test: the ray's origin and inverse direction per axis
+/// (splat over four lanes), and per axis the `bounds` rows of the box side entered first and
+/// last.
 struct WideRay {
-    o: [f32; 3],
-    inv: [f32; 3],
+    o: [Vec4; 3],
+    inv: [Vec4; 3],
     near: [usize; 3],
     far: [usize; 3],
 }
@@ -325,48 +326,36 @@ impl WideRay {
         let inv = p.inv_d.to_array();
         let near = std::array::from_fn(|a| if inv[a] < 0.0 { a + 3 } else { a });
         Self {
-            o: p.o.to_array(),
-            inv,
+            o: p.o.to_array().map(Vec4::splat),
+            inv: inv.map(Vec4::splat),
             near,
             far: near.map(|k| (k + 3) % 6),
         }
     }
 
     /// Entry distances of the child boxes within [0, t_max] and the mask of lanes hit: the
-    /// same arithmetic as [`slab_entry`], all lanes at once.
+    /// same arithmetic as [`slab_entry`], four lanes per vector operation. (Written with
+    /// explicit 4-lane vectors: the compiler split the equivalent 8-lane scalar loop into
+    /// partial vectors and scalar pieces.)
     #[inline(always)]
     fn entries(&self, n: &WideNode, t_max: f32) -> ([f32; WIDTH], u32) {
         let b = &n.bounds;
-        let (nx, ny, nz) = (&b[self.near[0]], &b[self.near[1]], &b[self.near[2]]);
-        let (fx, fy, fz) = (&b[self.far[0]], &b[self.far[1]], &b[self.far[2]]);
         let mut t = [0.0f32; WIDTH];
         let mut mask = 0u32;
-        for i in 0..WIDTH {
-            let tnx = (nx[i] - self.o[0]) * self.inv[0];
-            let tny = (ny[i] - self.o[1]) * self.inv[1];
-            let tnz = (nz[i] - self.o[2]) * self.inv[2];
-            let tfx = (fx[i] - self.o[0]) * self.inv[0];
-            let tfy = (fy[i] - self.o[1]) * self.inv[1];
-            let tfz = (fz[i] - self.o[2]) * self.inv[2];
-            // Plain compare-and-select min / max (one instruction each): no operand is NaN for
-            // a finite ray (empty lanes give infinities), where they equal f32::min / max.
-            let tnear = fmax(fmax(fmax(tnx, tny), tnz), 0.0);
-            let tfar = fmin(fmin(tfx, tfy), tfz) * SLAB_WIDEN;
-            t[i] = tnear;
-            mask |= ((tnear <= tfar && tnear <= t_max) as u32) << i;
+        let t_max = Vec4::splat(t_max);
+        for h in 0..WIDTH / 4 {
+            let slab = |row: usize, a: usize| (Vec4::from_slice(&b[row][4 * h..]) - self.o[a]) * self.inv[a];
+            let (tnx, tny, tnz) = (slab(self.near[0], 0), slab(self.near[1], 1), slab(self.near[2], 2));
+            let (tfx, tfy, tfz) = (slab(self.far[0], 0), slab(self.far[1], 1), slab(self.far[2], 2));
+            // Vector min / max (one instruction each): no operand is NaN for a finite ray
+            // (empty lanes give infinities), where they equal f32::min / max.
+            let tnear = tnx.max(tny).max(tnz).max(Vec4::ZERO);
+            let tfar = tfx.min(tfy).min(tfz) * SLAB_WIDEN;
+            tnear.write_to_slice(&mut t[4 * h..]);
+            mask |= (tnear.cmple(tfar) & tnear.cmple(t_max)).bitmask() << (4 * h);
         }
         (t, mask)
     }
-}
-
-#[inline(always)]
-fn fmax(a: f32, b: f32) -> f32 {
-    if a > b { a } else { b }
-}
-
-#[inline(always)]
-fn fmin(a: f32, b: f32) -> f32 {
-    if a < b { a } else { b }
 }
 
 /// Collapses the binary tree into wide nodes: each wide node adopts its binary node's
