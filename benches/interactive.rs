@@ -10,7 +10,8 @@
 //! The same edits are then timed through the viewer's `RenderWorker` (display values and tile
 //! events included; `worker_*` fields), whose streamed image must equal the headless one.
 //! Writes `target/bench/interactive.json`. `GLINT_BENCH_EDITS=material,camera` runs only
-//! those rows.
+//! those rows, `GLINT_BENCH_REPS=N` sets the repetitions; `GLINT_BENCH_CACHED_ONLY=1` times only the re-shading API path (for profiling
+//! it; the other columns then repeat the first run's figures).
 
 use glam::Vec3;
 use glint::scene::{SceneBuilder, SceneSource};
@@ -20,7 +21,7 @@ use glint::tracer::integrator::Tracer;
 use glint::tracer::render::{
     RenderOptions, apply_tile, render_image, thread_pool, tiles_centre_first, trace_tile_cached,
 };
-use glint::tracer::reshade::PrimaryCache;
+use glint::tracer::reshade::{PrimaryCache, Reuse};
 use glint::tracer::schedule::{COARSE_BLOCKS, Pass, schedule};
 use glint::tracer::worker::{JobScope, RenderWorker, WorkerEvent, tile_blocks};
 use rayon::prelude::*;
@@ -48,7 +49,7 @@ fn edit_to_image(
     pool: &rayon::ThreadPool,
     film: &mut Film,
     cache: Option<&mut PrimaryCache>,
-) -> (f64, f64, (u64, u64)) {
+) -> (f64, f64, Reuse) {
     let start = Instant::now();
     let scene = builder.build(desc, src).expect("scene builds");
     BUILD_MS.with(|b| b.borrow_mut().push(start.elapsed().as_secs_f64() * 1e3));
@@ -56,7 +57,7 @@ fn edit_to_image(
     let (w, h) = (scene.settings.width, scene.settings.height);
     // As the worker does: re-shade from the previous edit's primary hits where they still hold.
     let cache = cache.map(|c| {
-        c.prepare(&scene);
+        c.prepare(&scene, tracer.skips);
         &*c
     });
     // As the worker does: clear what the first (1/16) pass reads, the rest of the film after it.
@@ -90,7 +91,7 @@ fn edit_to_image(
     (
         first_coarse.unwrap_or(full),
         full,
-        cache.map_or((0, 0), PrimaryCache::reused),
+        cache.map_or(Reuse::default(), PrimaryCache::reused),
     )
 }
 
@@ -154,7 +155,10 @@ fn median(mut v: Vec<f64>) -> f64 {
 
 fn main() {
     let quick = std::env::var_os("GLINT_BENCH_QUICK").is_some();
-    let reps = if quick { 3 } else { 7 };
+    let reps = std::env::var("GLINT_BENCH_REPS")
+        .ok()
+        .and_then(|r| r.parse().ok())
+        .unwrap_or(if quick { 3 } else { 7 });
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/default.toml");
     let (mut desc, src) = SceneSource::read(&path).expect("default scene");
     desc.render.width = 1280;
@@ -205,6 +209,7 @@ fn main() {
     );
     // GLINT_BENCH_EDITS=material,light_color runs only those rows (for profiling).
     let only = std::env::var("GLINT_BENCH_EDITS").ok();
+    let cached_only = std::env::var_os("GLINT_BENCH_CACHED_ONLY").is_some();
     for (name, edit) in edits {
         if only.as_deref().is_some_and(|o| !o.split(',').any(|e| e == name)) {
             continue;
@@ -213,7 +218,7 @@ fn main() {
         let (mut w_coarse, mut w_full, mut streamed) = (Vec::new(), Vec::new(), Vec::new());
         let mut streamed_coarse = Vec::new();
         let mut last = None;
-        let mut reuse = (0, 0);
+        let mut reuse = Reuse::default();
         let (mut rays, mut plain_rays) = Default::default();
         let (mut plain_coarse, mut plain_full) = (Vec::new(), Vec::new());
         // Each row starts from the unedited scene, and each edit follows the previous one of
@@ -227,22 +232,26 @@ fn main() {
             // The same edit without re-shading (before / after in the same time window); it
             // neither reads nor records the cache, so the edit below re-shades from the
             // previous edit's.
-            RAYS.with(|c| *c.borrow_mut() = Default::default());
-            let (c, f, _) = edit_to_image(&mut builder, &d, &src, &pool, &mut film, None);
-            plain_rays = RAYS.with(|c| *c.borrow());
-            plain_coarse.push(c);
-            plain_full.push(f);
+            if !cached_only || i == 0 {
+                RAYS.with(|c| *c.borrow_mut() = Default::default());
+                let (c, f, _) = edit_to_image(&mut builder, &d, &src, &pool, &mut film, None);
+                plain_rays = RAYS.with(|c| *c.borrow());
+                plain_coarse.push(c);
+                plain_full.push(f);
+            }
             RAYS.with(|c| *c.borrow_mut() = Default::default());
             let (c, f, r) = edit_to_image(&mut builder, &d, &src, &pool, &mut film, Some(&mut cache));
             rays = RAYS.with(|c| *c.borrow());
             reuse = r;
             coarse.push(c);
             full.push(f);
-            let (c, f, image, coarse) = edit_to_image_worker(&mut builder, &d, &src, &mut worker, i + 1 == reps);
-            w_coarse.push(c);
-            w_full.push(f);
-            streamed = image;
-            streamed_coarse = coarse;
+            if !cached_only || i + 1 == reps {
+                let (c, f, image, coarse) = edit_to_image_worker(&mut builder, &d, &src, &mut worker, i + 1 == reps);
+                w_coarse.push(c);
+                w_full.push(f);
+                streamed = image;
+                streamed_coarse = coarse;
+            }
             last = Some(d);
         }
         // Validation: the progressive film is the headless render, bit for bit.
@@ -285,8 +294,8 @@ fn main() {
         let (c, f) = (median(coarse), median(full));
         let b = median(BUILD_MS.with(|b| b.borrow().clone()));
         let (pc, pf) = (median(plain_coarse), median(plain_full));
-        let (reused_hits, reused_shadows) = reuse;
-        let reuse = format!("{reused_hits} hits + {reused_shadows} shadow rays");
+        let (reused_hits, reused_shadows, reused_pixels) = (reuse.hits, reuse.shadow_rays, reuse.pixels);
+        let reuse = format!("{reused_pixels} pixels kept, {reused_hits} hits + {reused_shadows} shadow rays");
         println!("{name:<11} {c:>16.1} {f:>14.1} {b:>12.2} {wc:>18.1} {wf:>16.1} {pc:>16.1} {pf:>16.1}  {reuse}");
         let show = |r: &glint::tracer::RayCounters| {
             format!(
@@ -304,7 +313,7 @@ fn main() {
         rows.push(
             json!({ "edit": name, "first_coarse_ms": c, "full_res_ms": f, "snapshot_rebuild_ms": b,
             "worker_first_coarse_ms": wc, "worker_full_res_ms": wf,
-            "no_reshade_first_coarse_ms": pc, "no_reshade_full_res_ms": pf, "reused_hits": reused_hits, "reused_shadow_rays": reused_shadows,
+            "no_reshade_first_coarse_ms": pc, "no_reshade_full_res_ms": pf, "reused_hits": reused_hits, "reused_shadow_rays": reused_shadows, "reused_pixels": reused_pixels,
             "rays_traced": traced, "no_reshade_rays_traced": plain_rays.total_rays(),
             "width": 1280, "height": 720, "threads": THREADS }),
         );

@@ -1,8 +1,9 @@
 //! Re-shading from cached hits (`tracer::reshade`): after an edit the image must be
-//! bit-identical to a fresh render of the edited scene, the cache must actually answer the
-//! rays that did not change (all of them after a shading-only edit, all but the moved light's
-//! shadow rays after a light move, none after a camera move), and switching it off
-//! (`RenderOptions::reshade = false`) must give the same image.
+//! bit-identical to a fresh render of the edited scene, the cache must actually answer what
+//! did not change (after a light colour or intensity edit every pixel's kept value, after a
+//! material edit the kept values of pixels that never see the material and the logged rays of
+//! the rest, after a light move all but the moved light's shadow rays, after a camera move
+//! nothing), and switching it off (`RenderOptions::reshade = false`) must give the same image.
 
 #[path = "common/worker_events.rs"]
 mod worker_events;
@@ -12,9 +13,10 @@ use glam::Vec3;
 use glint::scene::{Scene, SceneBuilder, SceneSource};
 use glint::scene_desc::{SceneDesc, parse_scene_str};
 use glint::tracer::film::Film;
+use glint::tracer::integrator::Skips;
 use glint::tracer::integrator::Tracer;
 use glint::tracer::render::{RenderOptions, apply_tile, render_image, tiles_centre_first, trace_tile_cached};
-use glint::tracer::reshade::PrimaryCache;
+use glint::tracer::reshade::{PrimaryCache, Reuse};
 use glint::tracer::schedule::schedule;
 use glint::tracer::stats::RayCounters;
 use glint::tracer::worker::{JobScope, RenderWorker, WorkerEvent};
@@ -120,10 +122,12 @@ fn material<'a>(d: &'a mut SceneDesc, name: &str) -> &'a mut glint::scene_desc::
     d.materials.iter_mut().find(|m| m.name == name).expect("material")
 }
 
-/// The worker's progressive schedule through the cache, as `RenderWorker` runs it.
-fn render_cached(scene: &Scene, cache: &PrimaryCache) -> Film {
+/// The worker's progressive schedule through the cache, as `RenderWorker` runs it, and the
+/// rays it evaluated.
+fn render_cached(scene: &Scene, cache: &PrimaryCache) -> (Film, RayCounters) {
     let tracer = Tracer::new(scene);
     let mut film = Film::new(W, H);
+    let mut rays = RayCounters::default();
     let (tiles, coarse) = (tiles_centre_first(W, H, 32), tiles_centre_first(W, H, 128));
     for pass in schedule(scene.settings.spp, true) {
         let tiles = if matches!(pass, glint::tracer::Pass::Coarse { .. }) {
@@ -137,9 +141,10 @@ fn render_cached(scene: &Scene, cache: &PrimaryCache) -> Film {
             .collect();
         for r in &results {
             apply_tile(&mut film, r);
+            rays.add(&r.counters);
         }
     }
-    film
+    (film, rays)
 }
 
 fn fresh(scene: &Scene) -> Film {
@@ -156,37 +161,75 @@ fn sample0_rays(scene: &Scene) -> RayCounters {
 struct Edited {
     film: Film,
     reference: Film,
-    /// Closest hits and shadow results answered from the cache.
-    reused: (u64, u64),
+    /// What the cache answered.
+    reused: Reuse,
     /// Sample 0's rays in the edited scene.
     rays: RayCounters,
+    /// Sample 0's rays the cached render evaluated (answered from the logs or traced).
+    evaluated: RayCounters,
+}
+
+impl Edited {
+    /// Closest hits and shadow rays of sample 0 that were traced.
+    fn traced(&self) -> (u64, u64) {
+        (
+            closest_hits(&self.evaluated) - self.reused.hits,
+            self.evaluated.shadow - self.reused.shadow_rays,
+        )
+    }
+}
+
+/// Renders `base`, then each of `edits` in turn, through the same cache; reports the last.
+fn render_edits(base: SceneDesc, src: &SceneSource, edits: &[&dyn Fn(&mut SceneDesc)]) -> Edited {
+    let mut builder = SceneBuilder::default();
+    let mut cache = PrimaryCache::new();
+    let s0 = builder.build(&base, src).expect("builds");
+    assert!(!cache.prepare(&s0, Skips::default()), "nothing to keep at first");
+    render_cached(&s0, &cache);
+    assert_eq!(cache.reused(), Reuse::default());
+    let mut edited = base.clone();
+    let mut last = None;
+    for edit in edits {
+        edit(&mut edited);
+        let s1 = builder.build(&edited, src).expect("builds");
+        assert!(cache.prepare(&s1, Skips::default()), "same geometry: the logs are kept");
+        last = Some((render_cached(&s1, &cache), s1));
+    }
+    let ((film, all), s1) = last.expect("one edit at least");
+    let full = render_image(&s1, &RenderOptions::default(), &|_| {});
+    let rays = sample0_rays(&s1);
+    // Samples after the first are always traced: take them out of the cached render's count.
+    let mut evaluated = all;
+    for (e, (f, r)) in [
+        (&mut evaluated.primary, (full.counters.primary, rays.primary)),
+        (&mut evaluated.shadow, (full.counters.shadow, rays.shadow)),
+        (&mut evaluated.reflection, (full.counters.reflection, rays.reflection)),
+        (&mut evaluated.refraction, (full.counters.refraction, rays.refraction)),
+    ] {
+        *e -= f - r;
+    }
+    Edited {
+        film,
+        reference: full.film,
+        reused: cache.reused(),
+        rays,
+        evaluated,
+    }
 }
 
 /// Renders the base scene, then the edited one through the same cache.
-fn edit_and_render(edit: impl FnOnce(&mut SceneDesc)) -> Edited {
+fn edit_and_render(edit: impl Fn(&mut SceneDesc)) -> Edited {
     let (base, src) = desc();
-    let mut builder = SceneBuilder::default();
-    let mut cache = PrimaryCache::new();
-    let s0 = builder.build(&base, &src).expect("builds");
-    assert!(!cache.prepare(&s0), "nothing to keep at first");
-    render_cached(&s0, &cache);
-    assert_eq!(cache.reused(), (0, 0));
-    let mut edited = base.clone();
-    edit(&mut edited);
-    let s1 = builder.build(&edited, &src).expect("builds");
-    assert!(cache.prepare(&s1), "same geometry: the logs are kept");
-    let film = render_cached(&s1, &cache);
-    Edited {
-        film,
-        reference: fresh(&s1),
-        reused: cache.reused(),
-        rays: sample0_rays(&s1),
-    }
+    render_edits(base, &src, &[&edit])
 }
 
 /// At least 97% of `total`, and no more than it.
 fn most(reused: u64, total: u64) -> bool {
-    reused <= total && reused as f64 >= 0.97 * total as f64
+    at_least(0.97, reused, total)
+}
+
+fn at_least(fraction: f64, reused: u64, total: u64) -> bool {
+    reused <= total && reused as f64 >= fraction * total as f64
 }
 
 fn closest_hits(r: &RayCounters) -> u64 {
@@ -198,47 +241,119 @@ fn assert_same_bits(a: &Film, b: &Film, what: &str) {
     assert_eq!(differing, 0, "{what}: {differing} pixels differ from a fresh render");
 }
 
-fn shading_only(what: &str, edit: impl FnOnce(&mut SceneDesc)) {
-    let e = edit_and_render(edit);
+/// A material edit: the pixels that never see the material keep their values, the others
+/// are re-shaded with most rays answered from their logs (not those of the deepest glass
+/// trees past `MAX_LOGGED_RAYS`, which are common among the pixels that see the clay teapot
+/// through or in a ball: 96% are answered).
+fn material_only(what: &str, e: &Edited) {
     assert_same_bits(&e.film, &e.reference, what);
-    // The rays of every pixel's sample 0 were answered from the cache: only shading ran
-    // (but for the deepest glass trees, whose rays past `MAX_LOGGED_RAYS` are not logged).
-    let (hits, shadows) = e.reused;
-    assert!(hits >= (W * H) as u64, "{what}: every primary hit reused");
+    let pixels = (W * H) as u64;
+    let Reuse {
+        hits,
+        shadow_rays,
+        pixels: kept,
+    } = e.reused;
+    assert!(kept > 0 && kept < pixels, "{what}: {kept} of {pixels} pixels kept");
+    assert_eq!(
+        e.evaluated.primary,
+        pixels - kept,
+        "{what}: the other pixels were re-shaded"
+    );
+    assert!(hits >= pixels - kept, "{what}: their primary hits reused");
     assert!(
-        most(hits, closest_hits(&e.rays)),
+        at_least(0.93, hits, closest_hits(&e.evaluated)),
         "{what}: {hits} closest hits reused of {:?}",
-        e.rays
+        e.evaluated
     );
     assert!(
-        most(shadows, e.rays.shadow),
-        "{what}: {shadows} shadow rays reused of {:?}",
-        e.rays
+        at_least(0.93, shadow_rays, e.evaluated.shadow),
+        "{what}: {shadow_rays} shadow rays reused of {:?}",
+        e.evaluated
     );
     assert!(e.rays.reflection > 0 && e.rays.refraction > 0 && e.rays.shadow > 0);
 }
 
+/// An emission edit: every pixel keeps its value, re-resolved; nothing is traced or shaded.
+fn emission_only(what: &str, e: &Edited) {
+    assert_same_bits(&e.film, &e.reference, what);
+    assert_eq!(e.reused.pixels, (W * H) as u64, "{what}: every pixel kept");
+    assert_eq!(e.evaluated.total_rays(), 0, "{what}: no ray evaluated");
+}
+
 #[test]
 fn material_colour_edit_is_the_fresh_render() {
-    shading_only("material colour", |d| material(d, "clay").albedo = [0.2, 0.5, 0.9]);
+    let e = edit_and_render(|d| material(d, "clay").albedo = [0.2, 0.5, 0.9]);
+    material_only("material colour", &e);
+}
+
+/// Kept values remember which edit they were computed after: the clay pixels re-shaded after
+/// the first edit are kept through the second (a mirror edit), and the mirror's are not.
+#[test]
+fn successive_material_edits_are_the_fresh_render() {
+    let clay = |d: &mut SceneDesc| material(d, "clay").albedo = [0.2, 0.5, 0.9];
+    let mirror = |d: &mut SceneDesc| material(d, "mirror").albedo = [0.9, 0.5, 0.2];
+    let sun = |d: &mut SceneDesc| d.lights[1].color = [1.0, 0.5, 0.5];
+    let (base, src) = desc();
+    let e = render_edits(base.clone(), &src, &[&clay, &mirror, &sun]);
+    emission_only("clay, mirror, then sun colour", &e);
+    let e = render_edits(base, &src, &[&clay, &mirror]);
+    material_only("clay, then mirror", &e);
 }
 
 #[test]
 fn light_colour_edit_is_the_fresh_render() {
-    shading_only("light colour", |d| d.lights[0].color = [0.3, 1.0, 0.4]);
+    emission_only(
+        "light colour",
+        &edit_and_render(|d| d.lights[0].color = [0.3, 1.0, 0.4]),
+    );
+}
+
+/// Lights past the first `FACTORED_LIGHTS` are not factored: an edit of one re-shades every
+/// pixel from its log, a colour edit of an earlier one still keeps them all.
+#[test]
+fn lights_past_the_factored_ones_are_re_shaded() {
+    use glint::tracer::radiance::FACTORED_LIGHTS;
+    let (mut base, src) = desc();
+    let sun = base.lights[1].clone();
+    for i in 0..FACTORED_LIGHTS {
+        let mut l = sun.clone();
+        l.name = Some(format!("sun {i}"));
+        l.intensity = 0.05;
+        l.direction = Some([-0.4 + 0.1 * i as f32, -1.0, -0.6]);
+        base.lights.push(l);
+    }
+    let last = base.lights.len() - 1;
+    let e = render_edits(
+        base.clone(),
+        &src,
+        &[&|d: &mut SceneDesc| d.lights[last].color = [1.0, 0.2, 0.2]],
+    );
+    assert_same_bits(&e.film, &e.reference, "last light's colour");
+    assert_eq!(e.reused.pixels, 0);
+    // With 11 lights a tree's shadow rays fill the `MAX_LOGGED_RAYS` log sooner (86% answered).
+    assert!(
+        at_least(0.8, e.reused.shadow_rays, e.evaluated.shadow),
+        "{:?} of {:?}",
+        e.reused,
+        e.evaluated
+    );
+    let e = render_edits(base, &src, &[&|d: &mut SceneDesc| d.lights[0].color = [1.0, 0.2, 0.2]]);
+    emission_only("first light's colour", &e);
 }
 
 #[test]
 fn light_intensity_edit_is_the_fresh_render() {
-    shading_only("light intensity", |d| {
+    let e = edit_and_render(|d| {
         d.lights[1].intensity = 1.7;
         d.lights[2].intensity = 5.0;
     });
+    emission_only("light intensity", &e);
 }
 
 #[test]
 fn mirror_and_weight_edits_retrace_their_branches() {
-    shading_only("mirror colour", |d| material(d, "mirror").albedo = [0.9, 0.5, 0.2]);
+    let e = edit_and_render(|d| material(d, "mirror").albedo = [0.9, 0.5, 0.2]);
+    material_only("mirror colour", &e);
     // Weights change the trees: the floor's mirror branch goes, the mirror's local term
     // grows. Rays are answered only up to where a tree differs from its log.
     let e = edit_and_render(|d| {
@@ -246,11 +361,12 @@ fn mirror_and_weight_edits_retrace_their_branches() {
         material(d, "floor").reflectivity = 0.0;
     });
     assert_same_bits(&e.film, &e.reference, "mirror and floor reflectivity");
-    let (hits, _) = e.reused;
+    let Reuse { hits, pixels, .. } = e.reused;
     assert!(
-        hits >= (W * H) as u64 && hits <= closest_hits(&e.rays),
-        "{hits} of {:?}",
-        e.rays
+        hits + pixels >= (W * H) as u64 && hits <= closest_hits(&e.evaluated),
+        "{:?} of {:?}",
+        e.reused,
+        e.evaluated
     );
     // The glass turns partly opaque: its local shading now needs shadow rays it never
     // traced, and its tree changes from there.
@@ -260,13 +376,14 @@ fn mirror_and_weight_edits_retrace_their_branches() {
         g.albedo = [0.6, 0.6, 0.2];
     });
     assert_same_bits(&e.film, &e.reference, "glass made partly opaque");
-    let (hits, shadows) = e.reused;
+    let Reuse { hits, pixels, .. } = e.reused;
     assert!(
-        hits >= (W * H) as u64 && hits < closest_hits(&e.rays),
-        "{hits} of {:?}",
-        e.rays
+        hits + pixels >= (W * H) as u64 && hits < closest_hits(&e.evaluated),
+        "{:?} of {:?}",
+        e.reused,
+        e.evaluated
     );
-    assert!(shadows < e.rays.shadow);
+    assert!(e.traced().1 > 0, "the new shadow rays are traced");
 }
 
 #[test]
@@ -276,19 +393,29 @@ fn light_move_reuses_hits_but_traces_shadows() {
         p[1] += 0.5;
     });
     assert_same_bits(&e.film, &e.reference, "light move");
-    let (hits, shadows) = e.reused;
+    let Reuse {
+        hits,
+        shadow_rays,
+        pixels,
+    } = e.reused;
+    assert_eq!(pixels, 0, "a moved light changes every lit pixel's value");
+    assert_eq!(e.evaluated.total_rays(), e.rays.total_rays(), "every pixel re-shaded");
     assert!(
         most(hits, closest_hits(&e.rays)),
         "the trees do not depend on the lights"
     );
     // The other two lights' shadow rays are reused, the moved one's traced again.
-    assert!(shadows > 0 && shadows < e.rays.shadow, "{shadows} of {}", e.rays.shadow);
+    assert!(
+        shadow_rays > 0 && shadow_rays < e.rays.shadow,
+        "{shadow_rays} of {}",
+        e.rays.shadow
+    );
 }
 
 #[test]
 fn camera_move_reuses_nothing() {
     let e = edit_and_render(|d| d.camera.position[0] += 0.1);
-    assert_eq!(e.reused, (0, 0));
+    assert_eq!(e.reused, Reuse::default());
     assert_same_bits(&e.film, &e.reference, "camera move");
 }
 
@@ -333,14 +460,17 @@ fn geometry_edit_forgets_the_logs() {
     let mut builder = SceneBuilder::default();
     let mut cache = PrimaryCache::new();
     let s0 = builder.build(&base, &src).expect("builds");
-    cache.prepare(&s0);
+    cache.prepare(&s0, Skips::default());
     render_cached(&s0, &cache);
     let mut d = base.clone();
     d.objects[2].center = Some([-1.3, 0.7, 0.2]);
     let s1 = builder.build(&d, &src).expect("builds");
-    assert!(!cache.prepare(&s1), "a new geometry snapshot invalidates every log");
-    let film = render_cached(&s1, &cache);
-    assert_eq!(cache.reused(), (0, 0));
+    assert!(
+        !cache.prepare(&s1, Skips::default()),
+        "a new geometry snapshot invalidates every log"
+    );
+    let (film, _) = render_cached(&s1, &cache);
+    assert_eq!(cache.reused(), Reuse::default());
     assert_same_bits(&film, &fresh(&s1), "sphere moved");
 }
 

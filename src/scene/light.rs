@@ -35,11 +35,50 @@ pub enum Light {
 #[derive(Clone, Copy, Debug)]
 pub struct LightSample {
     pub wi: Vec3,
+    /// `emission * scale`.
     pub irradiance: Vec3,
+    /// The irradiance per unit of the light's [`Light::emission`]: everything but its colour
+    /// and intensity (falloff, solid angle). The tracer keeps radiance linear in each light's
+    /// emission through this, so a colour or intensity edit needs no re-trace.
+    pub scale: f32,
     pub distance: f32,
 }
 
+impl LightSample {
+    fn new(wi: Vec3, emission: Vec3, scale: f32, distance: f32) -> Self {
+        Self {
+            wi,
+            irradiance: emission * scale,
+            scale,
+            distance,
+        }
+    }
+}
+
 impl Light {
+    /// The light's colour times its intensity (W/sr per channel, or W/m^2 for a directional
+    /// light): the one factor of its contribution that a colour or intensity edit changes.
+    #[inline]
+    pub fn emission(&self) -> Vec3 {
+        match *self {
+            Light::Point { intensity, .. } | Light::Sphere { intensity, .. } | Light::Quad { intensity, .. } => {
+                intensity
+            }
+            Light::Directional { irradiance, .. } => irradiance,
+        }
+    }
+
+    /// The same light with another [`Light::emission`].
+    pub fn with_emission(mut self, e: Vec3) -> Light {
+        match &mut self {
+            Light::Point { intensity, .. } | Light::Sphere { intensity, .. } | Light::Quad { intensity, .. } => {
+                *intensity = e
+            }
+            Light::Directional { irradiance, .. } => *irradiance = e,
+        }
+        self
+    }
+
     /// Whether the light has area (its samples need random numbers).
     pub fn is_area(&self) -> bool {
         matches!(self, Light::Sphere { .. } | Light::Quad { .. })
@@ -61,17 +100,11 @@ impl Light {
                     return None;
                 }
                 let distance = d2.sqrt();
-                Some(LightSample {
-                    wi: to / distance,
-                    irradiance: intensity / d2,
-                    distance,
-                })
+                Some(LightSample::new(to / distance, intensity, 1.0 / d2, distance))
             }
-            Light::Directional { direction, irradiance } => Some(LightSample {
-                wi: -direction,
-                irradiance,
-                distance: f32::INFINITY,
-            }),
+            Light::Directional { direction, irradiance } => {
+                Some(LightSample::new(-direction, irradiance, 1.0, f32::INFINITY))
+            }
             Light::Sphere {
                 center,
                 radius,
@@ -118,12 +151,8 @@ fn sample_sphere(p: Vec3, center: Vec3, radius: f32, intensity: Vec3, u: (f32, f
     // Distance to the near side of the sphere along wi.
     let distance = (dc * cos_t - (radius * radius - dc2 * sin_t * sin_t).max(0.0).sqrt()).max(0.0);
     // L_e / pdf = I / (pi R^2) * 2 pi (1 - cos_max).
-    let irradiance = intensity * (2.0 * one_minus_cos_max / (radius * radius));
-    Some(LightSample {
-        wi,
-        irradiance,
-        distance,
-    })
+    let scale = 2.0 * one_minus_cos_max / (radius * radius);
+    Some(LightSample::new(wi, intensity, scale, distance))
 }
 
 /// Uniform area sampling of the quad, converted to solid angle.
@@ -150,11 +179,7 @@ fn sample_quad(
         return None;
     }
     // L_e * A * cos_l / d^2 with L_e = I / A.
-    Some(LightSample {
-        wi,
-        irradiance: intensity * (cos_l / d2),
-        distance,
-    })
+    Some(LightSample::new(wi, intensity, cos_l / d2, distance))
 }
 
 #[cfg(test)]

@@ -87,7 +87,13 @@ impl Scene {
     /// The material at a surface hit.
     #[inline]
     pub fn material_of(&self, slot: u32) -> &Material {
-        &self.materials[self.slot_material[slot as usize] as usize]
+        &self.materials[self.material_index(slot) as usize]
+    }
+
+    /// The index in `materials` of a geometry material slot's material.
+    #[inline]
+    pub fn material_index(&self, slot: u32) -> u32 {
+        self.slot_material[slot as usize]
     }
 
     #[inline]

@@ -8,6 +8,7 @@
 //! interface, as in pbrt and Mitsuba); through a closed object the factors cancel.
 
 use super::optics::{fresnel_dielectric, reflect, refract};
+use super::radiance::Radiance;
 use super::shading::{blinn_phong_lobe, brdf_with_albedo};
 use super::stats::RayCounters;
 use crate::math::Ray;
@@ -190,6 +191,10 @@ pub trait RayRecorder {
     fn occluded(&mut self, _ray: &Ray, _t_max: f32, _light: usize, _depth: u32, trace: impl FnOnce() -> bool) -> bool {
         trace()
     }
+    /// The current ray's hit is shaded with material `index` (of `Scene::materials`). Called
+    /// whatever `ACTIVE` is: re-shading keeps which materials a pixel's value depends on.
+    #[inline]
+    fn material(&mut self, _index: u32) {}
 }
 
 /// The recorder of normal rendering: records nothing, costs nothing.
@@ -245,6 +250,13 @@ impl<'a> Tracer<'a> {
     /// [`Self::radiance_primary`], reporting every ray to `rec`.
     #[inline]
     pub fn radiance_primary_rec<R: RayRecorder>(&self, ray: &Ray, c: &mut RayCounters, rec: &mut R) -> Vec3 {
+        self.radiance_primary_parts(ray, c, rec).resolve(&self.scene.lights)
+    }
+
+    /// [`Self::radiance_primary_rec`] before the lights' emissions are applied (re-shading
+    /// keeps these parts; `tracer::radiance`).
+    #[inline]
+    pub fn radiance_primary_parts<R: RayRecorder>(&self, ray: &Ray, c: &mut RayCounters, rec: &mut R) -> Radiance {
         c.primary += 1;
         self.branch(Branch::Primary, ray, 0, Vec3::ONE, 1.0, c, rec)
     }
@@ -252,7 +264,8 @@ impl<'a> Tracer<'a> {
     /// Radiance arriving at `ray.o` from direction `ray.d`, `depth` bounces after the primary
     /// hit, with `throughput` the weight this branch carries to the pixel.
     pub fn radiance(&self, ray: &Ray, depth: u32, throughput: Vec3, c: &mut RayCounters) -> Vec3 {
-        self.radiance_rec(ray, depth, throughput, c, &mut NoRecorder)
+        self.radiance_parts(ray, depth, throughput, c, &mut NoRecorder)
+            .resolve(&self.scene.lights)
     }
 
     /// One traced ray, framed by the recorder's `begin` and `end`.
@@ -267,36 +280,38 @@ impl<'a> Tracer<'a> {
         factor: f32,
         c: &mut RayCounters,
         rec: &mut R,
-    ) -> Vec3 {
+    ) -> Radiance {
         if R::ACTIVE {
             rec.begin(branch, ray, depth, throughput, factor);
         }
-        let l = self.radiance_rec(ray, depth, throughput, c, rec);
+        let l = self.radiance_parts(ray, depth, throughput, c, rec);
         if R::ACTIVE {
-            rec.end(l);
+            rec.end(l.resolve(&self.scene.lights));
         }
         l
     }
 
-    /// [`Self::radiance`], reporting every ray to `rec`.
-    pub fn radiance_rec<R: RayRecorder>(
+    /// The recursion behind [`Self::radiance`], linear in each light's emission.
+    fn radiance_parts<R: RayRecorder>(
         &self,
         ray: &Ray,
         depth: u32,
         throughput: Vec3,
         c: &mut RayCounters,
         rec: &mut R,
-    ) -> Vec3 {
+    ) -> Radiance {
         let scene = self.scene;
         let mut cost = TraversalCost::default();
         let Some(hit) = rec.intersect(ray, depth, || scene.geometry.intersect(ray, f32::INFINITY, &mut cost)) else {
             if R::ACTIVE {
                 rec.miss(scene.settings.background);
             }
-            return scene.settings.background;
+            return Radiance::constant(scene.settings.background);
         };
         let si = scene.geometry.surface(ray, &hit, |o| scene.is_smooth(o));
-        let m = scene.material_of(si.slot);
+        let material = scene.material_index(si.slot);
+        rec.material(material);
+        let m = &scene.materials[material as usize];
         let wo = -ray.d;
         // Two-sided surfaces: orient both normals toward the viewer.
         let front = wo.dot(si.ng) >= 0.0;
@@ -305,11 +320,13 @@ impl<'a> Tracer<'a> {
             rec.hit(&hit, &si, m, n, ng, front);
         }
 
-        let mut l = Vec3::ZERO;
+        let mut l = Radiance::ZERO;
         let local_w = m.local_weight();
         if local_w > 0.0 || !self.skips.zero_weight_branches {
             let shadow_from = self.shadow_origin(&hit, &si, ng);
-            l += local_w * self.direct(&si, shadow_from, m, n, ng, wo, depth, c, rec);
+            l = self
+                .direct(&si, shadow_from, m, n, ng, wo, depth, c, rec)
+                .scaled(local_w);
         }
         if depth >= scene.settings.max_depth {
             if R::ACTIVE && (m.reflectivity > 0.0 || m.transparency > 0.0) {
@@ -333,12 +350,14 @@ impl<'a> Tracer<'a> {
             let child = self.spawn(&si, ng, wr);
             c.reflection += 1;
             let tp = throughput * m.reflectivity;
-            l += m.reflectivity * self.branch(Branch::Mirror, &child, depth + 1, tp, m.reflectivity, c, rec);
+            let mirror = self.branch(Branch::Mirror, &child, depth + 1, tp, m.reflectivity, c, rec);
+            l.add_scaled(&mirror, m.reflectivity);
         } else if R::ACTIVE && m.reflectivity > 0.0 {
             note_cutoff(rec, Branch::Mirror, throughput * m.reflectivity, cutoff);
         }
         if worth(m.transparency) {
-            l += m.transparency * self.dielectric(&si, m, wo, n, ng, front, depth, throughput * m.transparency, c, rec);
+            let d = self.dielectric(&si, m, wo, n, ng, front, depth, throughput * m.transparency, c, rec);
+            l.add_scaled(&d, m.transparency);
         } else if R::ACTIVE && m.transparency > 0.0 {
             note_cutoff(rec, Branch::Refraction, throughput * m.transparency, cutoff);
         }
@@ -359,7 +378,7 @@ impl<'a> Tracer<'a> {
         throughput: Vec3,
         c: &mut RayCounters,
         rec: &mut R,
-    ) -> Vec3 {
+    ) -> Radiance {
         let eta = if entering { m.ior } else { 1.0 / m.ior };
         let cos_i = n.dot(wo).max(0.0);
         let (wt, fixed) = transmitted_direction(wo, n, ng, eta);
@@ -382,12 +401,12 @@ impl<'a> Tracer<'a> {
         } else {
             0.0
         };
-        let mut l = Vec3::ZERO;
+        let mut l = Radiance::ZERO;
         if (f > 0.0 || !self.skips.zero_weight_branches) && (throughput * f).max_element() >= cutoff {
             let wr = self.reflected_dir(wo, n, ng, c);
             c.reflection += 1;
             let (ray, factor) = (self.spawn(si, ng, wr), m.transparency * f);
-            l += f * self.branch(
+            let reflected = self.branch(
                 Branch::DielectricReflection,
                 &ray,
                 depth + 1,
@@ -396,6 +415,7 @@ impl<'a> Tracer<'a> {
                 c,
                 rec,
             );
+            l.add_scaled(&reflected, f);
         } else if R::ACTIVE && f > 0.0 {
             note_cutoff(rec, Branch::DielectricReflection, throughput * f, cutoff);
         }
@@ -405,7 +425,7 @@ impl<'a> Tracer<'a> {
                 c.refraction += 1;
                 let (ray, factor) = (self.spawn(si, ng, wt), m.transparency * kt / (eta * eta));
                 let li = self.branch(Branch::Refraction, &ray, depth + 1, throughput * kt, factor, c, rec);
-                l += kt * li / (eta * eta);
+                l.add_scaled(&li, kt / (eta * eta));
             } else if R::ACTIVE && kt > 0.0 {
                 note_cutoff(rec, Branch::Refraction, throughput * kt, cutoff);
             }
@@ -475,8 +495,8 @@ impl<'a> Tracer<'a> {
         depth: u32,
         c: &mut RayCounters,
         rec: &mut R,
-    ) -> Vec3 {
-        let mut l = Vec3::ZERO;
+    ) -> Radiance {
+        let mut l = Radiance::ZERO;
         // Looked up once per hit: a textured material's albedo varies over the surface.
         let albedo = m.albedo_at(si.uv);
         for (li, light) in self.scene.lights.iter().enumerate() {
@@ -520,9 +540,12 @@ impl<'a> Tracer<'a> {
                 }
                 continue;
             }
-            let lit = brdf_with_albedo(m, albedo, n, wo, ls.wi) * ls.irradiance * cos;
-            l += lit;
+            // Per unit of the light's emission (see `tracer::radiance`).
+            let unit = brdf_with_albedo(m, albedo, n, wo, ls.wi) * (ls.scale * cos);
+            let emission = light.emission();
+            l.add_light(li, unit, emission);
             if R::ACTIVE {
+                let lit = unit * emission;
                 let e = ls.irradiance * cos;
                 let specular = match m.kind {
                     MaterialKind::Lambert => Vec3::ZERO,

@@ -6,6 +6,7 @@ pub mod film;
 pub mod inspect;
 pub mod integrator;
 pub mod optics;
+pub mod radiance;
 pub mod render;
 pub mod reshade;
 pub mod schedule;

@@ -9,6 +9,7 @@ use super::reshade::PrimaryCache;
 use super::schedule::{Pass, schedule};
 use super::stats::RayCounters;
 use super::views::{depth_far, view_value};
+use crate::math::Ray;
 use crate::math::sampling::PixelSampler;
 use crate::scene::{RenderSettings, Scene};
 use crate::scene_desc::View;
@@ -165,19 +166,27 @@ pub fn trace_sample_rec<R: RayRecorder>(
     rec: &mut R,
 ) -> Vec3 {
     let scene = tracer.scene;
-    let sampler = PixelSampler::new(scene.settings.seed, x, y);
-    let (u, v) = sampler.pixel_offset(index);
-    let lens = sampler.dimension_2d(index, 1);
-    let ray = scene.camera.generate_ray(x as f32 + u, y as f32 + v, lens);
+    let (ray, tracer) = camera_sample(tracer, x, y, index);
     if scene.settings.view != View::Shaded {
         c.primary += 1;
         return view_value(scene, scene.settings.view, &ray, depth_far(scene));
     }
+    tracer.radiance_primary_rec(&ray, c, rec)
+}
+
+/// The camera ray of sample `index` of pixel `(x, y)`, and the tracer keyed to that sample.
+#[inline]
+fn camera_sample<'a>(tracer: &Tracer<'a>, x: u32, y: u32, index: u32) -> (Ray, Tracer<'a>) {
+    let scene = tracer.scene;
+    let sampler = PixelSampler::new(scene.settings.seed, x, y);
+    let (u, v) = sampler.pixel_offset(index);
+    let lens = sampler.dimension_2d(index, 1);
+    let ray = scene.camera.generate_ray(x as f32 + u, y as f32 + v, lens);
     let tracer = Tracer {
         sample: SampleKey { sampler, index },
         ..*tracer
     };
-    tracer.radiance_primary_rec(&ray, c, rec)
+    (ray, tracer)
 }
 
 /// Whether adaptive sampling has stopped pixel `(x, y)`: it and every pixel within
@@ -262,8 +271,24 @@ pub fn trace_tile_cached(
                 }
             };
             while p.taken < target {
-                let l = match cached.as_mut().and_then(|c| c.recorder(x)) {
-                    Some(mut rec) if p.taken == 0 => trace_sample_rec(tracer, x, y, 0, &mut counters, &mut rec),
+                let kept = match cached.as_mut() {
+                    Some(c) if p.taken == 0 => c.kept_value(x),
+                    _ => None,
+                };
+                let l = match (kept, cached.as_mut().and_then(|c| c.recorder(x))) {
+                    (Some(l), _) => l,
+                    (None, Some(mut rec)) if p.taken == 0 => {
+                        if rec.keeps_values() {
+                            // A shaded view: the value before the lights' emissions, whose
+                            // `resolve` is `trace_sample_rec`'s value bit for bit.
+                            let (ray, tracer) = camera_sample(tracer, x, y, 0);
+                            let parts = tracer.radiance_primary_parts(&ray, &mut counters, &mut rec);
+                            rec.keep_value(&parts);
+                            parts.resolve(&scene.lights)
+                        } else {
+                            trace_sample_rec(tracer, x, y, 0, &mut counters, &mut rec)
+                        }
+                    }
                     _ => trace_sample(tracer, x, y, p.taken, &mut counters),
                 };
                 p.taken += 1;
@@ -276,8 +301,8 @@ pub fn trace_tile_cached(
             }
             pixels.push(p);
         }
-        // Counters count the rays the tracer evaluated, answered from the cache or not
-        // (`PrimaryCache::reused` says how many were).
+        // Counters count the rays the tracer evaluated, answered from the logs or not
+        // (`PrimaryCache::reused` says how many were, and how many pixels evaluated none).
         if let (Some(c), Some(entries)) = (cache, cached) {
             c.write_row(entries);
         }

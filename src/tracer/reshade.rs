@@ -12,10 +12,22 @@
 //! at the same position of the same pixel's tree, through the same geometry, and the shading
 //! arithmetic is the tracer's own (the log answers [`RayRecorder::intersect`] and
 //! [`RayRecorder::occluded`]). Samples after the first are always traced.
+//!
+//! Each pixel also keeps sample 0's value as its [`Radiance`] parts (linear in each light's
+//! emission) and the set of materials its tree shaded. When nothing but materials and light
+//! emissions changed since it was computed, and none of its materials did, the value is
+//! re-resolved under the new emissions and nothing is traced or shaded: a light colour or
+//! intensity edit re-shades no pixel, a material edit only those that see the material
+//! (directly, or in a reflection, refraction or shadow-ray origin). The bits are a fresh
+//! render's: the parts are what the same tree computes, and both resolve them alike.
 
-use super::integrator::RayRecorder;
+use super::integrator::{RayRecorder, Skips};
+use super::radiance::{FACTORED_LIGHTS, Radiance, resolve_parts};
 use crate::math::Ray;
-use crate::scene::{Geometry, Hit, PrimRef, Scene};
+use crate::scene::camera::Camera;
+use crate::scene::{Geometry, Hit, Light, Material, PrimRef, RenderSettings, Scene};
+use crate::scene_desc::View;
+use glam::Vec3;
 use std::sync::Arc;
 use std::sync::Mutex;
 use std::sync::atomic::{AtomicU64, Ordering};
@@ -24,9 +36,9 @@ use std::sync::atomic::{AtomicU64, Ordering};
 const MAX_LOGGED_RAYS: usize = 24;
 
 /// Images larger than this (1920 x 1080 and a little more) are not cached: a log holds up to
-/// `MAX_LOGGED_RAYS` 24-byte entries a pixel (about 190 bytes a pixel on the default scene,
-/// 600 at most), so the cache stays under about 1.3 GB at worst. Larger renders trace every
-/// ray, as with re-shading off.
+/// `MAX_LOGGED_RAYS` 24-byte entries a pixel and a value up to `1 + FACTORED_LIGHTS` 12-byte
+/// parts (about 290 bytes a pixel on the default scene, 820 at most), so the cache stays under
+/// about 1.7 GB at worst. Larger renders trace every ray, as with re-shading off.
 pub const MAX_CACHED_PIXELS: u64 = 2_100_000;
 
 /// Whether a render of `scene` may use the cache (its size is within [`MAX_CACHED_PIXELS`]).
@@ -140,43 +152,156 @@ struct Entry {
     ops: Vec<Op>,
 }
 
-/// Per-pixel logs of sample 0's rays, kept between renders. Rows are locked separately and
-/// briefly (to move a span of logs out and back, never while tracing), so render threads
-/// share it.
+/// Pixel (x, y)'s kept sample-0 value: its parts (the value's [`Radiance::parts`], in the
+/// row's `parts`) hold when `epoch` equals the cache's `value_epoch` (0: never) and no
+/// material in `materials` changed after `stamp`.
+#[derive(Clone, Copy, Debug, Default)]
+struct ValueMeta {
+    epoch: u64,
+    stamp: u64,
+    /// Bit `i % 64` for each material `i` the tree shaded.
+    materials: u64,
+}
+
+/// One image row: the logs, and the values laid out contiguously (`per_pixel` parts a
+/// pixel), so that re-resolving a row of kept values reads memory in order.
+#[derive(Default)]
+struct Row {
+    logs: Vec<Entry>,
+    values: Vec<ValueMeta>,
+    parts: Vec<Vec3>,
+}
+
+/// Everything a pixel's sample-0 value reads but the materials and the factored lights'
+/// emissions (the geometry is compared by snapshot identity).
+#[derive(Clone, Debug, PartialEq)]
+struct ShadingInputs {
+    camera: Camera,
+    settings: RenderSettings,
+    skips: Skips,
+    /// With the emission of the first [`FACTORED_LIGHTS`] zeroed.
+    lights: Vec<Light>,
+    slot_material: Vec<u32>,
+    object_smooth: Vec<bool>,
+    object_terminator_fix: Vec<bool>,
+    materials: usize,
+}
+
+impl ShadingInputs {
+    fn of(scene: &Scene, skips: Skips) -> Self {
+        let lights = scene.lights.iter().enumerate();
+        Self {
+            camera: scene.camera,
+            settings: scene.settings.clone(),
+            skips,
+            lights: lights
+                .map(|(i, l)| {
+                    if i < FACTORED_LIGHTS {
+                        l.with_emission(Vec3::ZERO)
+                    } else {
+                        *l
+                    }
+                })
+                .collect(),
+            slot_material: scene.slot_material.clone(),
+            object_smooth: scene.object_smooth.clone(),
+            object_terminator_fix: scene.object_terminator_fix.clone(),
+            materials: scene.materials.len(),
+        }
+    }
+}
+
+/// What [`PrimaryCache`] answered since its last [`PrimaryCache::prepare`].
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct Reuse {
+    /// Closest hits and shadow-ray results answered from the logs (pixels re-shaded).
+    pub hits: u64,
+    pub shadow_rays: u64,
+    /// Pixels whose sample 0 was re-resolved from its kept value: no ray, no shading.
+    pub pixels: u64,
+}
+
+/// Per-pixel logs and values of sample 0, kept between renders. Rows are locked separately
+/// and briefly (to re-resolve kept values and move a span of logs out and back, never while
+/// tracing), so render threads share it.
 #[derive(Default)]
 pub struct PrimaryCache {
     width: u32,
-    rows: Vec<Mutex<Vec<Entry>>>,
+    rows: Vec<Mutex<Row>>,
     epoch: u32,
     geometry: Option<Arc<Geometry>>,
+    /// Value reuse: on for shaded views; parts a pixel (1 + the factored lights); the epoch
+    /// values must carry (bumped whenever an input other than a material or a factored
+    /// emission changes); the prepare count, and per material bit the count at which a
+    /// material with that bit last changed.
+    values: bool,
+    per_pixel: usize,
+    value_epoch: u64,
+    generation: u64,
+    /// `MATERIAL_BITS` entries after the first prepare.
+    last_change: Vec<u64>,
+    inputs: Option<(Vec<Material>, ShadingInputs)>,
+    /// The emissions values are resolved under in this render.
+    lights: Vec<Light>,
     reused_hits: AtomicU64,
     reused_shadows: AtomicU64,
+    reused_pixels: AtomicU64,
 }
+
+/// Materials are tracked by `index % MATERIAL_BITS` (sharing a bit only costs re-shading).
+const MATERIAL_BITS: usize = 64;
 
 impl PrimaryCache {
     pub fn new() -> Self {
         Self::default()
     }
 
-    /// Prepares the cache for rendering `scene`: keeps the logs if its geometry snapshot is
-    /// the one they were recorded through (and the image size is the same), else forgets them
-    /// (in O(1), by moving to a new epoch). Returns whether the logs were kept.
-    pub fn prepare(&mut self, scene: &Scene) -> bool {
+    /// Prepares the cache for rendering `scene` with `skips`: keeps the logs if its geometry
+    /// snapshot is the one they were recorded through (and the image size is the same), else
+    /// forgets them (in O(1), by moving to a new epoch); keeps the values whose inputs did not
+    /// change. Returns whether the logs were kept.
+    pub fn prepare(&mut self, scene: &Scene, skips: Skips) -> bool {
         let (w, h) = (scene.settings.width, scene.settings.height);
-        if self.width != w || self.rows.len() != h as usize {
+        let per_pixel = 1 + scene.lights.len().min(FACTORED_LIGHTS);
+        if self.width != w || self.rows.len() != h as usize || self.per_pixel != per_pixel {
             self.width = w;
-            self.rows = (0..h).map(|_| Mutex::new(vec![Entry::default(); w as usize])).collect();
+            self.per_pixel = per_pixel;
+            let row = || Row {
+                logs: vec![Entry::default(); w as usize],
+                values: vec![ValueMeta::default(); w as usize],
+                parts: vec![Vec3::ZERO; w as usize * per_pixel],
+            };
+            self.rows = (0..h).map(|_| Mutex::new(row())).collect();
             // Fresh entries carry epoch 0; the cache's starts above it.
             self.epoch = 1;
             self.geometry = None;
+            self.inputs = None;
         }
         let kept = self.geometry.as_ref().is_some_and(|g| Arc::ptr_eq(g, &scene.geometry));
         if !kept {
             self.next_epoch();
         }
         self.geometry = Some(scene.geometry.clone());
+        self.generation += 1;
+        self.last_change.resize(MATERIAL_BITS, 0);
+        let inputs = ShadingInputs::of(scene, skips);
+        match &self.inputs {
+            Some((materials, prev)) if kept && *prev == inputs => {
+                for (i, (a, b)) in materials.iter().zip(&scene.materials).enumerate() {
+                    if a != b {
+                        self.last_change[i % MATERIAL_BITS] = self.generation;
+                    }
+                }
+            }
+            // Values start at epoch 0, the cache's is 1 after its first prepare.
+            _ => self.value_epoch += 1,
+        }
+        self.inputs = Some((scene.materials.clone(), inputs));
+        self.values = scene.settings.view == View::Shaded;
+        self.lights = scene.lights.clone();
         self.reused_hits.store(0, Ordering::Relaxed);
         self.reused_shadows.store(0, Ordering::Relaxed);
+        self.reused_pixels.store(0, Ordering::Relaxed);
         kept
     }
 
@@ -185,6 +310,7 @@ impl PrimaryCache {
         self.rows = Vec::new();
         self.width = 0;
         self.geometry = None;
+        self.inputs = None;
     }
 
     fn next_epoch(&mut self) {
@@ -194,7 +320,7 @@ impl PrimaryCache {
                 // After 4 billion geometry edits, really clear so an old epoch cannot return.
                 for row in &self.rows {
                     if let Ok(mut r) = row.lock() {
-                        r.fill(Entry::default());
+                        r.logs.fill(Entry::default());
                     }
                 }
                 self.epoch = 1;
@@ -202,10 +328,13 @@ impl PrimaryCache {
         }
     }
 
-    /// Memory the logs hold, bytes.
+    /// Memory the logs and values hold, bytes.
     pub fn bytes(&self) -> usize {
-        let per_row = |r: &Vec<Entry>| {
-            r.iter().map(|e| e.ops.capacity() * size_of::<Op>()).sum::<usize>() + r.len() * size_of::<Entry>()
+        let per_row = |r: &Row| {
+            r.logs.iter().map(|e| e.ops.capacity() * size_of::<Op>()).sum::<usize>()
+                + r.logs.len() * size_of::<Entry>()
+                + r.values.len() * size_of::<ValueMeta>()
+                + r.parts.len() * size_of::<Vec3>()
         };
         self.rows
             .iter()
@@ -213,102 +342,215 @@ impl PrimaryCache {
             .sum()
     }
 
-    /// Closest hits and shadow results answered from the logs since [`PrimaryCache::prepare`].
-    pub fn reused(&self) -> (u64, u64) {
-        (
-            self.reused_hits.load(Ordering::Relaxed),
-            self.reused_shadows.load(Ordering::Relaxed),
-        )
-    }
-
-    /// Moves row `y`'s logs at `x0, x0 + stride, ...` below `x1` out of the cache, for one
-    /// render thread to trace against without holding the lock; [`PrimaryCache::write_row`]
-    /// puts them back.
-    pub fn read_row(&self, y: u32, x0: u32, x1: u32, stride: u32) -> RowEntries {
-        let stride = stride.max(1);
-        let entries = match self.rows.get(y as usize).and_then(|r| r.lock().ok()) {
-            Some(mut r) => {
-                let end = (x1 as usize).min(r.len());
-                r.get_mut(x0 as usize..end)
-                    .map(|span| span.iter_mut().step_by(stride as usize).map(std::mem::take).collect())
-                    .unwrap_or_default()
-            }
-            None => Vec::new(),
-        };
-        RowEntries {
-            y,
-            x0,
-            stride,
-            entries,
-            epoch: self.epoch,
-            reused_hits: 0,
-            reused_shadows: 0,
+    /// What was answered from the cache since [`PrimaryCache::prepare`].
+    pub fn reused(&self) -> Reuse {
+        Reuse {
+            hits: self.reused_hits.load(Ordering::Relaxed),
+            shadow_rays: self.reused_shadows.load(Ordering::Relaxed),
+            pixels: self.reused_pixels.load(Ordering::Relaxed),
         }
     }
 
-    /// Puts back logs taken with [`PrimaryCache::read_row`] (and updated while tracing).
+    /// Whether a kept value still holds.
+    #[inline]
+    fn holds(&self, v: &ValueMeta) -> bool {
+        if v.epoch != self.value_epoch {
+            return false;
+        }
+        let mut m = v.materials;
+        while m != 0 {
+            let changed = self.last_change.get(m.trailing_zeros() as usize);
+            if changed.is_none_or(|&c| c > v.stamp) {
+                return false;
+            }
+            m &= m - 1;
+        }
+        true
+    }
+
+    /// Takes row `y`'s pixels at `x0, x0 + stride, ...` below `x1` for one render thread: the
+    /// kept values that still hold, re-resolved under this render's emissions, and the logs
+    /// of the others, moved out to trace against without holding the lock;
+    /// [`PrimaryCache::write_row`] puts them back.
+    pub fn read_row(&self, y: u32, x0: u32, x1: u32, stride: u32) -> RowEntries {
+        let stride = stride.max(1) as usize;
+        let span = (x1.saturating_sub(x0) as usize).div_ceil(stride);
+        let mut entries = Vec::with_capacity(span);
+        let mut kept = Vec::with_capacity(span);
+        if let Some(mut r) = self.rows.get(y as usize).and_then(|r| r.lock().ok()) {
+            let Row { logs, values, parts } = &mut *r;
+            let end = (x1 as usize).min(logs.len());
+            for x in (x0 as usize..end).step_by(stride) {
+                let value = (self.values && self.holds(&values[x])).then(|| {
+                    let p = &parts[x * self.per_pixel..(x + 1) * self.per_pixel];
+                    resolve_parts(p[0], &p[1..], &self.lights)
+                });
+                entries.push(if value.is_some() {
+                    Entry::default()
+                } else {
+                    std::mem::take(&mut logs[x])
+                });
+                kept.push(value);
+            }
+        }
+        RowEntries {
+            y,
+            x0,
+            stride: stride as u32,
+            entries,
+            kept,
+            fresh: Vec::new(),
+            fresh_parts: Vec::new(),
+            per_pixel: self.per_pixel,
+            epoch: self.epoch,
+            values: self.values,
+            reused: Reuse::default(),
+        }
+    }
+
+    /// Puts back logs taken with [`PrimaryCache::read_row`] (and updated while tracing), and
+    /// keeps the values traced.
     pub fn write_row(&self, row: RowEntries) {
-        self.reused_hits.fetch_add(row.reused_hits, Ordering::Relaxed);
-        self.reused_shadows.fetch_add(row.reused_shadows, Ordering::Relaxed);
-        if let Some(mut r) = self.rows.get(row.y as usize).and_then(|r| r.lock().ok()) {
-            let (x0, stride) = (row.x0 as usize, row.stride as usize);
-            if let Some(dst) = r.get_mut(x0..) {
-                for (d, e) in dst.iter_mut().step_by(stride).zip(row.entries) {
-                    *d = e;
-                }
+        self.reused_hits.fetch_add(row.reused.hits, Ordering::Relaxed);
+        self.reused_shadows.fetch_add(row.reused.shadow_rays, Ordering::Relaxed);
+        self.reused_pixels.fetch_add(row.reused.pixels, Ordering::Relaxed);
+        let Some(mut r) = self.rows.get(row.y as usize).and_then(|r| r.lock().ok()) else {
+            return;
+        };
+        let Row { logs, values, parts } = &mut *r;
+        let (x0, stride) = (row.x0 as usize, row.stride as usize);
+        for (i, (e, kept)) in row.entries.into_iter().zip(&row.kept).enumerate() {
+            if kept.is_none()
+                && let Some(d) = logs.get_mut(x0 + i * stride)
+            {
+                *d = e;
+            }
+        }
+        let n = self.per_pixel;
+        for (&(index, materials), src) in row.fresh.iter().zip(row.fresh_parts.chunks_exact(n)) {
+            let x = x0 + index as usize * stride;
+            if let (Some(v), Some(p)) = (values.get_mut(x), parts.get_mut(x * n..(x + 1) * n)) {
+                *v = ValueMeta {
+                    epoch: self.value_epoch,
+                    stamp: self.generation,
+                    materials,
+                };
+                p.copy_from_slice(src);
             }
         }
     }
 }
 
-/// A span of one row's logs being traced by one render thread.
+/// A span of one row's pixels being traced by one render thread.
 pub struct RowEntries {
     y: u32,
     x0: u32,
     stride: u32,
     entries: Vec<Entry>,
+    /// Per pixel of the span: its kept value, if it holds (then its log stays in the cache).
+    kept: Vec<Option<Vec3>>,
+    /// Values traced in the span, to keep: (index in the span, materials), and their parts,
+    /// `per_pixel` each.
+    fresh: Vec<(u32, u64)>,
+    fresh_parts: Vec<Vec3>,
+    per_pixel: usize,
     epoch: u32,
-    reused_hits: u64,
-    reused_shadows: u64,
+    values: bool,
+    reused: Reuse,
 }
 
 impl RowEntries {
-    /// The recorder for pixel `x`'s sample 0 (None if `x` is not in the span).
-    pub fn recorder(&mut self, x: u32) -> Option<CachedTree<'_>> {
+    /// Index in the span of pixel `x`.
+    #[inline]
+    fn index(&self, x: u32) -> Option<usize> {
         let dx = x.checked_sub(self.x0)?;
-        if !dx.is_multiple_of(self.stride) {
+        dx.is_multiple_of(self.stride)
+            .then_some((dx / self.stride) as usize)
+            .filter(|&i| i < self.entries.len())
+    }
+
+    /// Pixel `x`'s sample-0 value from its kept value, if that holds (counted as reused).
+    #[inline]
+    pub fn kept_value(&mut self, x: u32) -> Option<Vec3> {
+        let v = self.kept.get(self.index(x)?).copied().flatten()?;
+        self.reused.pixels += 1;
+        Some(v)
+    }
+
+    /// The recorder for pixel `x`'s sample 0 (None if `x` is not in the span, or its value
+    /// is kept).
+    pub fn recorder(&mut self, x: u32) -> Option<CachedTree<'_>> {
+        let i = self.index(x)?;
+        if self.kept[i].is_some() {
             return None;
         }
-        let entry = self.entries.get_mut((dx / self.stride) as usize)?;
+        if self.values && self.fresh.capacity() == 0 {
+            // Once a span, sized for every pixel of it (it is usually all or none).
+            self.fresh.reserve(self.entries.len());
+            self.fresh_parts.reserve(self.entries.len() * self.per_pixel);
+        }
+        let entry = &mut self.entries[i];
         if entry.epoch != self.epoch {
             entry.ops.clear();
             entry.epoch = self.epoch;
         }
         Some(CachedTree {
+            keep: self.values.then_some(Keep {
+                index: i as u32,
+                per_pixel: self.per_pixel,
+                fresh: &mut self.fresh,
+                parts: &mut self.fresh_parts,
+            }),
+            materials: 0,
             ops: &mut entry.ops,
             cursor: 0,
             diverged: false,
-            reused_hits: &mut self.reused_hits,
-            reused_shadows: &mut self.reused_shadows,
+            reused: &mut self.reused,
         })
     }
 
-    /// Closest hits and shadow results answered from the logs in this span so far.
-    pub fn reused(&self) -> (u64, u64) {
-        (self.reused_hits, self.reused_shadows)
+    /// What was answered from the logs and values in this span so far.
+    pub fn reused(&self) -> Reuse {
+        self.reused
     }
 }
 
-/// Answers one sample's rays from its log while they match it, traces (and logs) the rest.
+/// Where a traced value goes in its span.
+struct Keep<'a> {
+    index: u32,
+    per_pixel: usize,
+    fresh: &'a mut Vec<(u32, u64)>,
+    parts: &'a mut Vec<Vec3>,
+}
+
+/// Answers one sample's rays from its log while they match it, traces (and logs) the rest;
+/// keeps its value.
 pub struct CachedTree<'a> {
+    /// Where the value goes (None when values are not kept: views other than shaded).
+    keep: Option<Keep<'a>>,
+    /// Materials shaded so far by this trace.
+    materials: u64,
     ops: &'a mut Vec<Op>,
     cursor: usize,
     diverged: bool,
-    reused_hits: &'a mut u64,
-    reused_shadows: &'a mut u64,
+    reused: &'a mut Reuse,
 }
 
 impl CachedTree<'_> {
+    /// Whether this sample's value is kept (and [`CachedTree::keep_value`] should be called).
+    pub fn keeps_values(&self) -> bool {
+        self.keep.is_some()
+    }
+
+    /// Keeps `value`, this trace's result.
+    #[inline]
+    pub fn keep_value(&mut self, value: &Radiance) {
+        if let Some(k) = &mut self.keep {
+            k.fresh.push((k.index, self.materials));
+            k.parts.extend(value.parts(k.per_pixel - 1));
+        }
+    }
+
     /// The logged op for `key` at the current position, if the tree has not diverged.
     #[inline]
     fn replay(&mut self, key: u64, shadow: bool) -> Option<Op> {
@@ -359,7 +601,7 @@ impl RayRecorder for CachedTree<'_> {
     fn intersect(&mut self, ray: &Ray, _depth: u32, trace: impl FnOnce() -> Option<Hit>) -> Option<Hit> {
         let key = ray_key(ray, CLOSEST);
         if let Some(op) = self.replay(key, false) {
-            *self.reused_hits += 1;
+            self.reused.hits += 1;
             return op.hit();
         }
         let hit = trace();
@@ -371,12 +613,17 @@ impl RayRecorder for CachedTree<'_> {
     fn occluded(&mut self, ray: &Ray, t_max: f32, _light: usize, _depth: u32, trace: impl FnOnce() -> bool) -> bool {
         let key = ray_key(ray, t_max.to_bits());
         if let Some(op) = self.replay(key, true) {
-            *self.reused_shadows += 1;
+            self.reused.shadow_rays += 1;
             return op.prim == BLOCKED;
         }
         let blocked = trace();
         self.log(Some(Op::shadow(key, blocked)));
         blocked
+    }
+
+    #[inline]
+    fn material(&mut self, index: u32) {
+        self.materials |= 1 << (index as usize % MATERIAL_BITS);
     }
 }
 
@@ -437,36 +684,104 @@ mod tests {
                 b2: 0.0,
             })
         };
-        fn tree<'a>(ops: &'a mut Vec<Op>, rh: &'a mut u64, rs: &'a mut u64) -> CachedTree<'a> {
+        fn tree<'a>(ops: &'a mut Vec<Op>, reused: &'a mut Reuse) -> CachedTree<'a> {
             CachedTree {
+                keep: None,
+                materials: 0,
                 ops,
                 cursor: 0,
                 diverged: false,
-                reused_hits: rh,
-                reused_shadows: rs,
+                reused,
             }
         }
         let mut ops = Vec::new();
-        let (mut rh, mut rs) = (0, 0);
+        let mut reused = Reuse::default();
         {
-            let mut t = tree(&mut ops, &mut rh, &mut rs);
+            let mut t = tree(&mut ops, &mut reused);
             assert_eq!(t.intersect(&a, 0, || hit(1.0)), hit(1.0));
             assert!(t.occluded(&b, 2.0, 0, 0, || true));
             assert_eq!(t.intersect(&c, 1, || None), None);
         }
         assert_eq!(ops.len(), 3);
         {
-            let mut t = tree(&mut ops, &mut rh, &mut rs);
+            let mut t = tree(&mut ops, &mut reused);
             // Answered from the log: the closures would give other answers.
             assert_eq!(t.intersect(&a, 0, || hit(9.0)), hit(1.0));
             assert!(t.occluded(&b, 2.0, 0, 0, || false));
             // A different ray from here: traced, and the log is rewritten from this point.
             assert_eq!(t.intersect(&b, 1, || hit(3.0)), hit(3.0));
         }
-        assert_eq!((rh, rs), (1, 1));
+        assert_eq!((reused.hits, reused.shadow_rays), (1, 1));
         assert_eq!(ops.len(), 3);
-        let mut t = tree(&mut ops, &mut rh, &mut rs);
+        let mut t = tree(&mut ops, &mut reused);
         assert_eq!(t.intersect(&a, 0, || None), hit(1.0));
         assert!(!t.occluded(&b, 2.5, 0, 0, || false), "another t_max is another ray");
+    }
+
+    /// A kept value holds while its value epoch is current and none of its materials changed
+    /// after it was computed, and re-resolves under the new emissions.
+    #[test]
+    fn kept_values_follow_their_materials_and_the_emissions() {
+        let light = |e: f32| Light::Directional {
+            direction: Vec3::NEG_Y,
+            irradiance: Vec3::splat(e),
+        };
+        let mut cache = PrimaryCache {
+            width: 1,
+            rows: vec![Mutex::new(Row {
+                logs: vec![Entry::default()],
+                values: vec![ValueMeta::default()],
+                parts: vec![Vec3::ZERO; 2],
+            })],
+            epoch: 1,
+            values: true,
+            per_pixel: 2,
+            value_epoch: 1,
+            generation: 1,
+            lights: vec![light(1.0)],
+            last_change: vec![0; MATERIAL_BITS],
+            ..PrimaryCache::default()
+        };
+        let mut value = Radiance::constant(Vec3::splat(0.5));
+        value.add_light(0, Vec3::new(1.0, 2.0, 3.0), Vec3::ONE);
+        let mut row = cache.read_row(0, 0, 1, 1);
+        assert_eq!(row.kept_value(0), None, "nothing kept yet");
+        {
+            let mut t = row.recorder(0).expect("traced");
+            t.material(3);
+            t.material(67);
+            t.keep_value(&value);
+        }
+        cache.write_row(row);
+        let kept = |cache: &PrimaryCache| {
+            let mut row = cache.read_row(0, 0, 1, 1);
+            let v = row.kept_value(0);
+            assert_eq!(row.recorder(0).is_none(), v.is_some(), "a kept pixel is not traced");
+            cache.write_row(row);
+            v
+        };
+        // The next render, under another emission.
+        cache.generation = 2;
+        cache.lights = vec![light(2.0)];
+        assert_eq!(
+            kept(&cache),
+            Some(Vec3::new(2.5, 4.5, 6.5)),
+            "re-resolved under the new emission"
+        );
+        cache.last_change[5] = 2;
+        assert!(kept(&cache).is_some(), "another material changed");
+        cache.last_change[67 % MATERIAL_BITS] = 2;
+        assert_eq!(
+            kept(&cache),
+            None,
+            "its material (bit 3, shared with material 67) changed"
+        );
+        cache.last_change[3] = 0;
+        cache.value_epoch = 2;
+        assert_eq!(kept(&cache), None, "another value epoch");
+        assert_eq!(cache.reused().pixels, 2);
+        cache.value_epoch = 1;
+        cache.values = false;
+        assert_eq!(kept(&cache), None, "values off");
     }
 }

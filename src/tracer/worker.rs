@@ -369,7 +369,7 @@ impl WorkerLoop {
             && job.scene.settings.view == crate::scene_desc::View::Shaded
             && super::reshade::cacheable(&job.scene);
         if use_cache {
-            cache.prepare(&job.scene);
+            cache.prepare(&job.scene, job.options.skips);
         } else {
             cache.clear();
         }
