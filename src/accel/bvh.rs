@@ -116,16 +116,19 @@ impl Bvh {
     /// Builds over primitive bounds. Empty or non-finite boxes are skipped (a primitive with
     /// NaN coordinates can never be hit and must not poison the SAH).
     pub fn build(bounds: &[Aabb]) -> Bvh {
-        let mut prims: Vec<BuildPrim> = bounds
-            .iter()
-            .enumerate()
-            .filter(|(_, b)| !b.is_empty() && b.min.is_finite() && b.max.is_finite())
-            .map(|(i, b)| BuildPrim {
-                lo: b.min.extend(f32::from_bits(i as u32)),
-                hi: b.max.into(),
-            })
-            .take(MAX_PRIMS)
-            .collect();
+        // Sized up front: a filtered iterator would grow the vector by doubling and copying.
+        let mut prims = Vec::with_capacity(bounds.len().min(MAX_PRIMS));
+        prims.extend(
+            bounds
+                .iter()
+                .enumerate()
+                .filter(|(_, b)| !b.is_empty() && b.min.is_finite() && b.max.is_finite())
+                .map(|(i, b)| BuildPrim {
+                    lo: b.min.extend(f32::from_bits(i as u32)),
+                    hi: b.max.into(),
+                })
+                .take(MAX_PRIMS),
+        );
         if prims.is_empty() {
             return Bvh::default();
         }
@@ -510,7 +513,8 @@ fn bounds_of(prims: &[BuildPrim]) -> (Box3A, Box3A) {
 /// Builds the whole binary tree: root at 0, sibling children adjacent.
 fn build_tree(prims: &mut [BuildPrim]) -> Vec<BvhNode> {
     let (bounds, cbounds) = bounds_of(prims);
-    let mut nodes = Vec::with_capacity(prims.len() / 2 + 1);
+    // A binary tree over n primitives has at most 2n - 1 nodes: no reallocation.
+    let mut nodes = Vec::with_capacity(2 * prims.len());
     nodes.push(leaf(bounds, 0, 0));
     build_node(prims, 0, 0, bounds, cbounds, &mut nodes, 0);
     nodes
@@ -564,7 +568,7 @@ fn build_node(
         // layout is the same as the sequential one would be with these subtree orders, and
         // depends only on the input, never on the thread count.
         let sub = |prims: &mut [BuildPrim], offset: usize, (b, c): (Box3A, Box3A)| {
-            let mut v = Vec::with_capacity(prims.len() / 2 + 1);
+            let mut v = Vec::with_capacity(2 * prims.len());
             v.push(leaf(b, 0, 0));
             build_node(prims, offset, depth + 1, b, c, &mut v, 0);
             v
@@ -645,9 +649,13 @@ fn sah_split(prims: &mut [BuildPrim], bounds: Box3A, cb: Box3A) -> Option<(usize
     let cmin = cb.min;
     let scale_v = Vec3A::from(scale);
     let top = Vec3A::splat((nb - 1) as f32);
-    // All three axes' bins of a primitive at once (the values are >= 0: centroids lie in cb).
-    let bins_of = move |c: Vec3A| ((c - cmin) * scale_v).min(top).to_array().map(|f| f as usize);
-    let bin_of = move |c: Vec3A, a: usize| bins_of(c)[a];
+    // All three axes' bins of a primitive at once. The values lie in [0, nb - 1] (centroids
+    // lie in cb), where floor then adding 2^23 leaves the integer in the low mantissa bits:
+    // the same as `as usize`, without its saturation fix-ups.
+    let bins_of = move |c: Vec3A| {
+        let f = ((c - cmin) * scale_v).min(top).floor() + Vec3A::splat(8_388_608.0);
+        f.to_array().map(|v| (v.to_bits() & 0xff) as usize)
+    };
     let add = |bins: &mut Bins, p: &BuildPrim| {
         let (k, b) = (bins_of(p.c2()), p.b());
         for a in 0..3 {
@@ -723,9 +731,12 @@ fn sah_split(prims: &mut [BuildPrim], bounds: Box3A, cb: Box3A) -> Option<(usize
     // Stable-order, deterministic partition, gathering both halves' bounds as it goes.
     let (mut l, mut r) = ((Box3A::EMPTY, Box3A::EMPTY), (Box3A::EMPTY, Box3A::EMPTY));
     let mut mid = 0;
+    // bin <= split, i.e. floor(x) <= split, is x < split + 1 (x >= 0; the clamp to nb - 1
+    // does not matter since split < nb - 1): one axis, no conversion.
+    let (c_min, c_scale, c_limit) = (cmin[axis], scale[axis], (split + 1) as f32);
     for i in 0..n {
         let p = prims[i];
-        if bin_of(p.c2(), axis) <= split {
+        if (p.c2()[axis] - c_min) * c_scale < c_limit {
             l = (l.0.union(p.b()), l.1.grow(p.c2()));
             prims.swap(i, mid);
             mid += 1;
