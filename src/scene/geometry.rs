@@ -379,15 +379,32 @@ impl Geometry {
     /// normals (flat objects skip the interpolation entirely).
     #[inline]
     pub fn surface(&self, ray: &Ray, hit: &Hit, smooth: impl Fn(u32) -> bool) -> SurfaceHit {
+        self.surface_with(ray, hit, smooth, |_| true)
+    }
+
+    /// [`Geometry::surface`], with a sphere's texture coordinates (an `atan2` and an `asin`)
+    /// computed only when `wants_uv` says its material slot needs them (`uv` is None
+    /// otherwise): an untextured sphere's shading never reads them.
+    #[inline]
+    pub fn surface_with(
+        &self,
+        ray: &Ray,
+        hit: &Hit,
+        smooth: impl Fn(u32) -> bool,
+        wants_uv: impl Fn(u32) -> bool,
+    ) -> SurfaceHit {
         match hit.prim {
             PrimRef::Sphere(i) => {
                 let s = &self.spheres[i as usize];
                 let (p, p_error, ng) = sphere_hit_point(ray.o, ray.d, hit.t, s.center, s.radius);
-                let frame = self
-                    .sphere_object_from_world
-                    .get(i as usize)
-                    .copied()
-                    .unwrap_or(Mat3::IDENTITY);
+                let uv = wants_uv(s.slot).then(|| {
+                    let frame = self
+                        .sphere_object_from_world
+                        .get(i as usize)
+                        .copied()
+                        .unwrap_or(Mat3::IDENTITY);
+                    sphere_uv((frame * ng).normalize_or_zero())
+                });
                 SurfaceHit {
                     t: hit.t,
                     p,
@@ -396,7 +413,7 @@ impl Geometry {
                     n: ng,
                     object: s.object,
                     slot: s.slot,
-                    uv: Some(sphere_uv((frame * ng).normalize_or_zero())),
+                    uv,
                 }
             }
             PrimRef::Triangle(i) => {

@@ -308,7 +308,10 @@ impl<'a> Tracer<'a> {
             }
             return Radiance::constant(scene.settings.background);
         };
-        let si = scene.geometry.surface(ray, &hit, |o| scene.is_smooth(o));
+        // The recorder (the ray-tree inspector) reports texture coordinates; shading reads
+        // them only for a textured material.
+        let wants_uv = |slot| R::ACTIVE || scene.material_of(slot).albedo_map.is_some();
+        let si = scene.geometry.surface_with(ray, &hit, |o| scene.is_smooth(o), wants_uv);
         let material = scene.material_index(si.slot);
         rec.material(material);
         let m = &scene.materials[material as usize];
