@@ -309,7 +309,7 @@ fn light_colour_edit_is_the_fresh_render() {
 }
 
 /// Lights past the first `FACTORED_LIGHTS` are not factored: an edit of one re-shades every
-/// pixel from its log, a colour edit of an earlier one still keeps them all.
+/// pixel that sees a surface from its log, a colour edit of an earlier one keeps them all.
 #[test]
 fn lights_past_the_factored_ones_are_re_shaded() {
     use glint::tracer::radiance::FACTORED_LIGHTS;
@@ -329,7 +329,7 @@ fn lights_past_the_factored_ones_are_re_shaded() {
         &[&|d: &mut SceneDesc| d.lights[last].color = [1.0, 0.2, 0.2]],
     );
     assert_same_bits(&e.film, &e.reference, "last light's colour");
-    assert_eq!(e.reused.pixels, 0);
+    assert_eq!(e.reused.pixels, background_pixels(), "only the background pixels kept");
     // With 11 lights a tree's shadow rays fill the `MAX_LOGGED_RAYS` log sooner (86% answered).
     assert!(
         at_least(0.8, e.reused.shadow_rays, e.evaluated.shadow),
@@ -386,6 +386,17 @@ fn mirror_and_weight_edits_retrace_their_branches() {
     assert!(e.traced().1 > 0, "the new shadow rays are traced");
 }
 
+/// Pixels whose sample 0 is exactly the background colour in a fresh 1-spp render of the
+/// test scene (their primary ray sees nothing; no edit here moves the camera or geometry).
+fn background_pixels() -> u64 {
+    let (mut d, src) = desc();
+    d.render.spp = 1;
+    let scene = SceneBuilder::default().build(&d, &src).expect("builds");
+    let background = Vec3::from_array(d.render.background);
+    let film = fresh(&scene);
+    film.pixels.iter().filter(|p| p.mean() == Some(background)).count() as u64
+}
+
 #[test]
 fn light_move_reuses_hits_but_traces_shadows() {
     let e = edit_and_render(|d| {
@@ -398,10 +409,13 @@ fn light_move_reuses_hits_but_traces_shadows() {
         shadow_rays,
         pixels,
     } = e.reused;
-    assert_eq!(pixels, 0, "a moved light changes every lit pixel's value");
-    assert_eq!(e.evaluated.total_rays(), e.rays.total_rays(), "every pixel re-shaded");
+    // A moved light changes the value of every pixel whose tree shades a surface; those that
+    // see only the background keep theirs.
+    let sky = background_pixels();
+    assert!(sky > 0 && pixels == sky, "{pixels} kept, {sky} background pixels");
+    assert_eq!(e.evaluated.primary, (W * H) as u64 - sky, "the others re-shaded");
     assert!(
-        most(hits, closest_hits(&e.rays)),
+        most(hits, closest_hits(&e.evaluated)),
         "the trees do not depend on the lights"
     );
     // The other two lights' shadow rays are reused, the moved one's traced again.

@@ -153,11 +153,13 @@ struct Entry {
 }
 
 /// Pixel (x, y)'s kept sample-0 value: its parts (the value's [`Radiance::parts`], in the
-/// row's `parts`) hold when `epoch` equals the cache's `value_epoch` (0: never) and no
-/// material in `materials` changed after `stamp`.
+/// row's `parts`) hold when `epoch` equals the cache's `value_epoch` (0: never), no material
+/// in `materials` changed after `stamp`, and, if its tree shaded anything (so read the
+/// lights), `light_epoch` is the cache's.
 #[derive(Clone, Copy, Debug, Default)]
 struct ValueMeta {
     epoch: u64,
+    light_epoch: u64,
     stamp: u64,
     /// Bit `i % 64` for each material `i` the tree shaded.
     materials: u64,
@@ -176,11 +178,18 @@ struct Row {
 /// emissions (the geometry is compared by snapshot identity).
 #[derive(Clone, Debug, PartialEq)]
 struct ShadingInputs {
+    /// With the emission of the first [`FACTORED_LIGHTS`] zeroed. Only trees that shade a
+    /// surface read them: a pixel whose primary ray sees the background does not.
+    lights: Vec<Light>,
+    scene: SceneInputs,
+}
+
+/// [`ShadingInputs`] but the lights.
+#[derive(Clone, Debug, PartialEq)]
+struct SceneInputs {
     camera: Camera,
     settings: RenderSettings,
     skips: Skips,
-    /// With the emission of the first [`FACTORED_LIGHTS`] zeroed.
-    lights: Vec<Light>,
     slot_material: Vec<u32>,
     object_smooth: Vec<bool>,
     object_terminator_fix: Vec<bool>,
@@ -191,9 +200,15 @@ impl ShadingInputs {
     fn of(scene: &Scene, skips: Skips) -> Self {
         let lights = scene.lights.iter().enumerate();
         Self {
-            camera: scene.camera,
-            settings: scene.settings.clone(),
-            skips,
+            scene: SceneInputs {
+                camera: scene.camera,
+                settings: scene.settings.clone(),
+                skips,
+                slot_material: scene.slot_material.clone(),
+                object_smooth: scene.object_smooth.clone(),
+                object_terminator_fix: scene.object_terminator_fix.clone(),
+                materials: scene.materials.len(),
+            },
             lights: lights
                 .map(|(i, l)| {
                     if i < FACTORED_LIGHTS {
@@ -203,10 +218,6 @@ impl ShadingInputs {
                     }
                 })
                 .collect(),
-            slot_material: scene.slot_material.clone(),
-            object_smooth: scene.object_smooth.clone(),
-            object_terminator_fix: scene.object_terminator_fix.clone(),
-            materials: scene.materials.len(),
         }
     }
 }
@@ -231,12 +242,15 @@ pub struct PrimaryCache {
     epoch: u32,
     geometry: Option<Arc<Geometry>>,
     /// Value reuse: on for shaded views; parts a pixel (1 + the factored lights); the epoch
-    /// values must carry (bumped whenever an input other than a material or a factored
-    /// emission changes); the prepare count, and per material bit the count at which a
-    /// material with that bit last changed.
+    /// values must carry (bumped whenever an input other than the lights, a material or a
+    /// factored emission changes), and the one values that read the lights must carry
+    /// (bumped when a light moves or otherwise changes but in a factored emission); the
+    /// prepare count, and per material bit the count at which a material with that bit last
+    /// changed.
     values: bool,
     per_pixel: usize,
     value_epoch: u64,
+    light_epoch: u64,
     generation: u64,
     /// `MATERIAL_BITS` entries after the first prepare.
     last_change: Vec<u64>,
@@ -286,7 +300,10 @@ impl PrimaryCache {
         self.last_change.resize(MATERIAL_BITS, 0);
         let inputs = ShadingInputs::of(scene, skips);
         match &self.inputs {
-            Some((materials, prev)) if kept && *prev == inputs => {
+            Some((materials, prev)) if kept && prev.scene == inputs.scene => {
+                if prev.lights != inputs.lights {
+                    self.light_epoch += 1;
+                }
                 for (i, (a, b)) in materials.iter().zip(&scene.materials).enumerate() {
                     if a != b {
                         self.last_change[i % MATERIAL_BITS] = self.generation;
@@ -354,7 +371,7 @@ impl PrimaryCache {
     /// Whether a kept value still holds.
     #[inline]
     fn holds(&self, v: &ValueMeta) -> bool {
-        if v.epoch != self.value_epoch {
+        if v.epoch != self.value_epoch || (v.materials != 0 && v.light_epoch != self.light_epoch) {
             return false;
         }
         let mut m = v.materials;
@@ -432,6 +449,7 @@ impl PrimaryCache {
             if let (Some(v), Some(p)) = (values.get_mut(x), parts.get_mut(x * n..(x + 1) * n)) {
                 *v = ValueMeta {
                     epoch: self.value_epoch,
+                    light_epoch: self.light_epoch,
                     stamp: self.generation,
                     materials,
                 };
@@ -770,6 +788,9 @@ mod tests {
         );
         cache.last_change[5] = 2;
         assert!(kept(&cache).is_some(), "another material changed");
+        cache.light_epoch = 1;
+        assert_eq!(kept(&cache), None, "a light moved, and this tree shaded a surface");
+        cache.light_epoch = 0;
         cache.last_change[67 % MATERIAL_BITS] = 2;
         assert_eq!(
             kept(&cache),
