@@ -63,8 +63,9 @@ fn edit_to_image(
     // As the worker does: clear what the first (1/16) pass reads, the rest of the film after it.
     let first_block = COARSE_BLOCKS[0];
     pool.install(|| film.reset_grid(w, h, first_block));
-    // The worker's tiles: 32 px, and 4x that for the coarse passes.
-    let (tiles, coarse_tiles) = (tiles_centre_first(w, h, 32), tiles_centre_first(w, h, 128));
+    // The worker's tiles: `RenderOptions::tile_size`, and 4x that for the coarse passes.
+    let size = RenderOptions::default().tile_size;
+    let (tiles, coarse_tiles) = (tiles_centre_first(w, h, size), tiles_centre_first(w, h, 4 * size));
     let mut first_coarse = None;
     for pass in schedule(1, true) {
         let tiles = if matches!(pass, Pass::Coarse { .. }) {

@@ -390,7 +390,7 @@ impl WorkerLoop {
         let tile_size = job.options.tile_size.max(8).next_multiple_of(8);
         let tiles = tiles_centre_first(w, h, tile_size);
         // Coarse passes trace few pixels per tile; larger tiles mean 16x fewer tile events
-        // (60 instead of 920 at 1280x720) for the same image. They are multiples of 32 pixels,
+        // (15 instead of 240 at 1280x720 with the default 64-pixel tiles) for the same image. They are multiples of 32 pixels,
         // so each starts on an anchor of every preview block (16 at most) and a coarse tile
         // event is exactly its anchors' values.
         let coarse_tiles = tiles_centre_first(w, h, tile_size * COARSE_TILE_FACTOR);
