@@ -18,7 +18,7 @@
 //! emissions changed since it was computed, and none of its materials did, the value is
 //! re-resolved under the new emissions and nothing is traced or shaded: a light colour or
 //! intensity edit re-shades no pixel, a material edit only those that see the material
-//! (directly, or in a reflection, refraction or shadow-ray origin). The bits are a fresh
+//! (directly, or in a reflection or refraction). The bits are a fresh
 //! render's: the parts are what the same tree computes, and both resolve them alike.
 
 use super::integrator::{RayRecorder, Skips};
@@ -37,8 +37,8 @@ const MAX_LOGGED_RAYS: usize = 24;
 
 /// Images larger than this (1920 x 1080 and a little more) are not cached: a log holds up to
 /// `MAX_LOGGED_RAYS` 24-byte entries a pixel and a value up to `1 + FACTORED_LIGHTS` 12-byte
-/// parts (about 290 bytes a pixel on the default scene, 820 at most), so the cache stays under
-/// about 1.7 GB at worst. Larger renders trace every ray, as with re-shading off.
+/// parts (about 260 bytes a pixel on the default scene, 750 at most), so the cache stays under
+/// about 1.6 GB at worst. Larger renders trace every ray, as with re-shading off.
 pub const MAX_CACHED_PIXELS: u64 = 2_100_000;
 
 /// Whether a render of `scene` may use the cache (its size is within [`MAX_CACHED_PIXELS`]).
