@@ -172,13 +172,17 @@ impl Bvh {
             return 1;
         }
         let r = WideRay::new(&p);
-        // One call site, so the primitive test inlines into the traversal loop.
-        let mut small = [(0, 0.0); SMALL_STACK];
-        let mut big = Vec::new();
-        let stack: &mut [(u32, f32)] = if self.stack_need <= SMALL_STACK {
+        // One call site, so the primitive test inlines into the traversal loop; only the
+        // stack chosen is initialised.
+        let (mut tiny, mut small, mut big);
+        let stack: &mut [(u32, f32)] = if self.stack_need <= TINY_STACK {
+            tiny = [(0, 0.0); TINY_STACK];
+            &mut tiny
+        } else if self.stack_need <= SMALL_STACK {
+            small = [(0, 0.0); SMALL_STACK];
             &mut small
         } else {
-            big.resize(self.stack_need, (0, 0.0));
+            big = vec![(0, 0.0); self.stack_need];
             &mut big
         };
         self.closest_with(stack, &r, t_max, test)
@@ -255,12 +259,15 @@ impl Bvh {
             return false;
         }
         let r = WideRay::new(&p);
-        let mut small = [0; SMALL_STACK];
-        let mut big = Vec::new();
-        let stack: &mut [u32] = if self.stack_need <= SMALL_STACK {
+        let (mut tiny, mut small, mut big);
+        let stack: &mut [u32] = if self.stack_need <= TINY_STACK {
+            tiny = [0; TINY_STACK];
+            &mut tiny
+        } else if self.stack_need <= SMALL_STACK {
+            small = [0; SMALL_STACK];
             &mut small
         } else {
-            big.resize(self.stack_need, 0);
+            big = vec![0; self.stack_need];
             &mut big
         };
         self.any_with(stack, &r, t_max, test)
@@ -312,6 +319,11 @@ impl Bvh {
 /// Stack entries kept on the call stack (13 wide levels; 1.1M bunny triangles need 8); deeper
 /// trees (degenerate inputs) use a heap-allocated stack of the size they need.
 const SMALL_STACK: usize = 96;
+
+/// A tree that needs at most this many entries gets a stack of this size: the stack is zeroed
+/// for every ray, which on a tiny tree costs more than the traversal (the 36-triangle Cornell
+/// box: 12.1-12.3 primary Mrays/s with the 96-entry stack, 15.7 with 16, one thread).
+const TINY_STACK: usize = 24;
 
 /// Per-ray constants of the wide slab test: the ray's origin and inverse direction per axis
 /// (splat over four lanes), and per axis the `bounds` rows of the box side entered first and
@@ -851,45 +863,61 @@ mod tests {
     }
 
     #[test]
-    fn heap_stack_for_deep_trees_gives_the_same_hits() {
-        // Trees whose stack bound exceeds SMALL_STACK traverse with a heap stack: force that
-        // path on an ordinary tree and compare with the call-stack path.
-        let tris = random_triangles(2000, 21);
-        let small = Bvh::build(&bounds(&tris));
-        assert!(small.stack_need <= SMALL_STACK);
-        let mut big = small.clone();
-        big.stack_need = SMALL_STACK + 1;
-        let mut k = 0u32;
-        let mut r = || {
-            k += 1;
-            unit_f32(hash4(8, k, 0, 0, 0))
-        };
-        let mut hits = 0;
-        for _ in 0..500 {
-            let o = Vec3::new(r(), r(), r()) * 20.0 - 10.0;
-            let d = (Vec3::new(r(), r(), r()) - 0.5).normalize();
-            let tr = TriRay::new(o, d);
-            let closest = |b: &Bvh| {
-                let mut best = None;
-                b.traverse_closest(o, d, f32::INFINITY, |slot, t_max| {
-                    let t = &tris[b.order[slot as usize] as usize];
-                    let h = intersect_triangle(&tr, t[0], t[1], t[2], t_max)?;
-                    best = Some(h.t);
-                    Some(h.t)
-                });
-                best
+    fn every_traversal_stack_gives_the_same_hits() {
+        // Shallow trees traverse with a TINY_STACK array, others with a SMALL_STACK one, and
+        // trees whose stack bound exceeds SMALL_STACK with a heap stack: force the larger
+        // stacks on ordinary trees and compare with the path each tree takes.
+        for (n, seed) in [(2000, 21), (40, 22)] {
+            let tris = random_triangles(n, seed);
+            let own = Bvh::build(&bounds(&tris));
+            assert!(own.stack_need <= SMALL_STACK);
+            let tiny = own.stack_need <= TINY_STACK;
+            assert_eq!(tiny, n == 40, "the small tree takes the tiny stack, the other not");
+            let mut forced = vec![];
+            for need in [TINY_STACK + 1, SMALL_STACK + 1] {
+                if need > own.stack_need {
+                    let mut b = own.clone();
+                    b.stack_need = need;
+                    forced.push(b);
+                }
+            }
+            let mut k = 0u32;
+            let mut r = || {
+                k += 1;
+                unit_f32(hash4(8, k, seed as u32, 0, 0))
             };
-            let any = |b: &Bvh| {
-                b.traverse_any(o, d, f32::INFINITY, |slot| {
-                    let t = &tris[b.order[slot as usize] as usize];
-                    intersect_triangle(&tr, t[0], t[1], t[2], f32::INFINITY).is_some()
-                })
-            };
-            assert_eq!(closest(&small), closest(&big));
-            assert_eq!(any(&small), any(&big));
-            hits += any(&big) as u32;
+            let mut hits = 0;
+            for i in 0..500 {
+                let o = Vec3::new(r(), r(), r()) * 20.0 - 10.0;
+                // Every other ray aimed at a triangle, so the small tree is hit too.
+                let aim = tris[i % n].iter().sum::<Vec3>() / 3.0;
+                let random = Vec3::new(r(), r(), r()) - 0.5;
+                let d = if i % 2 == 0 { random } else { aim - o }.normalize();
+                let tr = TriRay::new(o, d);
+                let closest = |b: &Bvh| {
+                    let mut best = None;
+                    b.traverse_closest(o, d, f32::INFINITY, |slot, t_max| {
+                        let t = &tris[b.order[slot as usize] as usize];
+                        let h = intersect_triangle(&tr, t[0], t[1], t[2], t_max)?;
+                        best = Some(h.t);
+                        Some(h.t)
+                    });
+                    best
+                };
+                let any = |b: &Bvh| {
+                    b.traverse_any(o, d, f32::INFINITY, |slot| {
+                        let t = &tris[b.order[slot as usize] as usize];
+                        intersect_triangle(&tr, t[0], t[1], t[2], f32::INFINITY).is_some()
+                    })
+                };
+                for b in &forced {
+                    assert_eq!(closest(&own), closest(b));
+                    assert_eq!(any(&own), any(b));
+                }
+                hits += any(&own) as u32;
+            }
+            assert!(hits > 200, "{n} triangles: {hits}");
         }
-        assert!(hits > 50, "{hits}");
     }
 
     #[test]
