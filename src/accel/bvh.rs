@@ -172,20 +172,9 @@ impl Bvh {
             return 1;
         }
         let r = WideRay::new(&p);
-        // One call site, so the primitive test inlines into the traversal loop; only the
-        // stack chosen is initialised.
-        let (mut tiny, mut small, mut big);
-        let stack: &mut [(u32, f32)] = if self.stack_need <= TINY_STACK {
-            tiny = [(0, 0.0); TINY_STACK];
-            &mut tiny
-        } else if self.stack_need <= SMALL_STACK {
-            small = [(0, 0.0); SMALL_STACK];
-            &mut small
-        } else {
-            big = vec![(0, 0.0); self.stack_need];
-            &mut big
-        };
-        self.closest_with(stack, &r, t_max, test)
+        with_stack(self.stack_need, (0, 0.0), |stack| {
+            self.closest_with(stack, &r, t_max, test)
+        })
     }
 
     #[inline(always)]
@@ -259,18 +248,7 @@ impl Bvh {
             return false;
         }
         let r = WideRay::new(&p);
-        let (mut tiny, mut small, mut big);
-        let stack: &mut [u32] = if self.stack_need <= TINY_STACK {
-            tiny = [0; TINY_STACK];
-            &mut tiny
-        } else if self.stack_need <= SMALL_STACK {
-            small = [0; SMALL_STACK];
-            &mut small
-        } else {
-            big = vec![0; self.stack_need];
-            &mut big
-        };
-        self.any_with(stack, &r, t_max, test)
+        with_stack(self.stack_need, 0, |stack| self.any_with(stack, &r, t_max, test))
     }
 
     #[inline(always)]
@@ -324,6 +302,25 @@ const SMALL_STACK: usize = 96;
 /// for every ray, which on a tiny tree costs more than the traversal (the 36-triangle Cornell
 /// box: 12.1-12.3 primary Mrays/s with the 96-entry stack, 15.7 with 16, one thread).
 const TINY_STACK: usize = 24;
+
+/// Runs `traverse` on a stack of at least `need` entries: a [`TINY_STACK`] or [`SMALL_STACK`]
+/// array on the call stack, or the heap for deeper trees. Only the stack chosen is initialised,
+/// and `traverse` has one call site, so the primitive test inlines into the traversal loop.
+#[inline(always)]
+fn with_stack<T: Copy, R>(need: usize, zero: T, traverse: impl FnOnce(&mut [T]) -> R) -> R {
+    let (mut tiny, mut small, mut big);
+    let stack: &mut [T] = if need <= TINY_STACK {
+        tiny = [zero; TINY_STACK];
+        &mut tiny
+    } else if need <= SMALL_STACK {
+        small = [zero; SMALL_STACK];
+        &mut small
+    } else {
+        big = vec![zero; need];
+        &mut big
+    };
+    traverse(stack)
+}
 
 /// Per-ray constants of the wide slab test: the ray's origin and inverse direction per axis
 /// (splat over four lanes), and per axis the `bounds` rows of the box side entered first and

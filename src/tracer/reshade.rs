@@ -526,11 +526,6 @@ impl RowEntries {
             reused: &mut self.reused,
         })
     }
-
-    /// What was answered from the logs and values in this span so far.
-    pub fn reused(&self) -> Reuse {
-        self.reused
-    }
 }
 
 /// Where a traced value goes in its span.
