@@ -1,8 +1,9 @@
 //! Edit-to-image latency on the default scene at 1280x720 with 2 threads, through the public
 //! tracer API the viewer's worker uses: rebuild the snapshot with `SceneBuilder` (which reuses
 //! the cached geometry when no object changed), then run the progressive schedule
-//! (`schedule(1, true)`: coarse 1/16, 1/8, 1/4, 1/2 previews, then full resolution at 1 spp) over
-//! `tiles_centre_first` with `trace_tile`.
+//! (`schedule(1, true)`: coarse 1/16, 1/8, 1/4, 1/2 previews, then full resolution at 1 spp;
+//! the finer previews skipped, as the worker skips them, when the re-shading cache kept nearly
+//! every value of the first) over `tiles_centre_first` with `trace_tile`.
 //!
 //! Reports, per edit (`camera`, `material`, `light_color`, `light_move`), the median time from the edit to
 //! the first coarse image and to the full-resolution 1-spp image. Validates that the
@@ -22,7 +23,7 @@ use glint::tracer::render::{
     RenderOptions, apply_tile, render_image, thread_pool, tiles_centre_first, trace_tile_cached,
 };
 use glint::tracer::reshade::{PrimaryCache, Reuse};
-use glint::tracer::schedule::{COARSE_BLOCKS, Pass, schedule};
+use glint::tracer::schedule::{COARSE_BLOCKS, Pass, finer_previews_pay, schedule};
 use glint::tracer::worker::{JobScope, RenderWorker, WorkerEvent, tile_blocks};
 use rayon::prelude::*;
 use serde_json::json;
@@ -67,7 +68,11 @@ fn edit_to_image(
     let size = RenderOptions::default().tile_size;
     let (tiles, coarse_tiles) = (tiles_centre_first(w, h, size), tiles_centre_first(w, h, 4 * size));
     let mut first_coarse = None;
+    let mut skip_finer_previews = false;
     for pass in schedule(1, true) {
+        if skip_finer_previews && matches!(pass, Pass::Coarse { .. }) {
+            continue;
+        }
         let tiles = if matches!(pass, Pass::Coarse { .. }) {
             &coarse_tiles
         } else {
@@ -85,6 +90,10 @@ fn edit_to_image(
         }
         if matches!(pass, Pass::Coarse { .. }) && first_coarse.is_none() {
             first_coarse = Some(start.elapsed().as_secs_f64() * 1e3);
+            // As the worker does: the finer previews only when the cache did not keep nearly
+            // every value the first one asked for.
+            let samples = results.iter().map(|r| r.samples).sum();
+            skip_finer_previews = cache.is_some_and(|c| !finer_previews_pay(samples, c.reused().pixels));
             pool.install(|| film.clear_off_grid(first_block));
         }
     }

@@ -17,7 +17,7 @@ use glint::tracer::integrator::Skips;
 use glint::tracer::integrator::Tracer;
 use glint::tracer::render::{RenderOptions, apply_tile, render_image, tiles_centre_first, trace_tile_cached};
 use glint::tracer::reshade::{PrimaryCache, Reuse};
-use glint::tracer::schedule::schedule;
+use glint::tracer::schedule::{Pass, schedule};
 use glint::tracer::stats::RayCounters;
 use glint::tracer::worker::{JobScope, RenderWorker, WorkerEvent};
 use std::path::Path;
@@ -433,14 +433,15 @@ fn camera_move_reuses_nothing() {
     assert_same_bits(&e.film, &e.reference, "camera move");
 }
 
-/// The viewer's path: two jobs through the worker, with re-shading on and off.
-fn worker_image(reshade: bool) -> (Vec<Vec3>, Vec<Vec3>) {
+/// The viewer's path: two jobs through the worker (the base scene, then `edit`), with
+/// re-shading on or off: the second job's streamed image, the fresh render's, and the passes
+/// it ran.
+fn worker_image(reshade: bool, edit: impl Fn(&mut SceneDesc)) -> (Vec<Vec3>, Vec<Vec3>, Vec<Pass>) {
     let (base, src) = desc();
     let mut builder = SceneBuilder::default();
     let s0 = Arc::new(builder.build(&base, &src).expect("builds"));
     let mut edited = base.clone();
-    material(&mut edited, "clay").albedo = [0.1, 0.8, 0.3];
-    edited.lights[0].intensity = 75.0;
+    edit(&mut edited);
     let s1 = Arc::new(builder.build(&edited, &src).expect("builds"));
     let mut w = RenderWorker::spawn(Arc::new(|| {}));
     let opts = RenderOptions {
@@ -451,21 +452,52 @@ fn worker_image(reshade: bool) -> (Vec<Vec3>, Vec<Vec3>) {
     collect_until(&mut w, converged);
     let g = w.submit(s1.clone(), opts, JobScope::Full);
     let mut image = vec![Vec3::splat(-1.0); (W * H) as usize];
+    let mut passes = Vec::new();
     for e in collect_until(&mut w, converged) {
-        if let WorkerEvent::Tile { generation, .. } = e {
-            assert_eq!(generation, g);
+        match &e {
+            WorkerEvent::Tile { generation, .. } => assert_eq!(*generation, g),
+            WorkerEvent::Status(s) => passes.push(s.pass),
+            _ => {}
         }
         paint_tile(&mut image, W, &e);
     }
-    (image, fresh(&s1).linear_image())
+    (image, fresh(&s1).linear_image(), passes)
 }
 
 #[test]
 fn worker_reshades_to_the_fresh_render_and_can_be_switched_off() {
-    let (on, reference) = worker_image(true);
+    let edit = |d: &mut SceneDesc| {
+        material(d, "clay").albedo = [0.1, 0.8, 0.3];
+        d.lights[0].intensity = 75.0;
+    };
+    let (on, reference, _) = worker_image(true, edit);
     assert_eq!(on, reference, "re-shading on");
-    let (off, reference) = worker_image(false);
+    let (off, reference, _) = worker_image(false, edit);
     assert_eq!(off, reference, "re-shading off");
+}
+
+/// After an edit whose values the cache keeps, the worker goes from the first preview
+/// straight to full resolution (`schedule::finer_previews_pay`), with the same image; an edit
+/// that keeps nothing, or re-shading off, runs every preview.
+#[test]
+fn worker_skips_the_finer_previews_only_when_values_are_kept() {
+    let all: Vec<Pass> = schedule(2, true);
+    let first_then_samples: Vec<Pass> = all
+        .iter()
+        .copied()
+        .filter(|p| *p == all[0] || matches!(p, Pass::Samples { .. }))
+        .collect();
+    let colour = |d: &mut SceneDesc| d.lights[1].color = [1.0, 0.5, 0.5];
+    let (image, reference, passes) = worker_image(true, colour);
+    assert_eq!(image, reference, "light colour");
+    assert_eq!(passes, first_then_samples, "light colour: every value kept");
+    let (image, reference, passes) = worker_image(false, colour);
+    assert_eq!(image, reference, "light colour, re-shading off");
+    assert_eq!(passes, all, "light colour, re-shading off");
+    let camera = |d: &mut SceneDesc| d.camera.position[0] += 0.1;
+    let (image, reference, passes) = worker_image(true, camera);
+    assert_eq!(image, reference, "camera");
+    assert_eq!(passes, all, "camera: nothing kept");
 }
 
 #[test]

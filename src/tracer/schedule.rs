@@ -45,6 +45,21 @@ pub fn sample_targets(spp: u32) -> Vec<u32> {
     out
 }
 
+/// Whether the previews after the first are worth running, given how many of the first
+/// preview's `anchors` the re-shading cache answered from `kept` values (no ray, no shading).
+///
+/// Finer previews show an edit refining while full resolution is far off. When the cache
+/// keeps all but an eighth of the values (a light colour or intensity edit keeps every one, a
+/// material edit all but the pixels that see the material), full resolution is a pass over
+/// memory plus that eighth re-shaded, a few frames away, and each finer preview would only
+/// repeat part of that pass over memory: the 1/2 preview reads half of the image's cache
+/// lines for a quarter of its pixels. The decision reads the cache's answers, not a clock,
+/// so the same edit always runs the same passes (and every pass order gives the same bits).
+pub fn finer_previews_pay(anchors: u64, kept: u64) -> bool {
+    let rendered = anchors.saturating_sub(kept);
+    rendered.saturating_mul(8) > anchors
+}
+
 /// The whole schedule, with the coarse previews first when `with_previews`.
 pub fn schedule(spp: u32, with_previews: bool) -> Vec<Pass> {
     let mut passes = Vec::new();
@@ -64,6 +79,15 @@ mod tests {
         assert_eq!(sample_targets(1), vec![1]);
         assert_eq!(sample_targets(16), vec![1, 2, 4, 8, 16]);
         assert_eq!(sample_targets(10), vec![1, 2, 4, 8, 10]);
+    }
+
+    #[test]
+    fn finer_previews_pay_unless_nearly_every_value_is_kept() {
+        assert!(finer_previews_pay(3600, 0), "a camera move keeps nothing");
+        assert!(finer_previews_pay(3600, 3000), "a sixth rendered");
+        assert!(!finer_previews_pay(3600, 3150), "an eighth rendered");
+        assert!(!finer_previews_pay(3600, 3600), "a light colour edit keeps everything");
+        assert!(!finer_previews_pay(0, 0), "nothing to preview");
     }
 
     #[test]

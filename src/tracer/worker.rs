@@ -19,7 +19,7 @@ use super::render::{
     RenderOptions, Tile, TileGrid, TileResult, apply_tile, thread_pool, tiles_centre_first, trace_tile_cached,
 };
 use super::reshade::PrimaryCache;
-use super::schedule::{Pass, schedule};
+use super::schedule::{Pass, finer_previews_pay, schedule};
 use super::stats::RayCounters;
 use crate::scene::Scene;
 use glam::Vec3;
@@ -433,11 +433,16 @@ impl WorkerLoop {
         // The whole job runs inside the pool (its parallel loops on the calling pool thread and
         // the others), so the worker thread hands over to the pool once per job instead of
         // twice per pass (each hand-over is a thread wake-up, which a loaded machine delays).
+        // Set after the first preview when the cache kept nearly every value it asked for.
+        let mut skip_finer_previews = false;
         pool.install(|| {
             film.reset_grid(w, h, first_stride);
             for (pass_index, &pass) in passes.iter().enumerate() {
                 if !current() {
                     return Stop::Stale;
+                }
+                if skip_finer_previews && matches!(pass, Pass::Coarse { .. }) {
+                    continue;
                 }
                 let pass_start = Instant::now();
                 let done = AtomicU64::new(0);
@@ -507,11 +512,18 @@ impl WorkerLoop {
                 if !current() || results.len() != tiles.len() {
                     return Stop::Stale;
                 }
+                let mut samples = 0;
                 for r in &results {
                     apply_tile(film, r);
                     counters.add(&r.counters);
+                    samples += r.samples;
                 }
                 drop(results);
+                // Only a job that goes on to full resolution skips previews (a preview-only
+                // job is all previews).
+                if let (0, Pass::Coarse { .. }, JobScope::Full, Some(c)) = (pass_index, pass, job.scope, cache) {
+                    skip_finer_previews = !finer_previews_pay(samples, c.reused().pixels);
+                }
                 let last_pass_s = pass_start.elapsed().as_secs_f64();
                 let elapsed_s = start.elapsed().as_secs_f64();
                 let spp_reached = match pass {
