@@ -280,6 +280,58 @@ fn emission_only(what: &str, e: &Edited) {
     assert_eq!(e.evaluated.total_rays(), 0, "{what}: no ray evaluated");
 }
 
+/// The pixels whose sample-0 primary ray hits material `name`, counted on the albedo view
+/// with that material given a colour no other has.
+fn primary_hits_of(name: &str) -> u64 {
+    let (mut d, src) = desc();
+    let marker = [0.123, 0.456, 0.789];
+    let m = material(&mut d, name);
+    m.albedo = marker;
+    // What the albedo view shows of it (`tracer::views`).
+    let weights = m.reflectivity + m.transparency;
+    let marker = Vec3::from(marker) * (1.0 - weights).max(0.0) + Vec3::splat(weights);
+    d.render.view = glint::scene_desc::View::Albedo;
+    d.render.spp = 1;
+    let scene = SceneBuilder::default().build(&d, &src).expect("builds");
+    let film = fresh(&scene);
+    film.pixels
+        .iter()
+        .filter(|p| p.mean().is_some_and(|v| v.abs_diff_eq(marker, 1e-6)))
+        .count() as u64
+}
+
+/// The primary hit's diffuse albedo is factored out: an albedo edit keeps the pixels that
+/// see the material only directly (the clay teapot has no reflection or refraction, so every
+/// pixel whose primary ray hits it), re-resolved with the new albedo, which a specular edit
+/// re-shades. Both are the fresh render.
+#[test]
+fn albedo_edit_keeps_the_pixels_that_see_the_material_only_directly() {
+    let albedo = edit_and_render(|d| material(d, "clay").albedo = [0.2, 0.5, 0.9]);
+    let specular = edit_and_render(|d| material(d, "clay").specular = [0.2, 0.2, 0.2]);
+    material_only("clay albedo", &albedo);
+    material_only("clay specular", &specular);
+    let clay = primary_hits_of("clay");
+    assert!(clay > 100, "the teapot fills part of the image: {clay} pixels");
+    assert_eq!(
+        albedo.reused.pixels - specular.reused.pixels,
+        clay,
+        "the albedo edit also keeps exactly the clay pixels"
+    );
+    // The floor reflects: its albedo edit keeps the pixels that see it directly but for the
+    // ones whose reflection sees the floor again, in a ball (2399 of 2743 kept).
+    let floor = edit_and_render(|d| material(d, "floor").albedo = [0.5, 0.3, 0.3]);
+    material_only("floor albedo", &floor);
+    let floor_specular = edit_and_render(|d| material(d, "floor").specular = [0.3, 0.3, 0.3]);
+    let (direct, kept) = (
+        primary_hits_of("floor"),
+        floor.reused.pixels - floor_specular.reused.pixels,
+    );
+    assert!(
+        direct > 1000 && at_least(0.8, kept, direct),
+        "{kept} of the {direct} floor pixels kept"
+    );
+}
+
 #[test]
 fn material_colour_edit_is_the_fresh_render() {
     let e = edit_and_render(|d| material(d, "clay").albedo = [0.2, 0.5, 0.9]);

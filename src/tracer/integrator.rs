@@ -8,8 +8,8 @@
 //! interface, as in pbrt and Mitsuba); through a closed object the factors cancel.
 
 use super::optics::{fresnel_dielectric, reflect, refract};
-use super::radiance::Radiance;
-use super::shading::{blinn_phong_lobe, brdf_with_albedo};
+use super::radiance::{FACTORED_LIGHTS, PrimaryRadiance, Radiance};
+use super::shading::{blinn_phong_lobe, brdf_with_albedo, specular_brdf};
 use super::stats::RayCounters;
 use crate::math::Ray;
 use crate::math::float::gamma;
@@ -253,18 +253,31 @@ impl<'a> Tracer<'a> {
         self.radiance_primary_parts(ray, c, rec).resolve(&self.scene.lights)
     }
 
-    /// [`Self::radiance_primary_rec`] before the lights' emissions are applied (re-shading
-    /// keeps these parts; `tracer::radiance`).
+    /// [`Self::radiance_primary_rec`] before the lights' emissions and the primary hit's
+    /// diffuse albedo are applied (re-shading keeps these parts; `tracer::radiance`).
     #[inline]
-    pub fn radiance_primary_parts<R: RayRecorder>(&self, ray: &Ray, c: &mut RayCounters, rec: &mut R) -> Radiance {
+    pub fn radiance_primary_parts<R: RayRecorder>(
+        &self,
+        ray: &Ray,
+        c: &mut RayCounters,
+        rec: &mut R,
+    ) -> PrimaryRadiance {
         c.primary += 1;
-        self.branch(Branch::Primary, ray, 0, Vec3::ONE, 1.0, c, rec)
+        if R::ACTIVE {
+            rec.begin(Branch::Primary, ray, 0, Vec3::ONE, 1.0);
+        }
+        let mut primary = PrimaryRadiance::unfactored(Radiance::ZERO);
+        primary.rest = self.radiance_parts(ray, 0, Vec3::ONE, c, rec, Some(&mut primary));
+        if R::ACTIVE {
+            rec.end(primary.resolve(&self.scene.lights));
+        }
+        primary
     }
 
     /// Radiance arriving at `ray.o` from direction `ray.d`, `depth` bounces after the primary
     /// hit, with `throughput` the weight this branch carries to the pixel.
     pub fn radiance(&self, ray: &Ray, depth: u32, throughput: Vec3, c: &mut RayCounters) -> Vec3 {
-        self.radiance_parts(ray, depth, throughput, c, &mut NoRecorder)
+        self.radiance_parts(ray, depth, throughput, c, &mut NoRecorder, None)
             .resolve(&self.scene.lights)
     }
 
@@ -284,14 +297,16 @@ impl<'a> Tracer<'a> {
         if R::ACTIVE {
             rec.begin(branch, ray, depth, throughput, factor);
         }
-        let l = self.radiance_parts(ray, depth, throughput, c, rec);
+        let l = self.radiance_parts(ray, depth, throughput, c, rec, None);
         if R::ACTIVE {
             rec.end(l.resolve(&self.scene.lights));
         }
         l
     }
 
-    /// The recursion behind [`Self::radiance`], linear in each light's emission.
+    /// The recursion behind [`Self::radiance`], linear in each light's emission. At the
+    /// primary hit (`primary` given) the diffuse term is factored into `primary` where that is
+    /// exact ([`PrimaryRadiance`]), and the rest returned.
     fn radiance_parts<R: RayRecorder>(
         &self,
         ray: &Ray,
@@ -299,6 +314,7 @@ impl<'a> Tracer<'a> {
         throughput: Vec3,
         c: &mut RayCounters,
         rec: &mut R,
+        mut primary: Option<&mut PrimaryRadiance>,
     ) -> Radiance {
         let scene = self.scene;
         let mut cost = TraversalCost::default();
@@ -325,11 +341,23 @@ impl<'a> Tracer<'a> {
 
         let mut l = Radiance::ZERO;
         let local_w = m.local_weight();
+        // The diffuse term factors out of a constant albedo, for lights that are factored.
+        let mut diffuse = primary
+            .as_deref_mut()
+            .filter(|_| m.albedo_map.is_none() && scene.lights.len() <= FACTORED_LIGHTS)
+            .map(|p| {
+                p.factored = true;
+                p.albedo = m.albedo;
+                &mut p.diffuse
+            });
         if local_w > 0.0 || !self.skips.zero_weight_branches {
             let shadow_from = self.shadow_origin(&hit, &si, ng);
             l = self
-                .direct(&si, shadow_from, m, n, ng, wo, depth, c, rec)
+                .direct(&si, shadow_from, m, n, ng, wo, depth, c, rec, diffuse.as_deref_mut())
                 .scaled(local_w);
+            for d in diffuse.into_iter().flatten() {
+                *d *= local_w;
+            }
         }
         if depth >= scene.settings.max_depth {
             if R::ACTIVE && (m.reflectivity > 0.0 || m.transparency > 0.0) {
@@ -485,7 +513,8 @@ impl<'a> Tracer<'a> {
         Ray::new(offset_ray_origin(si.p, si.p_error, ng, w), w)
     }
 
-    /// Local shading: every light, with an any-hit shadow ray each.
+    /// Local shading: every light, with an any-hit shadow ray each. With `diffuse` given, the
+    /// diffuse term per unit albedo goes there (per light) instead of into the result.
     #[allow(clippy::too_many_arguments)]
     fn direct<R: RayRecorder>(
         &self,
@@ -498,6 +527,7 @@ impl<'a> Tracer<'a> {
         depth: u32,
         c: &mut RayCounters,
         rec: &mut R,
+        mut diffuse: Option<&mut [f32; FACTORED_LIGHTS]>,
     ) -> Radiance {
         let mut l = Radiance::ZERO;
         // Looked up once per hit: a textured material's albedo varies over the surface.
@@ -544,11 +574,18 @@ impl<'a> Tracer<'a> {
                 continue;
             }
             // Per unit of the light's emission (see `tracer::radiance`).
-            let unit = brdf_with_albedo(m, albedo, n, wo, ls.wi) * (ls.scale * cos);
+            let weight = ls.scale * cos;
+            let (unit, unit_diffuse) = match diffuse.as_deref_mut().and_then(|d| d.get_mut(li)) {
+                Some(d) => {
+                    *d += FRAC_1_PI * weight;
+                    (specular_brdf(m, n, wo, ls.wi) * weight, *d)
+                }
+                None => (brdf_with_albedo(m, albedo, n, wo, ls.wi) * weight, 0.0),
+            };
             let emission = light.emission();
             l.add_light(li, unit, emission);
             if R::ACTIVE {
-                let lit = unit * emission;
+                let lit = (albedo * unit_diffuse + unit) * emission;
                 let e = ls.irradiance * cos;
                 let specular = match m.kind {
                     MaterialKind::Lambert => Vec3::ZERO,

@@ -67,20 +67,61 @@ impl Radiance {
     pub fn resolve(&self, lights: &[Light]) -> Vec3 {
         resolve_parts(self.base, &self.per_light, lights)
     }
-
-    /// The parts a cache stores: `base`, then one per factored light of a scene with
-    /// `lights` lights (the rest are zero).
-    pub fn parts(&self, lights: usize) -> impl Iterator<Item = Vec3> + '_ {
-        std::iter::once(self.base).chain(self.per_light.iter().take(lights).copied())
-    }
 }
 
-/// [`Radiance::resolve`] of stored parts: the one formula both fresh and cached samples use.
+/// [`Radiance::resolve`] of stored parts.
 #[inline]
 pub fn resolve_parts(base: Vec3, per_light: &[Vec3], lights: &[Light]) -> Vec3 {
     let mut v = base;
     for (k, light) in per_light.iter().zip(lights) {
         v += *k * light.emission();
+    }
+    v
+}
+
+/// A camera sample's radiance with its primary hit's diffuse albedo factored out as well: the
+/// primary hit's diffuse term is `albedo * diffuse[l]` per unit of light `l`'s emission, and the
+/// rest of the tree (specular, reflection, refraction) is `rest`. The value is
+/// [`resolve_primary`]'s `base + sum_l (albedo * diffuse[l] + rest_l) * E_l`, so an edit of
+/// the primary material's albedo re-resolves a cached sample whose tree sees that material
+/// nowhere else. Factored only where that is exact: a constant albedo (no texture) and at
+/// most [`FACTORED_LIGHTS`] lights; elsewhere `albedo` and `diffuse` are zero and the diffuse
+/// term is in `rest`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PrimaryRadiance {
+    pub rest: Radiance,
+    pub diffuse: [f32; FACTORED_LIGHTS],
+    pub albedo: Vec3,
+    /// Whether the diffuse term is factored (`albedo` is the primary material's).
+    pub factored: bool,
+}
+
+impl PrimaryRadiance {
+    /// A sample without a factored diffuse term.
+    #[inline]
+    pub fn unfactored(rest: Radiance) -> Self {
+        Self {
+            rest,
+            diffuse: [0.0; FACTORED_LIGHTS],
+            albedo: Vec3::ZERO,
+            factored: false,
+        }
+    }
+
+    /// The radiance under `lights`' emissions.
+    #[inline]
+    pub fn resolve(&self, lights: &[Light]) -> Vec3 {
+        resolve_primary(self.rest.base, &self.rest.per_light, &self.diffuse, self.albedo, lights)
+    }
+}
+
+/// [`PrimaryRadiance::resolve`] of stored parts: the one formula both fresh and cached camera
+/// samples use (`diffuse` and `albedo` zero where nothing is factored).
+#[inline]
+pub fn resolve_primary(base: Vec3, rest: &[Vec3], diffuse: &[f32], albedo: Vec3, lights: &[Light]) -> Vec3 {
+    let mut v = base;
+    for ((k, d), light) in rest.iter().zip(diffuse).zip(lights) {
+        v += (albedo * *d + *k) * light.emission();
     }
     v
 }
@@ -103,9 +144,35 @@ mod tests {
         r.add_light(1, Vec3::new(0.5, 0.0, 0.25), Vec3::ONE);
         let lights = [point(Vec3::new(2.0, 1.0, 0.0)), point(Vec3::splat(4.0))];
         assert_eq!(r.resolve(&lights), Vec3::new(0.1 + 2.0 + 2.0, 0.1 + 2.0, 0.1 + 1.0));
-        let stored: Vec<Vec3> = r.parts(lights.len()).collect();
-        assert_eq!(stored.len(), 3);
-        assert_eq!(resolve_parts(stored[0], &stored[1..], &lights), r.resolve(&lights));
+        assert_eq!(resolve_parts(r.base, &r.per_light[..2], &lights), r.resolve(&lights));
+    }
+
+    #[test]
+    fn a_factored_primary_is_linear_in_its_albedo() {
+        let lights = [point(Vec3::new(2.0, 1.0, 0.0)), point(Vec3::splat(4.0))];
+        let mut rest = Radiance::constant(Vec3::splat(0.1));
+        rest.add_light(0, Vec3::new(1.0, 0.0, 0.0), Vec3::ONE);
+        let unfactored = PrimaryRadiance::unfactored(rest);
+        assert_eq!(unfactored.resolve(&lights), rest.resolve(&lights));
+        let mut diffuse = [0.0; FACTORED_LIGHTS];
+        diffuse[..2].copy_from_slice(&[0.5, 0.25]);
+        let factored = |albedo| PrimaryRadiance {
+            rest,
+            diffuse,
+            albedo,
+            factored: true,
+        };
+        // Light 0: (albedo * 0.5 + (1, 0, 0)) * (2, 1, 0); light 1: albedo * 0.25 * 4.
+        assert_eq!(
+            factored(Vec3::new(1.0, 2.0, 4.0)).resolve(&lights),
+            Vec3::new(0.1 + 3.0 + 1.0, 0.1 + 1.0 + 2.0, 0.1 + 4.0)
+        );
+        assert_eq!(factored(Vec3::ZERO).resolve(&lights), rest.resolve(&lights));
+        let stored = factored(Vec3::ONE);
+        assert_eq!(
+            resolve_primary(rest.base, &rest.per_light[..2], &diffuse[..2], Vec3::ONE, &lights),
+            stored.resolve(&lights)
+        );
     }
 
     #[test]

@@ -18,11 +18,13 @@
 //! emissions changed since it was computed, and none of its materials did, the value is
 //! re-resolved under the new emissions and nothing is traced or shaded: a light colour or
 //! intensity edit re-shades no pixel, a material edit only those that see the material
-//! (directly, or in a reflection or refraction). The bits are a fresh
-//! render's: the parts are what the same tree computes, and both resolve them alike.
+//! (directly, or in a reflection or refraction). The primary hit's diffuse albedo is factored
+//! out too ([`PrimaryRadiance`]), so an albedo edit does not re-shade the pixels that see the
+//! material only directly, only those that see it in a reflection or refraction. The bits are
+//! a fresh render's: the parts are what the same tree computes, and both resolve them alike.
 
 use super::integrator::{RayRecorder, Skips};
-use super::radiance::{FACTORED_LIGHTS, Radiance, resolve_parts};
+use super::radiance::{FACTORED_LIGHTS, PrimaryRadiance, resolve_primary};
 use crate::math::Ray;
 use crate::scene::camera::Camera;
 use crate::scene::{Geometry, Hit, Light, Material, PrimRef, RenderSettings, Scene};
@@ -152,17 +154,32 @@ struct Entry {
     ops: Vec<Op>,
 }
 
-/// Pixel (x, y)'s kept sample-0 value: its parts (the value's [`Radiance::parts`], in the
-/// row's `parts`) hold when `epoch` equals the cache's `value_epoch` (0: never), no material
-/// in `materials` changed after `stamp`, and, if its tree shaded anything (so read the
-/// lights), `light_epoch` is the cache's.
+/// Pixel (x, y)'s kept sample-0 value: its parts (in the row's `parts`: the base, the rest
+/// per light, and the primary hit's diffuse term per light packed three to a `Vec3`; see
+/// [`PrimaryRadiance`]) hold when `epoch` equals the cache's `value_epoch` (0: never), no
+/// material in `materials` changed after `stamp` (but for the albedo of a factored primary
+/// material that the tree shades nowhere else), and, if its tree shaded anything (so read
+/// the lights), `light_epoch` is the cache's. 32 bytes: the counters are 32-bit (the cache
+/// forgets its values before one would wrap).
 #[derive(Clone, Copy, Debug, Default)]
 struct ValueMeta {
-    epoch: u64,
-    light_epoch: u64,
-    stamp: u64,
+    epoch: u32,
+    light_epoch: u32,
+    stamp: u32,
+    /// The primary hit's material when its diffuse term is factored, else [`NO_PRIMARY`].
+    primary: u32,
     /// Bit `i % 64` for each material `i` the tree shaded.
     materials: u64,
+    /// The same for the hits after the primary one.
+    secondary: u64,
+}
+
+const NO_PRIMARY: u32 = u32::MAX;
+
+/// Parts a pixel's value takes with `lights` factored lights: the base, one per light, and
+/// the diffuse terms three to a `Vec3`.
+fn parts_per_pixel(lights: usize) -> usize {
+    1 + lights + lights.div_ceil(3)
 }
 
 /// One image row: the logs, and the values laid out contiguously (`per_pixel` parts a
@@ -246,17 +263,19 @@ pub struct PrimaryCache {
     /// factored emission changes), and the one values that read the lights must carry
     /// (bumped when a light moves or otherwise changes but in a factored emission); the
     /// prepare count, and per material bit the count at which a material with that bit last
-    /// changed.
+    /// changed in anything but its albedo, and in its albedo.
     values: bool,
     per_pixel: usize,
-    value_epoch: u64,
-    light_epoch: u64,
-    generation: u64,
-    /// `MATERIAL_BITS` entries after the first prepare.
-    last_change: Vec<u64>,
+    value_epoch: u32,
+    light_epoch: u32,
+    generation: u32,
+    /// `MATERIAL_BITS` entries each after the first prepare.
+    last_change: Vec<u32>,
+    last_albedo_change: Vec<u32>,
     inputs: Option<(Vec<Material>, ShadingInputs)>,
-    /// The emissions values are resolved under in this render.
+    /// The emissions and the materials' albedos values are resolved under in this render.
     lights: Vec<Light>,
+    albedos: Vec<Vec3>,
     reused_hits: AtomicU64,
     reused_shadows: AtomicU64,
     reused_pixels: AtomicU64,
@@ -276,7 +295,7 @@ impl PrimaryCache {
     /// change. Returns whether the logs were kept.
     pub fn prepare(&mut self, scene: &Scene, skips: Skips) -> bool {
         let (w, h) = (scene.settings.width, scene.settings.height);
-        let per_pixel = 1 + scene.lights.len().min(FACTORED_LIGHTS);
+        let per_pixel = parts_per_pixel(scene.lights.len().min(FACTORED_LIGHTS));
         if self.width != w || self.rows.len() != h as usize || self.per_pixel != per_pixel {
             self.width = w;
             self.per_pixel = per_pixel;
@@ -296,8 +315,12 @@ impl PrimaryCache {
             self.next_epoch();
         }
         self.geometry = Some(scene.geometry.clone());
+        if [self.generation, self.value_epoch, self.light_epoch].contains(&u32::MAX) {
+            self.forget_values();
+        }
         self.generation += 1;
         self.last_change.resize(MATERIAL_BITS, 0);
+        self.last_albedo_change.resize(MATERIAL_BITS, 0);
         let inputs = ShadingInputs::of(scene, skips);
         match &self.inputs {
             Some((materials, prev)) if kept && prev.scene == inputs.scene => {
@@ -305,9 +328,21 @@ impl PrimaryCache {
                     self.light_epoch += 1;
                 }
                 for (i, (a, b)) in materials.iter().zip(&scene.materials).enumerate() {
-                    if a != b {
-                        self.last_change[i % MATERIAL_BITS] = self.generation;
+                    if a == b {
+                        continue;
                     }
+                    let albedo_only = a.albedo_map.is_none()
+                        && *b
+                            == Material {
+                                albedo: b.albedo,
+                                ..a.clone()
+                            };
+                    let changes = if albedo_only {
+                        &mut self.last_albedo_change
+                    } else {
+                        &mut self.last_change
+                    };
+                    changes[i % MATERIAL_BITS] = self.generation;
                 }
             }
             // Values start at epoch 0, the cache's is 1 after its first prepare.
@@ -316,10 +351,27 @@ impl PrimaryCache {
         self.inputs = Some((scene.materials.clone(), inputs));
         self.values = scene.settings.view == View::Shaded;
         self.lights = scene.lights.clone();
+        self.albedos = scene.materials.iter().map(|m| m.albedo).collect();
         self.reused_hits.store(0, Ordering::Relaxed);
         self.reused_shadows.store(0, Ordering::Relaxed);
         self.reused_pixels.store(0, Ordering::Relaxed);
         kept
+    }
+
+    /// Forgets every kept value and restarts the counters they are checked against (before
+    /// one of them would wrap).
+    fn forget_values(&mut self) {
+        for row in &self.rows {
+            if let Ok(mut r) = row.lock() {
+                r.values.fill(ValueMeta::default());
+            }
+        }
+        self.last_change.fill(0);
+        self.last_albedo_change.fill(0);
+        self.generation = 0;
+        self.light_epoch = 0;
+        // Kept values are at epoch 0 now, which never holds.
+        self.value_epoch = 1;
     }
 
     /// Forgets everything and frees the logs (re-shading switched off).
@@ -374,15 +426,37 @@ impl PrimaryCache {
         if v.epoch != self.value_epoch || (v.materials != 0 && v.light_epoch != self.light_epoch) {
             return false;
         }
+        // The primary material's albedo is re-read unless the tree shades that material again.
+        let albedo_free = match v.primary {
+            NO_PRIMARY => 0,
+            p => (1u64 << (p as usize % MATERIAL_BITS)) & !v.secondary,
+        };
         let mut m = v.materials;
         while m != 0 {
-            let changed = self.last_change.get(m.trailing_zeros() as usize);
-            if changed.is_none_or(|&c| c > v.stamp) {
+            let bit = m.trailing_zeros() as usize;
+            let changed = |c: &Vec<u32>| c.get(bit).is_none_or(|&c| c > v.stamp);
+            if changed(&self.last_change) || (albedo_free & (1 << bit) == 0 && changed(&self.last_albedo_change)) {
                 return false;
             }
             m &= m - 1;
         }
         true
+    }
+
+    /// A kept value's parts resolved under this render's emissions and albedos.
+    #[inline]
+    fn resolve(&self, v: &ValueMeta, parts: &[Vec3]) -> Vec3 {
+        let lights = self.lights.len().min(FACTORED_LIGHTS);
+        let (base, rest, packed) = (parts[0], &parts[1..1 + lights], &parts[1 + lights..]);
+        let mut diffuse = [0.0; FACTORED_LIGHTS];
+        for (d, p) in diffuse.chunks_mut(3).zip(packed) {
+            d.copy_from_slice(&p.to_array()[..d.len()]);
+        }
+        let albedo = match v.primary {
+            NO_PRIMARY => Vec3::ZERO,
+            p => self.albedos.get(p as usize).copied().unwrap_or(Vec3::ZERO),
+        };
+        resolve_primary(base, rest, &diffuse[..lights], albedo, &self.lights)
     }
 
     /// Takes row `y`'s pixels at `x0, x0 + stride, ...` below `x1` for one render thread: the
@@ -398,10 +472,8 @@ impl PrimaryCache {
             let Row { logs, values, parts } = &mut *r;
             let end = (x1 as usize).min(logs.len());
             for x in (x0 as usize..end).step_by(stride) {
-                let value = (self.values && self.holds(&values[x])).then(|| {
-                    let p = &parts[x * self.per_pixel..(x + 1) * self.per_pixel];
-                    resolve_parts(p[0], &p[1..], &self.lights)
-                });
+                let value = (self.values && self.holds(&values[x]))
+                    .then(|| self.resolve(&values[x], &parts[x * self.per_pixel..(x + 1) * self.per_pixel]));
                 entries.push(if value.is_some() {
                     Entry::default()
                 } else {
@@ -419,6 +491,7 @@ impl PrimaryCache {
             fresh: Vec::new(),
             fresh_parts: Vec::new(),
             per_pixel: self.per_pixel,
+            lights: self.lights.len().min(FACTORED_LIGHTS),
             epoch: self.epoch,
             values: self.values,
             reused: Reuse::default(),
@@ -444,14 +517,16 @@ impl PrimaryCache {
             }
         }
         let n = self.per_pixel;
-        for (&(index, materials), src) in row.fresh.iter().zip(row.fresh_parts.chunks_exact(n)) {
-            let x = x0 + index as usize * stride;
+        for (f, src) in row.fresh.iter().zip(row.fresh_parts.chunks_exact(n)) {
+            let x = x0 + f.index as usize * stride;
             if let (Some(v), Some(p)) = (values.get_mut(x), parts.get_mut(x * n..(x + 1) * n)) {
                 *v = ValueMeta {
                     epoch: self.value_epoch,
                     light_epoch: self.light_epoch,
                     stamp: self.generation,
-                    materials,
+                    primary: f.primary,
+                    materials: f.materials,
+                    secondary: f.secondary,
                 };
                 p.copy_from_slice(src);
             }
@@ -467,11 +542,11 @@ pub struct RowEntries {
     entries: Vec<Entry>,
     /// Per pixel of the span: its kept value, if it holds (then its log stays in the cache).
     kept: Vec<Option<Vec3>>,
-    /// Values traced in the span, to keep: (index in the span, materials), and their parts,
-    /// `per_pixel` each.
-    fresh: Vec<(u32, u64)>,
+    /// Values traced in the span, to keep, and their parts, `per_pixel` each.
+    fresh: Vec<Fresh>,
     fresh_parts: Vec<Vec3>,
     per_pixel: usize,
+    lights: usize,
     epoch: u32,
     values: bool,
     reused: Reuse,
@@ -515,11 +590,13 @@ impl RowEntries {
         Some(CachedTree {
             keep: self.values.then_some(Keep {
                 index: i as u32,
-                per_pixel: self.per_pixel,
+                lights: self.lights,
                 fresh: &mut self.fresh,
                 parts: &mut self.fresh_parts,
             }),
             materials: 0,
+            secondary: 0,
+            primary: None,
             ops: &mut entry.ops,
             cursor: 0,
             diverged: false,
@@ -528,11 +605,20 @@ impl RowEntries {
     }
 }
 
+/// A value traced in a span: its index in the span and what its [`ValueMeta`] records.
+struct Fresh {
+    index: u32,
+    primary: u32,
+    materials: u64,
+    secondary: u64,
+}
+
 /// Where a traced value goes in its span.
 struct Keep<'a> {
     index: u32,
-    per_pixel: usize,
-    fresh: &'a mut Vec<(u32, u64)>,
+    /// Factored lights (the value takes `parts_per_pixel(lights)` parts).
+    lights: usize,
+    fresh: &'a mut Vec<Fresh>,
     parts: &'a mut Vec<Vec3>,
 }
 
@@ -541,8 +627,11 @@ struct Keep<'a> {
 pub struct CachedTree<'a> {
     /// Where the value goes (None when values are not kept: views other than shaded).
     keep: Option<Keep<'a>>,
-    /// Materials shaded so far by this trace.
+    /// Materials shaded so far by this trace; the same after the primary hit; the primary
+    /// hit's material.
     materials: u64,
+    secondary: u64,
+    primary: Option<u32>,
     ops: &'a mut Vec<Op>,
     cursor: usize,
     diverged: bool,
@@ -557,10 +646,23 @@ impl CachedTree<'_> {
 
     /// Keeps `value`, this trace's result.
     #[inline]
-    pub fn keep_value(&mut self, value: &Radiance) {
+    pub fn keep_value(&mut self, value: &PrimaryRadiance) {
         if let Some(k) = &mut self.keep {
-            k.fresh.push((k.index, self.materials));
-            k.parts.extend(value.parts(k.per_pixel - 1));
+            let primary = self.primary.filter(|_| value.factored).unwrap_or(NO_PRIMARY);
+            k.fresh.push(Fresh {
+                index: k.index,
+                primary,
+                materials: self.materials,
+                secondary: self.secondary,
+            });
+            let lights = k.lights;
+            k.parts.push(value.rest.base);
+            k.parts.extend(&value.rest.per_light[..lights]);
+            k.parts.extend(value.diffuse[..lights].chunks(3).map(|d| {
+                let mut packed = [0.0; 3];
+                packed[..d.len()].copy_from_slice(d);
+                Vec3::from(packed)
+            }));
         }
     }
 
@@ -636,13 +738,20 @@ impl RayRecorder for CachedTree<'_> {
 
     #[inline]
     fn material(&mut self, index: u32) {
-        self.materials |= 1 << (index as usize % MATERIAL_BITS);
+        let bit = 1 << (index as usize % MATERIAL_BITS);
+        self.materials |= bit;
+        // The first hit shaded is the primary one.
+        match self.primary {
+            None => self.primary = Some(index),
+            Some(_) => self.secondary |= bit,
+        }
     }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::tracer::radiance::Radiance;
     use glam::Vec3;
 
     #[test]
@@ -701,6 +810,8 @@ mod tests {
             CachedTree {
                 keep: None,
                 materials: 0,
+                secondary: 0,
+                primary: None,
                 ops,
                 cursor: 0,
                 diverged: false,
@@ -739,24 +850,10 @@ mod tests {
             direction: Vec3::NEG_Y,
             irradiance: Vec3::splat(e),
         };
-        let mut cache = PrimaryCache {
-            width: 1,
-            rows: vec![Mutex::new(Row {
-                logs: vec![Entry::default()],
-                values: vec![ValueMeta::default()],
-                parts: vec![Vec3::ZERO; 2],
-            })],
-            epoch: 1,
-            values: true,
-            per_pixel: 2,
-            value_epoch: 1,
-            generation: 1,
-            lights: vec![light(1.0)],
-            last_change: vec![0; MATERIAL_BITS],
-            ..PrimaryCache::default()
-        };
+        let mut cache = one_pixel_cache(light(1.0));
         let mut value = Radiance::constant(Vec3::splat(0.5));
         value.add_light(0, Vec3::new(1.0, 2.0, 3.0), Vec3::ONE);
+        let value = PrimaryRadiance::unfactored(value);
         let mut row = cache.read_row(0, 0, 1, 1);
         assert_eq!(row.kept_value(0), None, "nothing kept yet");
         {
@@ -766,13 +863,6 @@ mod tests {
             t.keep_value(&value);
         }
         cache.write_row(row);
-        let kept = |cache: &PrimaryCache| {
-            let mut row = cache.read_row(0, 0, 1, 1);
-            let v = row.kept_value(0);
-            assert_eq!(row.recorder(0).is_none(), v.is_some(), "a kept pixel is not traced");
-            cache.write_row(row);
-            v
-        };
         // The next render, under another emission.
         cache.generation = 2;
         cache.lights = vec![light(2.0)];
@@ -799,5 +889,92 @@ mod tests {
         cache.value_epoch = 1;
         cache.values = false;
         assert_eq!(kept(&cache), None, "values off");
+    }
+
+    /// A cache of one pixel and one directional light, after its first prepare.
+    fn one_pixel_cache(light: Light) -> PrimaryCache {
+        PrimaryCache {
+            width: 1,
+            rows: vec![Mutex::new(Row {
+                logs: vec![Entry::default()],
+                values: vec![ValueMeta::default()],
+                parts: vec![Vec3::ZERO; parts_per_pixel(1)],
+            })],
+            epoch: 1,
+            values: true,
+            per_pixel: parts_per_pixel(1),
+            value_epoch: 1,
+            generation: 1,
+            lights: vec![light],
+            albedos: vec![Vec3::ONE; 4],
+            last_change: vec![0; MATERIAL_BITS],
+            last_albedo_change: vec![0; MATERIAL_BITS],
+            ..PrimaryCache::default()
+        }
+    }
+
+    /// The pixel's kept value, if it holds.
+    fn kept(cache: &PrimaryCache) -> Option<Vec3> {
+        let mut row = cache.read_row(0, 0, 1, 1);
+        let v = row.kept_value(0);
+        assert_eq!(row.recorder(0).is_none(), v.is_some(), "a kept pixel is not traced");
+        cache.write_row(row);
+        v
+    }
+
+    /// A factored primary hit's value holds through an edit of its material's albedo, and is
+    /// re-resolved with the new albedo, unless the tree shades that material again or the
+    /// value was not factored; any other edit of the material re-shades it.
+    #[test]
+    fn albedo_edits_re_resolve_factored_primary_hits() {
+        let sun = Light::Directional {
+            direction: Vec3::NEG_Y,
+            irradiance: Vec3::splat(2.0),
+        };
+        let mut rest = Radiance::constant(Vec3::splat(0.5));
+        rest.add_light(0, Vec3::new(1.0, 0.0, 0.0), Vec3::ONE);
+        let mut diffuse = [0.0; FACTORED_LIGHTS];
+        diffuse[0] = 0.25;
+        let traced = |factored: bool, materials: &[u32]| {
+            let cache = one_pixel_cache(sun);
+            let mut row = cache.read_row(0, 0, 1, 1);
+            {
+                let mut t = row.recorder(0).expect("traced");
+                for &m in materials {
+                    t.material(m);
+                }
+                t.keep_value(&PrimaryRadiance {
+                    rest,
+                    diffuse,
+                    albedo: Vec3::ONE,
+                    factored,
+                });
+            }
+            cache.write_row(row);
+            let mut cache = cache;
+            // The next render: material 3's albedo changed.
+            cache.generation = 2;
+            cache.albedos[3] = Vec3::new(4.0, 8.0, 0.0);
+            cache.last_albedo_change[3] = 2;
+            cache
+        };
+        let mut cache = traced(true, &[3, 1]);
+        // 0.5 + ((4, 8, 0) * 0.25 + (1, 0, 0)) * 2.
+        assert_eq!(kept(&cache), Some(Vec3::new(4.5, 4.5, 0.5)), "re-resolved");
+        cache.last_change[3] = 2;
+        assert_eq!(kept(&cache), None, "another change to the material");
+        let cache = traced(true, &[3, 1, 3]);
+        assert_eq!(kept(&cache), None, "the material is also seen in a reflection");
+        let cache = traced(false, &[3]);
+        assert_eq!(kept(&cache), None, "not factored");
+        let mut cache = traced(true, &[1, 3]);
+        assert_eq!(kept(&cache), None, "the material is not the primary one");
+        cache.last_albedo_change[3] = 0;
+        cache.last_albedo_change[1] = 2;
+        assert_eq!(
+            kept(&cache).map(|v| v.x),
+            Some(0.5 + (0.25 + 1.0) * 2.0),
+            "the primary material's albedo, which did not change"
+        );
     }
 }

@@ -24,7 +24,17 @@ pub fn brdf_with_albedo(m: &Material, albedo: Vec3, n: Vec3, wo: Vec3, wi: Vec3)
     let diffuse = albedo * FRAC_1_PI;
     match m.kind {
         MaterialKind::Lambert => diffuse,
-        MaterialKind::BlinnPhong => diffuse + m.specular * blinn_phong_lobe(m.shininess, n, wo, wi),
+        MaterialKind::BlinnPhong => diffuse + specular_brdf(m, n, wo, wi),
+    }
+}
+
+/// The BRDF's specular part alone (zero for Lambert): [`brdf_with_albedo`] is
+/// `albedo / pi` plus this.
+#[inline]
+pub fn specular_brdf(m: &Material, n: Vec3, wo: Vec3, wi: Vec3) -> Vec3 {
+    match m.kind {
+        MaterialKind::Lambert => Vec3::ZERO,
+        MaterialKind::BlinnPhong => m.specular * blinn_phong_lobe(m.shininess, n, wo, wi),
     }
 }
 
