@@ -244,7 +244,7 @@ fn assert_same_bits(a: &Film, b: &Film, what: &str) {
 /// A material edit: the pixels that never see the material keep their values, the others
 /// are re-shaded with most rays answered from their logs (not those of the deepest glass
 /// trees past `MAX_LOGGED_RAYS`, which are common among the pixels that see the clay teapot
-/// through or in a ball: 96% are answered).
+/// through or in a ball).
 fn material_only(what: &str, e: &Edited) {
     assert_same_bits(&e.film, &e.reference, what);
     let pixels = (W * H) as u64;

@@ -34,13 +34,15 @@ use std::sync::Arc;
 use std::sync::Mutex;
 use std::sync::atomic::{AtomicU64, Ordering};
 
-/// At most this many rays of one sample's tree are logged (the rest are always traced).
-const MAX_LOGGED_RAYS: usize = 24;
+/// At most this many rays of one sample's tree are logged (the rest are always traced). 48
+/// holds every tree of the default scene (its deepest glass trees, at `max_depth` 8, have up
+/// to 48 rays; with 24, 12.7k rays of a material edit at 1280x720 were traced, 1-4 ms).
+const MAX_LOGGED_RAYS: usize = 48;
 
 /// Images larger than this (1920 x 1080 and a little more) are not cached: a log holds up to
-/// `MAX_LOGGED_RAYS` 24-byte entries a pixel and a value up to `1 + FACTORED_LIGHTS` 12-byte
-/// parts (about 260 bytes a pixel on the default scene, 750 at most), so the cache stays under
-/// about 1.6 GB at worst. Larger renders trace every ray, as with re-shading off.
+/// `MAX_LOGGED_RAYS` 24-byte entries a pixel and a value 32 bytes and up to 12 12-byte parts
+/// (about 270 bytes a pixel on the default scene, 1.4 KB at most), so the cache stays under
+/// about 2.9 GB at worst. Larger renders trace every ray, as with re-shading off.
 pub const MAX_CACHED_PIXELS: u64 = 2_100_000;
 
 /// Whether a render of `scene` may use the cache (its size is within [`MAX_CACHED_PIXELS`]).
@@ -315,10 +317,7 @@ impl PrimaryCache {
             self.next_epoch();
         }
         self.geometry = Some(scene.geometry.clone());
-        if [self.generation, self.value_epoch, self.light_epoch].contains(&u32::MAX) {
-            self.forget_values();
-        }
-        self.generation += 1;
+        self.next_generation();
         self.last_change.resize(MATERIAL_BITS, 0);
         self.last_albedo_change.resize(MATERIAL_BITS, 0);
         let inputs = ShadingInputs::of(scene, skips);
@@ -356,6 +355,14 @@ impl PrimaryCache {
         self.reused_shadows.store(0, Ordering::Relaxed);
         self.reused_pixels.store(0, Ordering::Relaxed);
         kept
+    }
+
+    /// Counts a prepare; first forgets the values if a counter could wrap in it.
+    fn next_generation(&mut self) {
+        if [self.generation, self.value_epoch, self.light_epoch].contains(&u32::MAX) {
+            self.forget_values();
+        }
+        self.generation += 1;
     }
 
     /// Forgets every kept value and restarts the counters they are checked against (before
@@ -920,6 +927,33 @@ mod tests {
         assert_eq!(row.recorder(0).is_none(), v.is_some(), "a kept pixel is not traced");
         cache.write_row(row);
         v
+    }
+
+    /// Before a counter wraps, every value is forgotten (a wrapped counter could make an old
+    /// value look current).
+    #[test]
+    fn values_are_forgotten_before_a_counter_wraps() {
+        let sun = Light::Directional {
+            direction: Vec3::NEG_Y,
+            irradiance: Vec3::ONE,
+        };
+        for counter in 0..3 {
+            let mut cache = one_pixel_cache(sun);
+            let mut row = cache.read_row(0, 0, 1, 1);
+            row.recorder(0)
+                .expect("traced")
+                .keep_value(&PrimaryRadiance::unfactored(Radiance::constant(Vec3::ONE)));
+            cache.write_row(row);
+            cache.next_generation();
+            assert_eq!(kept(&cache), Some(Vec3::ONE), "an ordinary prepare keeps it");
+            let near_wrap = [&mut cache.generation, &mut cache.value_epoch, &mut cache.light_epoch];
+            *near_wrap.into_iter().nth(counter).expect("counter") = u32::MAX;
+            let (values, lights) = (cache.value_epoch, cache.light_epoch);
+            cache.next_generation();
+            assert_eq!(kept(&cache), None, "counter {counter} at its maximum");
+            assert_eq!(cache.generation, 1);
+            assert!(cache.value_epoch == 1 && cache.light_epoch == 0, "{values} {lights}");
+        }
     }
 
     /// A factored primary hit's value holds through an edit of its material's albedo, and is
