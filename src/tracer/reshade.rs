@@ -156,7 +156,7 @@ struct Entry {
     ops: Vec<Op>,
 }
 
-/// Pixel (x, y)'s kept sample-0 value: its parts (in the row's `parts`: the base, the rest
+/// Pixel (x, y)'s kept sample-0 value: its parts (in its block's `parts`: the base, the rest
 /// per light, and the primary hit's diffuse term per light packed three to a `Vec3`; see
 /// [`PrimaryRadiance`]) hold when `epoch` equals the cache's `value_epoch` (0: never), no
 /// material in `materials` changed after `stamp` (but for the albedo of a factored primary
@@ -184,10 +184,16 @@ fn parts_per_pixel(lights: usize) -> usize {
     1 + lights + lights.div_ceil(3)
 }
 
-/// One image row: the logs, and the values laid out contiguously (`per_pixel` parts a
-/// pixel), so that re-resolving a row of kept values reads memory in order.
+/// The cache is kept in square blocks of this many pixels a side, each under its own lock.
+const BLOCK: usize = 64;
+
+/// One `BLOCK` x `BLOCK` block of the image, row by row: the logs, and the values laid out
+/// contiguously (`per_pixel` parts a pixel). A tile of the same size then reads one
+/// contiguous run of memory, which the hardware prefetcher follows; with one row of the
+/// image per lock a tile read 64 short runs (the light-colour edit's full-resolution pass is
+/// a pass over this memory and the film).
 #[derive(Default)]
-struct Row {
+struct Block {
     logs: Vec<Entry>,
     values: Vec<ValueMeta>,
     parts: Vec<Vec3>,
@@ -251,13 +257,15 @@ pub struct Reuse {
     pub pixels: u64,
 }
 
-/// Per-pixel logs and values of sample 0, kept between renders. Rows are locked separately
-/// and briefly (to re-resolve kept values and move a span of logs out and back, never while
-/// tracing), so render threads share it.
+/// Per-pixel logs and values of sample 0, kept between renders. Blocks of the image are
+/// locked separately and briefly (to re-resolve a row span's kept values and move its logs
+/// out and back, never while tracing), so render threads share it.
 #[derive(Default)]
 pub struct PrimaryCache {
     width: u32,
-    rows: Vec<Mutex<Row>>,
+    height: u32,
+    /// Blocks row by row, `width.div_ceil(BLOCK)` a row.
+    blocks: Vec<Mutex<Block>>,
     epoch: u32,
     geometry: Option<Arc<Geometry>>,
     /// Value reuse: on for shaded views; parts a pixel (1 + the factored lights); the epoch
@@ -298,15 +306,17 @@ impl PrimaryCache {
     pub fn prepare(&mut self, scene: &Scene, skips: Skips) -> bool {
         let (w, h) = (scene.settings.width, scene.settings.height);
         let per_pixel = parts_per_pixel(scene.lights.len().min(FACTORED_LIGHTS));
-        if self.width != w || self.rows.len() != h as usize || self.per_pixel != per_pixel {
+        if self.width != w || self.height != h || self.per_pixel != per_pixel || self.blocks.is_empty() {
             self.width = w;
+            self.height = h;
             self.per_pixel = per_pixel;
-            let row = || Row {
-                logs: vec![Entry::default(); w as usize],
-                values: vec![ValueMeta::default(); w as usize],
-                parts: vec![Vec3::ZERO; w as usize * per_pixel],
+            let block = || Block {
+                logs: vec![Entry::default(); BLOCK * BLOCK],
+                values: vec![ValueMeta::default(); BLOCK * BLOCK],
+                parts: vec![Vec3::ZERO; BLOCK * BLOCK * per_pixel],
             };
-            self.rows = (0..h).map(|_| Mutex::new(row())).collect();
+            let count = (w as usize).div_ceil(BLOCK) * (h as usize).div_ceil(BLOCK);
+            self.blocks = (0..count).map(|_| Mutex::new(block())).collect();
             // Fresh entries carry epoch 0; the cache's starts above it.
             self.epoch = 1;
             self.geometry = None;
@@ -368,9 +378,9 @@ impl PrimaryCache {
     /// Forgets every kept value and restarts the counters they are checked against (before
     /// one of them would wrap).
     fn forget_values(&mut self) {
-        for row in &self.rows {
-            if let Ok(mut r) = row.lock() {
-                r.values.fill(ValueMeta::default());
+        for block in &self.blocks {
+            if let Ok(mut b) = block.lock() {
+                b.values.fill(ValueMeta::default());
             }
         }
         self.last_change.fill(0);
@@ -383,8 +393,9 @@ impl PrimaryCache {
 
     /// Forgets everything and frees the logs (re-shading switched off).
     pub fn clear(&mut self) {
-        self.rows = Vec::new();
+        self.blocks = Vec::new();
         self.width = 0;
+        self.height = 0;
         self.geometry = None;
         self.inputs = None;
     }
@@ -394,9 +405,9 @@ impl PrimaryCache {
             Some(e) => self.epoch = e,
             None => {
                 // After 4 billion geometry edits, really clear so an old epoch cannot return.
-                for row in &self.rows {
-                    if let Ok(mut r) = row.lock() {
-                        r.logs.fill(Entry::default());
+                for block in &self.blocks {
+                    if let Ok(mut b) = block.lock() {
+                        b.logs.fill(Entry::default());
                     }
                 }
                 self.epoch = 1;
@@ -406,15 +417,15 @@ impl PrimaryCache {
 
     /// Memory the logs and values hold, bytes.
     pub fn bytes(&self) -> usize {
-        let per_row = |r: &Row| {
-            r.logs.iter().map(|e| e.ops.capacity() * size_of::<Op>()).sum::<usize>()
-                + r.logs.len() * size_of::<Entry>()
-                + r.values.len() * size_of::<ValueMeta>()
-                + r.parts.len() * size_of::<Vec3>()
+        let per_block = |b: &Block| {
+            b.logs.iter().map(|e| e.ops.capacity() * size_of::<Op>()).sum::<usize>()
+                + b.logs.len() * size_of::<Entry>()
+                + b.values.len() * size_of::<ValueMeta>()
+                + b.parts.len() * size_of::<Vec3>()
         };
-        self.rows
+        self.blocks
             .iter()
-            .filter_map(|r| r.lock().ok().map(|r| per_row(&r)))
+            .filter_map(|b| b.lock().ok().map(|b| per_block(&b)))
             .sum()
     }
 
@@ -475,19 +486,20 @@ impl PrimaryCache {
         let span = (x1.saturating_sub(x0) as usize).div_ceil(stride);
         let mut entries = Vec::with_capacity(span);
         let mut kept = Vec::with_capacity(span);
-        if let Some(mut r) = self.rows.get(y as usize).and_then(|r| r.lock().ok()) {
-            let Row { logs, values, parts } = &mut *r;
-            let end = (x1 as usize).min(logs.len());
-            for x in (x0 as usize..end).step_by(stride) {
-                let value = (self.values && self.holds(&values[x]))
-                    .then(|| self.resolve(&values[x], &parts[x * self.per_pixel..(x + 1) * self.per_pixel]));
-                entries.push(if value.is_some() {
-                    Entry::default()
-                } else {
-                    std::mem::take(&mut logs[x])
-                });
-                kept.push(value);
-            }
+        let mut blocks = BlockWalk::new(self, y);
+        let n = self.per_pixel;
+        for x in (x0 as usize..x1 as usize).step_by(stride) {
+            // A pixel outside the image, or a poisoned lock: the rest of the span is traced.
+            let Some((b, i)) = blocks.at(x) else { break };
+            let Block { logs, values, parts } = b;
+            let value =
+                (self.values && self.holds(&values[i])).then(|| self.resolve(&values[i], &parts[i * n..(i + 1) * n]));
+            entries.push(if value.is_some() {
+                Entry::default()
+            } else {
+                std::mem::take(&mut logs[i])
+            });
+            kept.push(value);
         }
         RowEntries {
             y,
@@ -511,22 +523,21 @@ impl PrimaryCache {
         self.reused_hits.fetch_add(row.reused.hits, Ordering::Relaxed);
         self.reused_shadows.fetch_add(row.reused.shadow_rays, Ordering::Relaxed);
         self.reused_pixels.fetch_add(row.reused.pixels, Ordering::Relaxed);
-        let Some(mut r) = self.rows.get(row.y as usize).and_then(|r| r.lock().ok()) else {
-            return;
-        };
-        let Row { logs, values, parts } = &mut *r;
         let (x0, stride) = (row.x0 as usize, row.stride as usize);
-        for (i, (e, kept)) in row.entries.into_iter().zip(&row.kept).enumerate() {
+        let mut blocks = BlockWalk::new(self, row.y);
+        for (k, (e, kept)) in row.entries.into_iter().zip(&row.kept).enumerate() {
             if kept.is_none()
-                && let Some(d) = logs.get_mut(x0 + i * stride)
+                && let Some((b, i)) = blocks.at(x0 + k * stride)
             {
-                *d = e;
+                b.logs[i] = e;
             }
         }
         let n = self.per_pixel;
         for (f, src) in row.fresh.iter().zip(row.fresh_parts.chunks_exact(n)) {
-            let x = x0 + f.index as usize * stride;
-            if let (Some(v), Some(p)) = (values.get_mut(x), parts.get_mut(x * n..(x + 1) * n)) {
+            let Some((b, i)) = blocks.at(x0 + f.index as usize * stride) else {
+                continue;
+            };
+            if let (Some(v), Some(p)) = (b.values.get_mut(i), b.parts.get_mut(i * n..(i + 1) * n)) {
                 *v = ValueMeta {
                     epoch: self.value_epoch,
                     light_epoch: self.light_epoch,
@@ -538,6 +549,42 @@ impl PrimaryCache {
                 p.copy_from_slice(src);
             }
         }
+    }
+}
+
+/// Walks one image row's pixels left to right through the blocks, holding the lock of the
+/// block the last pixel asked for.
+struct BlockWalk<'a> {
+    cache: &'a PrimaryCache,
+    y: usize,
+    held: Option<(usize, std::sync::MutexGuard<'a, Block>)>,
+}
+
+impl<'a> BlockWalk<'a> {
+    fn new(cache: &'a PrimaryCache, y: u32) -> Self {
+        Self {
+            cache,
+            y: y as usize,
+            held: None,
+        }
+    }
+
+    /// Pixel `x`'s block and its index there (None outside the image or if the lock is
+    /// poisoned).
+    #[inline]
+    fn at(&mut self, x: usize) -> Option<(&mut Block, usize)> {
+        let c = self.cache;
+        if x >= c.width as usize || self.y >= c.height as usize {
+            return None;
+        }
+        let block = (self.y / BLOCK) * (c.width as usize).div_ceil(BLOCK) + x / BLOCK;
+        if self.held.as_ref().is_none_or(|(b, _)| *b != block) {
+            // Released before the next is taken.
+            self.held = None;
+            self.held = Some((block, c.blocks.get(block)?.lock().ok()?));
+        }
+        let (_, guard) = self.held.as_mut()?;
+        Some((&mut **guard, (self.y % BLOCK) * BLOCK + x % BLOCK))
     }
 }
 
@@ -902,10 +949,11 @@ mod tests {
     fn one_pixel_cache(light: Light) -> PrimaryCache {
         PrimaryCache {
             width: 1,
-            rows: vec![Mutex::new(Row {
-                logs: vec![Entry::default()],
-                values: vec![ValueMeta::default()],
-                parts: vec![Vec3::ZERO; parts_per_pixel(1)],
+            height: 1,
+            blocks: vec![Mutex::new(Block {
+                logs: vec![Entry::default(); BLOCK * BLOCK],
+                values: vec![ValueMeta::default(); BLOCK * BLOCK],
+                parts: vec![Vec3::ZERO; BLOCK * BLOCK * parts_per_pixel(1)],
             })],
             epoch: 1,
             values: true,
