@@ -12,13 +12,21 @@ use glam::Vec3;
 #[inline]
 pub fn intersect_sphere(o: Vec3, d: Vec3, center: Vec3, radius: f32, t_max: f32) -> Option<f32> {
     let f = o - center;
+    let b = f.dot(d);
+    let r2 = radius * radius;
+    let c = f.length_squared() - r2;
+    // Outside the sphere and moving away: below, `q` would have the sign of `-b` and both
+    // roots (`c / q`, `q / a`) would come out negative, so this is the same answer, without
+    // the divisions (about half the rays a sphere sees, in a scene of several).
+    if b > 0.0 && c > 0.0 {
+        return None;
+    }
     // The rounding error of `o - center`, recovered exactly (Knuth's TwoSum). For a sphere
     // many radii away it is far larger than the radius' own ulp, and it is first-order in the
     // closest-approach vector below; adding it back keeps the hit/miss decision right for
     // rays grazing a sphere up to ~1e6 radii away (issue 5, sphere precision).
     let f_err = two_sum_err(o, -center, f);
     let a = d.length_squared();
-    let b = f.dot(d);
     // Closest-approach form of the discriminant, divided through by a. The fused multiply-add
     // leaves only b's own error, which moves the point along d and so changes |l|^2 only to
     // second order.
@@ -28,12 +36,10 @@ pub fn intersect_sphere(o: Vec3, d: Vec3, center: Vec3, radius: f32, t_max: f32)
     // point along d by that much; l . d measures the slip accurately (|l| <~ r) and removing it
     // makes l perpendicular to d again.
     let l = l - (l.dot(d) / a) * d;
-    let r2 = radius * radius;
     let disc = r2 - l.length_squared();
     if disc < 0.0 {
         return None;
     }
-    let c = f.length_squared() - r2;
     let sqrt_term = (a * disc).sqrt();
     let q = -(b + sqrt_term.copysign(b));
     if q == 0.0 {
@@ -85,6 +91,26 @@ mod tests {
         let t = intersect_sphere(Vec3::ZERO, Vec3::Z, Vec3::ZERO, 1.0, 1e30).expect("hit");
         assert!((t - 1.0).abs() < 1e-6);
         assert!(intersect_sphere(Vec3::new(0.0, 2.0, -5.0), Vec3::Z, Vec3::ZERO, 1.0, 1e30).is_none());
+    }
+
+    /// The early exit for rays outside and moving away gives what the full test gives: a
+    /// miss there, and the far root for a ray that starts just inside the surface.
+    #[test]
+    fn rays_moving_away_miss_and_rays_from_just_inside_hit() {
+        let (c, r) = (Vec3::new(0.5, -0.25, 2.0), 0.75);
+        for i in 0..200 {
+            let a = i as f32 * 0.7;
+            let n = Vec3::new(a.cos() * (a * 0.3).sin(), (a * 0.3).cos(), a.sin() * (a * 0.3).sin()).normalize();
+            let away = (n + 0.3 * Vec3::new(a.sin(), 0.0, a.cos())).normalize();
+            assert!(n.dot(away) > 0.0);
+            // Leaving the surface, a little outside it: no hit.
+            let o = c + n * (r * (1.0 + 1e-5));
+            assert_eq!(intersect_sphere(o, away, c, r, 1e30), None, "ray {i}");
+            // A little inside it, going in: the far side.
+            let o = c + n * (r * (1.0 - 1e-5));
+            let t = intersect_sphere(o, -away, c, r, 1e30).expect("exit hit");
+            assert!(((o - away * t - c).length() - r).abs() < 1e-5, "ray {i}");
+        }
     }
 
     #[test]
