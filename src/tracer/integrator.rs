@@ -314,7 +314,7 @@ impl<'a> Tracer<'a> {
         throughput: Vec3,
         c: &mut RayCounters,
         rec: &mut R,
-        mut primary: Option<&mut PrimaryRadiance>,
+        primary: Option<&mut PrimaryRadiance>,
     ) -> Radiance {
         let scene = self.scene;
         let mut cost = TraversalCost::default();
@@ -343,7 +343,6 @@ impl<'a> Tracer<'a> {
         let local_w = m.local_weight();
         // The diffuse term factors out of a constant albedo, for lights that are factored.
         let mut diffuse = primary
-            .as_deref_mut()
             .filter(|_| m.albedo_map.is_none() && scene.lights.len() <= FACTORED_LIGHTS)
             .map(|p| {
                 p.factored = true;
