@@ -571,7 +571,7 @@ impl<'a> BlockWalk<'a> {
 
     /// Pixel `x`'s block and its index there (None outside the image or if the lock is
     /// poisoned).
-    #[inline]
+    #[inline(always)]
     fn at(&mut self, x: usize) -> Option<(&mut Block, usize)> {
         let c = self.cache;
         if x >= c.width as usize || self.y >= c.height as usize {
@@ -579,12 +579,19 @@ impl<'a> BlockWalk<'a> {
         }
         let block = (self.y / BLOCK) * (c.width as usize).div_ceil(BLOCK) + x / BLOCK;
         if self.held.as_ref().is_none_or(|(b, _)| *b != block) {
-            // Released before the next is taken.
-            self.held = None;
-            self.held = Some((block, c.blocks.get(block)?.lock().ok()?));
+            self.lock(block)?;
         }
         let (_, guard) = self.held.as_mut()?;
         Some((&mut **guard, (self.y % BLOCK) * BLOCK + x % BLOCK))
+    }
+
+    /// Moves to `block`'s lock (once a block per row span, so kept out of line).
+    #[inline(never)]
+    fn lock(&mut self, block: usize) -> Option<()> {
+        // Released before the next is taken.
+        self.held = None;
+        self.held = Some((block, self.cache.blocks.get(block)?.lock().ok()?));
+        Some(())
     }
 }
 
