@@ -81,6 +81,7 @@ fn edit_to_image(
         let results: Vec<_> = pool.install(|| {
             tiles
                 .par_iter()
+                .with_max_len(1)
                 .filter_map(|&t| trace_tile_cached(&tracer, film, t, pass, &|| true, cache))
                 .collect()
         });

@@ -390,6 +390,8 @@ pub fn render_image(scene: &Scene, opts: &RenderOptions, progress: &(dyn Fn(f64)
         let results: Vec<TileResult> = pool.install(|| {
             tiles
                 .par_iter()
+                // One task a tile, so that threads share the costly tiles (see the worker).
+                .with_max_len(1)
                 .filter_map(|&t| {
                     let r = trace_tile(&tracer, &film, t, pass, &|| true)?;
                     let d = done.fetch_add(r.samples, Ordering::Relaxed) + r.samples;

@@ -457,6 +457,10 @@ impl WorkerLoop {
                 let results: Vec<TileResult> = {
                     tiles
                         .par_iter()
+                        // One task a tile: the centre tiles, which come first, are often the
+                        // costly ones, and a default split hands a quarter of the list to one
+                        // thread to run in order.
+                        .with_max_len(1)
                         .filter_map(|&t| {
                             if !keep_going() || disconnected.load(Ordering::Relaxed) {
                                 return None;
