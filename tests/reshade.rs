@@ -580,4 +580,22 @@ fn large_images_are_not_cached() {
     assert!(glint::tracer::reshade::cacheable(&scene));
     assert!(glint::tracer::reshade::cacheable(&scene.with_resolution(1920, 1080)));
     assert!(!glint::tracer::reshade::cacheable(&scene.with_resolution(2560, 1440)));
+    // Under the limit in pixels, over it in whole 64-pixel blocks.
+    assert!(!glint::tracer::reshade::cacheable(&scene.with_resolution(16279, 129)));
+}
+
+/// A cache that was never prepared answers nothing and keeps nothing (no panic).
+#[test]
+fn an_unprepared_cache_is_ignored() {
+    let (d, src) = desc();
+    let scene = SceneBuilder::default().build(&d, &src).expect("scene");
+    let cache = PrimaryCache::new();
+    let tracer = Tracer::new(&scene);
+    let film = Film::new(W, H);
+    let tile = tiles_centre_first(W, H, 32)[0];
+    let pass = glint::tracer::Pass::Samples { target: 1 };
+    let r = trace_tile_cached(&tracer, &film, tile, pass, &|| true, Some(&cache)).expect("traced");
+    let plain = trace_tile_cached(&tracer, &film, tile, pass, &|| true, None).expect("traced");
+    assert!(r.pixels == plain.pixels);
+    assert_eq!(cache.reused(), Reuse::default());
 }

@@ -39,15 +39,18 @@ use std::sync::atomic::{AtomicU64, Ordering};
 /// to 48 rays; with 24, 12.7k rays of a material edit at 1280x720 were traced, 1-4 ms).
 const MAX_LOGGED_RAYS: usize = 48;
 
-/// Images larger than this (1920 x 1080 and a little more) are not cached: a log holds up to
-/// `MAX_LOGGED_RAYS` 24-byte entries a pixel and a value 32 bytes and up to 12 12-byte parts
-/// (about 270 bytes a pixel on the default scene, 1.4 KB at most), so the cache stays under
-/// about 2.9 GB at worst. Larger renders trace every ray, as with re-shading off.
+/// Images whose cache blocks hold more pixels than this (1920 x 1080 and a little more) are
+/// not cached: a log holds up to `MAX_LOGGED_RAYS` 24-byte entries a pixel and a value 32
+/// bytes and up to 12 12-byte parts (about 270 bytes a pixel on the default scene, 1.4 KB at
+/// most), so the cache stays under about 2.9 GB at worst. Larger renders trace every ray, as
+/// with re-shading off.
 pub const MAX_CACHED_PIXELS: u64 = 2_100_000;
 
-/// Whether a render of `scene` may use the cache (its size is within [`MAX_CACHED_PIXELS`]).
+/// Whether a render of `scene` may use the cache: the blocks covering its image (whole
+/// blocks, so a long thin image counts its padding) hold at most [`MAX_CACHED_PIXELS`].
 pub fn cacheable(scene: &Scene) -> bool {
-    scene.settings.width as u64 * scene.settings.height as u64 <= MAX_CACHED_PIXELS
+    let padded = |n: u32| (n as u64).div_ceil(BLOCK as u64) * BLOCK as u64;
+    padded(scene.settings.width) * padded(scene.settings.height) <= MAX_CACHED_PIXELS
 }
 
 /// One logged ray: its key and what it found, 24 bytes.
@@ -268,7 +271,7 @@ pub struct PrimaryCache {
     blocks: Vec<Mutex<Block>>,
     epoch: u32,
     geometry: Option<Arc<Geometry>>,
-    /// Value reuse: on for shaded views; parts a pixel (1 + the factored lights); the epoch
+    /// Value reuse: on for shaded views; parts a pixel (`parts_per_pixel`); the epoch
     /// values must carry (bumped whenever an input other than the lights, a material or a
     /// factored emission changes), and the one values that read the lights must carry
     /// (bumped when a light moves or otherwise changes but in a factored emission); the
@@ -523,6 +526,10 @@ impl PrimaryCache {
         self.reused_hits.fetch_add(row.reused.hits, Ordering::Relaxed);
         self.reused_shadows.fetch_add(row.reused.shadow_rays, Ordering::Relaxed);
         self.reused_pixels.fetch_add(row.reused.pixels, Ordering::Relaxed);
+        if self.blocks.is_empty() {
+            // Never prepared (or cleared): nothing was read, nothing to keep.
+            return;
+        }
         let (x0, stride) = (row.x0 as usize, row.stride as usize);
         let mut blocks = BlockWalk::new(self, row.y);
         for (k, (e, kept)) in row.entries.into_iter().zip(&row.kept).enumerate() {
