@@ -23,6 +23,7 @@ use glint::math::Ray;
 use glint::math::float::offset_ray_origin;
 use glint::scene::Geometry;
 use glint::scene::geometry::{ObjectShape, TraversalCost};
+use glint::scene::instance::{leaf_blocks, mesh_traversal_cost};
 use glint::scene::obj::{ObjMesh, load_obj_file};
 use glint::scene::transform::Transform;
 use glint::scene_desc::NormalWeighting;
@@ -284,10 +285,14 @@ fn main() {
                         .iter()
                         .map(|t| glint::accel::Aabb::from_point(t[0]).grow(t[1]).grow(t[2]))
                         .collect();
-                    glint::accel::Bvh::build(&b)
+                    let bvh = glint::accel::Bvh::build_with_cost(&b, mesh_traversal_cost(b.len()));
+                    // The triangles laid out for the leaf test, as Geometry::build makes them.
+                    let blocks = leaf_blocks(&bvh, |slot| tri_p[bvh.order[slot as usize] as usize]);
+                    (bvh, blocks)
                 });
                 let gt = t.elapsed().as_secs_f64();
-                assert_eq!(bvh.nodes, g.instances[0].blas.bvh.nodes, "deterministic build");
+                assert_eq!(bvh.0.nodes, g.instances[0].blas.bvh.nodes, "deterministic build");
+                assert_eq!(bvh.1.len(), g.instances[0].blas.blocks.len());
                 drop(bvh);
                 let t = Instant::now();
                 let b = build_cwbvh_from_tris(&otris, BvhBuildParams::medium_build(), &mut Duration::default());
@@ -473,7 +478,8 @@ fn main() {
 }
 
 /// Bytes the traversal touches per engine: nodes, primitive index list, and the triangle
-/// vertices (36 bytes each) both engines read. Shading data (normals, ids) is not counted.
+/// vertices (obvhs: 36 bytes a triangle; Glint: its leaf blocks, 288 bytes a leaf of up to 8
+/// triangles). Shading data (normals, ids) is not counted.
 fn obvh_bytes(b: &obvhs::cwbvh::CwBvh) -> usize {
     b.nodes.len() * std::mem::size_of::<obvhs::cwbvh::node::CwBvhNode>() + b.primitive_indices.len() * (4 + 36)
 }
@@ -481,7 +487,10 @@ fn obvh_bytes(b: &obvhs::cwbvh::CwBvh) -> usize {
 fn glint_bytes(g: &Geometry) -> usize {
     g.instances.iter().map(|i| i.blas.bvh.memory_bytes()).sum::<usize>()
         + g.tlas.memory_bytes()
-        + g.triangle_count() * 36
+        + g.instances
+            .iter()
+            .map(|i| std::mem::size_of_val(i.blas.blocks.as_slice()))
+            .sum::<usize>()
 }
 
 /// The 16 copies as 16 instances of one bunny BLAS against the same copies merged into one

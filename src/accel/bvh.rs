@@ -9,6 +9,7 @@
 
 use super::aabb::{Aabb, RayBoxPrecomp, SLAB_WIDEN, slab_entry};
 use glam::{Vec3, Vec3A, Vec4};
+use wide::f32x8;
 
 /// A node of the binary build tree: a leaf when `count > 0` (primitives `first .. first +
 /// count` of the order), else an interior node whose children are nodes `first` and `first + 1`.
@@ -26,8 +27,8 @@ pub const WIDTH: usize = 8;
 
 /// A wide node: the boxes of up to [`WIDTH`] children, one lane each, and the child
 /// references. `bounds` rows are min x, min y, min z, max x, max y, max z. `child[i]` is a node
-/// index, or when its top bit is set a leaf: primitives `first .. first + count` with
-/// `first = (c & !LEAF_BIT) >> 3` and `count = (c & 7) + 1`. Lanes `n..WIDTH` are empty boxes
+/// index, or when its top bit is set a leaf: leaf `c & !LEAF_BIT` of [`Bvh::leaf`] (callers
+/// that keep per-leaf data index it by that number). Lanes `n..WIDTH` are empty boxes
 /// (min +inf, max -inf), which the slab test never hits whatever the ray.
 #[derive(Clone, Copy, Debug, PartialEq)]
 #[repr(C, align(64))]
@@ -40,17 +41,6 @@ pub struct WideNode {
 /// Marks a leaf reference in [`WideNode::child`].
 pub const LEAF_BIT: u32 = 1 << 31;
 
-#[inline(always)]
-fn leaf_ref(first: u32, count: u32) -> u32 {
-    LEAF_BIT | (first << 3) | (count - 1)
-}
-
-#[inline(always)]
-fn leaf_range(c: u32) -> std::ops::Range<u32> {
-    let first = (c & !LEAF_BIT) >> 3;
-    first..first + (c & 7) + 1
-}
-
 /// The hierarchy and the primitive order its leaves index into.
 #[derive(Clone, Debug, Default)]
 pub struct Bvh {
@@ -58,6 +48,8 @@ pub struct Bvh {
     pub nodes: Vec<WideNode>,
     /// `order[i]` is the caller's primitive index for leaf slot `i`.
     pub order: Vec<u32>,
+    /// Per leaf, its first slot and slot count.
+    leaves: Vec<[u32; 2]>,
     bounds: Aabb,
     /// Traversal stack entries this tree can need: (WIDTH - 1) per level of wide nodes.
     stack_need: usize,
@@ -70,8 +62,8 @@ const BINS: usize = 16;
 const MIN_BINS: usize = 4;
 /// Leaves never hold more than this many primitives.
 const MAX_LEAF: usize = 8;
-/// SAH costs relative to one primitive test.
-const TRAVERSAL_COST: f32 = 1.0;
+/// SAH cost of a node visit relative to one primitive test, for [`Bvh::build`].
+pub const TRAVERSAL_COST: f32 = 1.0;
 /// Subtrees larger than this build their two halves in parallel.
 const PARALLEL_THRESHOLD: usize = 4096;
 /// The traversal stack depth; the builder caps the tree depth below it.
@@ -109,13 +101,20 @@ impl BuildPrim {
     }
 }
 
-/// Leaf slots must fit the 28 bits of a leaf reference.
-const MAX_PRIMS: usize = 1 << 28;
+/// Leaf numbers must fit the 31 bits of a leaf reference.
+const MAX_PRIMS: usize = 1 << 31;
 
 impl Bvh {
     /// Builds over primitive bounds. Empty or non-finite boxes are skipped (a primitive with
     /// NaN coordinates can never be hit and must not poison the SAH).
     pub fn build(bounds: &[Aabb]) -> Bvh {
+        Bvh::build_with_cost(bounds, TRAVERSAL_COST)
+    }
+
+    /// [`Bvh::build`] with the SAH's node visit cost, relative to testing one primitive: a
+    /// caller that tests a leaf's primitives together (and pays little per extra primitive)
+    /// asks for a higher one, which makes larger leaves and fewer nodes.
+    pub fn build_with_cost(bounds: &[Aabb], traversal_cost: f32) -> Bvh {
         // Sized up front: a filtered iterator would grow the vector by doubling and copying.
         let mut prims = Vec::with_capacity(bounds.len().min(MAX_PRIMS));
         prims.extend(
@@ -132,10 +131,11 @@ impl Bvh {
         if prims.is_empty() {
             return Bvh::default();
         }
-        let binary = build_tree(&mut prims);
-        let (nodes, depth) = collapse(&binary);
+        let binary = build_tree(&mut prims, traversal_cost);
+        let (nodes, leaves, depth) = collapse(&binary);
         Bvh {
             nodes,
+            leaves,
             stack_need: (WIDTH - 1) * depth + 1,
             order: prims.iter().map(BuildPrim::index).collect(),
             bounds: Aabb {
@@ -154,16 +154,49 @@ impl Bvh {
         self.bounds
     }
 
-    /// Bytes used by nodes and the primitive order.
+    /// Bytes used by nodes, leaves and the primitive order.
     pub fn memory_bytes(&self) -> usize {
-        self.nodes.len() * std::mem::size_of::<WideNode>() + self.order.len() * 4
+        self.nodes.len() * std::mem::size_of::<WideNode>() + self.leaves.len() * 8 + self.order.len() * 4
+    }
+
+    /// Leaves in the tree; they are numbered `0..leaf_count()`.
+    pub fn leaf_count(&self) -> usize {
+        self.leaves.len()
+    }
+
+    /// The slots of leaf `leaf`: consecutive, at most 8 of them.
+    #[inline(always)]
+    pub fn leaf(&self, leaf: u32) -> std::ops::Range<u32> {
+        let [first, count] = self.leaves[leaf as usize];
+        first..first + count
     }
 
     /// Closest-hit traversal. `test(slot, t_max)` tests leaf slot `slot` (the caller's
     /// primitive `order[slot]`) and returns the distance of a hit closer than `t_max`,
     /// recording it on the caller's side. Returns the number of box tests done.
     #[inline]
-    pub fn traverse_closest(&self, o: Vec3, d: Vec3, t_max: f32, test: impl FnMut(u32, f32) -> Option<f32>) -> u32 {
+    pub fn traverse_closest(&self, o: Vec3, d: Vec3, t_max: f32, mut test: impl FnMut(u32, f32) -> Option<f32>) -> u32 {
+        self.traverse_closest_leaves(o, d, t_max, |leaf, mut t_max| {
+            let mut best = None;
+            for slot in self.leaf(leaf) {
+                if let Some(t) = test(slot, t_max) {
+                    (t_max, best) = (t, Some(t));
+                }
+            }
+            best
+        })
+    }
+
+    /// [`Bvh::traverse_closest`] a leaf at a time: `test(leaf, t_max)` tests all of leaf
+    /// `leaf`'s primitives and returns the distance of the nearest hit closer than `t_max`.
+    #[inline]
+    pub fn traverse_closest_leaves(
+        &self,
+        o: Vec3,
+        d: Vec3,
+        t_max: f32,
+        test: impl FnMut(u32, f32) -> Option<f32>,
+    ) -> u32 {
         if self.nodes.is_empty() {
             return 0;
         }
@@ -190,10 +223,8 @@ impl Bvh {
         let mut cur = 0u32;
         loop {
             if cur & LEAF_BIT != 0 {
-                for slot in leaf_range(cur) {
-                    if let Some(t) = test(slot, t_max) {
-                        t_max = t;
-                    }
+                if let Some(t) = test(cur & !LEAF_BIT, t_max) {
+                    t_max = t;
                 }
             } else {
                 let node = &self.nodes[cur as usize];
@@ -239,7 +270,14 @@ impl Bvh {
 
     /// Any-hit traversal: stops at the first leaf slot for which `test(slot)` returns true.
     #[inline]
-    pub fn traverse_any(&self, o: Vec3, d: Vec3, t_max: f32, test: impl FnMut(u32) -> bool) -> bool {
+    pub fn traverse_any(&self, o: Vec3, d: Vec3, t_max: f32, mut test: impl FnMut(u32) -> bool) -> bool {
+        self.traverse_any_leaves(o, d, t_max, |leaf| self.leaf(leaf).any(&mut test))
+    }
+
+    /// [`Bvh::traverse_any`] a leaf at a time: stops at the first leaf for which
+    /// `test(leaf)` (all of the leaf's primitives) returns true.
+    #[inline]
+    pub fn traverse_any_leaves(&self, o: Vec3, d: Vec3, t_max: f32, test: impl FnMut(u32) -> bool) -> bool {
         if self.nodes.is_empty() {
             return false;
         }
@@ -257,10 +295,8 @@ impl Bvh {
         let mut cur = 0u32;
         loop {
             if cur & LEAF_BIT != 0 {
-                for slot in leaf_range(cur) {
-                    if test(slot) {
-                        return true;
-                    }
+                if test(cur & !LEAF_BIT) {
+                    return true;
                 }
             } else {
                 let node = &self.nodes[cur as usize];
@@ -323,11 +359,11 @@ fn with_stack<T: Copy, R>(need: usize, zero: T, traverse: impl FnOnce(&mut [T]) 
 }
 
 /// Per-ray constants of the wide slab test: the ray's origin and inverse direction per axis
-/// (splat over four lanes), and per axis the `bounds` rows of the box side entered first and
-/// last.
+/// (splat over the eight lanes), and per axis the `bounds` rows of the box side entered first
+/// and last.
 struct WideRay {
-    o: [Vec4; 3],
-    inv: [Vec4; 3],
+    o: [f32x8; 3],
+    inv: [f32x8; 3],
     near: [usize; 3],
     far: [usize; 3],
 }
@@ -338,51 +374,51 @@ impl WideRay {
         let inv = p.inv_d.to_array();
         let near = std::array::from_fn(|a| if inv[a] < 0.0 { a + 3 } else { a });
         Self {
-            o: p.o.to_array().map(Vec4::splat),
-            inv: inv.map(Vec4::splat),
+            o: p.o.to_array().map(f32x8::splat),
+            inv: inv.map(f32x8::splat),
             near,
             far: near.map(|k| (k + 3) % 6),
         }
     }
 
     /// Entry distances of the child boxes within [0, t_max] and the mask of lanes hit: the
-    /// same arithmetic as [`slab_entry`], four lanes per vector operation. (Written with
-    /// explicit 4-lane vectors: the compiler split the equivalent 8-lane scalar loop into
-    /// partial vectors and scalar pieces.)
+    /// same arithmetic as [`slab_entry`], all eight lanes per vector operation (one AVX
+    /// register; two SSE halves where AVX is missing).
     #[inline(always)]
     fn entries(&self, n: &WideNode, t_max: f32) -> ([f32; WIDTH], u32) {
         let b = &n.bounds;
-        let mut t = [0.0f32; WIDTH];
-        let mut mask = 0u32;
-        let t_max = Vec4::splat(t_max);
-        for h in 0..WIDTH / 4 {
-            let slab = |row: usize, a: usize| (Vec4::from_slice(&b[row][4 * h..]) - self.o[a]) * self.inv[a];
-            let (tnx, tny, tnz) = (slab(self.near[0], 0), slab(self.near[1], 1), slab(self.near[2], 2));
-            let (tfx, tfy, tfz) = (slab(self.far[0], 0), slab(self.far[1], 1), slab(self.far[2], 2));
-            // Vector min / max (one instruction each): no operand is NaN for a finite ray
-            // (empty lanes give infinities), where they equal f32::min / max.
-            let tnear = tnx.max(tny).max(tnz).max(Vec4::ZERO);
-            let tfar = tfx.min(tfy).min(tfz) * SLAB_WIDEN;
-            tnear.write_to_slice(&mut t[4 * h..]);
-            mask |= (tnear.cmple(tfar) & tnear.cmple(t_max)).bitmask() << (4 * h);
-        }
-        (t, mask)
+        let slab = |row: usize, a: usize| (f32x8::from_array(b[row]) - self.o[a]) * self.inv[a];
+        let (tnx, tny, tnz) = (slab(self.near[0], 0), slab(self.near[1], 1), slab(self.near[2], 2));
+        let (tfx, tfy, tfz) = (slab(self.far[0], 0), slab(self.far[1], 1), slab(self.far[2], 2));
+        // Vector min / max (one instruction each, the `fast_` forms): no operand is NaN for a
+        // finite ray (empty lanes give infinities), where they equal f32::min / max.
+        let tnear = tnx.fast_max(tny).fast_max(tnz).fast_max(f32x8::ZERO);
+        let tfar = tfx.fast_min(tfy).fast_min(tfz) * f32x8::splat(SLAB_WIDEN);
+        let hit = tnear.simd_le(tfar) & tnear.simd_le(f32x8::splat(t_max));
+        (tnear.to_array(), hit.to_bitmask())
     }
 }
 
 /// Collapses the binary tree into wide nodes: each wide node adopts its binary node's
 /// children, then repeatedly opens the interior child with the largest surface area until
-/// it has [`WIDTH`]. Deterministic (ties broken by child order). Returns the nodes and the
-/// depth of the wide tree (levels of wide nodes).
-fn collapse(binary: &[BvhNode]) -> (Vec<WideNode>, usize) {
+/// it has [`WIDTH`]. Deterministic (ties broken by child order). Returns the nodes, the
+/// leaves (numbered in the order the wide nodes reach them) and the depth of the wide tree
+/// (levels of wide nodes).
+#[allow(clippy::type_complexity)]
+fn collapse(binary: &[BvhNode]) -> (Vec<WideNode>, Vec<[u32; 2]>, usize) {
     let mut out: Vec<WideNode> = Vec::with_capacity(binary.len() / 4 + 1);
+    let mut leaves = Vec::with_capacity(binary.len() / 2 + 1);
+    let mut leaf_ref = |n: &BvhNode| {
+        leaves.push([n.first, n.count]);
+        LEAF_BIT | (leaves.len() - 1) as u32
+    };
     let root = &binary[0];
     if root.count > 0 {
         let mut w = empty_wide();
-        set_lane(&mut w, 0, root, leaf_ref(root.first, root.count));
+        set_lane(&mut w, 0, root, leaf_ref(root));
         w.n = 1;
         out.push(w);
-        return (out, 1);
+        return (out, leaves, 1);
     }
     // (wide node index, binary node index, depth) still to fill.
     let mut todo = vec![(0usize, 0usize, 1usize)];
@@ -418,7 +454,7 @@ fn collapse(binary: &[BvhNode]) -> (Vec<WideNode>, usize) {
         for (lane, &k) in kids.iter().enumerate() {
             let n = &binary[k];
             let c = if n.count > 0 {
-                leaf_ref(n.first, n.count)
+                leaf_ref(n)
             } else {
                 let idx = out.len();
                 out.push(empty_wide());
@@ -429,7 +465,7 @@ fn collapse(binary: &[BvhNode]) -> (Vec<WideNode>, usize) {
         }
         out[wi] = w;
     }
-    (out, max_depth)
+    (out, leaves, max_depth)
 }
 
 fn empty_wide() -> WideNode {
@@ -520,17 +556,18 @@ fn bounds_of(prims: &[BuildPrim]) -> (Box3A, Box3A) {
 }
 
 /// Builds the whole binary tree: root at 0, sibling children adjacent.
-fn build_tree(prims: &mut [BuildPrim]) -> Vec<BvhNode> {
+fn build_tree(prims: &mut [BuildPrim], traversal_cost: f32) -> Vec<BvhNode> {
     let (bounds, cbounds) = bounds_of(prims);
     // A binary tree over n primitives has at most 2n - 1 nodes: no reallocation.
     let mut nodes = Vec::with_capacity(2 * prims.len());
     nodes.push(leaf(bounds, 0, 0));
-    build_node(prims, 0, 0, bounds, cbounds, &mut nodes, 0);
+    build_node(prims, 0, 0, bounds, cbounds, &mut nodes, 0, traversal_cost);
     nodes
 }
 
 /// Builds the subtree over `prims` (whose first element is leaf slot `offset`) into
 /// `nodes[at]`, appending its descendants to `nodes`.
+#[allow(clippy::too_many_arguments)]
 fn build_node(
     prims: &mut [BuildPrim],
     offset: usize,
@@ -539,10 +576,11 @@ fn build_node(
     cbounds: Box3A,
     nodes: &mut Vec<BvhNode>,
     at: usize,
+    traversal_cost: f32,
 ) {
     let n = prims.len();
     let split = if depth < MAX_DEPTH && n > 1 {
-        sah_split(prims, bounds, cbounds)
+        sah_split(prims, bounds, cbounds, traversal_cost)
     } else {
         None
     };
@@ -579,7 +617,7 @@ fn build_node(
         let sub = |prims: &mut [BuildPrim], offset: usize, (b, c): (Box3A, Box3A)| {
             let mut v = Vec::with_capacity(2 * prims.len());
             v.push(leaf(b, 0, 0));
-            build_node(prims, offset, depth + 1, b, c, &mut v, 0);
+            build_node(prims, offset, depth + 1, b, c, &mut v, 0, traversal_cost);
             v
         };
         let (l, r) = rayon::join(|| sub(left, offset, lb), || sub(right, offset + mid, rb));
@@ -595,8 +633,17 @@ fn build_node(
             nodes.extend(sub[1..].iter().map(|&nd| shift(nd)));
         }
     } else {
-        build_node(left, offset, depth + 1, lb.0, lb.1, nodes, c0);
-        build_node(right, offset + mid, depth + 1, rb.0, rb.1, nodes, c0 + 1);
+        build_node(left, offset, depth + 1, lb.0, lb.1, nodes, c0, traversal_cost);
+        build_node(
+            right,
+            offset + mid,
+            depth + 1,
+            rb.0,
+            rb.1,
+            nodes,
+            c0 + 1,
+            traversal_cost,
+        );
     }
 }
 
@@ -643,7 +690,12 @@ const PARALLEL_DEPTH: usize = 6;
 /// returns the split point with the (bounds, centroid bounds) of both halves, or None when a
 /// leaf is cheaper (and small enough) or no bin boundary separates the centroids.
 #[allow(clippy::type_complexity, clippy::needless_range_loop)]
-fn sah_split(prims: &mut [BuildPrim], bounds: Box3A, cb: Box3A) -> Option<(usize, (Box3A, Box3A), (Box3A, Box3A))> {
+fn sah_split(
+    prims: &mut [BuildPrim],
+    bounds: Box3A,
+    cb: Box3A,
+    traversal_cost: f32,
+) -> Option<(usize, (Box3A, Box3A), (Box3A, Box3A))> {
     let ext = cb.extent();
     let nb = prims.len().clamp(MIN_BINS, BINS);
     let mut scale = [0.0f32; 3];
@@ -733,7 +785,7 @@ fn sah_split(prims: &mut [BuildPrim], bounds: Box3A, cb: Box3A) -> Option<(usize
     let (cost, axis, split) = best?;
     let n = prims.len();
     let leaf_cost = n as f32;
-    let split_cost = TRAVERSAL_COST + cost / bounds.half_area().max(f32::MIN_POSITIVE);
+    let split_cost = traversal_cost + cost / bounds.half_area().max(f32::MIN_POSITIVE);
     if n <= MAX_LEAF && leaf_cost <= split_cost {
         return None;
     }
@@ -848,7 +900,7 @@ mod tests {
             assert!((1..=WIDTH as u32).contains(&n.n));
             for &c in &n.child[..n.n as usize] {
                 if c & LEAF_BIT != 0 {
-                    let r = leaf_range(c);
+                    let r = a.leaf(c & !LEAF_BIT);
                     assert!(r.len() <= MAX_LEAF);
                     for s in r {
                         covered[s as usize] += 1;

@@ -10,7 +10,7 @@ use super::instance::{BlasCache, Instance, MeshBlas};
 use super::obj::ObjMesh;
 use super::transform::Transform;
 use crate::accel::sphere::{intersect_sphere, sphere_hit_point};
-use crate::accel::triangle::{TriRay, hit_point, intersect_triangle, occludes_triangle};
+use crate::accel::triangle::{TriRay, hit_point, intersect_block, occludes_block};
 use crate::accel::{Aabb, Bvh};
 use crate::math::Ray;
 use crate::scene_desc::NormalWeighting;
@@ -337,13 +337,13 @@ impl Geometry {
         let tr = TriRay::new(o, d);
         let mut best = None;
         let mut prims = 0;
-        cost.nodes += blas.bvh.traverse_closest(o, d, t_max, |i, tm| {
-            prims += 1;
-            let p = &blas.tri_p[i as usize];
-            let h = intersect_triangle(&tr, p[0], p[1], p[2], tm)?;
+        cost.nodes += blas.bvh.traverse_closest_leaves(o, d, t_max, |leaf, tm| {
+            let slots = blas.bvh.leaf(leaf);
+            prims += slots.len() as u32;
+            let (lane, h) = intersect_block(&tr, &blas.blocks[leaf as usize], slots.len() as u32, tm)?;
             best = Some(Hit {
                 t: h.t,
-                prim: PrimRef::Triangle(inst.first_tri + i),
+                prim: PrimRef::Triangle(inst.first_tri + slots.start + lane),
                 b1: h.b1,
                 b2: h.b2,
             });
@@ -488,9 +488,13 @@ fn occluded_instance(inst: &Instance, ray: &Ray, t_max: f32) -> bool {
     };
     let blas = &inst.blas;
     let tr = TriRay::new(o, d);
-    blas.bvh.traverse_any(o, d, t_max, |i| {
-        let p = &blas.tri_p[i as usize];
-        occludes_triangle(&tr, p[0], p[1], p[2], t_max)
+    blas.bvh.traverse_any_leaves(o, d, t_max, |leaf| {
+        occludes_block(
+            &tr,
+            &blas.blocks[leaf as usize],
+            blas.bvh.leaf(leaf).len() as u32,
+            t_max,
+        )
     })
 }
 

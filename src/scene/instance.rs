@@ -16,6 +16,8 @@
 use super::normals::vertex_normals;
 use super::obj::ObjMesh;
 use super::transform::Transform;
+use crate::accel::bvh::TRAVERSAL_COST;
+use crate::accel::triangle::TriBlock;
 use crate::accel::{Aabb, Bvh};
 use crate::math::float::gamma;
 use crate::scene_desc::NormalWeighting;
@@ -36,6 +38,32 @@ pub struct MeshBlas {
     /// Per triangle: 0 for no MTL material, `k + 1` for the mesh's MTL material `k`.
     pub tri_mtl: Vec<u32>,
     pub bvh: Bvh,
+    /// Per BVH leaf, its triangles as one vector block (the copy of `tri_p` that the ray
+    /// queries read).
+    pub blocks: Vec<TriBlock>,
+}
+
+/// The SAH's node visit cost for mesh BVHs, relative to one triangle test. A leaf's up to 8
+/// triangles are tested together, in one vector pass that costs little more than one scalar
+/// test, so leaves fuller than the scalar-test optimum (1.0: mostly 2 triangles) pay. On the
+/// bunny, 1 thread, primary / shadow Mrays/s: 1.0 gives 7.1 / 6.6, 2.0 7.5 / 7.1, 3.0 7.7 /
+/// 7.3, 4.0 7.8 / 7.5, 5.0 and 6.0 the same within noise, 8.0 7.5 / 7.2.
+pub const MESH_TRAVERSAL_COST: f32 = 4.0;
+
+/// Meshes of at most this many triangles keep the scalar-test cost ([`TRAVERSAL_COST`]):
+/// their triangles are large next to the mesh, so an 8-triangle leaf spans most of it and
+/// nearly every ray tests one. The Cornell box (36 triangles), primary / shadow Mrays/s:
+/// 12.9 / 33.9 with 1.0, 11.3 / 15.6 with 4.0. (The SAH does not see why: a shadow ray
+/// leaving a wall starts outside that wall's flat leaf box, unless the leaf holds more.)
+pub const SMALL_MESH: usize = 256;
+
+/// The SAH node visit cost a mesh of `triangles` triangles is built with.
+pub fn mesh_traversal_cost(triangles: usize) -> f32 {
+    if triangles <= SMALL_MESH {
+        TRAVERSAL_COST
+    } else {
+        MESH_TRAVERSAL_COST
+    }
 }
 
 impl MeshBlas {
@@ -77,14 +105,17 @@ impl MeshBlas {
             .iter()
             .map(|t| Aabb::from_point(t[0]).grow(t[1]).grow(t[2]))
             .collect();
-        let mut bvh = Bvh::build(&bounds);
+        let mut bvh = Bvh::build_with_cost(&bounds, mesh_traversal_cost(bounds.len()));
         // Triangles in leaf order, so a leaf's triangles are contiguous in memory; the order
         // then becomes the identity (traversal hands out leaf slots = triangle indices).
         // Triangles the builder skipped (non-finite) go.
         let order = std::mem::take(&mut bvh.order);
         bvh.order = (0..order.len() as u32).collect();
+        let tri_p: Vec<[Vec3; 3]> = order.iter().map(|&i| tri_p[i as usize]).collect();
+        let blocks = leaf_blocks(&bvh, |slot| tri_p[slot as usize]);
         MeshBlas {
-            tri_p: order.iter().map(|&i| tri_p[i as usize]).collect(),
+            blocks,
+            tri_p,
             tri_n: order.iter().map(|&i| tri_n[i as usize]).collect(),
             tri_uv: order.iter().filter(|_| with_uv).map(|&i| tri_uv[i as usize]).collect(),
             tri_mtl: order.iter().map(|&i| tri_mtl[i as usize]).collect(),
@@ -100,6 +131,7 @@ impl MeshBlas {
     pub fn memory_bytes(&self) -> usize {
         self.tri_p.len() * (std::mem::size_of::<[Vec3; 3]>() * 2 + 4)
             + self.tri_uv.len() * std::mem::size_of::<[Vec2; 3]>()
+            + self.blocks.len() * std::mem::size_of::<TriBlock>()
             + self.bvh.memory_bytes()
     }
 }
@@ -272,4 +304,16 @@ impl BlasCache {
         self.entries
             .retain(|_, (_, b)| keep.iter().any(|i| Arc::ptr_eq(&i.blas, b)));
     }
+}
+
+/// One [`TriBlock`] per leaf of `bvh`, `triangle(slot)` giving the triangle in each slot.
+pub fn leaf_blocks(bvh: &Bvh, triangle: impl Fn(u32) -> [Vec3; 3]) -> Vec<TriBlock> {
+    let mut tris = Vec::with_capacity(8);
+    (0..bvh.leaf_count() as u32)
+        .map(|leaf| {
+            tris.clear();
+            tris.extend(bvh.leaf(leaf).map(&triangle));
+            TriBlock::new(&tris)
+        })
+        .collect()
 }
