@@ -213,8 +213,9 @@ pub const BLOCK_LANES: usize = 8;
 /// The triangles of one BVH leaf as structure-of-arrays rows (p0 x, y, z, p1 x, y, z, p2 x,
 /// y, z), one triangle per lane, so [`occludes_block`] and [`intersect_block`] test a whole
 /// leaf in one pass of eight-lane vector arithmetic. Lanes past the leaf's count are NaN and
-/// masked off.
-#[derive(Clone, Copy, Debug, PartialEq)]
+/// masked off. (No `PartialEq`: the NaN padding would make equal blocks compare unequal;
+/// compare [`TriBlock::triangle`]s.)
+#[derive(Clone, Copy, Debug)]
 #[repr(C, align(32))]
 pub struct TriBlock {
     rows: [[f32; BLOCK_LANES]; 9],
@@ -251,6 +252,7 @@ impl TriBlock {
 /// decision [`occludes_triangle`] gives for each, lane by lane.
 #[inline(always)]
 pub fn occludes_block(r: &TriRay, b: &TriBlock, count: u32, t_max: f32) -> bool {
+    let count = count.min(BLOCK_LANES as u32);
     if !SIMD_BLOCKS {
         return (0..count as usize).any(|l| {
             let p = b.triangle(l);
@@ -286,6 +288,7 @@ pub fn intersect_block(r: &TriRay, b: &TriBlock, count: u32, t_max: f32) -> Opti
     };
     let mut best: Option<(u32, TriHit)> = None;
     let mut limit = t_max;
+    let count = count.min(BLOCK_LANES as u32);
     if !SIMD_BLOCKS {
         for l in 0..count as usize {
             if let Some(h) = scalar(l, limit) {
@@ -328,7 +331,8 @@ pub fn intersect_block(r: &TriRay, b: &TriBlock, count: u32, t_max: f32) -> Opti
 }
 
 /// The vector form is only bit-identical to the scalar test where `mul_add` is one fused
-/// instruction on both (without FMA, `wide` rounds twice and `f32::mul_add` is exact).
+/// instruction on both (without FMA, `wide` rounds twice and `f32::mul_add` is exact). Only
+/// x86's `fma` feature is checked: other targets (aarch64 would qualify) take the scalar loop.
 const SIMD_BLOCKS: bool = cfg!(target_feature = "fma");
 
 /// What the vector pass over a block decided: `sure` lanes hit (for the closest-hit form,
@@ -605,6 +609,16 @@ mod tests {
     /// the scalar one), and leave the exact-zero edge functions to the scalar test.
     #[test]
     fn the_vector_pass_settles_ordinary_lanes_and_defers_exact_edges() {
+        // A count past the block's lanes reads as the whole block, on either path.
+        let t = [
+            Vec3::new(-1.0, -1.0, 0.0),
+            Vec3::new(1.0, -1.0, 0.0),
+            Vec3::new(0.0, 1.0, 0.0),
+        ];
+        let full = TriBlock::new(&[t; BLOCK_LANES]);
+        let r = TriRay::new(Vec3::new(0.1, 0.0, -3.0), Vec3::Z);
+        assert!(occludes_block(&r, &full, 99, f32::INFINITY));
+        assert_eq!(intersect_block(&r, &full, 99, f32::INFINITY).map(|h| h.0), Some(7));
         if !SIMD_BLOCKS {
             // Built without FMA: the block tests are the scalar loop (checked above).
             return;
