@@ -53,6 +53,10 @@ pub struct Bvh {
     bounds: Aabb,
     /// Traversal stack entries this tree can need: (WIDTH - 1) per level of wide nodes.
     stack_need: usize,
+    /// The leaf, when the whole tree is one leaf (a mesh of up to 8 triangles, such as a
+    /// floor quad): its box is the tree's bounds, so the traversals test it right after the
+    /// bounds, with no node test and no stack.
+    single_leaf: Option<u32>,
 }
 
 /// Bins per axis of large nodes; a node of n < BINS primitives uses max(n, MIN_BINS) bins (as
@@ -133,10 +137,13 @@ impl Bvh {
         }
         let binary = build_tree(&mut prims, traversal_cost);
         let (nodes, leaves, depth) = collapse(&binary);
+        let single_leaf = (nodes.len() == 1 && nodes[0].n == 1 && nodes[0].child[0] & LEAF_BIT != 0)
+            .then_some(nodes[0].child[0] & !LEAF_BIT);
         Bvh {
             nodes,
             leaves,
             stack_need: (WIDTH - 1) * depth + 1,
+            single_leaf,
             order: prims.iter().map(BuildPrim::index).collect(),
             bounds: Aabb {
                 min: binary[0].min,
@@ -202,6 +209,12 @@ impl Bvh {
         }
         let p = RayBoxPrecomp::new(o, d);
         if slab_entry(self.bounds.min, self.bounds.max, &p, t_max).is_infinite() {
+            return 1;
+        }
+        if let Some(leaf) = self.single_leaf {
+            // The leaf's box is the bounds just tested (the same conservative slab test).
+            let mut test = test;
+            test(leaf, t_max);
             return 1;
         }
         let r = WideRay::new(&p);
@@ -284,6 +297,10 @@ impl Bvh {
         let p = RayBoxPrecomp::new(o, d);
         if slab_entry(self.bounds.min, self.bounds.max, &p, t_max).is_infinite() {
             return false;
+        }
+        if let Some(leaf) = self.single_leaf {
+            let mut test = test;
+            return test(leaf);
         }
         let r = WideRay::new(&p);
         with_stack(self.stack_need, 0, |stack| self.any_with(stack, &r, t_max, test))
@@ -967,6 +984,59 @@ mod tests {
             }
             assert!(hits > 200, "{n} triangles: {hits}");
         }
+    }
+
+    #[test]
+    fn a_one_leaf_tree_skips_its_node_with_the_same_hits() {
+        for n in [1usize, 2, 5, 8] {
+            let tris = random_triangles(n, 30 + n as u64);
+            // A high node cost keeps up to 8 primitives in one leaf.
+            let own = Bvh::build_with_cost(&bounds(&tris), 100.0);
+            assert!(own.single_leaf.is_some(), "{n} triangles make one leaf");
+            let mut walked = own.clone();
+            walked.single_leaf = None;
+            let mut k = 0u32;
+            let mut r = || {
+                k += 1;
+                unit_f32(hash4(9, k, n as u32, 0, 0))
+            };
+            let mut hits = 0;
+            for i in 0..400 {
+                let o = Vec3::new(r(), r(), r()) * 20.0 - 10.0;
+                let aim = tris[i % n].iter().sum::<Vec3>() / 3.0;
+                let d = if i % 2 == 0 {
+                    Vec3::new(r(), r(), r()) - 0.5
+                } else {
+                    aim - o
+                }
+                .normalize();
+                let tr = TriRay::new(o, d);
+                let closest = |b: &Bvh| {
+                    let mut best = None;
+                    b.traverse_closest(o, d, f32::INFINITY, |slot, t_max| {
+                        let t = &tris[b.order[slot as usize] as usize];
+                        let h = intersect_triangle(&tr, t[0], t[1], t[2], t_max)?;
+                        best = Some((h.t, slot));
+                        Some(h.t)
+                    });
+                    best
+                };
+                let any = |b: &Bvh, t_max: f32| {
+                    b.traverse_any(o, d, t_max, |slot| {
+                        let t = &tris[b.order[slot as usize] as usize];
+                        intersect_triangle(&tr, t[0], t[1], t[2], t_max).is_some()
+                    })
+                };
+                assert_eq!(closest(&own), closest(&walked));
+                for t_max in [f32::INFINITY, 5.0] {
+                    assert_eq!(any(&own, t_max), any(&walked, t_max));
+                }
+                hits += closest(&own).is_some() as u32;
+            }
+            assert!(hits > 100, "{n} triangles: {hits} hits");
+        }
+        // Deeper trees never take the shortcut.
+        assert!(Bvh::build(&bounds(&random_triangles(100, 3))).single_leaf.is_none());
     }
 
     #[test]
