@@ -928,6 +928,50 @@ mod tests {
         assert!(covered.iter().all(|&c| c == 1));
     }
 
+    /// Rays alternately random and aimed at a triangle: asserts that every tree in `others`
+    /// gives `own`'s closest hit (distance and slot) and any-hit answers (unbounded and with
+    /// t_max 5), and returns how many rays hit.
+    fn hits_agree(tris: &[[Vec3; 3]], own: &Bvh, others: &[Bvh], tag: u64, seed: u32, rays: usize) -> u32 {
+        let mut k = 0u32;
+        let mut r = || {
+            k += 1;
+            unit_f32(hash4(tag, k, seed, 0, 0))
+        };
+        let mut hits = 0;
+        for i in 0..rays {
+            let o = Vec3::new(r(), r(), r()) * 20.0 - 10.0;
+            // Every other ray aimed at a triangle, so small trees are hit too.
+            let aim = tris[i % tris.len()].iter().sum::<Vec3>() / 3.0;
+            let random = Vec3::new(r(), r(), r()) - 0.5;
+            let d = if i % 2 == 0 { random } else { aim - o }.normalize();
+            let tr = TriRay::new(o, d);
+            let closest = |b: &Bvh| {
+                let mut best = None;
+                b.traverse_closest(o, d, f32::INFINITY, |slot, t_max| {
+                    let t = &tris[b.order[slot as usize] as usize];
+                    let h = intersect_triangle(&tr, t[0], t[1], t[2], t_max)?;
+                    best = Some((h.t, b.order[slot as usize]));
+                    Some(h.t)
+                });
+                best
+            };
+            let any = |b: &Bvh, t_max: f32| {
+                b.traverse_any(o, d, t_max, |slot| {
+                    let t = &tris[b.order[slot as usize] as usize];
+                    intersect_triangle(&tr, t[0], t[1], t[2], t_max).is_some()
+                })
+            };
+            for b in others {
+                assert_eq!(closest(own), closest(b), "ray {i}");
+                for t_max in [f32::INFINITY, 5.0] {
+                    assert_eq!(any(own, t_max), any(b, t_max), "ray {i}");
+                }
+            }
+            hits += closest(own).is_some() as u32;
+        }
+        hits
+    }
+
     #[test]
     fn every_traversal_stack_gives_the_same_hits() {
         // Shallow trees traverse with a TINY_STACK array, others with a SMALL_STACK one, and
@@ -947,41 +991,7 @@ mod tests {
                     forced.push(b);
                 }
             }
-            let mut k = 0u32;
-            let mut r = || {
-                k += 1;
-                unit_f32(hash4(8, k, seed as u32, 0, 0))
-            };
-            let mut hits = 0;
-            for i in 0..500 {
-                let o = Vec3::new(r(), r(), r()) * 20.0 - 10.0;
-                // Every other ray aimed at a triangle, so the small tree is hit too.
-                let aim = tris[i % n].iter().sum::<Vec3>() / 3.0;
-                let random = Vec3::new(r(), r(), r()) - 0.5;
-                let d = if i % 2 == 0 { random } else { aim - o }.normalize();
-                let tr = TriRay::new(o, d);
-                let closest = |b: &Bvh| {
-                    let mut best = None;
-                    b.traverse_closest(o, d, f32::INFINITY, |slot, t_max| {
-                        let t = &tris[b.order[slot as usize] as usize];
-                        let h = intersect_triangle(&tr, t[0], t[1], t[2], t_max)?;
-                        best = Some(h.t);
-                        Some(h.t)
-                    });
-                    best
-                };
-                let any = |b: &Bvh| {
-                    b.traverse_any(o, d, f32::INFINITY, |slot| {
-                        let t = &tris[b.order[slot as usize] as usize];
-                        intersect_triangle(&tr, t[0], t[1], t[2], f32::INFINITY).is_some()
-                    })
-                };
-                for b in &forced {
-                    assert_eq!(closest(&own), closest(b));
-                    assert_eq!(any(&own), any(b));
-                }
-                hits += any(&own) as u32;
-            }
+            let hits = hits_agree(&tris, &own, &forced, 8, seed as u32, 500);
             assert!(hits > 200, "{n} triangles: {hits}");
         }
     }
@@ -995,44 +1005,7 @@ mod tests {
             assert!(own.single_leaf.is_some(), "{n} triangles make one leaf");
             let mut walked = own.clone();
             walked.single_leaf = None;
-            let mut k = 0u32;
-            let mut r = || {
-                k += 1;
-                unit_f32(hash4(9, k, n as u32, 0, 0))
-            };
-            let mut hits = 0;
-            for i in 0..400 {
-                let o = Vec3::new(r(), r(), r()) * 20.0 - 10.0;
-                let aim = tris[i % n].iter().sum::<Vec3>() / 3.0;
-                let d = if i % 2 == 0 {
-                    Vec3::new(r(), r(), r()) - 0.5
-                } else {
-                    aim - o
-                }
-                .normalize();
-                let tr = TriRay::new(o, d);
-                let closest = |b: &Bvh| {
-                    let mut best = None;
-                    b.traverse_closest(o, d, f32::INFINITY, |slot, t_max| {
-                        let t = &tris[b.order[slot as usize] as usize];
-                        let h = intersect_triangle(&tr, t[0], t[1], t[2], t_max)?;
-                        best = Some((h.t, slot));
-                        Some(h.t)
-                    });
-                    best
-                };
-                let any = |b: &Bvh, t_max: f32| {
-                    b.traverse_any(o, d, t_max, |slot| {
-                        let t = &tris[b.order[slot as usize] as usize];
-                        intersect_triangle(&tr, t[0], t[1], t[2], t_max).is_some()
-                    })
-                };
-                assert_eq!(closest(&own), closest(&walked));
-                for t_max in [f32::INFINITY, 5.0] {
-                    assert_eq!(any(&own, t_max), any(&walked, t_max));
-                }
-                hits += closest(&own).is_some() as u32;
-            }
+            let hits = hits_agree(&tris, &own, &[walked], 9, n as u32, 400);
             assert!(hits > 100, "{n} triangles: {hits} hits");
         }
         // Deeper trees never take the shortcut.
