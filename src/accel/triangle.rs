@@ -454,17 +454,21 @@ mod tests {
         assert!(intersect_triangle(&r, a, b, c, 2.0).is_none());
     }
 
-    #[test]
-    fn occlusion_decides_like_the_closest_hit_test() {
-        // Random rays and triangles, including origins on and near the plane and t_max at
-        // the hit: the occlusion test must agree with intersect_triangle every time.
-        let mut s = 0x9e37_79b9_7f4a_7c15u64;
-        let mut f = || {
+    /// A xorshift stream of uniform values in [-1, 1).
+    fn uniform(mut s: u64) -> impl FnMut() -> f32 {
+        move || {
             s ^= s << 13;
             s ^= s >> 7;
             s ^= s << 17;
             (s >> 40) as f32 / (1u64 << 23) as f32 - 1.0
-        };
+        }
+    }
+
+    #[test]
+    fn occlusion_decides_like_the_closest_hit_test() {
+        // Random rays and triangles, including origins on and near the plane and t_max at
+        // the hit: the occlusion test must agree with intersect_triangle every time.
+        let mut f = uniform(0x9e37_79b9_7f4a_7c15);
         let mut hits = 0;
         for i in 0..200_000 {
             let p = [
@@ -514,13 +518,7 @@ mod tests {
     /// the same occlusion decision.
     #[test]
     fn block_tests_match_the_scalar_test_lane_by_lane() {
-        let mut s = 0x2545_f491_4f6c_dd1du64;
-        let mut f = || {
-            s ^= s << 13;
-            s ^= s >> 7;
-            s ^= s << 17;
-            (s >> 40) as f32 / (1u64 << 23) as f32 - 1.0
-        };
+        let mut f = uniform(0x2545_f491_4f6c_dd1d);
         // Small integer coordinates make edge functions exactly zero (rays through vertices and
         // along shared edges), which the vector pass must leave to the scalar test.
         let grid =
