@@ -202,7 +202,7 @@ impl Bvh {
         o: Vec3,
         d: Vec3,
         t_max: f32,
-        test: impl FnMut(u32, f32) -> Option<f32>,
+        mut test: impl FnMut(u32, f32) -> Option<f32>,
     ) -> u32 {
         if self.nodes.is_empty() {
             return 0;
@@ -213,7 +213,6 @@ impl Bvh {
         }
         if let Some(leaf) = self.single_leaf {
             // The leaf's box is the bounds just tested (the same conservative slab test).
-            let mut test = test;
             test(leaf, t_max);
             return 1;
         }
@@ -290,7 +289,7 @@ impl Bvh {
     /// [`Bvh::traverse_any`] a leaf at a time: stops at the first leaf for which
     /// `test(leaf)` (all of the leaf's primitives) returns true.
     #[inline]
-    pub fn traverse_any_leaves(&self, o: Vec3, d: Vec3, t_max: f32, test: impl FnMut(u32) -> bool) -> bool {
+    pub fn traverse_any_leaves(&self, o: Vec3, d: Vec3, t_max: f32, mut test: impl FnMut(u32) -> bool) -> bool {
         if self.nodes.is_empty() {
             return false;
         }
@@ -299,7 +298,6 @@ impl Bvh {
             return false;
         }
         if let Some(leaf) = self.single_leaf {
-            let mut test = test;
             return test(leaf);
         }
         let r = WideRay::new(&p);
