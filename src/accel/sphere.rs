@@ -21,12 +21,44 @@ pub fn intersect_sphere(o: Vec3, d: Vec3, center: Vec3, radius: f32, t_max: f32)
     if b > 0.0 && c > 0.0 {
         return None;
     }
+    // A clear miss: the textbook discriminant `c a - b^2` is `a (|l|^2 - r^2)` for the
+    // closest-approach vector `l`, and its rounding (with that of `o - center`) is below
+    // 1e-6 a (|f|^2 + r^2), as is the precise form's below; a miss by more than
+    // `CLEAR_MISS` times that is a miss for the precise form too, so the answer is the
+    // same, and most rays a sphere sees skip the precise form's arithmetic. NaN, an
+    // overflowing `f` or a zero `d` compare false and take the precise form.
+    let a = d.length_squared();
+    if c * a - b * b > CLEAR_MISS * a * (f.length_squared() + r2) {
+        return None;
+    }
+    intersect_precise(o, d, center, radius, t_max, f, b, c, a)
+}
+
+/// Misses by more than this fraction of `|f|^2 + r^2` (in `|l|^2 - r^2`) are decided by
+/// the textbook discriminant: 2^-12, some 250 times the rounding of either form.
+const CLEAR_MISS: f32 = 1.0 / 4096.0;
+
+/// [`intersect_sphere`] past its early exits, from `f = o - center`, `b = f . d`,
+/// `c = |f|^2 - r^2` and `a = |d|^2`.
+#[allow(clippy::too_many_arguments)]
+#[inline]
+fn intersect_precise(
+    o: Vec3,
+    d: Vec3,
+    center: Vec3,
+    radius: f32,
+    t_max: f32,
+    f: Vec3,
+    b: f32,
+    c: f32,
+    a: f32,
+) -> Option<f32> {
+    let r2 = radius * radius;
     // The rounding error of `o - center`, recovered exactly (Knuth's TwoSum). For a sphere
     // many radii away it is far larger than the radius' own ulp, and it is first-order in the
     // closest-approach vector below; adding it back keeps the hit/miss decision right for
     // rays grazing a sphere up to ~1e6 radii away (issue 5, sphere precision).
     let f_err = two_sum_err(o, -center, f);
-    let a = d.length_squared();
     // Closest-approach form of the discriminant, divided through by a. The fused multiply-add
     // leaves only b's own error, which moves the point along d and so changes |l|^2 only to
     // second order.
@@ -118,5 +150,48 @@ mod tests {
         let c = Vec3::new(0.0, 0.0, 1e5);
         let t = intersect_sphere(Vec3::ZERO, Vec3::Z, c, 1e-2, 1e30).expect("no false miss");
         assert!(((t as f64) - (1e5 - 1e-2)).abs() < 0.02);
+    }
+
+    /// The clear-miss shortcut never changes an answer: rays aimed at the rim, within a few
+    /// multiples of the shortcut's margin inside and outside it, at scales from 1e-3 to 1e5,
+    /// give the precise form's answer bit for bit.
+    #[test]
+    fn the_clear_miss_shortcut_agrees_with_the_precise_form() {
+        let mut h = 0x9e37_79b9_7f4a_7c15u64;
+        let mut uniform = || {
+            h ^= h << 13;
+            h ^= h >> 7;
+            h ^= h << 17;
+            (h >> 40) as f32 / (1u64 << 24) as f32
+        };
+        let (mut shortcut, mut hits) = (0, 0);
+        for i in 0..200_000 {
+            let scale = 10f32.powf(uniform() * 8.0 - 3.0);
+            let center = Vec3::new(uniform() - 0.5, uniform() - 0.5, uniform() - 0.5) * scale * 4.0;
+            let radius = scale * (0.05 + uniform());
+            let o = Vec3::new(uniform() - 0.5, uniform() - 0.5, uniform() - 0.5) * scale * 20.0;
+            // Aim past the centre at a distance around the radius: grazing rays either side.
+            let to_c = center - o;
+            let side = to_c
+                .cross(Vec3::new(uniform() - 0.5, uniform() - 0.5, uniform() - 0.5))
+                .normalize_or_zero();
+            let miss_by = radius * (1.0 + (uniform() - 0.5) * 0.01 * 2f32.powf(uniform() * 8.0));
+            let d = (to_c + side * miss_by).normalize_or_zero();
+            if d == Vec3::ZERO {
+                continue;
+            }
+            let f = o - center;
+            let (b, c, a) = (f.dot(d), f.length_squared() - radius * radius, d.length_squared());
+            let precise = if b > 0.0 && c > 0.0 {
+                None
+            } else {
+                intersect_precise(o, d, center, radius, 1e30, f, b, c, a)
+            };
+            let fast = intersect_sphere(o, d, center, radius, 1e30);
+            assert_eq!(fast.map(f32::to_bits), precise.map(f32::to_bits), "ray {i}");
+            hits += fast.is_some() as u32;
+            shortcut += (c * a - b * b > CLEAR_MISS * a * (f.length_squared() + radius * radius)) as u32;
+        }
+        assert!(shortcut > 20_000 && hits > 20_000, "{shortcut} shortcuts, {hits} hits");
     }
 }

@@ -49,21 +49,42 @@ fn owen_scramble(x: u32, seed: u32) -> u32 {
     laine_karras(x.reverse_bits(), seed).reverse_bits()
 }
 
+/// The second Sobol' dimension's generator matrix applied to each possible byte of the index,
+/// one table per byte position: `SOBOL_Y[k][b]` is the XOR of the direction numbers of the set
+/// bits of `b << 8k` (direction numbers `v_0 = 1 << 31`, `v_{n+1} = v_n ^ (v_n >> 1)`).
+/// Four lookups replace a loop over up to 32 bits: the shuffled index of sample 0 is a random
+/// 32-bit value, and that loop was 9% of a 1-spp render's instructions.
+const SOBOL_Y: [[u32; 256]; 4] = sobol_y_tables();
+
+const fn sobol_y_tables() -> [[u32; 256]; 4] {
+    let mut v = [0u32; 32];
+    v[0] = 1 << 31;
+    let mut n = 1;
+    while n < 32 {
+        v[n] = v[n - 1] ^ (v[n - 1] >> 1);
+        n += 1;
+    }
+    let mut t = [[0u32; 256]; 4];
+    let mut k = 0;
+    while k < 4 {
+        let mut b = 1;
+        while b < 256 {
+            // The lowest set bit's direction number, XORed onto the byte without it.
+            let low = (b as u32).trailing_zeros() as usize;
+            t[k][b] = t[k][b & (b - 1)] ^ v[8 * k + low];
+            b += 1;
+        }
+        k += 1;
+    }
+    t
+}
+
 /// The first two Sobol' dimensions of index `i`, as 0.32 fixed point.
 #[inline]
 fn sobol_2d(i: u32) -> (u32, u32) {
     let x = i.reverse_bits();
-    let mut y = 0u32;
-    let mut v = 1u32 << 31;
-    let mut bits = i;
-    while bits != 0 {
-        if bits & 1 != 0 {
-            y ^= v;
-        }
-        bits >>= 1;
-        v ^= v >> 1;
-    }
-    (x, y)
+    let byte = |k: usize| SOBOL_Y[k][((i >> (8 * k)) & 0xff) as usize];
+    (x, byte(0) ^ byte(1) ^ byte(2) ^ byte(3))
 }
 
 #[inline]
@@ -106,6 +127,30 @@ impl PixelSampler {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The table form of the second dimension is the generator-matrix product bit by bit.
+    #[test]
+    fn sobol_tables_match_the_bit_by_bit_product() {
+        let by_bits = |i: u32| {
+            let (mut y, mut v, mut bits) = (0u32, 1u32 << 31, i);
+            while bits != 0 {
+                if bits & 1 != 0 {
+                    y ^= v;
+                }
+                bits >>= 1;
+                v ^= v >> 1;
+            }
+            y
+        };
+        let mut h = 0x1234_5678_9abc_def0u64;
+        let probes = (0..4096u32).chain((0..4096).map(|_| {
+            h = mix64(h);
+            h as u32
+        }));
+        for i in probes.chain([u32::MAX, 1 << 31, 0x8000_0001]) {
+            assert_eq!(sobol_2d(i), (i.reverse_bits(), by_bits(i)), "index {i:#x}");
+        }
+    }
 
     #[test]
     fn offsets_are_in_unit_square_and_well_spread() {

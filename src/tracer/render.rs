@@ -184,7 +184,12 @@ fn camera_sample<'a>(tracer: &Tracer<'a>, x: u32, y: u32, index: u32) -> (Ray, T
     let scene = tracer.scene;
     let sampler = PixelSampler::new(scene.settings.seed, x, y);
     let (u, v) = sampler.pixel_offset(index);
-    let lens = sampler.dimension_2d(index, 1);
+    // A pinhole ignores the lens point: no second sample-point hash for it.
+    let lens = if scene.camera.aperture_radius > 0.0 {
+        sampler.dimension_2d(index, 1)
+    } else {
+        (0.5, 0.5)
+    };
     let ray = scene.camera.generate_ray(x as f32 + u, y as f32 + v, lens);
     let tracer = Tracer {
         sample: SampleKey { sampler, index },
