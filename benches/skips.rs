@@ -94,6 +94,13 @@ fn main() {
                 ..Skips::default()
             },
         ),
+        (
+            "plane_left_behind",
+            Skips {
+                plane_left_behind: false,
+                ..Skips::default()
+            },
+        ),
     ] {
         let on = run(&scene, Skips::default());
         let off = run(&scene, skips);

@@ -75,6 +75,138 @@ fn exact_skips_do_not_change_the_image() {
     }
 }
 
+/// Rays leaving the floor (a planar mesh) do not test it: the same image bit for bit, with
+/// the floor as shipped, tilted and moved, smooth-shaded with the terminator fix (whose
+/// lifted shadow origins are tested as usual), a mirror, and glass (rays through the plane).
+#[test]
+fn rays_leaving_a_plane_skip_it_without_changing_the_image() {
+    let (d, s) = default_desc(96, 72, 2);
+    let floor_of = |d: &SceneDesc| -> usize {
+        d.objects
+            .iter()
+            .position(|o| o.name.as_deref() == Some("floor"))
+            .expect("floor")
+    };
+    type Edit = fn(&mut SceneDesc, usize);
+    let variants: [(&str, Edit); 5] = [
+        ("as shipped", |_, _| {}),
+        ("tilted", |d, k| {
+            d.objects[k].rotate_deg = Some([12.0, 30.0, -7.0]);
+            d.objects[k].translate = Some([0.3, -0.2, 0.1]);
+        }),
+        ("smooth, terminator fix", |d, k| {
+            d.objects[k].shading = Some(Shading::Smooth);
+            d.objects[k].terminator_fix = Some(true);
+        }),
+        ("mirror", |d, k| {
+            let m = d
+                .materials
+                .iter_mut()
+                .find(|m| m.name == "floor")
+                .expect("floor material");
+            m.reflectivity = 0.9;
+            d.objects[k].rotate_deg = Some([0.0, 0.0, 3.0]);
+        }),
+        ("glass", |d, k| {
+            let m = d
+                .materials
+                .iter_mut()
+                .find(|m| m.name == "floor")
+                .expect("floor material");
+            (m.reflectivity, m.transparency) = (0.0, 1.0);
+            d.objects[k].translate = Some([0.0, 0.25, 0.0]);
+        }),
+    ];
+    for (name, edit) in variants {
+        let mut d = d.clone();
+        let k = floor_of(&d);
+        edit(&mut d, k);
+        let scene = build(&d, &s, false);
+        assert!(
+            scene.geometry.instances.iter().any(|i| i.plane_normal.is_some()),
+            "{name}: the floor is planar"
+        );
+        let off = Skips {
+            plane_left_behind: false,
+            ..Skips::default()
+        };
+        let (on, off) = (render(&scene, Skips::default()), render(&scene, off));
+        assert!(
+            on.0 == off.0,
+            "{name}: image changed (max diff {})",
+            max_abs_diff(&on.0, &off.0)
+        );
+        assert_eq!(on.1, off.1, "{name}: the skip changes no ray, only what a ray tests");
+    }
+}
+
+/// The skip applies where it should: rays leaving the floor clearly to either side skip it,
+/// and they get the same answer from the scene with and without it; rays leaving the
+/// teapot or a sphere, or nearly parallel to the floor, skip nothing.
+#[test]
+fn which_rays_leave_a_plane_behind() {
+    use glint::math::float::offset_ray_origin;
+    use glint::math::ray::Ray;
+    use glint::scene::geometry::{NO_INSTANCE, PrimRef};
+    let (d, s) = default_desc(64, 48, 1);
+    let scene = build(&d, &s, false);
+    let g = &scene.geometry;
+    let floor = g
+        .instances
+        .iter()
+        .position(|i| i.plane_normal.is_some())
+        .expect("planar floor") as u32;
+    assert_eq!(
+        g.instances.iter().filter(|i| i.plane_normal.is_some()).count(),
+        1,
+        "only the floor is planar"
+    );
+    let (mut skipped, mut kept) = (0, 0);
+    for y in 0..48 {
+        for x in 0..64 {
+            let ray = scene.camera.generate_ray(x as f32 + 0.5, y as f32 + 0.5, (0.5, 0.5));
+            let mut cost = Default::default();
+            let Some(hit) = g.intersect(&ray, f32::INFINITY, &mut cost) else {
+                continue;
+            };
+            let si = g.surface(&ray, &hit, |_| false);
+            let ng = if si.ng.dot(ray.d) < 0.0 { si.ng } else { -si.ng };
+            // Up to the sky, down through the surface, and grazing it.
+            let lean = Vec3::new(0.3, 0.0, -0.2);
+            for (w, clear) in [
+                ((ng + lean).normalize(), true),
+                ((-ng + lean).normalize(), true),
+                ((lean + 1e-6 * ng).normalize(), false),
+            ] {
+                let leaving = Ray::new(offset_ray_origin(si.p, si.p_error, ng, w), w);
+                let skip = match hit.prim {
+                    PrimRef::Triangle(i) => g.plane_left_behind(i, ng, w, w),
+                    PrimRef::Sphere(_) => NO_INSTANCE,
+                };
+                let on_floor = matches!(hit.prim, PrimRef::Triangle(i) if g.instance_index(i) as u32 == floor);
+                assert_eq!(skip == floor, on_floor && clear, "pixel ({x}, {y}), w {w}");
+                assert!(skip == floor || skip == NO_INSTANCE);
+                let mut c = Default::default();
+                assert_eq!(
+                    g.intersect_skipping(&leaving, f32::INFINITY, &mut c, skip),
+                    g.intersect(&leaving, f32::INFINITY, &mut c),
+                    "pixel ({x}, {y})"
+                );
+                assert_eq!(g.occluded_skipping(&leaving, 50.0, skip), g.occluded(&leaving, 50.0));
+                if skip == floor {
+                    skipped += 1;
+                } else {
+                    kept += 1;
+                }
+            }
+        }
+    }
+    assert!(
+        skipped > 1000 && kept > 1000,
+        "{skipped} rays skipped the floor, {kept} did not"
+    );
+}
+
 #[test]
 fn contribution_cutoff_is_within_tolerance() {
     // Approximate: a cut branch carries throughput < min_contribution (1e-4), so it can

@@ -17,6 +17,9 @@ use crate::scene_desc::NormalWeighting;
 use glam::{Mat3, Vec2, Vec3};
 use std::sync::Arc;
 
+/// "No instance": what [`Geometry::intersect_skipping`] skips when nothing is skipped.
+pub const NO_INSTANCE: u32 = u32::MAX;
+
 /// Up to this many spheres are tested one by one; more get their own BVH.
 pub const SPHERE_LINEAR_LIMIT: usize = 8;
 
@@ -231,12 +234,37 @@ impl Geometry {
     /// The instance holding global triangle `i`, and `i`'s index within it.
     #[inline]
     pub fn instance_of(&self, i: u32) -> (&Instance, usize) {
-        let k = self
-            .instances
-            .partition_point(|inst| inst.first_tri <= i)
-            .saturating_sub(1);
-        let inst = &self.instances[k];
+        let inst = &self.instances[self.instance_index(i)];
         (inst, (i - inst.first_tri) as usize)
+    }
+
+    /// The index (in `instances`) of the instance holding global triangle `i`.
+    #[inline]
+    pub fn instance_index(&self, i: u32) -> usize {
+        self.instances
+            .partition_point(|inst| inst.first_tri <= i)
+            .saturating_sub(1)
+    }
+
+    /// The instance a ray leaving triangle hit `i` cannot hit again, or [`NO_INSTANCE`]: the
+    /// triangle's mesh lies in one plane, `ng` (the unit geometric normal the ray's origin
+    /// was offset along, to the side of `side`) is that plane's normal, and the ray's
+    /// direction `d` goes clearly to the same side (`offset_ray_origin` put the origin
+    /// strictly on that side, past the hit point's error bound, so the ray moves away from
+    /// the plane). Rays within 1e-4 of parallel to the plane, or off a degenerate triangle
+    /// (whose `ng` is not the plane's), are tested as usual.
+    #[inline]
+    pub fn plane_left_behind(&self, i: u32, ng: Vec3, side: Vec3, d: Vec3) -> u32 {
+        let k = self.instance_index(i);
+        let Some(plane) = self.instances.get(k).and_then(|inst| inst.plane_normal) else {
+            return NO_INSTANCE;
+        };
+        let away = if side.dot(ng) < 0.0 { -d.dot(ng) } else { d.dot(ng) };
+        if ng.dot(plane).abs() >= 0.999 && away > 1e-4 {
+            k as u32
+        } else {
+            NO_INSTANCE
+        }
     }
 
     /// The object global triangle `i` belongs to.
@@ -272,6 +300,13 @@ impl Geometry {
     /// The closest hit in (0, t_max).
     #[inline]
     pub fn intersect(&self, ray: &Ray, t_max: f32, cost: &mut TraversalCost) -> Option<Hit> {
+        self.intersect_skipping(ray, t_max, cost, NO_INSTANCE)
+    }
+
+    /// [`Self::intersect`], not testing instance `skip` (one the ray cannot hit: the tracer
+    /// passes the planar mesh a secondary ray leaves, see [`Self::plane_left_behind`]).
+    #[inline]
+    pub fn intersect_skipping(&self, ray: &Ray, t_max: f32, cost: &mut TraversalCost, skip: u32) -> Option<Hit> {
         let mut best: Option<Hit> = None;
         let mut t_best = t_max;
         if self.use_sphere_bvh() {
@@ -309,14 +344,19 @@ impl Geometry {
             0 => {}
             // One mesh: no top level to walk.
             1 => {
-                if let Some(h) = self.intersect_instance(&self.instances[0], ray, t_best, cost) {
+                if skip != 0
+                    && let Some(h) = self.intersect_instance(&self.instances[0], ray, t_best, cost)
+                {
                     best = Some(h);
                 }
             }
             _ => {
                 cost.nodes += self.tlas.traverse_closest(ray.o, ray.d, t_best, |slot, tm| {
-                    let inst = &self.instances[self.tlas.order[slot as usize] as usize];
-                    let h = self.intersect_instance(inst, ray, tm, cost)?;
+                    let k = self.tlas.order[slot as usize];
+                    if k == skip {
+                        return None;
+                    }
+                    let h = self.intersect_instance(&self.instances[k as usize], ray, tm, cost)?;
                     best = Some(h);
                     Some(h.t)
                 });
@@ -356,6 +396,12 @@ impl Geometry {
     /// Whether anything blocks the ray in (0, t_max); stops at the first occluder.
     #[inline]
     pub fn occluded(&self, ray: &Ray, t_max: f32) -> bool {
+        self.occluded_skipping(ray, t_max, NO_INSTANCE)
+    }
+
+    /// [`Self::occluded`], not testing instance `skip`.
+    #[inline]
+    pub fn occluded_skipping(&self, ray: &Ray, t_max: f32, skip: u32) -> bool {
         let sphere_hit = |s: &SpherePrim| intersect_sphere(ray.o, ray.d, s.center, s.radius, t_max).is_some();
         if self.use_sphere_bvh() {
             if self.sphere_bvh.traverse_any(ray.o, ray.d, t_max, |slot| {
@@ -368,9 +414,10 @@ impl Geometry {
         }
         match self.instances.len() {
             0 => false,
-            1 => occluded_instance(&self.instances[0], ray, t_max),
+            1 => skip != 0 && occluded_instance(&self.instances[0], ray, t_max),
             _ => self.tlas.traverse_any(ray.o, ray.d, t_max, |slot| {
-                occluded_instance(&self.instances[self.tlas.order[slot as usize] as usize], ray, t_max)
+                let k = self.tlas.order[slot as usize];
+                k != skip && occluded_instance(&self.instances[k as usize], ray, t_max)
             }),
         }
     }

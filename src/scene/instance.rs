@@ -41,6 +41,9 @@ pub struct MeshBlas {
     /// Per BVH leaf, its triangles as one vector block (the copy of `tri_p` that the ray
     /// queries read).
     pub blocks: Vec<TriBlock>,
+    /// The axis on which every vertex has the same coordinate, if one does: the mesh lies in
+    /// one plane (a floor, a wall), so a ray leaving it cannot come back to it.
+    pub flat_axis: Option<usize>,
 }
 
 /// The SAH's node visit cost for mesh BVHs, relative to one triangle test. A leaf's up to 8
@@ -115,6 +118,7 @@ impl MeshBlas {
         let blocks = leaf_blocks(&bvh, |slot| tri_p[slot as usize]);
         MeshBlas {
             blocks,
+            flat_axis: flat_axis(&tri_p),
             tri_p,
             tri_n: order.iter().map(|&i| tri_n[i as usize]).collect(),
             tri_uv: order.iter().filter(|_| with_uv).map(|&i| tri_uv[i as usize]).collect(),
@@ -134,6 +138,13 @@ impl MeshBlas {
             + self.blocks.len() * std::mem::size_of::<TriBlock>()
             + self.bvh.memory_bytes()
     }
+}
+
+/// The axis on which all of `tris`' vertices share one coordinate exactly (None for no
+/// triangles or non-finite ones): an exact test, so "planar" never means "nearly planar".
+fn flat_axis(tris: &[[Vec3; 3]]) -> Option<usize> {
+    let first = tris.first()?[0];
+    (0..3).find(|&a| first[a].is_finite() && tris.iter().all(|t| t.iter().all(|v| v[a] == first[a] && v.is_finite())))
 }
 
 /// An instance's transform with what the queries need precomputed.
@@ -219,6 +230,8 @@ pub struct Instance {
     pub first_tri: u32,
     /// World-space bounds.
     pub bounds: Aabb,
+    /// For a mesh in one plane ([`MeshBlas::flat_axis`]), the plane's world-space unit normal.
+    pub plane_normal: Option<Vec3>,
 }
 
 impl Instance {
@@ -248,6 +261,10 @@ impl Instance {
         } else {
             bounds
         };
+        let plane_normal = blas.flat_axis.map(|a| {
+            let axis = Vec3::AXES[a];
+            transform.as_ref().map_or(axis, |t| t.normal(axis))
+        });
         Self {
             blas,
             transform,
@@ -255,6 +272,7 @@ impl Instance {
             slot_base,
             first_tri,
             bounds,
+            plane_normal: plane_normal.filter(|n| *n != Vec3::ZERO),
         }
     }
 

@@ -15,7 +15,7 @@ use crate::math::Ray;
 use crate::math::float::gamma;
 use crate::math::float::offset_ray_origin;
 use crate::math::sampling::PixelSampler;
-use crate::scene::geometry::{Hit, PrimRef, SurfaceHit, TraversalCost};
+use crate::scene::geometry::{Hit, NO_INSTANCE, PrimRef, SurfaceHit, TraversalCost};
 use crate::scene::{Material, Scene};
 use crate::scene_desc::MaterialKind;
 use glam::Vec3;
@@ -32,6 +32,10 @@ pub struct Skips {
     pub zero_weight_branches: bool,
     /// Branches whose throughput is below `min_contribution` are not traced.
     pub contribution_cutoff: bool,
+    /// A secondary or shadow ray leaving a mesh that lies in one plane (a floor, a wall)
+    /// does not test that mesh: it moves away from the plane and cannot hit it
+    /// ([`Geometry::plane_left_behind`](crate::scene::Geometry::plane_left_behind)).
+    pub plane_left_behind: bool,
 }
 
 impl Default for Skips {
@@ -40,6 +44,7 @@ impl Default for Skips {
             backfacing_shadow_rays: true,
             zero_weight_branches: true,
             contribution_cutoff: true,
+            plane_left_behind: true,
         }
     }
 }
@@ -49,6 +54,7 @@ impl Skips {
         backfacing_shadow_rays: false,
         zero_weight_branches: false,
         contribution_cutoff: false,
+        plane_left_behind: false,
     };
 }
 
@@ -267,7 +273,7 @@ impl<'a> Tracer<'a> {
             rec.begin(Branch::Primary, ray, 0, Vec3::ONE, 1.0);
         }
         let mut primary = PrimaryRadiance::unfactored(Radiance::ZERO);
-        primary.rest = self.radiance_parts(ray, 0, Vec3::ONE, c, rec, Some(&mut primary));
+        primary.rest = self.radiance_parts(ray, NO_INSTANCE, 0, Vec3::ONE, c, rec, Some(&mut primary));
         if R::ACTIVE {
             rec.end(primary.resolve(&self.scene.lights));
         }
@@ -277,17 +283,18 @@ impl<'a> Tracer<'a> {
     /// Radiance arriving at `ray.o` from direction `ray.d`, `depth` bounces after the primary
     /// hit, with `throughput` the weight this branch carries to the pixel.
     pub fn radiance(&self, ray: &Ray, depth: u32, throughput: Vec3, c: &mut RayCounters) -> Vec3 {
-        self.radiance_parts(ray, depth, throughput, c, &mut NoRecorder, None)
+        self.radiance_parts(ray, NO_INSTANCE, depth, throughput, c, &mut NoRecorder, None)
             .resolve(&self.scene.lights)
     }
 
-    /// One traced ray, framed by the recorder's `begin` and `end`.
+    /// One traced ray (not testing instance `skip`), framed by the recorder's `begin` and
+    /// `end`.
     #[allow(clippy::too_many_arguments)]
     #[inline]
     fn branch<R: RayRecorder>(
         &self,
         branch: Branch,
-        ray: &Ray,
+        (ray, skip): &(Ray, u32),
         depth: u32,
         throughput: Vec3,
         factor: f32,
@@ -297,19 +304,22 @@ impl<'a> Tracer<'a> {
         if R::ACTIVE {
             rec.begin(branch, ray, depth, throughput, factor);
         }
-        let l = self.radiance_parts(ray, depth, throughput, c, rec, None);
+        let l = self.radiance_parts(ray, *skip, depth, throughput, c, rec, None);
         if R::ACTIVE {
             rec.end(l.resolve(&self.scene.lights));
         }
         l
     }
 
-    /// The recursion behind [`Self::radiance`], linear in each light's emission. At the
-    /// primary hit (`primary` given) the diffuse term is factored into `primary` where that is
-    /// exact ([`PrimaryRadiance`]), and the rest returned.
+    /// The recursion behind [`Self::radiance`], linear in each light's emission, for a ray
+    /// that cannot hit instance `skip` ([`Self::spawn`]). At the primary hit (`primary`
+    /// given) the diffuse term is factored into `primary` where that is exact
+    /// ([`PrimaryRadiance`]), and the rest returned.
+    #[allow(clippy::too_many_arguments)]
     fn radiance_parts<R: RayRecorder>(
         &self,
         ray: &Ray,
+        skip: u32,
         depth: u32,
         throughput: Vec3,
         c: &mut RayCounters,
@@ -318,7 +328,8 @@ impl<'a> Tracer<'a> {
     ) -> Radiance {
         let scene = self.scene;
         let mut cost = TraversalCost::default();
-        let Some(hit) = rec.intersect(ray, depth, || scene.geometry.intersect(ray, f32::INFINITY, &mut cost)) else {
+        let trace = || scene.geometry.intersect_skipping(ray, f32::INFINITY, &mut cost, skip);
+        let Some(hit) = rec.intersect(ray, depth, trace) else {
             if R::ACTIVE {
                 rec.miss(scene.settings.background);
             }
@@ -352,7 +363,19 @@ impl<'a> Tracer<'a> {
         if local_w > 0.0 || !self.skips.zero_weight_branches {
             let shadow_from = self.shadow_origin(&hit, &si, ng);
             l = self
-                .direct(&si, shadow_from, m, n, ng, wo, depth, c, rec, diffuse.as_deref_mut())
+                .direct(
+                    &hit,
+                    &si,
+                    shadow_from,
+                    m,
+                    n,
+                    ng,
+                    wo,
+                    depth,
+                    c,
+                    rec,
+                    diffuse.as_deref_mut(),
+                )
                 .scaled(local_w);
             for d in diffuse.into_iter().flatten() {
                 *d *= local_w;
@@ -377,7 +400,7 @@ impl<'a> Tracer<'a> {
         };
         if worth(m.reflectivity) {
             let wr = self.reflected_dir(wo, n, ng, c);
-            let child = self.spawn(&si, ng, wr);
+            let child = self.spawn(&hit, &si, ng, wr);
             c.reflection += 1;
             let tp = throughput * m.reflectivity;
             let mirror = self.branch(Branch::Mirror, &child, depth + 1, tp, m.reflectivity, c, rec);
@@ -386,7 +409,19 @@ impl<'a> Tracer<'a> {
             note_cutoff(rec, Branch::Mirror, throughput * m.reflectivity, cutoff);
         }
         if worth(m.transparency) {
-            let d = self.dielectric(&si, m, wo, n, ng, front, depth, throughput * m.transparency, c, rec);
+            let d = self.dielectric(
+                &hit,
+                &si,
+                m,
+                wo,
+                n,
+                ng,
+                front,
+                depth,
+                throughput * m.transparency,
+                c,
+                rec,
+            );
             l.add_scaled(&d, m.transparency);
         } else if R::ACTIVE && m.transparency > 0.0 {
             note_cutoff(rec, Branch::Refraction, throughput * m.transparency, cutoff);
@@ -398,6 +433,7 @@ impl<'a> Tracer<'a> {
     #[allow(clippy::too_many_arguments)]
     fn dielectric<R: RayRecorder>(
         &self,
+        hit: &Hit,
         si: &SurfaceHit,
         m: &crate::scene::Material,
         wo: Vec3,
@@ -435,7 +471,7 @@ impl<'a> Tracer<'a> {
         if (f > 0.0 || !self.skips.zero_weight_branches) && (throughput * f).max_element() >= cutoff {
             let wr = self.reflected_dir(wo, n, ng, c);
             c.reflection += 1;
-            let (ray, factor) = (self.spawn(si, ng, wr), m.transparency * f);
+            let (ray, factor) = (self.spawn(hit, si, ng, wr), m.transparency * f);
             let reflected = self.branch(
                 Branch::DielectricReflection,
                 &ray,
@@ -453,7 +489,7 @@ impl<'a> Tracer<'a> {
             let kt = 1.0 - f;
             if (kt > 0.0 || !self.skips.zero_weight_branches) && (throughput * kt).max_element() >= cutoff {
                 c.refraction += 1;
-                let (ray, factor) = (self.spawn(si, ng, wt), m.transparency * kt / (eta * eta));
+                let (ray, factor) = (self.spawn(hit, si, ng, wt), m.transparency * kt / (eta * eta));
                 let li = self.branch(Branch::Refraction, &ray, depth + 1, throughput * kt, factor, c, rec);
                 l.add_scaled(&li, kt / (eta * eta));
             } else if R::ACTIVE && kt > 0.0 {
@@ -479,13 +515,18 @@ impl<'a> Tracer<'a> {
     /// away, so shadow rays from the facet hit the neighbouring facets: a dark, faceted band
     /// at the terminator. Lighting is still evaluated at the true hit point.
     #[inline]
-    fn shadow_origin(&self, hit: &Hit, si: &SurfaceHit, ng: Vec3) -> (Vec3, Vec3) {
+    fn shadow_origin(&self, hit: &Hit, si: &SurfaceHit, ng: Vec3) -> ShadowOrigin {
         let scene = self.scene;
+        let on_surface = ShadowOrigin {
+            p: si.p,
+            p_error: si.p_error,
+            on_surface: true,
+        };
         let PrimRef::Triangle(i) = hit.prim else {
-            return (si.p, si.p_error);
+            return on_surface;
         };
         if !scene.terminator_fix(si.object) || !scene.is_smooth(si.object) {
-            return (si.p, si.p_error);
+            return on_surface;
         }
         let g = &scene.geometry;
         let (v, vn) = (g.world_triangle(i), g.world_vertex_normals(i));
@@ -500,16 +541,35 @@ impl<'a> Tracer<'a> {
         }
         let p = si.p + lift;
         if !p.is_finite() {
-            return (si.p, si.p_error);
+            return on_surface;
         }
-        (p, si.p_error + gamma(6) * (p.abs() + lift.abs()))
+        ShadowOrigin {
+            p,
+            p_error: si.p_error + gamma(6) * (p.abs() + lift.abs()),
+            // Lifted off a planar mesh (by vertex normals that disagree with its plane), a
+            // shadow ray can cross the plane: it is tested against it.
+            on_surface: lift == Vec3::ZERO,
+        }
     }
 
     /// A secondary ray leaving the surface toward `w`, its origin offset by the hit point's
-    /// error bound to the side `w` goes.
+    /// error bound to the side `w` goes, and the instance it cannot hit.
     #[inline]
-    fn spawn(&self, si: &SurfaceHit, ng: Vec3, w: Vec3) -> Ray {
-        Ray::new(offset_ray_origin(si.p, si.p_error, ng, w), w)
+    fn spawn(&self, hit: &Hit, si: &SurfaceHit, ng: Vec3, w: Vec3) -> (Ray, u32) {
+        let ray = Ray::new(offset_ray_origin(si.p, si.p_error, ng, w), w);
+        (ray, self.left_behind(hit, ng, w, w))
+    }
+
+    /// The instance a ray leaving `hit` (its origin offset along `ng` to the side of `side`)
+    /// in direction `d` cannot hit, when that skip is on.
+    #[inline]
+    fn left_behind(&self, hit: &Hit, ng: Vec3, side: Vec3, d: Vec3) -> u32 {
+        match hit.prim {
+            PrimRef::Triangle(i) if self.skips.plane_left_behind => {
+                self.scene.geometry.plane_left_behind(i, ng, side, d)
+            }
+            _ => NO_INSTANCE,
+        }
     }
 
     /// Local shading: every light, with an any-hit shadow ray each. With `diffuse` given, the
@@ -517,8 +577,9 @@ impl<'a> Tracer<'a> {
     #[allow(clippy::too_many_arguments)]
     fn direct<R: RayRecorder>(
         &self,
+        hit: &Hit,
         si: &SurfaceHit,
-        shadow_from: (Vec3, Vec3),
+        shadow_from: ShadowOrigin,
         m: &crate::scene::Material,
         n: Vec3,
         ng: Vec3,
@@ -542,7 +603,7 @@ impl<'a> Tracer<'a> {
             let cos = n.dot(ls.wi);
             if cos <= 0.0 && self.skips.backfacing_shadow_rays {
                 if R::ACTIVE {
-                    let o = offset_ray_origin(shadow_from.0, shadow_from.1, ng, ls.wi);
+                    let o = offset_ray_origin(shadow_from.p, shadow_from.p_error, ng, ls.wi);
                     let record = shadow_record(li, Ray::new(o, ls.wi), 0.0, si.p, &ls, cos, m.local_weight());
                     rec.shadow(&ShadowRecord {
                         traced: false,
@@ -551,7 +612,7 @@ impl<'a> Tracer<'a> {
                 }
                 continue;
             }
-            let o = offset_ray_origin(shadow_from.0, shadow_from.1, ng, ls.wi);
+            let o = offset_ray_origin(shadow_from.p, shadow_from.p_error, ng, ls.wi);
             let (d, t_max) = if ls.distance.is_finite() {
                 let to = si.p + ls.wi * ls.distance - o;
                 let len = to.length();
@@ -561,9 +622,14 @@ impl<'a> Tracer<'a> {
             };
             c.shadow += 1;
             let shadow_ray = Ray::new(o, d);
+            let skip = if shadow_from.on_surface {
+                self.left_behind(hit, ng, ls.wi, d)
+            } else {
+                NO_INSTANCE
+            };
             let blocked = cos > 0.0
                 && rec.occluded(&shadow_ray, t_max, li, depth, || {
-                    self.scene.geometry.occluded(&shadow_ray, t_max)
+                    self.scene.geometry.occluded_skipping(&shadow_ray, t_max, skip)
                 });
             if cos <= 0.0 || blocked {
                 if R::ACTIVE {
@@ -601,6 +667,15 @@ impl<'a> Tracer<'a> {
         }
         l
     }
+}
+
+/// Where a hit's shadow rays leave from, before the offset: the hit point, or a point
+/// lifted off the surface by the shadow-terminator fix (`on_surface` false).
+#[derive(Clone, Copy, Debug)]
+struct ShadowOrigin {
+    p: Vec3,
+    p_error: Vec3,
+    on_surface: bool,
 }
 
 /// A traced, unblocked-by-default shadow record with nothing lit (the caller fills in the rest).
