@@ -109,6 +109,11 @@ fn main() {
     let on = run(&scene, Skips::default());
     let off = run(&build(&d, &s, true), Skips::default());
     report("sphere_linear_test", &on, &off);
+    let mut tree = SceneBuilder::default();
+    tree.disable_instance_linear = true;
+    let on = run(&scene, Skips::default());
+    let off = run(&tree.build(&d, &s).expect("builds"), Skips::default());
+    report("instance_linear_test", &on, &off);
     // Flat floor (no interpolation) vs the same floor smooth-shaded.
     let mut ds = d.clone();
     for o in ds.objects.iter_mut().filter(|o| o.name.as_deref() == Some("floor")) {

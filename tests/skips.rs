@@ -234,6 +234,37 @@ fn spheres_without_a_bvh_give_the_same_image() {
     assert!(render(&linear, Skips::default()).0 == render(&bvh, Skips::default()).0);
 }
 
+/// A scene of a few mesh instances tests them one by one, each after its world box, instead
+/// of walking the top level: the same image bit for bit (the default scene: floor and
+/// teapot; and with the teapot copied, four instances).
+#[test]
+fn instances_without_the_top_level_give_the_same_image() {
+    let (d, s) = default_desc(96, 72, 2);
+    let mut four = d.clone();
+    let teapot = four
+        .objects
+        .iter()
+        .find(|o| o.name.as_deref() == Some("teapot"))
+        .expect("teapot")
+        .clone();
+    for (i, x) in [-1.2f32, 1.2].into_iter().enumerate() {
+        let mut copy = teapot.clone();
+        copy.name = Some(format!("teapot {i}"));
+        copy.translate = Some([x, 0.4, 1.6]);
+        four.objects.push(copy);
+    }
+    for (name, d) in [("default", d), ("four instances", four)] {
+        let linear = build(&d, &s, false);
+        let mut b = SceneBuilder::default();
+        b.disable_instance_linear = true;
+        let tree = b.build(&d, &s).expect("builds");
+        assert!(linear.geometry.instances_linear && !tree.geometry.instances_linear);
+        assert!(linear.geometry.instances.len() <= glint::scene::geometry::LINEAR_INSTANCES);
+        let (a, b) = (render(&linear, Skips::default()).0, render(&tree, Skips::default()).0);
+        assert!(a == b, "{name}: image changed (max diff {})", max_abs_diff(&a, &b));
+    }
+}
+
 #[test]
 fn flat_planar_mesh_skips_interpolation_within_rounding() {
     // The floor is planar: its interpolated normals equal the face normal up to rounding,

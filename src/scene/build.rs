@@ -97,6 +97,9 @@ pub struct SceneBuilder {
     blas: BlasCache,
     /// Whether small sphere sets skip the BVH (on by default; off only to test the skip).
     pub disable_sphere_linear: bool,
+    /// Whether a few mesh instances skip the top-level BVH (on by default; off only to test
+    /// the skip).
+    pub disable_instance_linear: bool,
     /// Called while a mesh file is read with its path and the fraction read, in [0, 1]
     /// (about every 1% of a large file). None (default): no progress reports.
     pub load_progress: Option<LoadProgress>,
@@ -171,11 +174,18 @@ impl SceneBuilder {
         let load_seconds = load_start.elapsed().as_secs_f64();
 
         let geometry = match &self.last_geometry {
-            Some((k, g)) if *k == keys && g.spheres_linear != self.disable_sphere_linear => g.clone(),
+            Some((k, g))
+                if *k == keys
+                    && g.spheres_linear != self.disable_sphere_linear
+                    && g.instances_linear != self.disable_instance_linear =>
+            {
+                g.clone()
+            }
             _ => {
                 let mut g = Geometry::build_cached(&shapes, &mut self.blas);
                 self.blas.retain_used(&g.instances);
                 g.spheres_linear = !self.disable_sphere_linear;
+                g.instances_linear = !self.disable_instance_linear;
                 let g = Arc::new(g);
                 self.last_geometry = Some((keys, g.clone()));
                 g

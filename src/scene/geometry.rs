@@ -9,6 +9,7 @@
 use super::instance::{BlasCache, Instance, MeshBlas};
 use super::obj::ObjMesh;
 use super::transform::Transform;
+use crate::accel::aabb::{RayBoxPrecomp, slab_entry};
 use crate::accel::sphere::{intersect_sphere, sphere_hit_point};
 use crate::accel::triangle::{TriRay, hit_point, intersect_block, occludes_block};
 use crate::accel::{Aabb, Bvh};
@@ -19,6 +20,10 @@ use std::sync::Arc;
 
 /// "No instance": what [`Geometry::intersect_skipping`] skips when nothing is skipped.
 pub const NO_INSTANCE: u32 = u32::MAX;
+
+/// Up to this many mesh instances are tested one by one, each after its world box; more go
+/// through the top-level BVH (which is built either way).
+pub const LINEAR_INSTANCES: usize = 4;
 
 /// Up to this many spheres are tested one by one; more get their own BVH.
 pub const SPHERE_LINEAR_LIMIT: usize = 8;
@@ -112,6 +117,9 @@ pub struct Geometry {
     pub bounds: Aabb,
     /// Whether small sphere sets skip the BVH (the "skip" can be switched off for tests).
     pub spheres_linear: bool,
+    /// Whether up to [`LINEAR_INSTANCES`] instances are tested one by one instead of through
+    /// the top level (switchable like `spheres_linear`).
+    pub instances_linear: bool,
     /// Seconds this geometry took to build: new BLAS (a cached one costs nothing), the TLAS
     /// and the sphere BVH.
     pub build_seconds: f64,
@@ -129,6 +137,7 @@ impl Geometry {
     pub fn build_cached(objects: &[ObjectShape], cache: &mut BlasCache) -> Geometry {
         let mut g = Geometry {
             spheres_linear: true,
+            instances_linear: true,
             ..Default::default()
         };
         let start = std::time::Instant::now();
@@ -350,6 +359,17 @@ impl Geometry {
                     best = Some(h);
                 }
             }
+            n if n <= LINEAR_INSTANCES && self.instances_linear => {
+                let world = RayBoxPrecomp::new(ray.o, ray.d);
+                for (k, inst) in self.instances.iter().enumerate() {
+                    if k as u32 == skip || !enters(inst, &world, t_best) {
+                        continue;
+                    }
+                    if let Some(h) = self.intersect_instance(inst, ray, t_best, cost) {
+                        (t_best, best) = (h.t, Some(h));
+                    }
+                }
+            }
             _ => {
                 cost.nodes += self.tlas.traverse_closest(ray.o, ray.d, t_best, |slot, tm| {
                     let k = self.tlas.order[slot as usize];
@@ -415,6 +435,12 @@ impl Geometry {
         match self.instances.len() {
             0 => false,
             1 => skip != 0 && occluded_instance(&self.instances[0], ray, t_max),
+            n if n <= LINEAR_INSTANCES && self.instances_linear => {
+                let world = RayBoxPrecomp::new(ray.o, ray.d);
+                self.instances.iter().enumerate().any(|(k, inst)| {
+                    k as u32 != skip && enters(inst, &world, t_max) && occluded_instance(inst, ray, t_max)
+                })
+            }
             _ => self.tlas.traverse_any(ray.o, ray.d, t_max, |slot| {
                 let k = self.tlas.order[slot as usize];
                 k != skip && occluded_instance(&self.instances[k as usize], ray, t_max)
@@ -524,6 +550,13 @@ impl Geometry {
             }
         }
     }
+}
+
+/// Whether the ray enters instance `inst`'s world box before `t_max` (the box is
+/// conservative: padded for the transform's rounding, and the slab test widened).
+#[inline]
+fn enters(inst: &Instance, world: &RayBoxPrecomp, t_max: f32) -> bool {
+    slab_entry(inst.bounds.min, inst.bounds.max, world, t_max).is_finite()
 }
 
 /// Whether anything in one instance blocks the ray in (0, t_max).
