@@ -5,6 +5,7 @@
 
 use crate::math::float::gamma;
 use glam::Vec3;
+use wide::f32x8;
 
 /// The nearest root of the ray (unit `d`) with the sphere in (t_min_bound, t_max), where
 /// roots within the rounding error of 0 are rejected so that a ray leaving the surface does
@@ -89,6 +90,67 @@ fn intersect_precise(
         Some(t1)
     } else {
         None
+    }
+}
+
+/// Up to eight spheres as structure-of-arrays lanes, for deciding the clear misses of all of
+/// them in one vector pass ([`SphereLanes::candidates`]); the spheres it leaves are tested by
+/// [`intersect_sphere`], which would have rejected the others the same way.
+#[derive(Clone, Copy, Debug)]
+pub struct SphereLanes {
+    center: [f32x8; 3],
+    r2: f32x8,
+    /// Lanes in use: bit i for sphere i.
+    used: u32,
+}
+
+impl Default for SphereLanes {
+    fn default() -> Self {
+        Self {
+            center: [f32x8::ZERO; 3],
+            r2: f32x8::ZERO,
+            used: 0,
+        }
+    }
+}
+
+impl SphereLanes {
+    pub const LANES: usize = 8;
+
+    /// The lanes of `spheres` (centre, radius); None for more than [`Self::LANES`].
+    pub fn new(spheres: &[(Vec3, f32)]) -> Option<Self> {
+        if spheres.len() > Self::LANES {
+            return None;
+        }
+        let lane = |f: &dyn Fn(&(Vec3, f32)) -> f32| {
+            let mut a = [0.0f32; 8];
+            for (k, s) in spheres.iter().enumerate() {
+                a[k] = f(s);
+            }
+            f32x8::from(a)
+        };
+        Some(Self {
+            center: [lane(&|s| s.0.x), lane(&|s| s.0.y), lane(&|s| s.0.z)],
+            r2: lane(&|s| s.1 * s.1),
+            used: (1u32 << spheres.len()) - 1,
+        })
+    }
+
+    /// Bit i set for each sphere i that the ray `o + t d` may hit: not outside and moving
+    /// away, and not a clear miss. The lanes do [`intersect_sphere`]'s arithmetic for both
+    /// early exits in the same order (so the same lanes are rejected bit for bit).
+    #[inline]
+    pub fn candidates(&self, o: Vec3, d: Vec3) -> u32 {
+        let f = [0, 1, 2].map(|k| f32x8::splat(o[k]) - self.center[k]);
+        let dv = d.to_array().map(f32x8::splat);
+        let b = f[0] * dv[0] + f[1] * dv[1] + f[2] * dv[2];
+        let f2 = f[0] * f[0] + f[1] * f[1] + f[2] * f[2];
+        let c = f2 - self.r2;
+        let zero = f32x8::ZERO;
+        let away = b.simd_gt(zero) & c.simd_gt(zero);
+        let a = f32x8::splat(d.length_squared());
+        let clear = (c * a - b * b).simd_gt(f32x8::splat(CLEAR_MISS) * a * (f2 + self.r2));
+        !(away | clear).to_bitmask() & self.used
     }
 }
 
@@ -193,5 +255,48 @@ mod tests {
             shortcut += (c * a - b * b > CLEAR_MISS * a * (f.length_squared() + radius * radius)) as u32;
         }
         assert!(shortcut > 20_000 && hits > 20_000, "{shortcut} shortcuts, {hits} hits");
+    }
+
+    /// The vector pass rejects exactly the lanes whose scalar test takes an early exit, and
+    /// every rejected lane is a miss: eight spheres (and fewer), rays from all around them.
+    #[test]
+    fn sphere_lanes_reject_what_the_scalar_test_rejects() {
+        let mut h = 0x2545_f491_4f6c_dd1du64;
+        let mut uniform = || {
+            h ^= h << 13;
+            h ^= h >> 7;
+            h ^= h << 17;
+            (h >> 40) as f32 / (1u64 << 24) as f32
+        };
+        for count in [0usize, 1, 3, 8] {
+            let spheres: Vec<(Vec3, f32)> = (0..count)
+                .map(|_| (Vec3::new(uniform(), uniform(), uniform()) * 6.0 - 3.0, 0.1 + uniform()))
+                .collect();
+            let lanes = SphereLanes::new(&spheres).expect("at most 8");
+            let mut kept = 0;
+            for k in 0..20_000 {
+                let o = Vec3::new(uniform(), uniform(), uniform()) * 10.0 - 5.0;
+                let random = Vec3::new(uniform(), uniform(), uniform()) - 0.5;
+                // Every other ray aimed near a sphere, so that many are hits or near misses.
+                let d = match spheres.get(k / 2 % count.max(1)) {
+                    Some(&(c, r)) if k % 2 == 1 => (c + random * 3.0 * r - o).normalize_or_zero(),
+                    _ => random.normalize_or_zero(),
+                };
+                let mask = lanes.candidates(o, d);
+                assert_eq!(mask >> count, 0, "no lane past the spheres");
+                for (i, &(c, r)) in spheres.iter().enumerate() {
+                    let f = o - c;
+                    let (b, cc, a) = (f.dot(d), f.length_squared() - r * r, d.length_squared());
+                    let early = (b > 0.0 && cc > 0.0) || cc * a - b * b > CLEAR_MISS * a * (f.length_squared() + r * r);
+                    assert_eq!(mask & (1 << i) == 0, early, "sphere {i}, ray {o} {d}");
+                    if early {
+                        assert_eq!(intersect_sphere(o, d, c, r, 1e30), None);
+                    }
+                    kept += (mask >> i) & 1;
+                }
+            }
+            assert!(count == 0 || kept > 1000, "{count} spheres: {kept} candidates");
+        }
+        assert!(SphereLanes::new(&[(Vec3::ZERO, 1.0); 9]).is_none());
     }
 }

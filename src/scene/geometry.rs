@@ -10,7 +10,7 @@ use super::instance::{BlasCache, Instance, MeshBlas};
 use super::obj::ObjMesh;
 use super::transform::Transform;
 use crate::accel::aabb::{RayBoxPrecomp, slab_entry};
-use crate::accel::sphere::{intersect_sphere, sphere_hit_point};
+use crate::accel::sphere::{SphereLanes, intersect_sphere, sphere_hit_point};
 use crate::accel::triangle::{TriRay, hit_point, intersect_block, occludes_block};
 use crate::accel::{Aabb, Bvh};
 use crate::math::Ray;
@@ -26,7 +26,7 @@ pub const NO_INSTANCE: u32 = u32::MAX;
 pub const LINEAR_INSTANCES: usize = 4;
 
 /// Up to this many spheres are tested one by one; more get their own BVH.
-pub const SPHERE_LINEAR_LIMIT: usize = 8;
+pub const SPHERE_LINEAR_LIMIT: usize = SphereLanes::LANES;
 
 /// An object, resolved and validated, ready to be turned into primitives.
 #[derive(Clone, Debug)]
@@ -117,6 +117,9 @@ pub struct Geometry {
     pub bounds: Aabb,
     /// Whether small sphere sets skip the BVH (the "skip" can be switched off for tests).
     pub spheres_linear: bool,
+    /// The spheres as vector lanes, when there are at most [`SPHERE_LINEAR_LIMIT`]: the
+    /// linear test decides their clear misses in one pass.
+    sphere_lanes: SphereLanes,
     /// Whether up to [`LINEAR_INSTANCES`] instances are tested one by one instead of through
     /// the top level (switchable like `spheres_linear`).
     pub instances_linear: bool,
@@ -180,6 +183,8 @@ impl Geometry {
                 }
             }
         }
+        let spheres: Vec<(Vec3, f32)> = g.spheres.iter().map(|s| (s.center, s.radius)).collect();
+        g.sphere_lanes = SphereLanes::new(&spheres).unwrap_or_default();
         g.build_top_level();
         g.build_seconds = start.elapsed().as_secs_f64();
         g.bounds = g.instances.iter().fold(Aabb::EMPTY, |b, i| b.union(i.bounds));
@@ -336,8 +341,12 @@ impl Geometry {
                 t_best = h.t;
             }
         } else {
-            for (i, s) in self.spheres.iter().enumerate() {
-                cost.prims += 1;
+            cost.prims += self.spheres.len() as u32;
+            let mut lanes = self.sphere_lanes.candidates(ray.o, ray.d);
+            while lanes != 0 {
+                let i = lanes.trailing_zeros() as usize;
+                lanes &= lanes - 1;
+                let s = &self.spheres[i];
                 if let Some(t) = intersect_sphere(ray.o, ray.d, s.center, s.radius, t_best) {
                     t_best = t;
                     best = Some(Hit {
@@ -429,8 +438,15 @@ impl Geometry {
             }) {
                 return true;
             }
-        } else if self.spheres.iter().any(sphere_hit) {
-            return true;
+        } else {
+            let mut lanes = self.sphere_lanes.candidates(ray.o, ray.d);
+            while lanes != 0 {
+                let i = lanes.trailing_zeros() as usize;
+                lanes &= lanes - 1;
+                if sphere_hit(&self.spheres[i]) {
+                    return true;
+                }
+            }
         }
         match self.instances.len() {
             0 => false,
