@@ -79,12 +79,33 @@ const fn sobol_y_tables() -> [[u32; 256]; 4] {
     t
 }
 
+/// [`SOBOL_Y`] with every entry bit-reversed.
+const SOBOL_Y_REVERSED: [[u32; 256]; 4] = {
+    let mut t = SOBOL_Y;
+    let mut k = 0;
+    while k < 4 {
+        let mut b = 0;
+        while b < 256 {
+            t[k][b] = t[k][b].reverse_bits();
+            b += 1;
+        }
+        k += 1;
+    }
+    t
+};
+
 /// The first two Sobol' dimensions of index `i`, as 0.32 fixed point.
-#[inline]
+#[cfg(test)]
 fn sobol_2d(i: u32) -> (u32, u32) {
-    let x = i.reverse_bits();
     let byte = |k: usize| SOBOL_Y[k][((i >> (8 * k)) & 0xff) as usize];
-    (x, byte(0) ^ byte(1) ^ byte(2) ^ byte(3))
+    (i.reverse_bits(), byte(0) ^ byte(1) ^ byte(2) ^ byte(3))
+}
+
+/// The second Sobol' dimension of index `i`, bit-reversed.
+#[inline]
+fn sobol_y_reversed(i: u32) -> u32 {
+    let byte = |k: usize| SOBOL_Y_REVERSED[k][((i >> (8 * k)) & 0xff) as usize];
+    byte(0) ^ byte(1) ^ byte(2) ^ byte(3)
 }
 
 #[inline]
@@ -117,16 +138,46 @@ impl PixelSampler {
     pub fn dimension_2d(&self, index: u32, dim: u32) -> (f32, f32) {
         let h = hash4(self.seed, self.px, self.py, 0x5a3c, dim);
         let shuffled = owen_scramble(index, h as u32);
-        let (x, y) = sobol_2d(shuffled);
         let sx = (h >> 32) as u32;
         let sy = mix64(h) as u32;
-        (to_unit(owen_scramble(x, sx)), to_unit(owen_scramble(y, sy)))
+        // `owen_scramble(x, sx)` and `owen_scramble(y, sy)` for `(x, y) = sobol_2d(shuffled)`,
+        // without the reversals that cancel: x is `shuffled` reversed, and y is taken
+        // reversed from the tables (bit reversal distributes over XOR).
+        let (x, y_reversed) = (shuffled, sobol_y_reversed(shuffled));
+        (
+            to_unit(laine_karras(x, sx).reverse_bits()),
+            to_unit(laine_karras(y_reversed, sy).reverse_bits()),
+        )
     }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The sample points are the composition the module docs describe: the index Owen-
+    /// scrambled (shuffled), its Sobol' point, each coordinate Owen-scrambled.
+    #[test]
+    fn points_are_scrambled_sobol_points() {
+        for (seed, px, py) in [(0u64, 0u32, 0u32), (7, 3, 4), (u64::MAX, 1279, 719)] {
+            let s = PixelSampler::new(seed, px, py);
+            for dim in [0, 1, 5] {
+                let h = hash4(seed, px, py, 0x5a3c, dim);
+                for index in (0..300).chain([1 << 20, u32::MAX]) {
+                    let (x, y) = sobol_2d(owen_scramble(index, h as u32));
+                    let expected = (
+                        to_unit(owen_scramble(x, (h >> 32) as u32)),
+                        to_unit(owen_scramble(y, mix64(h) as u32)),
+                    );
+                    let got = s.dimension_2d(index, dim);
+                    assert_eq!(
+                        (got.0.to_bits(), got.1.to_bits()),
+                        (expected.0.to_bits(), expected.1.to_bits())
+                    );
+                }
+            }
+        }
+    }
 
     /// The table form of the second dimension is the generator-matrix product bit by bit.
     #[test]
@@ -149,6 +200,7 @@ mod tests {
         }));
         for i in probes.chain([u32::MAX, 1 << 31, 0x8000_0001]) {
             assert_eq!(sobol_2d(i), (i.reverse_bits(), by_bits(i)), "index {i:#x}");
+            assert_eq!(sobol_y_reversed(i), by_bits(i).reverse_bits(), "index {i:#x}");
         }
     }
 
