@@ -126,21 +126,35 @@ impl Op {
 }
 
 /// 64-bit key of a ray's bits (and a kind word: closest hit, or shadow ray with its `t_max`).
+/// The seven words are packed into four 64-bit lanes, each multiplied by its own odd
+/// constant (a bijection, so a change confined to one lane always changes the key), rotated
+/// apart and finalised with splitmix64's mixer. The four products are independent, so they
+/// overlap, where a chain of seven multiply steps (the key is computed for every ray of
+/// every logged tree) took about 3% of a camera move's full-resolution pass.
 #[inline]
 fn ray_key(ray: &Ray, extra: u32) -> u64 {
-    let words = [
-        ray.o.x.to_bits(),
-        ray.o.y.to_bits(),
-        ray.o.z.to_bits(),
-        ray.d.x.to_bits(),
-        ray.d.y.to_bits(),
-        ray.d.z.to_bits(),
-        extra,
+    let pair = |a: f32, b: f32| a.to_bits() as u64 | (b.to_bits() as u64) << 32;
+    let lanes = [
+        pair(ray.o.x, ray.o.y),
+        pair(ray.o.z, ray.d.x),
+        pair(ray.d.y, ray.d.z),
+        extra as u64,
     ];
-    let mut h: u64 = 0x243F_6A88_85A3_08D3;
-    for w in words {
-        h = (h ^ w as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15);
-        h ^= h >> 29;
+    const K: [u64; 4] = [
+        0x243F_6A88_85A3_08D3,
+        0x1319_8A2E_0370_7344,
+        0xA409_3822_299F_31D0,
+        0x082E_FA98_EC4E_6C89,
+    ];
+    const M: [u64; 4] = [
+        0x9E37_79B9_7F4A_7C15,
+        0xC2B2_AE3D_27D4_EB4F,
+        0x1656_67B1_9E37_79F9,
+        0xD6E8_FEB8_6659_FD93,
+    ];
+    let mut h = 0u64;
+    for k in 0..4 {
+        h ^= ((lanes[k] ^ K[k]).wrapping_mul(M[k])).rotate_left(16 * k as u32);
     }
     // splitmix64's finaliser.
     h = (h ^ (h >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
@@ -858,6 +872,43 @@ mod tests {
         assert_ne!(ray_key(&r, CLOSEST), ray_key(&nudged, CLOSEST));
         assert_ne!(ray_key(&r, CLOSEST), ray_key(&r, 3.0f32.to_bits()));
         assert_ne!(ray_key(&r, 3.0f32.to_bits()), ray_key(&r, 3.5f32.to_bits()));
+    }
+
+    /// Every ray and kind word one or two bit flips away from a ray gets its own key: all
+    /// 224 single flips and all 25k pairs of flips give distinct keys.
+    #[test]
+    fn keys_of_nearby_rays_are_all_distinct() {
+        let words = |r: &Ray, e: u32| {
+            [r.o.x, r.o.y, r.o.z, r.d.x, r.d.y, r.d.z]
+                .map(f32::to_bits)
+                .into_iter()
+                .chain([e])
+                .collect::<Vec<_>>()
+        };
+        let key_of = |w: &[u32]| {
+            let f = |k: usize| f32::from_bits(w[k]);
+            ray_key(
+                &Ray::new(Vec3::new(f(0), f(1), f(2)), Vec3::new(f(3), f(4), f(5))),
+                w[6],
+            )
+        };
+        let base = words(
+            &Ray::new(Vec3::new(0.5, 1.25, -3.0), Vec3::new(0.0, -0.6, 0.8)),
+            CLOSEST,
+        );
+        let flip = |w: &mut Vec<u32>, bit: usize| w[bit / 32] ^= 1 << (bit % 32);
+        let mut keys = std::collections::HashSet::new();
+        assert!(keys.insert(key_of(&base)));
+        for a in 0..224 {
+            let mut w = base.clone();
+            flip(&mut w, a);
+            assert!(keys.insert(key_of(&w)), "flip {a}");
+            for b in a + 1..224 {
+                let mut w2 = w.clone();
+                flip(&mut w2, b);
+                assert!(keys.insert(key_of(&w2)), "flips {a} and {b}");
+            }
+        }
     }
 
     /// A replay answers only while the asked rays match the log, then logs the new tree.
