@@ -8,3 +8,16 @@ pub mod triangle;
 
 pub use aabb::Aabb;
 pub use bvh::{Bvh, BvhNode};
+
+/// The indices of `mask`'s set bits, lowest first: the lanes a vector pass left to the
+/// scalar code.
+#[inline(always)]
+pub fn set_bits(mut mask: u32) -> impl Iterator<Item = usize> {
+    std::iter::from_fn(move || {
+        (mask != 0).then(|| {
+            let i = mask.trailing_zeros() as usize;
+            mask &= mask - 1;
+            i
+        })
+    })
+}

@@ -3,6 +3,7 @@
 //! retry when an edge function is exactly zero, and a conservative lower bound on t so a ray
 //! leaving a surface cannot hit it again through rounding.
 
+use super::set_bits;
 use crate::math::float::gamma;
 use glam::Vec3;
 use wide::f32x8;
@@ -265,16 +266,10 @@ pub fn occludes_block(r: &TriRay, b: &TriBlock, count: u32, t_max: f32) -> bool 
     }
     // Lanes the vector pass cannot settle (an edge function exactly zero, or a distance
     // within its error bound of zero): the scalar test, which retries them in double precision.
-    let mut m = lanes.unsure;
-    while m != 0 {
-        let l = m.trailing_zeros() as usize;
-        m &= m - 1;
+    set_bits(lanes.unsure).any(|l| {
         let p = b.triangle(l);
-        if occludes_triangle(r, p[0], p[1], p[2], t_max) {
-            return true;
-        }
-    }
-    false
+        occludes_triangle(r, p[0], p[1], p[2], t_max)
+    })
 }
 
 /// The closest hit in (0, t_max) among the first `count` triangles of `b`, with its lane:
@@ -299,14 +294,12 @@ pub fn intersect_block(r: &TriRay, b: &TriBlock, count: u32, t_max: f32) -> Opti
         return best;
     }
     let lanes = block_lanes::<false>(r, b, count, t_max);
-    let mut m = lanes.sure | lanes.unsure;
+    let m = lanes.sure | lanes.unsure;
     if m == 0 {
         return None;
     }
     let t = lanes.t.to_array();
-    while m != 0 {
-        let l = m.trailing_zeros() as usize;
-        m &= m - 1;
+    for l in set_bits(m) {
         // A sure lane was decided against t_max; after a nearer lane, against its distance
         // only by the scalar test (whose range test runs before its division).
         let hit = if lanes.sure & (1 << l) != 0 && best.is_none() {

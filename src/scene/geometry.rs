@@ -12,7 +12,7 @@ use super::transform::Transform;
 use crate::accel::aabb::{RayBoxPrecomp, slab_entry};
 use crate::accel::sphere::{SphereLanes, intersect_sphere, sphere_hit_point};
 use crate::accel::triangle::{TriRay, hit_point, intersect_block, occludes_block};
-use crate::accel::{Aabb, Bvh};
+use crate::accel::{Aabb, Bvh, set_bits};
 use crate::math::Ray;
 use crate::scene_desc::NormalWeighting;
 use glam::{Mat3, Vec2, Vec3};
@@ -342,10 +342,7 @@ impl Geometry {
             }
         } else {
             cost.prims += self.spheres.len() as u32;
-            let mut lanes = self.sphere_lanes.candidates(ray.o, ray.d);
-            while lanes != 0 {
-                let i = lanes.trailing_zeros() as usize;
-                lanes &= lanes - 1;
+            for i in set_bits(self.sphere_lanes.candidates(ray.o, ray.d)) {
                 let s = &self.spheres[i];
                 if let Some(t) = intersect_sphere(ray.o, ray.d, s.center, s.radius, t_best) {
                     t_best = t;
@@ -438,15 +435,8 @@ impl Geometry {
             }) {
                 return true;
             }
-        } else {
-            let mut lanes = self.sphere_lanes.candidates(ray.o, ray.d);
-            while lanes != 0 {
-                let i = lanes.trailing_zeros() as usize;
-                lanes &= lanes - 1;
-                if sphere_hit(&self.spheres[i]) {
-                    return true;
-                }
-            }
+        } else if set_bits(self.sphere_lanes.candidates(ray.o, ray.d)).any(|i| sphere_hit(&self.spheres[i])) {
+            return true;
         }
         match self.instances.len() {
             0 => false,
