@@ -177,6 +177,16 @@ pub fn sphere_hit_point(o: Vec3, d: Vec3, t: f32, center: Vec3, radius: f32) -> 
 mod tests {
     use super::*;
 
+    /// A xorshift stream of numbers in [0, 1), for the randomised tests.
+    fn unit_stream(mut h: u64) -> impl FnMut() -> f32 {
+        move || {
+            h ^= h << 13;
+            h ^= h >> 7;
+            h ^= h << 17;
+            (h >> 40) as f32 / (1u64 << 24) as f32
+        }
+    }
+
     #[test]
     fn head_on_hit_distance() {
         let t = intersect_sphere(Vec3::new(0.0, 0.0, -5.0), Vec3::Z, Vec3::ZERO, 1.0, 1e30).expect("hit");
@@ -219,13 +229,7 @@ mod tests {
     /// give the precise form's answer bit for bit.
     #[test]
     fn the_clear_miss_shortcut_agrees_with_the_precise_form() {
-        let mut h = 0x9e37_79b9_7f4a_7c15u64;
-        let mut uniform = || {
-            h ^= h << 13;
-            h ^= h >> 7;
-            h ^= h << 17;
-            (h >> 40) as f32 / (1u64 << 24) as f32
-        };
+        let mut uniform = unit_stream(0x9e37_79b9_7f4a_7c15u64);
         let (mut shortcut, mut hits) = (0, 0);
         for i in 0..200_000 {
             let scale = 10f32.powf(uniform() * 8.0 - 3.0);
@@ -261,13 +265,7 @@ mod tests {
     /// every rejected lane is a miss: eight spheres (and fewer), rays from all around them.
     #[test]
     fn sphere_lanes_reject_what_the_scalar_test_rejects() {
-        let mut h = 0x2545_f491_4f6c_dd1du64;
-        let mut uniform = || {
-            h ^= h << 13;
-            h ^= h >> 7;
-            h ^= h << 17;
-            (h >> 40) as f32 / (1u64 << 24) as f32
-        };
+        let mut uniform = unit_stream(0x2545_f491_4f6c_dd1du64);
         for count in [0usize, 1, 3, 8] {
             let spheres: Vec<(Vec3, f32)> = (0..count)
                 .map(|_| (Vec3::new(uniform(), uniform(), uniform()) * 6.0 - 3.0, 0.1 + uniform()))
