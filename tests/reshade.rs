@@ -243,7 +243,7 @@ fn assert_same_bits(a: &Film, b: &Film, what: &str) {
 
 /// A material edit: the pixels that never see the material keep their values, the others
 /// are re-shaded with most rays answered from their logs (not those of the deepest glass
-/// trees past `MAX_LOGGED_RAYS`, which are common among the pixels that see the clay teapot
+/// trees past `MAX_LOGGED_WORDS`, which are common among the pixels that see the clay teapot
 /// through or in a ball).
 fn material_only(what: &str, e: &Edited) {
     assert_same_bits(&e.film, &e.reference, what);
@@ -382,7 +382,7 @@ fn lights_past_the_factored_ones_are_re_shaded() {
     );
     assert_same_bits(&e.film, &e.reference, "last light's colour");
     assert_eq!(e.reused.pixels, background_pixels(), "only the background pixels kept");
-    // With 11 lights a tree's shadow rays fill the `MAX_LOGGED_RAYS` log sooner (86% answered).
+    // With 11 lights a tree's many shadow rays can fill its log (`MAX_LOGGED_WORDS`).
     assert!(
         at_least(0.8, e.reused.shadow_rays, e.evaluated.shadow),
         "{:?} of {:?}",

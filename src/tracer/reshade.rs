@@ -8,7 +8,7 @@
 //! move changes every primary ray, so nothing is reused (and the log is re-recorded).
 //!
 //! The image is exactly that of a fresh render: an answer is only given for a ray whose bits
-//! (origin, direction, and for shadow rays the distance) hash to the logged ray's 64-bit key
+//! (origin, direction, and for shadow rays the distance) hash to the logged ray's 62-bit key
 //! at the same position of the same pixel's tree, through the same geometry, and the shading
 //! arithmetic is the tracer's own (the log answers [`RayRecorder::intersect`] and
 //! [`RayRecorder::occluded`]). Samples after the first are always traced.
@@ -34,14 +34,16 @@ use std::sync::Arc;
 use std::sync::Mutex;
 use std::sync::atomic::{AtomicU64, Ordering};
 
-/// At most this many rays of one sample's tree are logged (the rest are always traced). 48
-/// holds every tree of the default scene (its deepest glass trees, at `max_depth` 8, have up
-/// to 48 rays; with 24, 12.7k rays of a material edit at 1280x720 were traced, 1-4 ms).
-const MAX_LOGGED_RAYS: usize = 48;
+/// At most this many 8-byte words of one sample's tree are logged (the rest of the tree is
+/// always traced): 48 closest hits (3 words each), or more rays where some are shadow rays
+/// (1 word). 48 rays hold every tree of the default scene (its deepest glass trees, at
+/// `max_depth` 8, have up to 48 rays; with 24, 12.7k rays of a material edit at 1280x720
+/// were traced, 1-4 ms).
+const MAX_LOGGED_WORDS: usize = 3 * 48;
 
 /// Images whose cache blocks hold more pixels than this (1920 x 1080 and a little more) are
-/// not cached: a log holds up to `MAX_LOGGED_RAYS` 24-byte entries a pixel and a value 32
-/// bytes and up to 12 12-byte parts (about 270 bytes a pixel on the default scene, 1.4 KB at
+/// not cached: a log holds up to `MAX_LOGGED_WORDS` words (1152 bytes) a pixel and a value 32
+/// bytes and up to 12 12-byte parts (about 225 bytes a pixel on the default scene, 1.4 KB at
 /// most), so the cache stays under about 2.9 GB at worst. Larger renders trace every ray, as
 /// with re-shading off.
 pub const MAX_CACHED_PIXELS: u64 = 2_100_000;
@@ -53,8 +55,11 @@ pub fn cacheable(scene: &Scene) -> bool {
     padded(scene.settings.width) * padded(scene.settings.height) <= MAX_CACHED_PIXELS
 }
 
-/// One logged ray: its key and what it found, 24 bytes.
-#[derive(Clone, Copy, Debug)]
+/// One logged ray: its key and what it found. In the log a closest hit takes three words
+/// (the key and tag, `t` and `b1`, `b2` and `prim`) and a shadow ray one (the key, its result
+/// in the tag): shadow rays are about half of a tree's rays, and with every op 24 bytes the
+/// logs were most of the cache's memory and of what a render that records them writes.
+#[derive(Clone, Copy, Debug, PartialEq)]
 struct Op {
     key: u64,
     /// Closest hit: `t`, barycentrics and primitive (`MISS`, or a sphere with `SPHERE` set).
@@ -70,7 +75,55 @@ const CLEAR: u32 = u32::MAX - 1;
 const BLOCKED: u32 = u32::MAX - 2;
 const SPHERE: u32 = 1 << 31;
 
+/// The low bits of an op's first word: what kind of op it is (keys have them zero, [`log_key`]).
+const TAG_MASK: u64 = 3;
+const TAG_HIT: u64 = 0;
+const TAG_CLEAR: u64 = 1;
+const TAG_BLOCKED: u64 = 2;
+
 impl Op {
+    /// The op's words in the log, and how many of the three it takes.
+    #[inline]
+    fn words(&self) -> ([u64; 3], usize) {
+        let pair = |a: u32, b: u32| a as u64 | (b as u64) << 32;
+        match self.prim {
+            CLEAR => ([self.key | TAG_CLEAR, 0, 0], 1),
+            BLOCKED => ([self.key | TAG_BLOCKED, 0, 0], 1),
+            prim => (
+                [
+                    self.key | TAG_HIT,
+                    pair(self.t.to_bits(), self.b1.to_bits()),
+                    pair(self.b2.to_bits(), prim),
+                ],
+                3,
+            ),
+        }
+    }
+
+    /// The op starting at word `at` of a log, and its length in words (None past the end).
+    #[inline]
+    fn read(log: &[u64], at: usize) -> Option<(Op, usize)> {
+        let first = *log.get(at)?;
+        let key = first & !TAG_MASK;
+        match first & TAG_MASK {
+            TAG_CLEAR => Some((Op::shadow(key, false), 1)),
+            TAG_BLOCKED => Some((Op::shadow(key, true), 1)),
+            TAG_HIT => {
+                let (a, b) = (*log.get(at + 1)?, *log.get(at + 2)?);
+                let f = |w: u64| f32::from_bits(w as u32);
+                let op = Op {
+                    key,
+                    t: f(a),
+                    b1: f(a >> 32),
+                    b2: f(b),
+                    prim: (b >> 32) as u32,
+                };
+                Some((op, 3))
+            }
+            _ => None,
+        }
+    }
+
     fn from_hit(key: u64, hit: Option<Hit>) -> Option<Op> {
         let Some(h) = hit else {
             return Some(Op {
@@ -125,9 +178,9 @@ impl Op {
     }
 }
 
-/// 64-bit key of a ray's bits (and a kind word: closest hit, or shadow ray with its `t_max`).
+/// 64-bit hash of a ray's bits (and a kind word: closest hit, or shadow ray with its `t_max`).
 /// The seven words are packed into four 64-bit lanes, each multiplied by its own odd
-/// constant (a bijection, so a change confined to one lane always changes the key), rotated
+/// constant (a bijection, so a change confined to one lane always changes the hash), rotated
 /// apart and finalised with splitmix64's mixer. The four products are independent, so they
 /// overlap, where a chain of seven multiply steps (the key is computed for every ray of
 /// every logged tree) took about 3% of a camera move's full-resolution pass.
@@ -162,6 +215,12 @@ fn ray_key(ray: &Ray, extra: u32) -> u64 {
     h ^ (h >> 31)
 }
 
+/// [`ray_key`] with the low bits cleared for the op's tag: the logged key, 62 bits.
+#[inline]
+fn log_key(ray: &Ray, extra: u32) -> u64 {
+    ray_key(ray, extra) & !TAG_MASK
+}
+
 /// Kind word of a closest-hit query (shadow queries use their `t_max` bits, never this: a
 /// `t_max` is a positive float, whose bits are below 0x7f80_0001).
 const CLOSEST: u32 = u32::MAX;
@@ -170,7 +229,8 @@ const CLOSEST: u32 = u32::MAX;
 #[derive(Clone, Debug, Default)]
 struct Entry {
     epoch: u32,
-    ops: Vec<Op>,
+    /// The ops, as [`Op::words`].
+    ops: Vec<u64>,
 }
 
 /// Pixel (x, y)'s kept sample-0 value: its parts (in its block's `parts`: the base, the rest
@@ -435,7 +495,10 @@ impl PrimaryCache {
     /// Memory the logs and values hold, bytes.
     pub fn bytes(&self) -> usize {
         let per_block = |b: &Block| {
-            b.logs.iter().map(|e| e.ops.capacity() * size_of::<Op>()).sum::<usize>()
+            b.logs
+                .iter()
+                .map(|e| e.ops.capacity() * size_of::<u64>())
+                .sum::<usize>()
                 + b.logs.len() * size_of::<Entry>()
                 + b.values.len() * size_of::<ValueMeta>()
                 + b.parts.len() * size_of::<Vec3>()
@@ -714,7 +777,8 @@ pub struct CachedTree<'a> {
     materials: u64,
     secondary: u64,
     primary: Option<u32>,
-    ops: &'a mut Vec<Op>,
+    ops: &'a mut Vec<u64>,
+    /// The word the next op starts at.
     cursor: usize,
     diverged: bool,
     reused: &'a mut Reuse,
@@ -754,15 +818,15 @@ impl CachedTree<'_> {
         if self.diverged {
             return None;
         }
-        match self.ops.get(self.cursor) {
-            Some(op) if op.key == key => {
-                self.cursor += 1;
-                Some(*op)
+        match Op::read(self.ops, self.cursor) {
+            Some((op, len)) if op.key == key && op.is_shadow() == shadow => {
+                self.cursor += len;
+                Some(op)
             }
             // Another shadow ray in a shadow ray's place (a light moved): the tree's shape
             // does not depend on shadow results, so the rest of the log still applies; this
-            // op is overwritten by `log`.
-            Some(op) if shadow && op.is_shadow() => None,
+            // op is overwritten by `log` (with one of the same length).
+            Some((op, _)) if shadow && op.is_shadow() => None,
             // From here on the tree differs from the logged one: log it anew.
             _ => {
                 self.diverged = true;
@@ -781,12 +845,21 @@ impl CachedTree<'_> {
             self.ops.truncate(self.cursor);
             return;
         };
+        let (words, len) = op.words();
         if self.cursor < self.ops.len() {
-            self.ops[self.cursor] = op;
-            self.cursor += 1;
-        } else if self.ops.len() < MAX_LOGGED_RAYS {
-            self.ops.push(op);
-            self.cursor += 1;
+            // Only ever a shadow op over the shadow op `replay` let through, but a log is
+            // never read past a mismatched length.
+            if len == 1 && self.ops[self.cursor] & TAG_MASK != TAG_HIT {
+                self.ops[self.cursor] = words[0];
+                self.cursor += 1;
+                return;
+            }
+            self.diverged = true;
+            self.ops.truncate(self.cursor);
+        }
+        if self.ops.len() + len <= MAX_LOGGED_WORDS {
+            self.ops.extend_from_slice(&words[..len]);
+            self.cursor += len;
         }
     }
 }
@@ -796,7 +869,7 @@ impl RayRecorder for CachedTree<'_> {
 
     #[inline]
     fn intersect(&mut self, ray: &Ray, _depth: u32, trace: impl FnOnce() -> Option<Hit>) -> Option<Hit> {
-        let key = ray_key(ray, CLOSEST);
+        let key = log_key(ray, CLOSEST);
         if let Some(op) = self.replay(key, false) {
             self.reused.hits += 1;
             return op.hit();
@@ -808,7 +881,7 @@ impl RayRecorder for CachedTree<'_> {
 
     #[inline]
     fn occluded(&mut self, ray: &Ray, t_max: f32, _light: usize, _depth: u32, trace: impl FnOnce() -> bool) -> bool {
-        let key = ray_key(ray, t_max.to_bits());
+        let key = log_key(ray, t_max.to_bits());
         if let Some(op) = self.replay(key, true) {
             self.reused.shadow_rays += 1;
             return op.prim == BLOCKED;
@@ -853,8 +926,19 @@ mod tests {
                 b2: 0.0,
             }),
         ] {
-            assert_eq!(Op::from_hit(1, hit).map(|op| op.hit()), Some(hit));
+            let op = Op::from_hit(4, hit).expect("encodable");
+            assert_eq!(op.hit(), hit);
+            let (words, len) = op.words();
+            assert_eq!(len, 3);
+            assert_eq!(Op::read(&words, 0), Some((op, 3)), "round trip through the log's words");
         }
+        for blocked in [false, true] {
+            let op = Op::shadow(8, blocked);
+            let (words, len) = op.words();
+            assert_eq!(len, 1, "a shadow ray is one word");
+            assert_eq!(Op::read(&words[..1], 0), Some((op, 1)));
+        }
+        assert_eq!(Op::read(&[4 | TAG_HIT, 0], 0), None, "a hit cut short is not read");
         let huge = Hit {
             t: 1.0,
             prim: PrimRef::Triangle(SPHERE),
@@ -868,14 +952,14 @@ mod tests {
     fn keys_tell_rays_and_kinds_apart() {
         let r = Ray::new(Vec3::new(0.0, 1.0, 2.0), Vec3::new(0.0, 0.0, -1.0));
         let nudged = Ray::new(Vec3::new(0.0, 1.0, f32::from_bits(2.0f32.to_bits() + 1)), r.d);
-        assert_eq!(ray_key(&r, CLOSEST), ray_key(&r, CLOSEST));
-        assert_ne!(ray_key(&r, CLOSEST), ray_key(&nudged, CLOSEST));
-        assert_ne!(ray_key(&r, CLOSEST), ray_key(&r, 3.0f32.to_bits()));
-        assert_ne!(ray_key(&r, 3.0f32.to_bits()), ray_key(&r, 3.5f32.to_bits()));
+        assert_eq!(log_key(&r, CLOSEST), log_key(&r, CLOSEST));
+        assert_ne!(log_key(&r, CLOSEST), log_key(&nudged, CLOSEST));
+        assert_ne!(log_key(&r, CLOSEST), log_key(&r, 3.0f32.to_bits()));
+        assert_ne!(log_key(&r, 3.0f32.to_bits()), log_key(&r, 3.5f32.to_bits()));
     }
 
-    /// Every ray and kind word one or two bit flips away from a ray gets its own key: all
-    /// 224 single flips and all 25k pairs of flips give distinct keys.
+    /// Every ray and kind word one or two bit flips away from a ray gets its own logged key
+    /// (62 bits): all 224 single flips and all 25k pairs of flips give distinct keys.
     #[test]
     fn keys_of_nearby_rays_are_all_distinct() {
         let words = |r: &Ray, e: u32| {
@@ -887,7 +971,7 @@ mod tests {
         };
         let key_of = |w: &[u32]| {
             let f = |k: usize| f32::from_bits(w[k]);
-            ray_key(
+            log_key(
                 &Ray::new(Vec3::new(f(0), f(1), f(2)), Vec3::new(f(3), f(4), f(5))),
                 w[6],
             )
@@ -925,7 +1009,7 @@ mod tests {
                 b2: 0.0,
             })
         };
-        fn tree<'a>(ops: &'a mut Vec<Op>, reused: &'a mut Reuse) -> CachedTree<'a> {
+        fn tree<'a>(ops: &'a mut Vec<u64>, reused: &'a mut Reuse) -> CachedTree<'a> {
             CachedTree {
                 keep: None,
                 materials: 0,
@@ -945,7 +1029,7 @@ mod tests {
             assert!(t.occluded(&b, 2.0, 0, 0, || true));
             assert_eq!(t.intersect(&c, 1, || None), None);
         }
-        assert_eq!(ops.len(), 3);
+        assert_eq!(ops.len(), 3 + 1 + 3, "two closest hits and a shadow ray");
         {
             let mut t = tree(&mut ops, &mut reused);
             // Answered from the log: the closures would give other answers.
@@ -955,10 +1039,19 @@ mod tests {
             assert_eq!(t.intersect(&b, 1, || hit(3.0)), hit(3.0));
         }
         assert_eq!((reused.hits, reused.shadow_rays), (1, 1));
-        assert_eq!(ops.len(), 3);
+        assert_eq!(ops.len(), 3 + 1 + 3);
+        {
+            let mut t = tree(&mut ops, &mut reused);
+            assert_eq!(t.intersect(&a, 0, || None), hit(1.0));
+            assert!(!t.occluded(&b, 2.5, 0, 0, || false), "another t_max is another ray");
+            // A shadow ray in a shadow ray's place: the rest of the log still answers.
+            assert_eq!(t.intersect(&b, 1, || None), hit(3.0));
+        }
+        assert_eq!(ops.len(), 3 + 1 + 3, "the shadow op replaced in place");
         let mut t = tree(&mut ops, &mut reused);
         assert_eq!(t.intersect(&a, 0, || None), hit(1.0));
-        assert!(!t.occluded(&b, 2.5, 0, 0, || false), "another t_max is another ray");
+        assert!(!t.occluded(&b, 2.5, 0, 0, || true), "the replaced result is answered");
+        assert_eq!(t.intersect(&b, 1, || None), hit(3.0));
     }
 
     /// A kept value holds while its value epoch is current and none of its materials changed
