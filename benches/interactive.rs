@@ -12,7 +12,8 @@
 //! events included; `worker_*` fields), whose streamed image must equal the headless one.
 //! Writes `target/bench/interactive.json`. `GLINT_BENCH_EDITS=material,camera` runs only
 //! those rows, `GLINT_BENCH_REPS=N` sets the repetitions; `GLINT_BENCH_CACHED_ONLY=1` times only the re-shading API path (for profiling
-//! it; the other columns then repeat the first run's figures).
+//! it; the other columns then repeat the first run's figures); `GLINT_BENCH_SIZE=640x360`
+//! renders another size (for profiling under callgrind; the targets are for 1280x720).
 
 use glam::Vec3;
 use glint::scene::{SceneBuilder, SceneSource};
@@ -172,8 +173,15 @@ fn main() {
         .unwrap_or(if quick { 3 } else { 7 });
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/default.toml");
     let (mut desc, src) = SceneSource::read(&path).expect("default scene");
-    desc.render.width = 1280;
-    desc.render.height = 720;
+    let (width, height) = std::env::var("GLINT_BENCH_SIZE")
+        .ok()
+        .and_then(|s| {
+            let (w, h) = s.split_once('x')?;
+            Some((w.parse::<u32>().ok()?.max(16), h.parse::<u32>().ok()?.max(16)))
+        })
+        .unwrap_or((1280, 720));
+    desc.render.width = width;
+    desc.render.height = height;
     desc.render.spp = 1;
     let pool = thread_pool(THREADS);
     let mut builder = SceneBuilder::default();
@@ -208,7 +216,7 @@ fn main() {
     ];
     let mut rows = Vec::new();
     println!(
-        "{:<11} {:>16} {:>14} {:>12} {:>18} {:>16} {:>16} {:>16}  from the cache   (1280x720, {THREADS} threads, median of {reps})",
+        "{:<11} {:>16} {:>14} {:>12} {:>18} {:>16} {:>16} {:>16}  from the cache   ({width}x{height}, {THREADS} threads, median of {reps})",
         "edit",
         "first coarse ms",
         "full-res ms",
@@ -293,7 +301,10 @@ fn main() {
         // which is the headless 1-spp render's sample there.
         let block = COARSE_BLOCKS[0];
         let anchor = |i: usize| {
-            let (x, y) = ((i % 1280) as u32 & !(block - 1), (i / 1280) as u32 & !(block - 1));
+            let (x, y) = (
+                (i % width as usize) as u32 & !(block - 1),
+                (i / width as usize) as u32 & !(block - 1),
+            );
             head.film.pixel(x, y).mean().unwrap_or(Vec3::ZERO)
         };
         assert!(
@@ -326,7 +337,7 @@ fn main() {
             "worker_first_coarse_ms": wc, "worker_full_res_ms": wf,
             "no_reshade_first_coarse_ms": pc, "no_reshade_full_res_ms": pf, "reused_hits": reused_hits, "reused_shadow_rays": reused_shadows, "reused_pixels": reused_pixels,
             "rays_traced": traced, "no_reshade_rays_traced": plain_rays.total_rays(),
-            "width": 1280, "height": 720, "threads": THREADS }),
+            "width": width, "height": height, "threads": THREADS }),
         );
     }
     println!("re-shading cache: {:.1} MB", cache.bytes() as f64 / 1e6);
