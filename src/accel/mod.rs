@@ -21,3 +21,15 @@ pub fn set_bits(mut mask: u32) -> impl Iterator<Item = usize> {
         })
     })
 }
+
+/// A xorshift stream of numbers in [0, 1) (24-bit steps), for the randomised tests of the
+/// intersection kernels.
+#[cfg(test)]
+pub(crate) fn unit_stream(mut h: u64) -> impl FnMut() -> f32 {
+    move || {
+        h ^= h << 13;
+        h ^= h >> 7;
+        h ^= h << 17;
+        (h >> 40) as f32 / (1u64 << 24) as f32
+    }
+}

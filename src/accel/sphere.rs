@@ -176,16 +176,7 @@ pub fn sphere_hit_point(o: Vec3, d: Vec3, t: f32, center: Vec3, radius: f32) -> 
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    /// A xorshift stream of numbers in [0, 1), for the randomised tests.
-    fn unit_stream(mut h: u64) -> impl FnMut() -> f32 {
-        move || {
-            h ^= h << 13;
-            h ^= h >> 7;
-            h ^= h << 17;
-            (h >> 40) as f32 / (1u64 << 24) as f32
-        }
-    }
+    use crate::accel::unit_stream;
 
     #[test]
     fn head_on_hit_distance() {

@@ -422,6 +422,7 @@ fn block_lanes<const ANY: bool>(r: &TriRay, b: &TriBlock, count: u32, t_max: f32
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::accel::unit_stream;
 
     fn tri() -> (Vec3, Vec3, Vec3) {
         (
@@ -447,14 +448,10 @@ mod tests {
         assert!(intersect_triangle(&r, a, b, c, 2.0).is_none());
     }
 
-    /// A xorshift stream of uniform values in [-1, 1).
-    fn uniform(mut s: u64) -> impl FnMut() -> f32 {
-        move || {
-            s ^= s << 13;
-            s ^= s >> 7;
-            s ^= s << 17;
-            (s >> 40) as f32 / (1u64 << 23) as f32 - 1.0
-        }
+    /// [`unit_stream`] mapped to [-1, 1) (exactly: `2 n / 2^24 - 1` is `n / 2^23 - 1`).
+    fn uniform(seed: u64) -> impl FnMut() -> f32 {
+        let mut u = unit_stream(seed);
+        move || 2.0 * u() - 1.0
     }
 
     #[test]
