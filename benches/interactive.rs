@@ -21,7 +21,7 @@ use glint::scene_desc::SceneDesc;
 use glint::tracer::film::Film;
 use glint::tracer::integrator::Tracer;
 use glint::tracer::render::{
-    RenderOptions, apply_tile, render_image, thread_pool, tiles_centre_first, trace_tile_cached,
+    RenderOptions, apply_tile, record_tile, render_image, thread_pool, tiles_centre_first, trace_tile_cached,
 };
 use glint::tracer::reshade::{PrimaryCache, Reuse};
 use glint::tracer::schedule::{COARSE_BLOCKS, Pass, finer_previews_pay, schedule};
@@ -40,6 +40,8 @@ thread_local! {
     static RAYS: std::cell::RefCell<glint::tracer::RayCounters> = std::cell::RefCell::new(Default::default());
     /// Snapshot rebuild times of the runs so far (part of both reported latencies).
     static BUILD_MS: std::cell::RefCell<Vec<f64>> = const { std::cell::RefCell::new(Vec::new()) };
+    /// Record passes run after the edits so far (untimed in the latencies).
+    static RECORD_MS: std::cell::RefCell<Vec<f64>> = const { std::cell::RefCell::new(Vec::new()) };
 }
 
 /// (ms to first coarse image, ms to full resolution); the image is left in `film`, which is
@@ -58,10 +60,11 @@ fn edit_to_image(
     let tracer = Tracer::new(&scene);
     let (w, h) = (scene.settings.width, scene.settings.height);
     // As the worker does: re-shade from the previous edit's primary hits where they still hold.
-    let cache = cache.map(|c| {
+    let mut cache = cache;
+    if let Some(c) = cache.as_deref_mut() {
         c.prepare(&scene, tracer.skips);
-        &*c
-    });
+    }
+    let cache_ref = cache.as_deref();
     // As the worker does: clear what the first (1/16) pass reads, the rest of the film after it.
     let first_block = COARSE_BLOCKS[0];
     pool.install(|| film.reset_grid(w, h, first_block));
@@ -83,7 +86,7 @@ fn edit_to_image(
             tiles
                 .par_iter()
                 .with_max_len(1)
-                .filter_map(|&t| trace_tile_cached(&tracer, film, t, pass, &|| true, cache))
+                .filter_map(|&t| trace_tile_cached(&tracer, film, t, pass, &|| true, cache_ref))
                 .collect()
         });
         for r in &results {
@@ -95,16 +98,27 @@ fn edit_to_image(
             // As the worker does: the finer previews only when the cache did not keep nearly
             // every value the first one asked for.
             let samples = results.iter().map(|r| r.samples).sum();
-            skip_finer_previews = cache.is_some_and(|c| !finer_previews_pay(samples, c.reused().pixels));
+            skip_finer_previews = cache_ref.is_some_and(|c| !finer_previews_pay(samples, c.reused().pixels));
             pool.install(|| film.clear_off_grid(first_block));
         }
     }
     let full = start.elapsed().as_secs_f64() * 1e3;
-    (
-        first_coarse.unwrap_or(full),
-        full,
-        cache.map_or(Reuse::default(), PrimaryCache::reused),
-    )
+    let reuse = cache_ref.map_or(Reuse::default(), PrimaryCache::reused);
+    // As the idle worker does after a camera move (untimed: the image is out): the record
+    // pass that lets the next material or light edit re-shade.
+    if let Some(c) = cache
+        && c.resume_recording()
+    {
+        let c = &*c;
+        let record_start = Instant::now();
+        pool.install(|| {
+            tiles.par_iter().with_max_len(1).for_each(|&t| {
+                record_tile(&tracer, t, &|| true, c).expect("not stopped");
+            })
+        });
+        RECORD_MS.with(|r| r.borrow_mut().push(record_start.elapsed().as_secs_f64() * 1e3));
+    }
+    (first_coarse.unwrap_or(full), full, reuse)
 }
 
 /// The same latencies through the viewer's [`RenderWorker`] (display values, tile events and
@@ -128,6 +142,7 @@ fn edit_to_image_worker(
     let generation = worker.submit(scene, opts, JobScope::Full);
     let mut image = vec![Vec3::splat(f32::NAN); w as usize * h as usize];
     let mut first_coarse = None;
+    let mut full = None;
     let mut coarse_image = Vec::new();
     loop {
         let e = worker.recv_timeout(Duration::from_secs(60)).expect("worker event");
@@ -151,8 +166,14 @@ fn edit_to_image_worker(
                 }
                 first_coarse.get_or_insert(ms);
                 if s.converged {
-                    return (first_coarse.unwrap_or(ms), ms, image, coarse_image);
+                    full = Some(ms);
                 }
+            }
+            // After the record pass, if the edit deferred one: the next edit's timing must
+            // not share the CPU with it.
+            WorkerEvent::Idle { .. } => {
+                let ms = full.expect("idle after the converged status");
+                return (first_coarse.unwrap_or(ms), ms, image, coarse_image);
             }
             WorkerEvent::Error { message, .. } => panic!("worker failed: {message}"),
             WorkerEvent::Started { .. } => {}
@@ -245,6 +266,7 @@ fn main() {
         edit_to_image(&mut builder, &desc, &src, &pool, &mut film, Some(&mut cache));
         edit_to_image_worker(&mut builder, &desc, &src, &mut worker, false);
         BUILD_MS.with(|b| b.borrow_mut().clear());
+        RECORD_MS.with(|b| b.borrow_mut().clear());
         for i in 0..reps {
             let mut d = desc.clone();
             edit(&mut d, i);
@@ -315,9 +337,14 @@ fn main() {
         let (wc, wf) = (median(w_coarse), median(w_full));
         let (c, f) = (median(coarse), median(full));
         let b = median(BUILD_MS.with(|b| b.borrow().clone()));
+        let records = RECORD_MS.with(|b| b.borrow().clone());
+        let record_ms = (!records.is_empty()).then(|| median(records));
         let (pc, pf) = (median(plain_coarse), median(plain_full));
         let (reused_hits, reused_shadows, reused_pixels) = (reuse.hits, reuse.shadow_rays, reuse.pixels);
-        let reuse = format!("{reused_pixels} pixels kept, {reused_hits} hits + {reused_shadows} shadow rays");
+        let mut reuse = format!("{reused_pixels} pixels kept, {reused_hits} hits + {reused_shadows} shadow rays");
+        if let Some(r) = record_ms {
+            reuse += &format!("; record pass after it {r:.1} ms (idle, untimed)");
+        }
         println!("{name:<11} {c:>16.1} {f:>14.1} {b:>12.2} {wc:>18.1} {wf:>16.1} {pc:>16.1} {pf:>16.1}  {reuse}");
         let show = |r: &glint::tracer::RayCounters| {
             format!(
@@ -337,6 +364,7 @@ fn main() {
             "worker_first_coarse_ms": wc, "worker_full_res_ms": wf,
             "no_reshade_first_coarse_ms": pc, "no_reshade_full_res_ms": pf, "reused_hits": reused_hits, "reused_shadow_rays": reused_shadows, "reused_pixels": reused_pixels,
             "rays_traced": traced, "no_reshade_rays_traced": plain_rays.total_rays(),
+            "record_pass_ms": record_ms,
             "width": width, "height": height, "threads": THREADS }),
         );
     }

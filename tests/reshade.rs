@@ -15,7 +15,9 @@ use glint::scene_desc::{SceneDesc, parse_scene_str};
 use glint::tracer::film::Film;
 use glint::tracer::integrator::Skips;
 use glint::tracer::integrator::Tracer;
-use glint::tracer::render::{RenderOptions, apply_tile, render_image, tiles_centre_first, trace_tile_cached};
+use glint::tracer::render::{
+    RenderOptions, apply_tile, record_tile, render_image, tiles_centre_first, trace_tile_cached,
+};
 use glint::tracer::reshade::{PrimaryCache, Reuse};
 use glint::tracer::schedule::{Pass, schedule};
 use glint::tracer::stats::RayCounters;
@@ -485,6 +487,72 @@ fn camera_move_reuses_nothing() {
     assert_same_bits(&e.film, &e.reference, "camera move");
 }
 
+/// Runs the record pass over the whole image (each tile while `keep_going`); whether it ran
+/// to the end.
+fn record_pass(scene: &Scene, cache: &PrimaryCache, keep_going: &dyn Fn() -> bool) -> bool {
+    let tracer = Tracer::new(scene);
+    tiles_centre_first(W, H, 32)
+        .into_iter()
+        .all(|t| record_tile(&tracer, t, keep_going, cache).is_some())
+}
+
+/// A render whose camera moved records nothing (it is the fresh render, and the cache is left
+/// for a record pass); with the record pass, the next material edit re-shades from the moved
+/// camera's values; without it, or after a stopped one, that edit traces what is missing;
+/// every image is the fresh render's bits.
+#[test]
+fn camera_move_defers_recording_to_the_record_pass() {
+    let (base, src) = desc();
+    let mut moved = base.clone();
+    moved.camera.position[0] += 0.1;
+    let mut recoloured = moved.clone();
+    material(&mut recoloured, "clay").albedo = [0.1, 0.8, 0.3];
+    // `record`: how many rows the record pass may record (None: no record pass).
+    let run = |record: Option<usize>, record_camera_moves: bool| {
+        let mut builder = SceneBuilder::default();
+        let mut cache = PrimaryCache::new();
+        cache.record_camera_moves = record_camera_moves;
+        let s0 = builder.build(&base, &src).expect("builds");
+        cache.prepare(&s0, Skips::default());
+        assert!(!cache.recording_deferred(), "a first render records");
+        render_cached(&s0, &cache);
+        let s1 = builder.build(&moved, &src).expect("builds");
+        cache.prepare(&s1, Skips::default());
+        assert_eq!(cache.recording_deferred(), !record_camera_moves, "camera moved");
+        let (film, _) = render_cached(&s1, &cache);
+        assert_same_bits(&film, &fresh(&s1), "camera move");
+        assert_eq!(cache.reused(), Reuse::default());
+        if let Some(rows) = record {
+            assert!(cache.resume_recording(), "a deferred render leaves a record pass to do");
+            let left = std::sync::atomic::AtomicUsize::new(rows);
+            let relaxed = std::sync::atomic::Ordering::Relaxed;
+            let keep_going = || left.fetch_update(relaxed, relaxed, |n| n.checked_sub(1)).is_ok();
+            assert_eq!(record_pass(&s1, &cache, &keep_going), rows == usize::MAX);
+            assert!(!cache.recording_deferred());
+        }
+        let s2 = builder.build(&recoloured, &src).expect("builds");
+        cache.prepare(&s2, Skips::default());
+        assert!(!cache.recording_deferred(), "the camera did not move");
+        let (film, _) = render_cached(&s2, &cache);
+        assert_same_bits(&film, &fresh(&s2), "material edit after the camera move");
+        cache.reused().pixels
+    };
+    let pixels = (W * H) as u64;
+    let recorded = run(Some(usize::MAX), false);
+    assert!(
+        recorded > pixels / 2,
+        "{recorded} of {pixels} pixels kept after the record pass"
+    );
+    assert_eq!(run(None, false), 0, "no record pass: nothing to keep");
+    // Half the rows of the record pass (its tiles are 32 pixels a side).
+    let partly = run(Some((W * H / 32 / 2) as usize), false);
+    assert!(
+        partly > 0 && partly < recorded,
+        "half a record pass: {partly} of {recorded}"
+    );
+    assert_eq!(run(None, true), recorded, "recording during the camera move");
+}
+
 /// The viewer's path: two jobs through the worker (the base scene, then `edit`), with
 /// re-shading on or off: the second job's streamed image, the fresh render's, and the passes
 /// it ran.
@@ -552,6 +620,42 @@ fn worker_skips_the_finer_previews_only_when_values_are_kept() {
     assert_eq!(passes, all, "camera: nothing kept");
 }
 
+/// Through the worker: after a camera move it runs the record pass before going idle, so the
+/// next material edit keeps values (it skips the finer previews), with the fresh render's
+/// image.
+#[test]
+fn worker_records_after_a_camera_move_and_the_next_edit_reshades() {
+    let (base, src) = desc();
+    let mut builder = SceneBuilder::default();
+    let mut moved = base.clone();
+    moved.camera.position[0] += 0.1;
+    let mut recoloured = moved.clone();
+    material(&mut recoloured, "clay").albedo = [0.1, 0.8, 0.3];
+    let mut w = RenderWorker::spawn(Arc::new(|| {}));
+    let idle = |e: &WorkerEvent| matches!(e, WorkerEvent::Idle { .. });
+    for d in [&base, &moved] {
+        let scene = Arc::new(builder.build(d, &src).expect("builds"));
+        let g = w.submit(scene, RenderOptions::default(), JobScope::Full);
+        let events = collect_until(&mut w, idle);
+        assert!(events.iter().all(|e| e.generation() == g));
+        let converged_at = events.iter().position(converged).expect("converged");
+        assert_eq!(converged_at + 2, events.len(), "idle right after the converged status");
+    }
+    let s2 = Arc::new(builder.build(&recoloured, &src).expect("builds"));
+    w.submit(s2.clone(), RenderOptions::default(), JobScope::Full);
+    let mut image = vec![Vec3::splat(-1.0); (W * H) as usize];
+    let mut passes = Vec::new();
+    for e in collect_until(&mut w, idle) {
+        if let WorkerEvent::Status(s) = &e {
+            passes.push(s.pass);
+        }
+        paint_tile(&mut image, W, &e);
+    }
+    assert_eq!(image, fresh(&s2).linear_image());
+    let all = schedule(s2.settings.spp, true);
+    assert_eq!(passes.len(), all.len() - 3, "the finer previews skipped: {passes:?}");
+}
+
 #[test]
 fn geometry_edit_forgets_the_logs() {
     let (base, src) = desc();
@@ -596,6 +700,11 @@ fn an_unprepared_cache_is_ignored() {
     let pass = glint::tracer::Pass::Samples { target: 1 };
     let r = trace_tile_cached(&tracer, &film, tile, pass, &|| true, Some(&cache)).expect("traced");
     let plain = trace_tile_cached(&tracer, &film, tile, pass, &|| true, None).expect("traced");
+    assert!(r.pixels == plain.pixels);
+    let mut cache = cache;
+    assert!(!cache.resume_recording(), "nothing deferred");
+    assert!(record_tile(&tracer, tile, &|| true, &cache).is_some());
+    let r = trace_tile_cached(&tracer, &film, tile, pass, &|| true, Some(&cache)).expect("traced");
     assert!(r.pixels == plain.pixels);
     assert_eq!(cache.reused(), Reuse::default());
 }

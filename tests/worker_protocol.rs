@@ -85,6 +85,7 @@ fn streamed_tiles_assemble_the_headless_render() {
             WorkerEvent::Status(st) => passes_seen.push(st.pass),
             WorkerEvent::Error { message, .. } => panic!("unexpected error {message}"),
             WorkerEvent::Started { width, height, .. } => assert_eq!((*width, *height), (72, 40)),
+            WorkerEvent::Idle { .. } => panic!("idle before the converged status"),
         }
     }
     assert_eq!(
@@ -107,7 +108,11 @@ fn streamed_tiles_assemble_the_headless_render() {
         assert_eq!((st.spp_reached, st.spp_target), (4, 4));
         assert!(st.mrays_per_s > 0.0);
     }
-    // Converged: the worker idles and sends nothing more.
+    // Converged: the worker says it is idle, and then sends nothing more.
+    match w.recv_timeout(Duration::from_secs(60)) {
+        Some(WorkerEvent::Idle { generation }) => assert_eq!(generation, g),
+        other => panic!("expected the idle event, got {other:?}"),
+    }
     assert!(w.recv_timeout(Duration::from_millis(300)).is_none());
     assert!(w.is_alive());
 }

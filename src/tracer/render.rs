@@ -5,7 +5,7 @@
 
 use super::film::{Film, PixelAccum};
 use super::integrator::{NoRecorder, RayRecorder, SampleKey, Skips, Tracer};
-use super::reshade::PrimaryCache;
+use super::reshade::{CachedTree, PrimaryCache};
 use super::schedule::{Pass, schedule};
 use super::stats::RayCounters;
 use super::views::{depth_far, view_value};
@@ -251,6 +251,8 @@ pub fn trace_tile_cached(
     cache: Option<&PrimaryCache>,
 ) -> Option<TileResult> {
     let scene = tracer.scene;
+    // A render that defers recording (its camera moved) runs as without the cache.
+    let cache = cache.filter(|c| c.is_recording());
     let mut counters = RayCounters::default();
     let stride = match pass {
         Pass::Coarse { block } => block.max(1),
@@ -287,16 +289,7 @@ pub fn trace_tile_cached(
                 let l = match (kept, cached.as_mut().and_then(|c| c.recorder(x))) {
                     (Some(l), _) => l,
                     (None, Some(mut rec)) if p.taken == 0 => {
-                        if rec.keeps_values() {
-                            // A shaded view: the value before the lights' emissions, whose
-                            // `resolve` is `trace_sample_rec`'s value bit for bit.
-                            let (ray, tracer) = camera_sample(tracer, x, y, 0);
-                            let parts = tracer.radiance_primary_parts(&ray, &mut counters, &mut rec);
-                            rec.keep_value(&parts);
-                            parts.resolve(&scene.lights)
-                        } else {
-                            trace_sample_rec(tracer, x, y, 0, &mut counters, &mut rec)
-                        }
+                        trace_sample0_recorded(tracer, x, y, &mut counters, &mut rec)
                     }
                     _ => trace_sample(tracer, x, y, p.taken, &mut counters),
                 };
@@ -323,6 +316,57 @@ pub fn trace_tile_cached(
         samples,
         stride,
     })
+}
+
+/// Sample 0 of pixel `(x, y)` through the cache's recorder, which answers its rays from the
+/// log where they match, logs the rest and keeps the value.
+#[inline]
+fn trace_sample0_recorded(tracer: &Tracer, x: u32, y: u32, c: &mut RayCounters, rec: &mut CachedTree) -> Vec3 {
+    if rec.keeps_values() {
+        // A shaded view: the value before the lights' emissions, whose `resolve` is
+        // `trace_sample_rec`'s value bit for bit.
+        let (ray, tracer) = camera_sample(tracer, x, y, 0);
+        let parts = tracer.radiance_primary_parts(&ray, c, rec);
+        rec.keep_value(&parts);
+        parts.resolve(&tracer.scene.lights)
+    } else {
+        trace_sample_rec(tracer, x, y, 0, c, rec)
+    }
+}
+
+/// The record pass over `tile`: sample 0 of each of its pixels traced into `cache` (logs and
+/// values, answered from the logs where they still match), with no film: what an idle viewer
+/// runs after a render that deferred recording ([`PrimaryCache::recording_deferred`]; call
+/// [`PrimaryCache::resume_recording`] first), so that the next material or light edit
+/// re-shades from it. Each row is recorded whole or not at all; `keep_going` is polled
+/// between rows, and a stopped pass leaves the rest to be traced (and recorded) by the next
+/// render. Returns the rays evaluated, or None if stopped.
+pub fn record_tile(
+    tracer: &Tracer,
+    tile: Tile,
+    keep_going: &dyn Fn() -> bool,
+    cache: &PrimaryCache,
+) -> Option<RayCounters> {
+    let mut counters = RayCounters::default();
+    if !cache.is_recording() {
+        return Some(counters);
+    }
+    for y in tile.y0..tile.y1 {
+        if !keep_going() {
+            return None;
+        }
+        let mut row = cache.read_row(y, tile.x0, tile.x1, 1);
+        for x in tile.x0..tile.x1 {
+            if row.kept_value(x).is_some() {
+                continue;
+            }
+            if let Some(mut rec) = row.recorder(x) {
+                trace_sample0_recorded(tracer, x, y, &mut counters, &mut rec);
+            }
+        }
+        cache.write_row(row);
+    }
+    Some(counters)
 }
 
 /// Writes a traced tile back into the film.

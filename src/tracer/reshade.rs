@@ -5,7 +5,15 @@
 //! for is the one logged: after a material or light-colour / intensity edit every ray is the
 //! same and only shading is recomputed; after a light move its shadow rays differ and are
 //! traced; a material weight edit that changes the tree traces from where it diverges. A camera
-//! move changes every primary ray, so nothing is reused (and the log is re-recorded).
+//! move changes every primary ray, so nothing is reused.
+//!
+//! Recording costs a render that cannot reuse anything about a tenth of its time (the logs'
+//! and values' memory, the key of every ray), and a camera move is usually followed by
+//! another (a drag) before anything could re-shade from it. So a render whose camera moved
+//! records nothing (it runs as with re-shading off); [`PrimaryCache::recording_deferred`]
+//! then says so, and an idle viewer records afterwards with a record pass
+//! ([`crate::tracer::render::record_tile`] after [`PrimaryCache::resume_recording`]). An edit
+//! that comes before it simply records as it traces.
 //!
 //! The image is exactly that of a fresh render: an answer is only given for a ray whose bits
 //! (origin, direction, and for shadow rays the distance) hash to the logged ray's 62-bit key
@@ -366,6 +374,11 @@ pub struct PrimaryCache {
     reused_hits: AtomicU64,
     reused_shadows: AtomicU64,
     reused_pixels: AtomicU64,
+    /// Whether this render reads and records the cache (not after a camera move, unless
+    /// `record_camera_moves`); a render that does not traces every ray.
+    recording: bool,
+    /// Record during a render whose camera moved instead of deferring it to a record pass.
+    pub record_camera_moves: bool,
 }
 
 /// Materials are tracked by `index % MATERIAL_BITS` (sharing a bit only costs re-shading).
@@ -408,6 +421,12 @@ impl PrimaryCache {
         self.last_change.resize(MATERIAL_BITS, 0);
         self.last_albedo_change.resize(MATERIAL_BITS, 0);
         let inputs = ShadingInputs::of(scene, skips);
+        // Every primary ray differs from the logged ones, and every value is stale.
+        let camera_moved = self
+            .inputs
+            .as_ref()
+            .is_some_and(|(_, prev)| prev.scene.camera != inputs.scene.camera);
+        self.recording = !camera_moved || self.record_camera_moves;
         match &self.inputs {
             Some((materials, prev)) if kept && prev.scene == inputs.scene => {
                 if prev.lights != inputs.lights {
@@ -466,6 +485,27 @@ impl PrimaryCache {
         self.light_epoch = 0;
         // Kept values are at epoch 0 now, which never holds.
         self.value_epoch = 1;
+    }
+
+    /// Whether the last [`PrimaryCache::prepare`]'s render records nothing (its camera moved):
+    /// a record pass would let the next material or light edit re-shade from it.
+    pub fn recording_deferred(&self) -> bool {
+        !self.recording && !self.blocks.is_empty()
+    }
+
+    /// Whether this render reads and records the cache.
+    #[inline]
+    pub fn is_recording(&self) -> bool {
+        self.recording
+    }
+
+    /// Lets a record pass ([`crate::tracer::render::record_tile`]) record the scene the cache
+    /// was last prepared for; returns whether its render had deferred recording (else there
+    /// is nothing to record).
+    pub fn resume_recording(&mut self) -> bool {
+        let deferred = self.recording_deferred();
+        self.recording = true;
+        deferred
     }
 
     /// Forgets everything and frees the logs (re-shading switched off).
@@ -562,6 +602,8 @@ impl PrimaryCache {
     /// of the others, moved out to trace against without holding the lock;
     /// [`PrimaryCache::write_row`] puts them back.
     pub fn read_row(&self, y: u32, x0: u32, x1: u32, stride: u32) -> RowEntries {
+        // Not recording: an empty span, so every pixel is traced without the cache.
+        let x1 = if self.recording { x1 } else { x0 };
         let stride = stride.max(1) as usize;
         let span = (x1.saturating_sub(x0) as usize).div_ceil(stride);
         let mut entries = Vec::with_capacity(span);
@@ -1122,6 +1164,7 @@ mod tests {
             albedos: vec![Vec3::ONE; 4],
             last_change: vec![0; MATERIAL_BITS],
             last_albedo_change: vec![0; MATERIAL_BITS],
+            recording: true,
             ..PrimaryCache::default()
         }
     }

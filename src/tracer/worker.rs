@@ -6,7 +6,9 @@
 //! Cancellation: the client bumps the shared generation before sending a job; render threads
 //! compare it between tiles and rows (`trace_tile`'s `keep_going`) and drop stale work, so an
 //! edit never waits for the tracer. A panic in a render thread becomes [`WorkerEvent::Error`].
-//! When a job has converged the worker blocks on its channel (no CPU use).
+//! When a job has converged the worker blocks on its channel (no CPU use), after one record
+//! pass if the job's render deferred recording the cache (its camera moved:
+//! `tracer::reshade`), and says so with [`WorkerEvent::Idle`].
 //!
 //! The worker keeps its film, its thread pool and a [`PrimaryCache`] between jobs: after an
 //! edit that leaves the geometry snapshot alone, each pixel's sample 0 is re-shaded from the
@@ -16,7 +18,8 @@
 use super::film::Film;
 use super::integrator::Tracer;
 use super::render::{
-    RenderOptions, Tile, TileGrid, TileResult, apply_tile, thread_pool, tiles_centre_first, trace_tile_cached,
+    RenderOptions, Tile, TileGrid, TileResult, apply_tile, record_tile, thread_pool, tiles_centre_first,
+    trace_tile_cached,
 };
 use super::reshade::PrimaryCache;
 use super::schedule::{Pass, finer_previews_pay, schedule};
@@ -121,6 +124,12 @@ pub enum WorkerEvent {
         generation: u64,
         message: String,
     },
+    /// Everything for `generation` is done, the record pass after a camera move included
+    /// (after its last [`WorkerStatus`], which has `converged`): the worker uses no CPU until
+    /// the next job. Not sent for a job a newer one replaced.
+    Idle {
+        generation: u64,
+    },
 }
 
 impl WorkerEvent {
@@ -128,7 +137,8 @@ impl WorkerEvent {
         match self {
             WorkerEvent::Started { generation, .. }
             | WorkerEvent::Tile { generation, .. }
-            | WorkerEvent::Error { generation, .. } => *generation,
+            | WorkerEvent::Error { generation, .. }
+            | WorkerEvent::Idle { generation } => *generation,
             WorkerEvent::Status(s) => s.generation,
         }
     }
@@ -303,6 +313,8 @@ struct WorkerLoop {
 /// Why a job stopped.
 enum Stop {
     Done,
+    /// A render thread panicked (reported with [`WorkerEvent::Error`]).
+    Failed,
     Stale,
     Disconnected,
 }
@@ -333,7 +345,7 @@ impl WorkerLoop {
             }
             match self.render(&job) {
                 Stop::Disconnected => return,
-                Stop::Done | Stop::Stale => {}
+                Stop::Done | Stop::Failed | Stop::Stale => {}
             }
             // Look for a queued job without blocking; `None` means go idle.
             match self.jobs.try_recv() {
@@ -373,10 +385,55 @@ impl WorkerLoop {
         } else {
             cache.clear();
         }
-        let stop = self.render_into(job, &mut film, use_cache.then_some(&cache));
+        let mut stop = self.render_into(job, &mut film, use_cache.then_some(&cache));
         self.film = film;
+        if matches!(stop, Stop::Done) && use_cache && job.scope == JobScope::Full && cache.resume_recording() {
+            stop = self.record(job, &cache);
+        }
         self.cache = cache;
+        // Only for the current job: a client that already sent the next one must not see it.
+        let current = self.generation.load(Ordering::Acquire) == job.generation;
+        if matches!(stop, Stop::Done)
+            && current
+            && !self.send(WorkerEvent::Idle {
+                generation: job.generation,
+            })
+        {
+            return Stop::Disconnected;
+        }
         stop
+    }
+
+    /// The record pass after a job whose render deferred recording the cache (its camera
+    /// moved): sample 0 of every pixel traced into `cache` so that the next material or light
+    /// edit re-shades from it; stopped, between rows, by a newer job.
+    fn record(&mut self, job: &Job, cache: &PrimaryCache) -> Stop {
+        let scene = &*job.scene;
+        let generation = job.generation;
+        let shared = self.generation.clone();
+        let current = || shared.load(Ordering::Acquire) == generation;
+        let tracer = Tracer {
+            scene,
+            skips: job.options.skips,
+            sample: Default::default(),
+        };
+        let tiles = tiles_centre_first(
+            scene.settings.width,
+            scene.settings.height,
+            job.options.tile_size.max(8),
+        );
+        let pool = self.pool(job.options.threads);
+        let recorded = pool.install(|| {
+            tiles.par_iter().with_max_len(1).all(|&t| {
+                // A panic here loses only the cache's rows it was recording (their next
+                // render traces them); the image is already out.
+                catch_unwind(AssertUnwindSafe(|| record_tile(&tracer, t, &current, cache)))
+                    .ok()
+                    .flatten()
+                    .is_some()
+            })
+        });
+        if recorded { Stop::Done } else { Stop::Stale }
     }
 
     fn render_into(&mut self, job: &Job, film: &mut Film, cache: Option<&PrimaryCache>) -> Stop {
@@ -508,7 +565,7 @@ impl WorkerLoop {
                         generation,
                         message: format!("the render thread panicked: {message}"),
                     });
-                    return if sent { Stop::Done } else { Stop::Disconnected };
+                    return if sent { Stop::Failed } else { Stop::Disconnected };
                 }
                 if disconnected.load(Ordering::Relaxed) {
                     return Stop::Disconnected;

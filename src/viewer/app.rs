@@ -440,6 +440,8 @@ impl GlintApp {
                 WorkerEvent::Error { message, .. } => {
                     self.error = Some(format!("{message}\n(edit the scene to try again)"));
                 }
+                // The status that said `converged` already told the person all there is.
+                WorkerEvent::Idle { .. } => {}
             }
         }
         // Budget spent with events left: come back next frame.
