@@ -522,6 +522,9 @@ fn camera_move_defers_recording_to_the_record_pass() {
         let (film, _) = render_cached(&s1, &cache);
         assert_same_bits(&film, &fresh(&s1), "camera move");
         assert_eq!(cache.reused(), Reuse::default());
+        // The same view again (the viewer's full render after a drag's previews).
+        cache.prepare(&s1, Skips::default());
+        assert_eq!(cache.recording_deferred(), !record_camera_moves, "the same view again");
         if let Some(rows) = record {
             assert!(cache.resume_recording(), "a deferred render leaves a record pass to do");
             let left = std::sync::atomic::AtomicUsize::new(rows);

@@ -10,10 +10,11 @@
 //! Recording costs a render that cannot reuse anything about a tenth of its time (the logs'
 //! and values' memory, the key of every ray), and a camera move is usually followed by
 //! another (a drag) before anything could re-shade from it. So a render whose camera moved
-//! records nothing (it runs as with re-shading off); [`PrimaryCache::recording_deferred`]
+//! records nothing (it runs as with re-shading off), nor does the same view rendered again
+//! (the viewer's full render after a drag's previews); [`PrimaryCache::recording_deferred`]
 //! then says so, and an idle viewer records afterwards with a record pass
 //! ([`crate::tracer::render::record_tile`] after [`PrimaryCache::resume_recording`]). An edit
-//! that comes before it simply records as it traces.
+//! of anything but the camera that comes before it records as it traces.
 //!
 //! The image is exactly that of a fresh render: an answer is only given for a ray whose bits
 //! (origin, direction, and for shadow rays the distance) hash to the logged ray's 62-bit key
@@ -377,6 +378,8 @@ pub struct PrimaryCache {
     /// Whether this render reads and records the cache (not after a camera move, unless
     /// `record_camera_moves`); a render that does not traces every ray.
     recording: bool,
+    /// The camera of the last render (or record pass) that recorded.
+    recorded_camera: Option<Camera>,
     /// Record during a render whose camera moved instead of deferring it to a record pass.
     pub record_camera_moves: bool,
 }
@@ -411,6 +414,7 @@ impl PrimaryCache {
             self.epoch = 1;
             self.geometry = None;
             self.inputs = None;
+            self.recorded_camera = None;
         }
         let kept = self.geometry.as_ref().is_some_and(|g| Arc::ptr_eq(g, &scene.geometry));
         if !kept {
@@ -421,12 +425,25 @@ impl PrimaryCache {
         self.last_change.resize(MATERIAL_BITS, 0);
         self.last_albedo_change.resize(MATERIAL_BITS, 0);
         let inputs = ShadingInputs::of(scene, skips);
-        // Every primary ray differs from the logged ones, and every value is stale.
-        let camera_moved = self
-            .inputs
-            .as_ref()
-            .is_some_and(|(_, prev)| prev.scene.camera != inputs.scene.camera);
-        self.recording = !camera_moved || self.record_camera_moves;
+        // The cache holds nothing recorded from this camera (every primary ray differs from
+        // the logged ones), and since the last render nothing but the camera changed: a camera
+        // move, or the same view again (the viewer's full render after a drag's previews).
+        // Such a render records nothing; an edit of anything else (a material or light
+        // slider, which re-renders many times from here) records as it traces.
+        let unrecorded = self.recorded_camera.is_some_and(|c| c != inputs.scene.camera);
+        let only_camera = self.inputs.as_ref().is_some_and(|(materials, prev)| {
+            *materials == scene.materials
+                && prev.lights == inputs.lights
+                && prev.scene
+                    == SceneInputs {
+                        camera: prev.scene.camera,
+                        ..inputs.scene.clone()
+                    }
+        });
+        self.recording = !(unrecorded && only_camera) || self.record_camera_moves;
+        if self.recording {
+            self.recorded_camera = Some(inputs.scene.camera);
+        }
         match &self.inputs {
             Some((materials, prev)) if kept && prev.scene == inputs.scene => {
                 if prev.lights != inputs.lights {
@@ -505,12 +522,16 @@ impl PrimaryCache {
     pub fn resume_recording(&mut self) -> bool {
         let deferred = self.recording_deferred();
         self.recording = true;
+        if let Some((_, inputs)) = &self.inputs {
+            self.recorded_camera = Some(inputs.scene.camera);
+        }
         deferred
     }
 
     /// Forgets everything and frees the logs (re-shading switched off).
     pub fn clear(&mut self) {
         self.blocks = Vec::new();
+        self.recorded_camera = None;
         self.width = 0;
         self.height = 0;
         self.geometry = None;
