@@ -10,6 +10,9 @@
 //! progressive film equals a headless `render_image` of the same scene bit for bit.
 //! The same edits are then timed through the viewer's `RenderWorker` (display values and tile
 //! events included; `worker_*` fields), whose streamed image must equal the headless one.
+//! After an edit that deferred recording the re-shading cache (a camera move) the API path
+//! runs the record pass the idle worker runs (untimed; `record_pass_ms`), and the worker's
+//! timing waits for its `WorkerEvent::Idle`, so no timing shares the CPU with one.
 //! Writes `target/bench/interactive.json`. `GLINT_BENCH_EDITS=material,camera` runs only
 //! those rows, `GLINT_BENCH_REPS=N` sets the repetitions; `GLINT_BENCH_CACHED_ONLY=1` times only the re-shading API path (for profiling
 //! it; the other columns then repeat the first run's figures); `GLINT_BENCH_SIZE=640x360`

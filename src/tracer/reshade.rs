@@ -376,7 +376,8 @@ pub struct PrimaryCache {
     reused_shadows: AtomicU64,
     reused_pixels: AtomicU64,
     /// Whether this render reads and records the cache (not after a camera move, unless
-    /// `record_camera_moves`); a render that does not traces every ray.
+    /// `record_camera_moves`: see [`PrimaryCache::recording_deferred`]); a render that does
+    /// not traces every ray.
     recording: bool,
     /// The camera of the last render (or record pass) that recorded.
     recorded_camera: Option<Camera>,
@@ -504,8 +505,9 @@ impl PrimaryCache {
         self.value_epoch = 1;
     }
 
-    /// Whether the last [`PrimaryCache::prepare`]'s render records nothing (its camera moved):
-    /// a record pass would let the next material or light edit re-shade from it.
+    /// Whether the last [`PrimaryCache::prepare`]'s render records nothing (nothing was
+    /// recorded from its camera, and only the camera changed since the render before): a
+    /// record pass would let the next material or light edit re-shade from it.
     pub fn recording_deferred(&self) -> bool {
         !self.recording && !self.blocks.is_empty()
     }
