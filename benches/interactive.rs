@@ -24,7 +24,7 @@ use glint::scene_desc::SceneDesc;
 use glint::tracer::film::Film;
 use glint::tracer::integrator::Tracer;
 use glint::tracer::render::{
-    RenderOptions, apply_tile, record_tile, render_image, thread_pool, tiles_centre_first, trace_tile_cached,
+    RenderOptions, apply_tile, record_pass, render_image, thread_pool, tiles_centre_first, trace_tile_cached,
 };
 use glint::tracer::reshade::{PrimaryCache, Reuse};
 use glint::tracer::schedule::{COARSE_BLOCKS, Pass, finer_previews_pay, schedule};
@@ -114,11 +114,10 @@ fn edit_to_image(
     {
         let c = &*c;
         let record_start = Instant::now();
-        pool.install(|| {
-            tiles.par_iter().with_max_len(1).for_each(|&t| {
-                record_tile(&tracer, t, &|| true, c).expect("not stopped");
-            })
-        });
+        assert!(
+            pool.install(|| record_pass(&tracer, &tiles, &|| true, c)),
+            "not stopped"
+        );
         RECORD_MS.with(|r| r.borrow_mut().push(record_start.elapsed().as_secs_f64() * 1e3));
     }
     (first_coarse.unwrap_or(full), full, reuse)

@@ -16,7 +16,7 @@ use glint::tracer::film::Film;
 use glint::tracer::integrator::Skips;
 use glint::tracer::integrator::Tracer;
 use glint::tracer::render::{
-    RenderOptions, apply_tile, record_tile, render_image, tiles_centre_first, trace_tile_cached,
+    RenderOptions, apply_tile, record_pass, record_tile, render_image, tiles_centre_first, trace_tile_cached,
 };
 use glint::tracer::reshade::{PrimaryCache, Reuse};
 use glint::tracer::schedule::{Pass, schedule};
@@ -489,11 +489,8 @@ fn camera_move_reuses_nothing() {
 
 /// Runs the record pass over the whole image (each tile while `keep_going`); whether it ran
 /// to the end.
-fn record_pass(scene: &Scene, cache: &PrimaryCache, keep_going: &dyn Fn() -> bool) -> bool {
-    let tracer = Tracer::new(scene);
-    tiles_centre_first(W, H, 32)
-        .into_iter()
-        .all(|t| record_tile(&tracer, t, keep_going, cache).is_some())
+fn record_all(scene: &Scene, cache: &PrimaryCache, keep_going: &(dyn Fn() -> bool + Sync)) -> bool {
+    record_pass(&Tracer::new(scene), &tiles_centre_first(W, H, 32), keep_going, cache)
 }
 
 /// A render whose camera moved records nothing (it is the fresh render, and the cache is left
@@ -530,7 +527,7 @@ fn camera_move_defers_recording_to_the_record_pass() {
             let left = std::sync::atomic::AtomicUsize::new(rows);
             let relaxed = std::sync::atomic::Ordering::Relaxed;
             let keep_going = || left.fetch_update(relaxed, relaxed, |n| n.checked_sub(1)).is_ok();
-            assert_eq!(record_pass(&s1, &cache, &keep_going), rows == usize::MAX);
+            assert_eq!(record_all(&s1, &cache, &keep_going), rows == usize::MAX);
             assert!(!cache.recording_deferred());
         }
         let s2 = builder.build(&recoloured, &src).expect("builds");

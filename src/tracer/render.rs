@@ -369,6 +369,20 @@ pub fn record_tile(
     Some(counters)
 }
 
+/// The record pass over `tiles`, one task a tile on the current rayon pool
+/// ([`record_tile`] each); whether it ran to the end (`keep_going` stops it between rows).
+pub fn record_pass(
+    tracer: &Tracer,
+    tiles: &[Tile],
+    keep_going: &(dyn Fn() -> bool + Sync),
+    cache: &PrimaryCache,
+) -> bool {
+    tiles
+        .par_iter()
+        .with_max_len(1)
+        .all(|&t| record_tile(tracer, t, keep_going, cache).is_some())
+}
+
 /// Writes a traced tile back into the film.
 pub fn apply_tile(film: &mut Film, r: &TileResult) {
     let g = r.grid();

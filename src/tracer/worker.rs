@@ -18,7 +18,7 @@
 use super::film::Film;
 use super::integrator::Tracer;
 use super::render::{
-    RenderOptions, Tile, TileGrid, TileResult, apply_tile, record_tile, thread_pool, tiles_centre_first,
+    RenderOptions, Tile, TileGrid, TileResult, apply_tile, record_pass, thread_pool, tiles_centre_first,
     trace_tile_cached,
 };
 use super::reshade::PrimaryCache;
@@ -423,16 +423,11 @@ impl WorkerLoop {
             job.options.tile_size.max(8),
         );
         let pool = self.pool(job.options.threads);
-        let recorded = pool.install(|| {
-            tiles.par_iter().with_max_len(1).all(|&t| {
-                // A panic here loses only the cache's rows it was recording (their next
-                // render traces them); the image is already out.
-                catch_unwind(AssertUnwindSafe(|| record_tile(&tracer, t, &current, cache)))
-                    .ok()
-                    .flatten()
-                    .is_some()
-            })
-        });
+        // A panic stops the pass and loses only the rows being recorded (their next render
+        // traces them); the image is already out.
+        let recorded = pool
+            .install(|| catch_unwind(AssertUnwindSafe(|| record_pass(&tracer, &tiles, &current, cache))))
+            .unwrap_or(false);
         if recorded { Stop::Done } else { Stop::Stale }
     }
 
