@@ -19,9 +19,8 @@ use glam::Vec3;
 use glint::scene::{Scene, SceneBuilder, SceneSource};
 use glint::tracer::film::{Film, srgb_encode};
 use glint::tracer::integrator::Tracer;
-use glint::tracer::render::{RenderOptions, apply_tile, render_image, thread_pool, tiles_centre_first, trace_tile};
+use glint::tracer::render::{PassEnd, RenderOptions, render_image, run_pass, thread_pool, tiles_centre_first};
 use glint::tracer::schedule::schedule;
-use rayon::prelude::*;
 use std::fmt::Write as _;
 use std::path::Path;
 use std::time::Instant;
@@ -72,15 +71,8 @@ fn progressive(scene: &Scene, reference: &[Vec3], pool: &rayon::ThreadPool) -> V
     let mut traced = 0.0;
     for pass in schedule(MAX_SPP, false) {
         let t = Instant::now();
-        let results: Vec<_> = pool.install(|| {
-            tiles
-                .par_iter()
-                .filter_map(|&t| trace_tile(&tracer, &film, t, pass, &|| true))
-                .collect()
-        });
-        for r in &results {
-            apply_tile(&mut film, r);
-        }
+        let report = pool.install(|| run_pass(&tracer, &mut film, &tiles, pass, &|| true, None, &|_| true));
+        assert!(matches!(report.end, PassEnd::Done), "not stopped");
         traced += t.elapsed().as_secs_f64();
         let (_, total) = film.sample_counts();
         let (rmse, rel_mse) = errors(&film.linear_image(), reference, scale);

@@ -3,7 +3,7 @@
 //! the cached geometry when no object changed), then run the progressive schedule
 //! (`schedule(1, true)`: coarse 1/16, 1/8, 1/4, 1/2 previews, then full resolution at 1 spp;
 //! the finer previews skipped, as the worker skips them, when the re-shading cache kept nearly
-//! every value of the first) over `tiles_centre_first` with `trace_tile`.
+//! every value of the first) over `tiles_centre_first` with `run_pass`.
 //!
 //! Reports, per edit (`camera`, `material`, `light_color`, `light_move`), the median time from the edit to
 //! the first coarse image and to the full-resolution 1-spp image. Validates that the
@@ -24,12 +24,11 @@ use glint::scene_desc::SceneDesc;
 use glint::tracer::film::Film;
 use glint::tracer::integrator::Tracer;
 use glint::tracer::render::{
-    RenderOptions, apply_tile, record_pass, render_image, thread_pool, tiles_centre_first, trace_tile_cached,
+    PassEnd, RenderOptions, record_pass, render_image, run_pass, thread_pool, tiles_centre_first,
 };
 use glint::tracer::reshade::{PrimaryCache, Reuse};
 use glint::tracer::schedule::{COARSE_BLOCKS, Pass, finer_previews_pay, schedule};
 use glint::tracer::worker::{JobScope, RenderWorker, WorkerEvent, tile_blocks};
-use rayon::prelude::*;
 use serde_json::json;
 use std::path::Path;
 use std::sync::Arc;
@@ -85,23 +84,14 @@ fn edit_to_image(
         } else {
             &tiles
         };
-        let results: Vec<_> = pool.install(|| {
-            tiles
-                .par_iter()
-                .with_max_len(1)
-                .filter_map(|&t| trace_tile_cached(&tracer, film, t, pass, &|| true, cache_ref))
-                .collect()
-        });
-        for r in &results {
-            apply_tile(film, r);
-            RAYS.with(|c| c.borrow_mut().add(&r.counters));
-        }
+        let report = pool.install(|| run_pass(&tracer, film, tiles, pass, &|| true, cache_ref, &|_| true));
+        assert!(matches!(report.end, PassEnd::Done), "not stopped");
+        RAYS.with(|c| c.borrow_mut().add(&report.counters));
         if matches!(pass, Pass::Coarse { .. }) && first_coarse.is_none() {
             first_coarse = Some(start.elapsed().as_secs_f64() * 1e3);
             // As the worker does: the finer previews only when the cache did not keep nearly
             // every value the first one asked for.
-            let samples = results.iter().map(|r| r.samples).sum();
-            skip_finer_previews = cache_ref.is_some_and(|c| !finer_previews_pay(samples, c.reused().pixels));
+            skip_finer_previews = cache_ref.is_some_and(|c| !finer_previews_pay(report.samples, c.reused().pixels));
             pool.install(|| film.clear_off_grid(first_block));
         }
     }

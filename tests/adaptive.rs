@@ -2,14 +2,20 @@
 //! converged; the decision reads the film as it was before the pass, so the image does not
 //! depend on threads or tiles; and against a converged reference the neighbourhood rule
 //! reaches an RMSE of 0.5/255 on glass edges with far fewer samples than uniform sampling.
+//! Passes that read no neighbour write straight into the film, with the same bits.
 
 #[path = "common/worker_events.rs"]
 mod worker_events;
 
 use glam::Vec3;
 use glint::scene::{RenderSettings, Scene, SceneBuilder, SceneSource};
+use glint::tracer::Tracer;
 use glint::tracer::film::{Film, PixelAccum, srgb_encode};
-use glint::tracer::render::{RenderOptions, converged, render_image};
+use glint::tracer::render::{
+    FinishedTile, PassEnd, RenderOptions, Tile, apply_tile, converged, pass_in_place, render_image, run_pass,
+    thread_pool, tiles_centre_first, trace_tile,
+};
+use glint::tracer::schedule::{Pass, schedule};
 use glint::tracer::worker::{JobScope, RenderWorker, WorkerEvent};
 use std::path::Path;
 use std::sync::Arc;
@@ -148,6 +154,128 @@ fn adaptive_images_are_identical_for_any_thread_count_and_tile_size() {
             "{threads} threads, tile {tile}: image differs"
         );
     }
+}
+
+fn accum_bits(film: &Film) -> Vec<[u64; 7]> {
+    let b = |p: &PixelAccum| {
+        let [r, g, bl] = p.sum.to_array().map(f64::to_bits);
+        [
+            r,
+            g,
+            bl,
+            p.sum_lum_sq.to_bits(),
+            p.sum_lum_odd.to_bits(),
+            p.valid as u64,
+            p.taken as u64,
+        ]
+    };
+    film.pixels.iter().map(b).collect()
+}
+
+/// `run_pass` writes the passes that read no neighbour straight into the film, and buffers
+/// the others (whose convergence test reads the film as it was before the pass): after every
+/// pass of the viewer's schedule its film is the one-tile-at-a-time reference film
+/// (`trace_tile`, then `apply_tile`) bit for bit, with tiles that do and do not align with the
+/// coarse blocks.
+#[test]
+fn passes_written_in_place_give_the_buffered_films_bits() {
+    let (mut d, s) = shipped("spheres.toml", 72, 16, 9);
+    d.render.adaptive_threshold = 0.005;
+    d.render.adaptive_min_spp = 4;
+    d.render.adaptive_radius = 1;
+    let scene = SceneBuilder::default().build(&d, &s).expect("scene builds");
+    let (w, h) = (scene.settings.width, scene.settings.height);
+    let tracer = Tracer::new(&scene);
+    let passes = schedule(16, true);
+    let in_place: Vec<bool> = passes.iter().map(|&p| pass_in_place(&scene.settings, p)).collect();
+    // The previews and the 1, 2 and 4 spp passes (up to adaptive_min_spp); 8 and 16 buffered.
+    assert_eq!(in_place, [true, true, true, true, true, true, true, false, false]);
+    let pool = thread_pool(2);
+    for tile_size in [16u32, 13] {
+        let tiles = tiles_centre_first(w, h, tile_size);
+        let (mut film, mut reference) = (Film::new(w, h), Film::new(w, h));
+        for &pass in &passes {
+            let shown = std::sync::atomic::AtomicU64::new(0);
+            let on_tile = |t: &FinishedTile| {
+                shown.fetch_add(t.samples, std::sync::atomic::Ordering::Relaxed);
+                true
+            };
+            let report = pool.install(|| run_pass(&tracer, &mut film, &tiles, pass, &|| true, None, &on_tile));
+            assert!(matches!(report.end, PassEnd::Done), "{pass:?}: {:?}", report.end);
+            let mut samples = 0;
+            let results: Vec<_> = tiles
+                .iter()
+                .map(|&t| trace_tile(&tracer, &reference, t, pass, &|| true).expect("not stopped"))
+                .collect();
+            for r in &results {
+                apply_tile(&mut reference, r);
+                samples += r.samples;
+            }
+            assert_eq!(report.samples, samples, "{pass:?}, tile {tile_size}");
+            assert_eq!(shown.into_inner(), samples, "every tile shown once");
+            assert!(
+                accum_bits(&film) == accum_bits(&reference),
+                "{pass:?}, tile {tile_size}: the film differs"
+            );
+        }
+        // Adaptive sampling stopped some pixels, in the buffered passes.
+        let (fewest, total) = film.sample_counts();
+        assert!(fewest < 16 && total > (w * h) as u64 * 4, "{fewest} {total}");
+    }
+}
+
+/// A pass stopped by `keep_going` or by its observer reports it, with the rays of the tiles
+/// that finished; a film split into tiles covers every pixel once.
+#[test]
+fn a_stopped_pass_says_so() {
+    let (d, s) = shipped("spheres.toml", 48, 1, 1);
+    let scene = SceneBuilder::default().build(&d, &s).expect("scene builds");
+    let (w, h) = (scene.settings.width, scene.settings.height);
+    let tracer = Tracer::new(&scene);
+    let tiles = tiles_centre_first(w, h, 8);
+    let mut film = Film::new(w, h);
+    for (k, view) in film.split_tiles(&tiles).iter_mut().enumerate() {
+        let t = view.tile;
+        for y in t.y0..t.y1 {
+            for p in view.row_mut(y).iter_mut().take(t.width() as usize) {
+                p.taken += k as u32 + 1;
+            }
+        }
+    }
+    for y in 0..h {
+        for x in 0..w {
+            let k = tiles
+                .iter()
+                .position(|t| (t.x0..t.x1).contains(&x) && (t.y0..t.y1).contains(&y));
+            assert_eq!(film.pixel(x, y).taken, k.expect("covered") as u32 + 1, "({x}, {y})");
+        }
+    }
+    let pass = Pass::Samples { target: 1 };
+    let pool = thread_pool(2);
+    let polls = std::sync::atomic::AtomicU64::new(0);
+    let keep_going = || polls.fetch_add(1, std::sync::atomic::Ordering::Relaxed) < 20;
+    film.reset(w, h);
+    let report = pool.install(|| run_pass(&tracer, &mut film, &tiles, pass, &keep_going, None, &|_| true));
+    assert!(matches!(report.end, PassEnd::Stopped), "{:?}", report.end);
+    assert!(report.samples < (w * h) as u64, "{}", report.samples);
+    let shown_once = std::sync::atomic::AtomicBool::new(false);
+    let stop_after_one = |_: &FinishedTile| !shown_once.swap(true, std::sync::atomic::Ordering::Relaxed);
+    film.reset(w, h);
+    let report = pool.install(|| run_pass(&tracer, &mut film, &tiles, pass, &|| true, None, &stop_after_one));
+    assert!(matches!(report.end, PassEnd::Stopped), "{:?}", report.end);
+    film.reset(w, h);
+    let report = pool.install(|| run_pass(&tracer, &mut film, &tiles, pass, &|| true, None, &|_| true));
+    assert!(matches!(report.end, PassEnd::Done));
+    assert_eq!(report.samples, (w * h) as u64);
+    assert_eq!(report.counters.primary, (w * h) as u64);
+}
+
+#[test]
+#[should_panic(expected = "must not overlap")]
+fn overlapping_tiles_do_not_split_a_film() {
+    let mut film = Film::new(8, 8);
+    let tile = |x0, x1| Tile { x0, y0: 0, x1, y1: 8 };
+    film.split_tiles(&[tile(0, 5), tile(4, 8)]);
 }
 
 /// The viewer's worker (coarse previews first, tiles streamed as they finish, its own tile

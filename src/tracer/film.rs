@@ -2,6 +2,7 @@
 //! bit-identical whatever the thread count), per-pixel error estimates for adaptive sampling,
 //! and the resolve to display values.
 
+use super::render::Tile;
 use glam::{DVec3, Vec3};
 use rayon::prelude::*;
 
@@ -169,11 +170,85 @@ impl Film {
         out
     }
 
+    /// Mutable views of `tiles`' pixels, in the order of `tiles`, for a pass that writes its
+    /// tiles straight into the film in parallel ([`super::render::run_pass`]). The tiles must
+    /// lie inside the film and must not overlap (as [`super::render::tiles_centre_first`]'s).
+    pub fn split_tiles(&mut self, tiles: &[Tile]) -> Vec<FilmTile<'_>> {
+        let width = self.width;
+        let mut views: Vec<FilmTile<'_>> = tiles
+            .iter()
+            .map(|&tile| FilmTile {
+                tile,
+                rows: Vec::with_capacity(tile.height() as usize),
+            })
+            .collect();
+        if width == 0 {
+            return views;
+        }
+        // Tiles by top edge; the ones covering the current row are kept sorted by left edge,
+        // so that each row is split left to right once.
+        let mut by_top: Vec<usize> = (0..tiles.len()).collect();
+        by_top.sort_by_key(|&k| (tiles[k].y0, tiles[k].x0));
+        let (mut next, mut active) = (0usize, Vec::<usize>::new());
+        for (y, mut row) in self.pixels.chunks_mut(width as usize).enumerate() {
+            let y = y as u32;
+            active.retain(|&k| tiles[k].y1 > y);
+            let before = active.len();
+            while next < by_top.len() && tiles[by_top[next]].y0 <= y {
+                if tiles[by_top[next]].y1 > y {
+                    active.push(by_top[next]);
+                }
+                next += 1;
+            }
+            if active.len() != before {
+                active.sort_by_key(|&k| tiles[k].x0);
+            }
+            let mut x = 0;
+            for &k in &active {
+                let t = tiles[k];
+                assert!(
+                    t.x0 >= x && t.x1 <= width && t.x0 <= t.x1,
+                    "tiles must not overlap or leave the film"
+                );
+                let rest = std::mem::take(&mut row);
+                let (mine, rest) = rest[(t.x0 - x) as usize..].split_at_mut(t.width() as usize);
+                views[k].rows.push(mine);
+                (row, x) = (rest, t.x1);
+            }
+        }
+        assert!(
+            views.iter().all(|v| v.rows.len() == v.tile.height() as usize),
+            "tiles must lie inside the film"
+        );
+        views
+    }
+
     /// Minimum and total samples taken.
     pub fn sample_counts(&self) -> (u32, u64) {
         let min = self.pixels.iter().map(|p| p.taken).min().unwrap_or(0);
         let total = self.pixels.iter().map(|p| p.taken as u64).sum();
         (min, total)
+    }
+}
+
+/// One tile's pixels, borrowed from the film row by row ([`Film::split_tiles`]).
+#[derive(Debug)]
+pub struct FilmTile<'a> {
+    pub tile: Tile,
+    rows: Vec<&'a mut [PixelAccum]>,
+}
+
+impl FilmTile<'_> {
+    /// Pixel `(x, y)` (image coordinates, inside the tile).
+    #[inline]
+    pub fn pixel(&self, x: u32, y: u32) -> &PixelAccum {
+        &self.rows[(y - self.tile.y0) as usize][(x - self.tile.x0) as usize]
+    }
+
+    /// Row `y` of the tile (image coordinates), from its left edge.
+    #[inline]
+    pub fn row_mut(&mut self, y: u32) -> &mut [PixelAccum] {
+        &mut self.rows[(y - self.tile.y0) as usize][..]
     }
 }
 

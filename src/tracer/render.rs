@@ -1,9 +1,12 @@
-//! Rendering passes over tiles: the one code path that both `glint render` and the viewer's
-//! worker run. A tile pass reads the tile's pixels from the film, traces their next samples,
-//! and returns the updated pixels; applying results in any order gives the same film because
-//! every pixel belongs to exactly one tile and accumulates its samples in index order.
+//! Rendering passes over tiles: the one code path ([`run_pass`]) that `glint render`, the
+//! viewer's worker and the benches run. A tile pass reads the tile's pixels from the film,
+//! traces their next samples, and returns the updated pixels; applying results in any order
+//! gives the same film because every pixel belongs to exactly one tile and accumulates its
+//! samples in index order. A pass in which no pixel reads another ([`pass_in_place`]: the
+//! previews and the first sample passes) writes its tiles straight into the film instead,
+//! with the same bits and no result buffers to fill and copy.
 
-use super::film::{Film, PixelAccum};
+use super::film::{Film, FilmTile, PixelAccum};
 use super::integrator::{NoRecorder, RayRecorder, SampleKey, Skips, Tracer};
 use super::reshade::{CachedTree, PrimaryCache};
 use super::schedule::{Pass, schedule};
@@ -15,7 +18,9 @@ use crate::scene::{RenderSettings, Scene};
 use crate::scene_desc::View;
 use glam::Vec3;
 use rayon::prelude::*;
-use std::sync::atomic::{AtomicU64, Ordering};
+use std::panic::{AssertUnwindSafe, catch_unwind};
+use std::sync::Mutex;
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 
 /// A rectangle of pixels `[x0, x1) x [y0, y1)`.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -250,15 +255,10 @@ pub fn trace_tile_cached(
     keep_going: &dyn Fn() -> bool,
     cache: Option<&PrimaryCache>,
 ) -> Option<TileResult> {
-    let scene = tracer.scene;
-    // A render that defers recording (its camera moved) runs as without the cache.
-    let cache = cache.filter(|c| c.is_recording());
+    let settings = &tracer.scene.settings;
     let mut counters = RayCounters::default();
-    let stride = match pass {
-        Pass::Coarse { block } => block.max(1),
-        Pass::Samples { .. } => 1,
-    };
-    let grid = TileGrid::new(tile, stride);
+    let grid = TileGrid::new(tile, pass.stride());
+    let stride = grid.stride;
     let mut pixels = Vec::with_capacity(grid.columns as usize * grid.rows as usize);
     let mut samples = 0u64;
     for j in 0..grid.rows {
@@ -266,48 +266,22 @@ pub fn trace_tile_cached(
             return None;
         }
         let y = grid.y0 + j * stride;
-        let row = film.index(grid.x0, y);
-        let mut cached = cache.map(|c| c.read_row(y, grid.x0, tile.x1, stride));
-        for i in 0..grid.columns {
-            let x = grid.x0 + i * stride;
-            let mut p = film.pixels[row + (i * stride) as usize];
-            let target = match pass {
-                Pass::Coarse { .. } => u32::from(p.taken == 0),
-                Pass::Samples { target } => {
-                    if converged(&scene.settings, film, x, y) {
-                        0
-                    } else {
-                        target
-                    }
-                }
-            };
-            while p.taken < target {
-                let kept = match cached.as_mut() {
-                    Some(c) if p.taken == 0 => c.kept_value(x),
-                    _ => None,
-                };
-                let l = match (kept, cached.as_mut().and_then(|c| c.recorder(x))) {
-                    (Some(l), _) => l,
-                    (None, Some(mut rec)) if p.taken == 0 => {
-                        trace_sample0_recorded(tracer, x, y, &mut counters, &mut rec)
-                    }
-                    _ => trace_sample(tracer, x, y, p.taken, &mut counters),
-                };
-                p.taken += 1;
-                samples += 1;
-                if l.is_finite() {
-                    p.add(l);
-                } else {
-                    counters.nonfinite_samples += 1;
-                }
-            }
-            pixels.push(p);
-        }
-        // Counters count the rays the tracer evaluated, answered from the logs or not
-        // (`PrimaryCache::reused` says how many were, and how many pixels evaluated none).
-        if let (Some(c), Some(entries)) = (cache, cached) {
-            c.write_row(entries);
-        }
+        let (row, first) = (film.index(grid.x0, y), pixels.len());
+        pixels.extend((0..grid.columns).map(|i| film.pixels[row + (i * stride) as usize]));
+        let target = |x: u32, p: &PixelAccum| match pass {
+            Pass::Coarse { .. } => u32::from(p.taken == 0),
+            Pass::Samples { target } if p.taken < target && converged(settings, film, x, y) => 0,
+            Pass::Samples { target } => target,
+        };
+        let row_pixels = (grid.x0..).step_by(stride as usize).zip(&mut pixels[first..]);
+        samples += trace_grid_row(
+            tracer,
+            (y, grid.x0, tile.x1, stride),
+            row_pixels,
+            target,
+            cache,
+            &mut counters,
+        );
     }
     Some(TileResult {
         tile,
@@ -316,6 +290,111 @@ pub fn trace_tile_cached(
         samples,
         stride,
     })
+}
+
+/// Whether `pass` can write its tiles straight into the film while it runs: whether no pixel
+/// it traces reads another pixel. A coarse pass reads only its own pixels. A sample pass
+/// tests a pixel's neighbourhood for convergence ([`converged`]) only once the pixel has
+/// `max(2, adaptive_min_spp)` samples, and a pixel it traces has fewer than its target, so
+/// passes up to that target never read a neighbour (the full-resolution pass at 1 spp never
+/// does).
+pub fn pass_in_place(settings: &RenderSettings, pass: Pass) -> bool {
+    match pass {
+        Pass::Coarse { .. } => true,
+        Pass::Samples { target } => settings.adaptive_threshold <= 0.0 || target <= settings.adaptive_min_spp.max(2),
+    }
+}
+
+/// [`trace_tile_cached`] for a pass where [`pass_in_place`] holds, writing each pixel into the
+/// film (`view`, from [`Film::split_tiles`]) as it goes: no result buffer, and nothing to copy
+/// after the pass. The pixels and counts are [`trace_tile_cached`]'s. A stopped tile (None)
+/// has its finished rows written, so a stopped pass leaves the film part advanced: good only
+/// for a reset.
+fn trace_tile_in_place(
+    tracer: &Tracer,
+    view: &mut FilmTile,
+    pass: Pass,
+    keep_going: &dyn Fn() -> bool,
+    cache: Option<&PrimaryCache>,
+) -> Option<(RayCounters, u64)> {
+    debug_assert!(pass_in_place(&tracer.scene.settings, pass));
+    let tile = view.tile;
+    let mut counters = RayCounters::default();
+    let grid = TileGrid::new(tile, pass.stride());
+    let stride = grid.stride;
+    let mut samples = 0u64;
+    if grid.columns == 0 {
+        return Some((counters, samples));
+    }
+    // No pixel this pass traces is converged (`pass_in_place`).
+    let target = |_: u32, p: &PixelAccum| match pass {
+        Pass::Coarse { .. } => u32::from(p.taken == 0),
+        Pass::Samples { target } => target,
+    };
+    for j in 0..grid.rows {
+        if !keep_going() {
+            return None;
+        }
+        let y = grid.y0 + j * stride;
+        let row = &mut view.row_mut(y)[(grid.x0 - tile.x0) as usize..];
+        let row_pixels = (grid.x0..)
+            .step_by(stride as usize)
+            .zip(row.iter_mut().step_by(stride as usize));
+        samples += trace_grid_row(
+            tracer,
+            (y, grid.x0, tile.x1, stride),
+            row_pixels,
+            target,
+            cache,
+            &mut counters,
+        );
+    }
+    Some((counters, samples))
+}
+
+/// Brings the pixels of one row of a pass's grid (`(y, first x, tile's right edge, stride)`),
+/// given with their x, to `target(x, pixel)` samples each; sample 0 answered from and recorded into
+/// `cache` (while it records). Returns the samples taken.
+#[inline(always)]
+fn trace_grid_row<'p>(
+    tracer: &Tracer,
+    (y, x0, x1, stride): (u32, u32, u32, u32),
+    pixels: impl Iterator<Item = (u32, &'p mut PixelAccum)>,
+    target: impl Fn(u32, &PixelAccum) -> u32,
+    cache: Option<&PrimaryCache>,
+    counters: &mut RayCounters,
+) -> u64 {
+    // A render that defers recording (its camera moved) runs as without the cache.
+    let cache = cache.filter(|c| c.is_recording());
+    let mut cached = cache.map(|c| c.read_row(y, x0, x1, stride));
+    let mut samples = 0u64;
+    for (x, p) in pixels {
+        let target = target(x, p);
+        while p.taken < target {
+            let kept = match cached.as_mut() {
+                Some(c) if p.taken == 0 => c.kept_value(x),
+                _ => None,
+            };
+            let l = match (kept, cached.as_mut().and_then(|c| c.recorder(x))) {
+                (Some(l), _) => l,
+                (None, Some(mut rec)) if p.taken == 0 => trace_sample0_recorded(tracer, x, y, counters, &mut rec),
+                _ => trace_sample(tracer, x, y, p.taken, counters),
+            };
+            p.taken += 1;
+            samples += 1;
+            if l.is_finite() {
+                p.add(l);
+            } else {
+                counters.nonfinite_samples += 1;
+            }
+        }
+    }
+    // Counters count the rays the tracer evaluated, answered from the logs or not
+    // (`PrimaryCache::reused` says how many were, and how many pixels evaluated none).
+    if let (Some(c), Some(entries)) = (cache, cached) {
+        c.write_row(entries);
+    }
+    samples
 }
 
 /// Sample 0 of pixel `(x, y)` through the cache's recorder, which answers its rays from the
@@ -403,6 +482,181 @@ pub fn apply_tile(film: &mut Film, r: &TileResult) {
     }
 }
 
+/// A tile of a pass that has just finished, as [`run_pass`] shows it (from its render thread,
+/// while other tiles still run): its pixels as the film holds them once the pass is done.
+pub struct FinishedTile<'a> {
+    pub tile: Tile,
+    /// The spacing of the pass's grid: its block for a coarse pass, 1 for a sample pass.
+    pub stride: u32,
+    /// Samples traced in this tile by this pass.
+    pub samples: u64,
+    pixels: TilePixels<'a>,
+}
+
+enum TilePixels<'a> {
+    /// Written into the film.
+    Film(&'a FilmTile<'a>),
+    /// A result buffer's grid over the film the pass read.
+    Result {
+        film: &'a Film,
+        result: &'a TileResult,
+        grid: TileGrid,
+    },
+}
+
+impl<'a> FinishedTile<'a> {
+    /// A tile traced into `result` from `film` (the film its pass read).
+    pub fn from_result(film: &'a Film, result: &'a TileResult) -> Self {
+        Self {
+            tile: result.tile,
+            stride: result.stride,
+            samples: result.samples,
+            pixels: TilePixels::Result {
+                film,
+                result,
+                grid: result.grid(),
+            },
+        }
+    }
+
+    /// Pixel `(x, y)` (image coordinates, inside the tile) after the pass.
+    #[inline]
+    pub fn pixel(&self, x: u32, y: u32) -> &PixelAccum {
+        match &self.pixels {
+            TilePixels::Film(view) => view.pixel(x, y),
+            TilePixels::Result { film, result, grid } => match grid.index(x, y) {
+                Some(i) => &result.pixels[i],
+                None => film.pixel(x, y),
+            },
+        }
+    }
+}
+
+/// How a pass over the tiles ended.
+#[derive(Debug)]
+pub enum PassEnd {
+    /// Every tile finished, and the film holds the pass.
+    Done,
+    /// `keep_going` or the observer stopped it. A pass that writes in place
+    /// ([`pass_in_place`]) leaves the film part advanced, good only for a reset; any other
+    /// leaves it as it was.
+    Stopped,
+    /// A tile panicked (this is the payload) and the other tiles were stopped; the film as
+    /// for `Stopped`.
+    Panicked(Box<dyn std::any::Any + Send>),
+}
+
+/// What [`run_pass`] did: how it ended, and the rays and samples of the tiles that finished.
+#[derive(Debug)]
+pub struct PassReport {
+    pub end: PassEnd,
+    pub counters: RayCounters,
+    pub samples: u64,
+}
+
+/// Runs `pass` over `tiles` into `film` on the current rayon pool, one task a tile: the centre
+/// tiles come first and are often the costly ones, and a default split would hand a quarter of
+/// the list to one thread to run in order. Where [`pass_in_place`] holds, tiles write into the
+/// film as they go ([`trace_tile_in_place`]); otherwise each returns a [`TileResult`] traced
+/// from the film as it was before the pass, and the results are applied once all are in.
+/// Either way the film ends with the same bits. `on_tile` sees each tile as it finishes;
+/// returning false stops the pass, as `keep_going` does (polled between tiles and rows). A
+/// tile that panics stops the others.
+pub fn run_pass(
+    tracer: &Tracer,
+    film: &mut Film,
+    tiles: &[Tile],
+    pass: Pass,
+    keep_going: &(dyn Fn() -> bool + Sync),
+    cache: Option<&PrimaryCache>,
+    on_tile: &(dyn Fn(&FinishedTile) -> bool + Sync),
+) -> PassReport {
+    let stopped = AtomicBool::new(false);
+    let panicked: Mutex<Option<Box<dyn std::any::Any + Send>>> = Mutex::new(None);
+    let go = || !stopped.load(Ordering::Relaxed) && keep_going();
+    // One tile's work; a panic is kept (the first one) and stops the other tiles.
+    let guarded = |work: &mut dyn FnMut() -> Option<(RayCounters, u64)>| {
+        if !go() {
+            return None;
+        }
+        match catch_unwind(AssertUnwindSafe(work)) {
+            Ok(done) => done,
+            Err(payload) => {
+                if let Ok(mut slot) = panicked.lock() {
+                    slot.get_or_insert(payload);
+                }
+                stopped.store(true, Ordering::Relaxed);
+                None
+            }
+        }
+    };
+    let shown = |t: &FinishedTile| {
+        if !on_tile(t) {
+            stopped.store(true, Ordering::Relaxed);
+        }
+    };
+    let finished: Vec<Option<(RayCounters, u64)>> = if pass_in_place(&tracer.scene.settings, pass) {
+        let mut views = film.split_tiles(tiles);
+        views
+            .par_iter_mut()
+            .with_max_len(1)
+            .map(|view| {
+                guarded(&mut || {
+                    let (counters, samples) = trace_tile_in_place(tracer, view, pass, &go, cache)?;
+                    shown(&FinishedTile {
+                        tile: view.tile,
+                        stride: pass.stride(),
+                        samples,
+                        pixels: TilePixels::Film(view),
+                    });
+                    Some((counters, samples))
+                })
+            })
+            .collect()
+    } else {
+        let film_before = &*film;
+        let results: Vec<Option<TileResult>> = tiles
+            .par_iter()
+            .with_max_len(1)
+            .map(|&tile| {
+                let mut result = None;
+                guarded(&mut || {
+                    let r = trace_tile_cached(tracer, film_before, tile, pass, &go, cache)?;
+                    shown(&FinishedTile::from_result(film_before, &r));
+                    let done = (r.counters, r.samples);
+                    result = Some(r);
+                    Some(done)
+                })?;
+                result
+            })
+            .collect();
+        if !stopped.load(Ordering::Relaxed) && results.iter().all(Option::is_some) {
+            for r in results.iter().flatten() {
+                apply_tile(film, r);
+            }
+        }
+        results
+            .iter()
+            .map(|r| r.as_ref().map(|r| (r.counters, r.samples)))
+            .collect()
+    };
+    let mut report = PassReport {
+        end: PassEnd::Done,
+        counters: RayCounters::default(),
+        samples: 0,
+    };
+    for (counters, samples) in finished.iter().flatten() {
+        report.counters.add(counters);
+        report.samples += samples;
+    }
+    report.end = match panicked.into_inner().ok().flatten() {
+        Some(payload) => PassEnd::Panicked(payload),
+        None if stopped.into_inner() || finished.iter().any(Option::is_none) => PassEnd::Stopped,
+        None => PassEnd::Done,
+    };
+    report
+}
+
 /// The result of a headless render.
 #[derive(Clone, Debug)]
 pub struct RenderOutput {
@@ -450,23 +704,18 @@ pub fn render_image(scene: &Scene, opts: &RenderOptions, progress: &(dyn Fn(f64)
     let mut counters = RayCounters::default();
     let start = std::time::Instant::now();
     for pass in schedule(scene.settings.spp, false) {
-        let results: Vec<TileResult> = pool.install(|| {
-            tiles
-                .par_iter()
-                // One task a tile, so that threads share the costly tiles (see the worker).
-                .with_max_len(1)
-                .filter_map(|&t| {
-                    let r = trace_tile(&tracer, &film, t, pass, &|| true)?;
-                    let d = done.fetch_add(r.samples, Ordering::Relaxed) + r.samples;
-                    progress(d as f64 / total_work);
-                    Some(r)
-                })
-                .collect()
+        let report = pool.install(|| {
+            let on_tile = |t: &FinishedTile| {
+                let d = done.fetch_add(t.samples, Ordering::Relaxed) + t.samples;
+                progress(d as f64 / total_work);
+                true
+            };
+            run_pass(&tracer, &mut film, &tiles, pass, &|| true, None, &on_tile)
         });
-        for r in &results {
-            apply_tile(&mut film, r);
-            counters.add(&r.counters);
+        if let PassEnd::Panicked(payload) = report.end {
+            std::panic::resume_unwind(payload);
         }
+        counters.add(&report.counters);
     }
     RenderOutput {
         film,

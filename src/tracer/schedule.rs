@@ -24,6 +24,14 @@ pub enum Pass {
 }
 
 impl Pass {
+    /// The spacing of the pixels the pass visits: its block for a coarse pass, 1 otherwise.
+    pub fn stride(&self) -> u32 {
+        match self {
+            Pass::Coarse { block } => (*block).max(1),
+            Pass::Samples { .. } => 1,
+        }
+    }
+
     pub fn label(&self) -> String {
         match self {
             Pass::Coarse { block } => format!("preview 1/{block}"),

@@ -18,8 +18,7 @@
 use super::film::Film;
 use super::integrator::Tracer;
 use super::render::{
-    RenderOptions, Tile, TileGrid, TileResult, apply_tile, record_pass, thread_pool, tiles_centre_first,
-    trace_tile_cached,
+    FinishedTile, PassEnd, RenderOptions, Tile, TileGrid, record_pass, run_pass, thread_pool, tiles_centre_first,
 };
 use super::reshade::PrimaryCache;
 use super::schedule::{Pass, finer_previews_pay, schedule};
@@ -28,9 +27,9 @@ use crate::scene::Scene;
 use glam::Vec3;
 use rayon::prelude::*;
 use std::panic::{AssertUnwindSafe, catch_unwind};
+use std::sync::Arc;
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::mpsc::{Receiver, RecvTimeoutError, SyncSender, TryRecvError, TrySendError, sync_channel};
-use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
 /// Capacity of the job channel; a full channel keeps the newest job pending on the client.
@@ -497,84 +496,49 @@ impl WorkerLoop {
                     continue;
                 }
                 let pass_start = Instant::now();
-                let done = AtomicU64::new(0);
                 let disconnected = std::sync::atomic::AtomicBool::new(false);
-                let panic_message: Mutex<Option<String>> = Mutex::new(None);
-                let failed = std::sync::atomic::AtomicBool::new(false);
-                let keep_going = || current() && !failed.load(Ordering::Relaxed);
                 let tiles = match pass {
                     Pass::Coarse { .. } => &coarse_tiles,
                     Pass::Samples { .. } => &tiles,
                 };
-                let results: Vec<TileResult> = {
-                    tiles
-                        .par_iter()
-                        // One task a tile: the centre tiles, which come first, are often the
-                        // costly ones, and a default split hands a quarter of the list to one
-                        // thread to run in order.
-                        .with_max_len(1)
-                        .filter_map(|&t| {
-                            if !keep_going() || disconnected.load(Ordering::Relaxed) {
-                                return None;
-                            }
-                            let traced = catch_unwind(AssertUnwindSafe(|| {
-                                trace_tile_cached(&tracer, film, t, pass, &keep_going, cache)
-                            }));
-                            let r = match traced {
-                                Ok(r) => r?,
-                                Err(payload) => {
-                                    if let Ok(mut m) = panic_message.lock() {
-                                        m.get_or_insert_with(|| panic_text(&*payload));
-                                    }
-                                    // Stop the other tiles of this generation.
-                                    failed.store(true, Ordering::Relaxed);
-                                    return None;
-                                }
-                            };
-                            // A stale tile is never sent: this check and the client's generation
-                            // filter together guarantee no tile of N is shown after N+1 started.
-                            if !current() {
-                                return None;
-                            }
-                            let pixels = tile_display_values(film, &r);
-                            if events
-                                .send(WorkerEvent::Tile {
-                                    generation,
-                                    pass_index,
-                                    tile: t,
-                                    stride: r.stride,
-                                    pixels,
-                                })
-                                .is_err()
-                            {
-                                disconnected.store(true, Ordering::Relaxed);
-                            }
-                            done.fetch_add(1, Ordering::Relaxed);
-                            wake();
-                            Some(r)
-                        })
-                        .collect()
-                };
-                if let Some(message) = panic_message.into_inner().ok().flatten() {
-                    let sent = send(WorkerEvent::Error {
+                let on_tile = |t: &FinishedTile| {
+                    // A stale tile is never sent: this check and the client's generation
+                    // filter together guarantee no tile of N is shown after N+1 started.
+                    if !current() {
+                        return false;
+                    }
+                    let event = WorkerEvent::Tile {
                         generation,
-                        message: format!("the render thread panicked: {message}"),
-                    });
-                    return if sent { Stop::Failed } else { Stop::Disconnected };
+                        pass_index,
+                        tile: t.tile,
+                        stride: t.stride,
+                        pixels: tile_display_values(t),
+                    };
+                    if events.send(event).is_err() {
+                        disconnected.store(true, Ordering::Relaxed);
+                        return false;
+                    }
+                    wake();
+                    true
+                };
+                let report = run_pass(&tracer, film, tiles, pass, &current, cache, &on_tile);
+                match report.end {
+                    PassEnd::Done => {}
+                    PassEnd::Panicked(payload) => {
+                        let sent = send(WorkerEvent::Error {
+                            generation,
+                            message: format!("the render thread panicked: {}", panic_text(&*payload)),
+                        });
+                        return if sent { Stop::Failed } else { Stop::Disconnected };
+                    }
+                    PassEnd::Stopped if disconnected.load(Ordering::Relaxed) => return Stop::Disconnected,
+                    PassEnd::Stopped => return Stop::Stale,
                 }
-                if disconnected.load(Ordering::Relaxed) {
-                    return Stop::Disconnected;
-                }
-                if !current() || results.len() != tiles.len() {
+                if !current() {
                     return Stop::Stale;
                 }
-                let mut samples = 0;
-                for r in &results {
-                    apply_tile(film, r);
-                    counters.add(&r.counters);
-                    samples += r.samples;
-                }
-                drop(results);
+                counters.add(&report.counters);
+                let samples = report.samples;
                 // Only a job that goes on to full resolution skips previews (a preview-only
                 // job is all previews).
                 if let (0, Pass::Coarse { .. }, JobScope::Full, Some(c)) = (pass_index, pass, job.scope, cache) {
@@ -617,27 +581,23 @@ impl WorkerLoop {
     }
 }
 
-/// Linear display values of a traced tile, one per pixel of its result's grid (the anchors of
+/// Linear display values of a finished tile, one per pixel of its pass's grid (the anchors of
 /// a coarse pass, every pixel of a sample pass): what [`Film::display_value`] gives there once
-/// the tile is applied to `film` (the film the pass read). Tiles are aligned to 8 pixels, so
-/// every coarse anchor of a pixel lies in the pixel's own tile. After a coarse pass with block
-/// `b`, every pixel of a `b`-block shows its anchor's value (its finer anchors are not sampled
-/// yet), so one value per anchor is the whole tile.
-fn tile_display_values(film: &Film, r: &TileResult) -> Vec<Vec3> {
-    let g = r.grid();
-    let accum = |x: u32, y: u32| match g.index(x, y) {
-        Some(i) => &r.pixels[i],
-        None => film.pixel(x, y),
-    };
+/// the pass is done. Tiles are aligned to 8 pixels, so every coarse anchor of a pixel lies in
+/// the pixel's own tile. After a coarse pass with block `b`, every pixel of a `b`-block shows
+/// its anchor's value (its finer anchors are not sampled yet), so one value per anchor is the
+/// whole tile.
+fn tile_display_values(t: &FinishedTile) -> Vec<Vec3> {
+    let g = TileGrid::new(t.tile, t.stride);
     let value = |x: u32, y: u32| {
         for block in [1u32, 2, 4, 8] {
-            if let Some(m) = accum(x & !(block - 1), y & !(block - 1)).mean() {
+            if let Some(m) = t.pixel(x & !(block - 1), y & !(block - 1)).mean() {
                 return m;
             }
         }
         Vec3::ZERO
     };
-    let mut out = Vec::with_capacity(r.pixels.len());
+    let mut out = Vec::with_capacity(g.columns as usize * g.rows as usize);
     for j in 0..g.rows {
         let y = g.y0 + j * g.stride;
         out.extend((0..g.columns).map(|i| value(g.x0 + i * g.stride, y)));
@@ -694,6 +654,7 @@ fn panic_text(payload: &(dyn std::any::Any + Send)) -> String {
 mod tests {
     use super::*;
     use crate::tracer::film::PixelAccum;
+    use crate::tracer::render::{TileResult, apply_tile};
 
     /// The streamed display values, expanded from one per anchor, equal the film's own resolve
     /// pixel by pixel after every pass, including pixels whose sample was not finite (they fall
@@ -730,7 +691,7 @@ mod tests {
                     samples: 0,
                     stride,
                 };
-                results.push((tile_display_values(&film, &r), r));
+                results.push((tile_display_values(&FinishedTile::from_result(&film, &r)), r));
             }
             for (_, r) in &results {
                 apply_tile(&mut film, r);
