@@ -41,7 +41,7 @@ pub fn next_float_down(v: f32) -> f32 {
 /// geometric normal `ng`, to the side `w` points to, far enough that the new ray cannot
 /// re-intersect the surface it leaves (pbrt-v4 `OffsetRayOrigin`). Scale-aware: the offset
 /// grows with the magnitude of `p`, so no fixed epsilon is needed at any scene scale.
-#[inline]
+#[inline(always)]
 pub fn offset_ray_origin(p: Vec3, p_error: Vec3, ng: Vec3, w: Vec3) -> Vec3 {
     let d = ng.abs().dot(p_error);
     let mut offset = d * ng;

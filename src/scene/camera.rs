@@ -59,7 +59,7 @@ impl Camera {
 
     /// The primary ray through film position (fx, fy); `lens` in [0,1)^2 picks the point on
     /// the aperture (ignored for a pinhole).
-    #[inline]
+    #[inline(always)]
     pub fn generate_ray(&self, fx: f32, fy: f32, lens: (f32, f32)) -> Ray {
         let d = self.direction_through(fx, fy);
         if self.aperture_radius <= 0.0 {

@@ -88,7 +88,7 @@ impl Light {
     /// point and directional lights), or None when it delivers nothing there. For area lights
     /// `irradiance` is the one-sample estimate `L_e / pdf(wi)` (per unit projected solid
     /// angle), so `f * irradiance * cos(theta)` is an unbiased estimate of reflected radiance.
-    #[inline]
+    #[inline(always)]
     pub fn sample(&self, p: Vec3, u: (f32, f32)) -> Option<LightSample> {
         match *self {
             Light::Point { position, intensity } => {

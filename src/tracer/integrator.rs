@@ -554,7 +554,7 @@ impl<'a> Tracer<'a> {
 
     /// A secondary ray leaving the surface toward `w`, its origin offset by the hit point's
     /// error bound to the side `w` goes, and the instance it cannot hit.
-    #[inline]
+    #[inline(always)]
     fn spawn(&self, hit: &Hit, si: &SurfaceHit, ng: Vec3, w: Vec3) -> (Ray, u32) {
         let ray = Ray::new(offset_ray_origin(si.p, si.p_error, ng, w), w);
         (ray, self.left_behind(hit, ng, w, w))
@@ -728,7 +728,7 @@ pub fn reflected_direction(wo: Vec3, n: Vec3, ng: Vec3) -> (Vec3, bool) {
 /// The refracted direction through the shading normal `n` (None under total internal
 /// reflection), and whether it had to be bent: smooth normals can send the transmitted ray
 /// back out of the geometric surface, in which case it is refracted about `ng`, which cannot.
-#[inline]
+#[inline(always)]
 pub fn transmitted_direction(wo: Vec3, n: Vec3, ng: Vec3, eta: f32) -> (Option<Vec3>, bool) {
     match refract(wo, n, eta) {
         Some(t) if t.dot(ng) >= 0.0 => (refract(wo, ng, eta).filter(|t| t.dot(ng) < 0.0), true),

@@ -184,7 +184,7 @@ pub fn trace_sample_rec<R: RayRecorder>(
 }
 
 /// The camera ray of sample `index` of pixel `(x, y)`, and the tracer keyed to that sample.
-#[inline]
+#[inline(always)]
 fn camera_sample<'a>(tracer: &Tracer<'a>, x: u32, y: u32, index: u32) -> (Ray, Tracer<'a>) {
     let scene = tracer.scene;
     let sampler = PixelSampler::new(scene.settings.seed, x, y);
