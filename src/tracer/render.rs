@@ -205,8 +205,9 @@ fn camera_sample<'a>(tracer: &Tracer<'a>, x: u32, y: u32, index: u32) -> (Ray, T
 
 /// Whether adaptive sampling has stopped pixel `(x, y)`: it and every pixel within
 /// `adaptive_radius` of it have taken `adaptive_min_spp` samples and estimate their error below
-/// the threshold. Reads only the film as it was before the pass (tiles never write it while a
-/// pass runs), so the decision, and the image, do not depend on the order tiles finish in.
+/// the threshold. Reads only the film as it was before the pass (a pass that can stop a pixel
+/// returns its tiles and writes them once all are traced, [`pass_in_place`]), so the decision,
+/// and the image, do not depend on the order tiles finish in.
 ///
 /// Why the neighbourhood: a pixel's own estimate from a few samples can be small by chance
 /// (an edge or a thin refracted feature that its first samples all missed or all hit); edges
