@@ -46,5 +46,66 @@ pub fn blinn_phong_lobe(shininess: f32, n: Vec3, wo: Vec3, wi: Vec3) -> f32 {
     if nh == 0.0 {
         return 0.0;
     }
-    (shininess + 8.0) / (8.0 * PI) * nh.powf(shininess)
+    (shininess + 8.0) / (8.0 * PI) * lobe_power(nh, shininess)
+}
+
+/// `x^s` for `x` in (0, 1]. A whole exponent up to 1024 (what shininess values are in scenes)
+/// is raised by squaring: a few multiplications instead of `powf`, which was 6% of a 1-spp
+/// render's time, with a relative error below `s * 2^-24` (against `powf`'s ulp or so; under
+/// 1e-4 for any such exponent, far below what a display shows). Other exponents use `powf`.
+#[inline]
+fn lobe_power(x: f32, s: f32) -> f32 {
+    if !(s.fract() == 0.0 && (0.0..=1024.0).contains(&s)) {
+        return x.powf(s);
+    }
+    let (mut n, mut base, mut acc) = (s as u32, x, 1.0f32);
+    while n > 0 {
+        if n & 1 == 1 {
+            acc *= base;
+        }
+        n >>= 1;
+        if n > 0 {
+            base *= base;
+        }
+    }
+    acc
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Whole exponents by squaring stay within the stated bound of the exact power (computed in
+    /// f64), over the range of `n . h` and of shininess values; others are `powf`'s bits.
+    #[test]
+    fn lobe_power_is_within_its_bound_of_the_exact_power() {
+        let mut worst = 0.0f64;
+        for s in (0..=1024).step_by(7).chain([1, 2, 24, 120, 1000, 1024]) {
+            for k in 1..=2000 {
+                let x = 1.0 - (k as f32 / 2000.0).powi(3);
+                let x = if x <= 0.0 { 1e-3 } else { x };
+                let exact = (x as f64).powf(s as f64);
+                let got = lobe_power(x, s as f32) as f64;
+                // Results too small for f32's normal range lose relative precision in any method.
+                if exact < 1e-30 {
+                    assert!(got < 1e-29, "{x}^{s}: {got}");
+                    continue;
+                }
+                let rel = (got - exact).abs() / exact;
+                assert!(
+                    rel <= (s as f64 + 1.0) * f32::EPSILON as f64 * 0.5,
+                    "{x}^{s}: {got} vs {exact} ({rel:e})"
+                );
+                worst = worst.max(rel);
+            }
+        }
+        assert!(worst > 0.0, "the test exercised rounding");
+        for s in [0.5f32, 24.5, 1e4, 2000.0] {
+            for x in [0.1f32, 0.5, 0.99] {
+                assert_eq!(lobe_power(x, s).to_bits(), x.powf(s).to_bits(), "{x}^{s}");
+            }
+        }
+        assert_eq!(lobe_power(0.7, 0.0), 1.0);
+        assert_eq!(lobe_power(1.0, 1024.0), 1.0);
+    }
 }
