@@ -219,18 +219,52 @@ pub fn converged(s: &RenderSettings, film: &Film, x: u32, y: u32) -> bool {
     if s.adaptive_threshold <= 0.0 {
         return false;
     }
-    let threshold = s.adaptive_threshold as f64;
-    let alone = |p: &PixelAccum| p.taken >= s.adaptive_min_spp && p.relative_error() < threshold;
-    if !alone(film.pixel(x, y)) {
+    let alone = |i: usize| stops_alone(s, &film.pixels[i]);
+    neighbourhood_stopped((film.width, film.height), s.adaptive_radius, x, y, alone)
+}
+
+/// A pixel's own half of [`converged`]: its samples and its error estimate.
+#[inline]
+fn stops_alone(s: &RenderSettings, p: &PixelAccum) -> bool {
+    p.taken >= s.adaptive_min_spp && p.relative_error() < s.adaptive_threshold as f64
+}
+
+/// Whether `alone` (by film index) holds for `(x, y)` and every pixel within `r` of it.
+#[inline]
+fn neighbourhood_stopped((width, height): (u32, u32), r: u32, x: u32, y: u32, alone: impl Fn(usize) -> bool) -> bool {
+    let index = |x: u32, y: u32| y as usize * width as usize + x as usize;
+    if !alone(index(x, y)) {
         return false;
     }
-    let r = s.adaptive_radius;
-    let (x0, x1) = (x.saturating_sub(r), (x + r).min(film.width - 1));
-    let (y0, y1) = (y.saturating_sub(r), (y + r).min(film.height - 1));
-    (y0..=y1).all(|qy| {
-        let row = film.index(0, qy);
-        film.pixels[row + x0 as usize..=row + x1 as usize].iter().all(alone)
-    })
+    let (x0, x1) = (x.saturating_sub(r), (x + r).min(width - 1));
+    let (y0, y1) = (y.saturating_sub(r), (y + r).min(height - 1));
+    (y0..=y1).all(|qy| (index(x0, qy)..=index(x1, qy)).all(&alone))
+}
+
+/// [`converged`] for every pixel of a film, for one pass: each pixel's own test is evaluated
+/// once, where testing each pixel from the film repeats every estimate for each of the
+/// `(2r+1)^2` neighbourhoods it is in. Same decisions, bit for bit.
+pub struct StoppedPixels {
+    size: (u32, u32),
+    radius: u32,
+    alone: Vec<bool>,
+}
+
+impl StoppedPixels {
+    /// None when adaptive sampling is off. Evaluated in parallel on the current rayon pool.
+    pub fn new(s: &RenderSettings, film: &Film) -> Option<Self> {
+        (s.adaptive_threshold > 0.0).then(|| Self {
+            size: (film.width, film.height),
+            radius: s.adaptive_radius,
+            alone: film.pixels.par_iter().map(|p| stops_alone(s, p)).collect(),
+        })
+    }
+
+    /// [`converged`] of pixel `(x, y)` of the film this was made from.
+    #[inline]
+    pub fn stopped(&self, x: u32, y: u32) -> bool {
+        neighbourhood_stopped(self.size, self.radius, x, y, |i| self.alone[i])
+    }
 }
 
 /// Runs `pass` over `tile`, reading the current pixels from `film`. `keep_going` is polled
@@ -256,7 +290,25 @@ pub fn trace_tile_cached(
     keep_going: &dyn Fn() -> bool,
     cache: Option<&PrimaryCache>,
 ) -> Option<TileResult> {
+    trace_tile_buffered(tracer, film, tile, pass, keep_going, cache, None)
+}
+
+/// [`trace_tile_cached`], with the pass's convergence decisions from `stops` when given (made
+/// from `film`).
+fn trace_tile_buffered(
+    tracer: &Tracer,
+    film: &Film,
+    tile: Tile,
+    pass: Pass,
+    keep_going: &dyn Fn() -> bool,
+    cache: Option<&PrimaryCache>,
+    stops: Option<&StoppedPixels>,
+) -> Option<TileResult> {
     let settings = &tracer.scene.settings;
+    let stopped = |x: u32, y: u32| match stops {
+        Some(m) => m.stopped(x, y),
+        None => converged(settings, film, x, y),
+    };
     let mut counters = RayCounters::default();
     let grid = TileGrid::new(tile, pass.stride());
     let stride = grid.stride;
@@ -271,7 +323,7 @@ pub fn trace_tile_cached(
         pixels.extend((0..grid.columns).map(|i| film.pixels[row + (i * stride) as usize]));
         let target = |x: u32, p: &PixelAccum| match pass {
             Pass::Coarse { .. } => u32::from(p.taken == 0),
-            Pass::Samples { target } if p.taken < target && converged(settings, film, x, y) => 0,
+            Pass::Samples { target } if p.taken < target && stopped(x, y) => 0,
             Pass::Samples { target } => target,
         };
         let row_pixels = (grid.x0..).step_by(stride as usize).zip(&mut pixels[first..]);
@@ -616,13 +668,14 @@ pub fn run_pass(
             .collect()
     } else {
         let film_before = &*film;
+        let stops = StoppedPixels::new(&tracer.scene.settings, film_before);
         let results: Vec<Option<TileResult>> = tiles
             .par_iter()
             .with_max_len(1)
             .map(|&tile| {
                 let mut result = None;
                 guarded(&mut || {
-                    let r = trace_tile_cached(tracer, film_before, tile, pass, &go, cache)?;
+                    let r = trace_tile_buffered(tracer, film_before, tile, pass, &go, cache, stops.as_ref())?;
                     shown(&FinishedTile::from_result(film_before, &r));
                     let done = (r.counters, r.samples);
                     result = Some(r);
