@@ -610,7 +610,7 @@ pub struct PassReport {
 /// Runs `pass` over `tiles` into `film` on the current rayon pool, one task a tile: the centre
 /// tiles come first and are often the costly ones, and a default split would hand a quarter of
 /// the list to one thread to run in order. Where [`pass_in_place`] holds, tiles write into the
-/// film as they go ([`trace_tile_in_place`]); otherwise each returns a [`TileResult`] traced
+/// film as they go; otherwise each returns a [`TileResult`] traced
 /// from the film as it was before the pass, and the results are applied once all are in.
 /// Either way the film ends with the same bits. `on_tile` sees each tile as it finishes;
 /// returning false stops the pass, as `keep_going` does (polled between tiles and rows). A
