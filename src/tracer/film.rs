@@ -250,6 +250,14 @@ impl FilmTile<'_> {
     pub fn row_mut(&mut self, y: u32) -> &mut [PixelAccum] {
         &mut self.rows[(y - self.tile.y0) as usize][..]
     }
+
+    /// Every `stride`-th row of the tile from row `y0`, each from column `x0` on (image
+    /// coordinates): a coarse pass's grid rows (empty where `x0` is past the tile).
+    pub fn grid_rows(&mut self, x0: u32, y0: u32, stride: u32) -> impl Iterator<Item = &mut [PixelAccum]> {
+        let (dx, dy) = ((x0 - self.tile.x0) as usize, (y0 - self.tile.y0) as usize);
+        let rows = self.rows.iter_mut().skip(dy).step_by(stride.max(1) as usize);
+        rows.map(move |r| r.get_mut(dx..).unwrap_or_default())
+    }
 }
 
 /// sRGB transfer function of a linear value in [0, 1].

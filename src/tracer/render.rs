@@ -309,39 +309,25 @@ fn trace_tile_buffered(
         Some(m) => m.stopped(x, y),
         None => converged(settings, film, x, y),
     };
-    let mut counters = RayCounters::default();
     let grid = TileGrid::new(tile, pass.stride());
-    let stride = grid.stride;
     let mut pixels = Vec::with_capacity(grid.columns as usize * grid.rows as usize);
-    let mut samples = 0u64;
     for j in 0..grid.rows {
-        if !keep_going() {
-            return None;
-        }
-        let y = grid.y0 + j * stride;
-        let (row, first) = (film.index(grid.x0, y), pixels.len());
-        pixels.extend((0..grid.columns).map(|i| film.pixels[row + (i * stride) as usize]));
-        let target = |x: u32, p: &PixelAccum| match pass {
-            Pass::Coarse { .. } => u32::from(p.taken == 0),
-            Pass::Samples { target } if p.taken < target && stopped(x, y) => 0,
-            Pass::Samples { target } => target,
-        };
-        let row_pixels = (grid.x0..).step_by(stride as usize).zip(&mut pixels[first..]);
-        samples += trace_grid_row(
-            tracer,
-            (y, grid.x0, tile.x1, stride),
-            row_pixels,
-            target,
-            cache,
-            &mut counters,
-        );
+        let row = film.index(grid.x0, grid.y0 + j * grid.stride);
+        pixels.extend((0..grid.columns as usize).map(|i| film.pixels[row + i * grid.stride as usize]));
     }
+    let target = |x: u32, y: u32, p: &PixelAccum| match pass {
+        Pass::Coarse { .. } => u32::from(p.taken == 0),
+        Pass::Samples { target } if p.taken < target && stopped(x, y) => 0,
+        Pass::Samples { target } => target,
+    };
+    let rows = pixels.chunks_mut((grid.columns as usize).max(1));
+    let (counters, samples) = trace_grid(tracer, tile, grid, rows, 1, target, keep_going, cache)?;
     Some(TileResult {
         tile,
         pixels,
         counters,
         samples,
-        stride,
+        stride: grid.stride,
     })
 }
 
@@ -371,36 +357,52 @@ fn trace_tile_in_place(
     cache: Option<&PrimaryCache>,
 ) -> Option<(RayCounters, u64)> {
     debug_assert!(pass_in_place(&tracer.scene.settings, pass));
-    let tile = view.tile;
-    let mut counters = RayCounters::default();
-    let grid = TileGrid::new(tile, pass.stride());
-    let stride = grid.stride;
-    let mut samples = 0u64;
-    if grid.columns == 0 {
-        return Some((counters, samples));
-    }
+    let (tile, grid) = (view.tile, TileGrid::new(view.tile, pass.stride()));
     // No pixel this pass traces is converged (`pass_in_place`).
-    let target = |_: u32, p: &PixelAccum| match pass {
+    let target = |_: u32, _: u32, p: &PixelAccum| match pass {
         Pass::Coarse { .. } => u32::from(p.taken == 0),
         Pass::Samples { target } => target,
     };
-    for j in 0..grid.rows {
+    let rows = view.grid_rows(grid.x0, grid.y0, grid.stride);
+    trace_grid(
+        tracer,
+        tile,
+        grid,
+        rows,
+        grid.stride as usize,
+        target,
+        keep_going,
+        cache,
+    )
+}
+
+/// Traces a pass over a tile's `grid`: `rows` yields the grid's rows, each starting at the
+/// grid's first column with its pixels every `step`-th element, and each pixel is brought to
+/// `target(x, y, pixel)` samples. Returns the rays and samples, or None if `keep_going`
+/// (polled between rows) stopped it.
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn trace_grid<'p>(
+    tracer: &Tracer,
+    tile: Tile,
+    grid: TileGrid,
+    rows: impl Iterator<Item = &'p mut [PixelAccum]>,
+    step: usize,
+    target: impl Fn(u32, u32, &PixelAccum) -> u32,
+    keep_going: &dyn Fn() -> bool,
+    cache: Option<&PrimaryCache>,
+) -> Option<(RayCounters, u64)> {
+    let (mut counters, mut samples) = (RayCounters::default(), 0u64);
+    for (j, row) in rows.enumerate() {
         if !keep_going() {
             return None;
         }
-        let y = grid.y0 + j * stride;
-        let row = &mut view.row_mut(y)[(grid.x0 - tile.x0) as usize..];
-        let row_pixels = (grid.x0..)
-            .step_by(stride as usize)
-            .zip(row.iter_mut().step_by(stride as usize));
-        samples += trace_grid_row(
-            tracer,
-            (y, grid.x0, tile.x1, stride),
-            row_pixels,
-            target,
-            cache,
-            &mut counters,
-        );
+        let y = grid.y0 + j as u32 * grid.stride;
+        let pixels = (grid.x0..)
+            .step_by(grid.stride as usize)
+            .zip(row.iter_mut().step_by(step));
+        let row_at = (y, grid.x0, tile.x1, grid.stride);
+        samples += trace_grid_row(tracer, row_at, pixels, |x, p| target(x, y, p), cache, &mut counters);
     }
     Some((counters, samples))
 }
