@@ -1,7 +1,11 @@
 //! Image comparison without a GUI: RMSE, relMSE, PSNR and the largest difference between two
-//! linear images of the same size, and a difference heat map. Used by `glint compare`,
-//! `glint render --reference` and the viewer's A/B tools. It does not read or write files
-//! beyond [`Image::load`] and [`DiffHeatMap::save_png`].
+//! linear images of the same size, a difference heat map, and the perceptual LDR-FLIP error
+//! ([`flip`]). Used by `glint compare`, `glint render --reference` and the viewer's A/B tools.
+//! It does not read or write files beyond [`Image::load`] and [`DiffHeatMap::save_png`].
+
+pub mod flip;
+
+pub use flip::{DEFAULT_PIXELS_PER_DEGREE, FlipMap, flip_to_reference, ldr_flip};
 
 use crate::image_io::{ImageError, ImageFormat, load_linear_image};
 use crate::tracer::film::luminance;
@@ -61,6 +65,8 @@ pub enum CompareError {
         y: u32,
     },
     Empty,
+    /// FLIP's viewing condition is not finite, or not in (0, [`flip::MAX_PIXELS_PER_DEGREE`]].
+    PixelsPerDegree(f32),
 }
 
 impl std::fmt::Display for CompareError {
@@ -76,6 +82,11 @@ impl std::fmt::Display for CompareError {
             }
             CompareError::NotFinite { x, y } => write!(f, "pixel ({x}, {y}) is NaN or infinite"),
             CompareError::Empty => write!(f, "the images are empty"),
+            CompareError::PixelsPerDegree(ppd) => write!(
+                f,
+                "pixels per degree must be above 0 and at most {}, not {ppd}",
+                flip::MAX_PIXELS_PER_DEGREE
+            ),
         }
     }
 }
