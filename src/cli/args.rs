@@ -12,7 +12,8 @@ pub const USAGE: &str = "usage:
   glint inspect SCENE.toml --pixel X,Y [--sample N] [--json OUT.json]
                                           the ray tree of one pixel's sample: every ray, what it
                                           hit, normals, shading terms, each branch's contribution
-                                          (also --width W --height H --seed S --quiet)
+                                          (also --width W --height H --seed S --quiet, and
+                                          --integrator whitted for a path-traced scene)
 options for render:
   -o, --output FILE     output image; .png (sRGB 8-bit) or .exr (linear float)
   --width W --height H  image size in pixels (default: the scene's [render])
@@ -24,6 +25,7 @@ options for render:
   --adaptive-min-spp N  samples before adaptive sampling may stop a pixel (>= 1)
   --adaptive-radius R   a pixel stops only with its neighbours within R pixels (0-8)
   --view NAME           shaded (default), normals, geometric_normals, depth, albedo, cost
+  --integrator NAME     whitted or path (global illumination); default: the scene's
   --stats FILE.json     write render statistics as JSON
   --reference REF       also print the RMSE etc. against REF.png|REF.exr (and add it to --stats)
   --quiet               no progress bar or summary";
@@ -58,6 +60,8 @@ pub struct RenderArgs {
     pub view: Option<crate::tracer::views::View>,
     /// A PNG or EXR to measure the render against (`--reference`).
     pub reference: Option<PathBuf>,
+    /// The light transport (`--integrator`); the scene's `[render] integrator` when absent.
+    pub integrator: Option<crate::scene_desc::Integrator>,
 }
 
 pub(super) fn usage(msg: impl Into<String>) -> CliError {
@@ -150,6 +154,7 @@ pub fn parse_args(args: impl IntoIterator<Item = String>) -> Result<Command, Cli
                         .ok_or_else(|| usage(format!("--view: unknown view '{name}' (one of {names})")))?,
                 );
             }
+            "--integrator" => a.integrator = Some(integrator_option(it.next())?),
             "-h" | "--help" => return Ok(Command::Help),
             f if f.starts_with('-') => return Err(usage(format!("unknown option '{f}'"))),
             _ if scene.is_none() => scene = Some(PathBuf::from(arg)),
@@ -165,6 +170,19 @@ pub fn parse_args(args: impl IntoIterator<Item = String>) -> Result<Command, Cli
         )));
     }
     Ok(Command::Render(a))
+}
+
+/// The value of `--integrator`: `whitted` or `path`.
+pub fn integrator_option(value: Option<String>) -> Result<crate::scene_desc::Integrator, CliError> {
+    use crate::scene_desc::Integrator;
+    let name = value.ok_or_else(|| usage("--integrator: missing name (whitted or path)"))?;
+    match name.as_str() {
+        "whitted" => Ok(Integrator::Whitted),
+        "path" => Ok(Integrator::Path),
+        _ => Err(usage(format!(
+            "--integrator: unknown integrator '{name}' (whitted or path)"
+        ))),
+    }
 }
 
 #[cfg(test)]
@@ -192,6 +210,12 @@ mod tests {
         let e = parse("render s.toml -o out.jpg").expect_err("ext");
         assert!(e.to_string().contains("unknown extension"));
         assert!(parse("render s.toml").is_err());
+        let e = parse("render s.toml -o o.png --integrator bidir").expect_err("integrator");
+        assert!(e.to_string().contains("--integrator") && e.to_string().contains("bidir"));
+        let Ok(Command::Render(a)) = parse("render s.toml -o o.png --integrator path") else {
+            panic!("should parse");
+        };
+        assert_eq!(a.integrator, Some(crate::scene_desc::Integrator::Path));
         assert!(parse("--bogus").is_err());
         assert_eq!(parse("").expect("viewer"), Command::Viewer { scene: None });
     }

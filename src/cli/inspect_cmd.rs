@@ -22,6 +22,8 @@ pub struct InspectArgs {
     pub width: Option<u32>,
     pub height: Option<u32>,
     pub seed: Option<u64>,
+    /// The scene's integrator overridden (only Whitted samples are ray trees).
+    pub integrator: Option<crate::scene_desc::Integrator>,
     /// No tree on standard output.
     pub quiet: bool,
 }
@@ -52,6 +54,7 @@ pub fn parse_inspect(args: impl IntoIterator<Item = String>) -> Result<InspectAr
             "--width" => a.width = Some(number(&arg, it.next(), "a width in pixels >= 1", |&n: &u32| n >= 1)?),
             "--height" => a.height = Some(number(&arg, it.next(), "a height in pixels >= 1", |&n: &u32| n >= 1)?),
             "--seed" => a.seed = Some(number(&arg, it.next(), "a whole number", |_: &u64| true)?),
+            "--integrator" => a.integrator = Some(super::args::integrator_option(it.next())?),
             "--quiet" | "-q" => a.quiet = true,
             f if f.starts_with('-') => return Err(usage(format!("inspect: unknown option '{f}'"))),
             _ if scene.is_none() => scene = Some(PathBuf::from(arg)),
@@ -75,6 +78,9 @@ pub fn run_inspect(a: &InspectArgs) -> Result<RayTree, CliError> {
     if let Some(s) = a.seed {
         desc.render.seed = s;
     }
+    if let Some(i) = a.integrator {
+        desc.render.integrator = i;
+    }
     let scene = SceneBuilder::default().build(&desc, &source)?;
     for w in &scene.warnings {
         eprintln!("warning: {w}");
@@ -82,6 +88,7 @@ pub fn run_inspect(a: &InspectArgs) -> Result<RayTree, CliError> {
     let names = SceneNames::from_desc(&desc);
     let tree = inspect_pixel(&scene, &names, a.x, a.y, a.sample, Skips::default()).map_err(|e| match e {
         InspectError::PixelOutside { .. } => usage(format!("--pixel {},{}: {e}", a.x, a.y)),
+        InspectError::PathIntegrator => usage(format!("{}: {e} (or pass --integrator whitted)", a.scene.display())),
     })?;
     if !a.quiet {
         print!("{}", tree.to_text());

@@ -19,6 +19,8 @@ pub struct RenderStatsJson {
     pub spp: u32,
     pub threads: usize,
     pub seed: u64,
+    /// `whitted` or `path`.
+    pub integrator: &'static str,
     /// Tracing only.
     pub render_seconds: f64,
     /// Reading the scene and its meshes.
@@ -43,6 +45,8 @@ pub struct RaysJson {
     pub shadow: u64,
     pub reflection: u64,
     pub refraction: u64,
+    /// Path mode's bounce rays (BSDF samples a path continues along); 0 in Whitted mode.
+    pub bounce: u64,
 }
 
 impl From<&RayCounters> for RaysJson {
@@ -52,6 +56,7 @@ impl From<&RayCounters> for RaysJson {
             shadow: c.shadow,
             reflection: c.reflection,
             refraction: c.refraction,
+            bounce: c.bounce,
         }
     }
 }
@@ -83,6 +88,9 @@ pub fn run_render(a: &RenderArgs) -> Result<RenderStatsJson, CliError> {
     }
     if let Some(r) = a.adaptive_radius {
         desc.render.adaptive_radius = r;
+    }
+    if let Some(i) = a.integrator {
+        desc.render.integrator = i;
     }
     if let Some(v) = a.view {
         desc.render.view = v;
@@ -152,6 +160,7 @@ pub fn run_render(a: &RenderArgs) -> Result<RenderStatsJson, CliError> {
         spp: s.spp,
         threads: out.threads,
         seed: s.seed,
+        integrator: s.integrator.name(),
         render_seconds: out.seconds,
         load_seconds: load_seconds.max(0.0),
         accel_build_seconds: scene.geometry.build_seconds,
@@ -167,7 +176,7 @@ pub fn run_render(a: &RenderArgs) -> Result<RenderStatsJson, CliError> {
     };
     if !a.quiet {
         eprintln!(
-            "{}: {}x{} {} spp in {:.3} s on {} threads; rays: {} primary, {} shadow, {} reflection, {} refraction; {:.2} Mrays/s",
+            "{}: {}x{} {} spp in {:.3} s on {} threads; rays: {} primary, {} shadow, {} reflection, {} refraction{}; {:.2} Mrays/s",
             a.output.display(),
             s.width,
             s.height,
@@ -178,6 +187,11 @@ pub fn run_render(a: &RenderArgs) -> Result<RenderStatsJson, CliError> {
             c.shadow,
             c.reflection,
             c.refraction,
+            if c.bounce > 0 {
+                format!(", {} bounce", c.bounce)
+            } else {
+                String::new()
+            },
             stats.mrays_per_second
         );
     }

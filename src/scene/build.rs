@@ -3,15 +3,17 @@
 //! later stage is infallible. Meshes are cached by path and modification time, and the whole
 //! geometry is reused when no object's shape changed.
 
+use super::emitters::Emitters;
+use super::environment::Environment;
 use super::geometry::{Geometry, ObjectShape};
 use super::instance::BlasCache;
 use super::obj::{ObjLimits, ObjMesh, load_obj_bytes, load_obj_file_with};
-use super::texture::{Texture, TextureMap};
+use super::texture::{Texture, TextureMap, load_radiance_image};
 use super::transform::Transform;
 use super::{Camera, Light, Material, RenderSettings, Scene};
 use crate::scene_desc::{
-    LightKind, NormalWeighting, ObjectDesc, ObjectKind, Scale, SceneDesc, SceneError, Shading, ShadingOverride,
-    parse_scene_str, read_scene_text,
+    LightKind, MaterialKind, NormalWeighting, ObjectDesc, ObjectKind, Scale, SceneDesc, SceneError, Shading,
+    ShadingOverride, parse_scene_str, read_scene_text,
 };
 use glam::{Mat3, Vec2, Vec3};
 use std::collections::{HashMap, HashSet};
@@ -95,6 +97,9 @@ pub struct SceneBuilder {
     last_geometry: Option<(Vec<String>, Arc<Geometry>)>,
     /// Mesh BVHs kept across builds: a transform edit rebuilds only the top level.
     blas: BlasCache,
+    /// Environment maps by path and modification time, with the intensity and rotation
+    /// they were built for: a material edit does not decode or re-tabulate the sky.
+    environments: HashMap<PathBuf, (Option<SystemTime>, u32, u32, Result<Arc<Environment>, String>)>,
     /// Whether small sphere sets skip the BVH (on by default; off only to test the skip).
     pub disable_sphere_linear: bool,
     /// Whether a few mesh instances skip the top-level BVH (on by default; off only to test
@@ -122,6 +127,7 @@ impl SceneBuilder {
             m.albedo_map = self.texture_map(d, &src.base_dir, &format!("materials[{i}]"), &mut warnings);
         }
         let lights = validate_lights(desc, src)?;
+        let environment = self.environment(desc, src, &mut warnings)?;
         let material_index: HashMap<&str, u32> = desc
             .materials
             .iter()
@@ -231,6 +237,7 @@ impl SceneBuilder {
         if let Some(w) = branching_warning(&settings, &materials) {
             warnings.push(w);
         }
+        let emitters = Arc::new(Emitters::build(&geometry, &slot_material, &materials));
 
         Ok(Scene {
             camera,
@@ -240,6 +247,8 @@ impl SceneBuilder {
             object_smooth,
             object_terminator_fix,
             lights,
+            environment,
+            emitters,
             geometry,
             load_seconds,
             warnings,
@@ -398,6 +407,70 @@ impl SceneBuilder {
         }
     }
 
+    /// The scene's `[environment]`, validated; a map that cannot be read is a warning (naming
+    /// the file) and the environment is black, as a missing texture leaves the albedo.
+    fn environment(
+        &mut self,
+        desc: &SceneDesc,
+        src: &SceneSource,
+        warnings: &mut Vec<String>,
+    ) -> Result<Option<Arc<Environment>>, SceneError> {
+        let Some(e) = &desc.environment else {
+            return Ok(None);
+        };
+        let intensity = in_range(e.intensity, 0.0, 1e9, "environment.intensity", src)?;
+        if !e.rotate_deg.is_finite() || e.rotate_deg.abs() > 1e6 {
+            return Err(src.err(
+                "environment.rotate_deg",
+                format!("must be a finite angle within +-1e6 degrees, got {}", e.rotate_deg),
+            ));
+        }
+        match (&e.color, &e.map) {
+            (Some(_), Some(_)) => Err(src.err(
+                "environment.map",
+                "give either `color` (a constant sky) or `map` (an image), not both",
+            )),
+            (None, None) => Err(src.err(
+                "environment",
+                "an [environment] needs `color = [r, g, b]` or `map = \"sky.exr\"`",
+            )),
+            (Some(c), None) => {
+                let c = color(*c, 1e9, "environment.color", src)?;
+                Ok(Some(Arc::new(Environment::constant(c * intensity))))
+            }
+            (None, Some(rel)) => {
+                if rel.trim().is_empty() {
+                    return Err(src.err("environment.map", "the map path is empty"));
+                }
+                let path = src.base_dir.join(rel);
+                let mtime = std::fs::metadata(&path).and_then(|m| m.modified()).ok();
+                let key = (mtime, intensity.to_bits(), e.rotate_deg.to_bits());
+                let cached = self
+                    .environments
+                    .get(&path)
+                    .filter(|(t, i, r, _)| (*t, *i, *r) == key && mtime.is_some());
+                let built = match cached {
+                    Some((_, _, _, r)) => r.clone(),
+                    None => {
+                        let r = load_environment_map(&path, intensity, e.rotate_deg, warnings).map(Arc::new);
+                        self.environments.insert(path.clone(), (key.0, key.1, key.2, r.clone()));
+                        r
+                    }
+                };
+                match built {
+                    Ok(env) => Ok(Some(env)),
+                    Err(why) => {
+                        warnings.push(format!(
+                            "environment.map {}: {why}; the environment is black",
+                            path.display()
+                        ));
+                        Ok(Some(Arc::new(Environment::constant(Vec3::ZERO))))
+                    }
+                }
+            }
+        }
+    }
+
     fn load_mesh(&mut self, path: &Path, src: &SceneSource, field: &str) -> Result<Arc<ObjMesh>, SceneError> {
         let mtime = std::fs::metadata(path).and_then(|m| m.modified()).ok();
         if let Some((t, m)) = self.meshes.get(path)
@@ -432,6 +505,36 @@ impl SceneBuilder {
         self.meshes.insert(path.to_path_buf(), (mtime, mesh.clone()));
         Ok(mesh)
     }
+}
+
+/// Reads a lat-long radiance map; texels that are negative or not finite read as black (with
+/// a warning counting them).
+fn load_environment_map(
+    path: &Path,
+    intensity: f32,
+    rotate_deg: f32,
+    warnings: &mut Vec<String>,
+) -> Result<Environment, String> {
+    let (w, h, mut texels) = load_radiance_image(path)?;
+    if h < 2 {
+        return Err(format!(
+            "{w}x{h} texels: a latitude-longitude map needs at least 2 rows"
+        ));
+    }
+    let mut bad = 0usize;
+    for t in &mut texels {
+        if !t.is_finite() || t.min_element() < 0.0 {
+            *t = Vec3::ZERO;
+            bad += 1;
+        }
+    }
+    if bad > 0 {
+        warnings.push(format!(
+            "environment.map {}: {bad} texels were negative or not finite and read as black",
+            path.display()
+        ));
+    }
+    Ok(Environment::map(w as usize, h as usize, texels, intensity, rotate_deg))
 }
 
 /// Depth beyond which an unpruned ray tree (2^depth branches) is worth a warning.
@@ -529,6 +632,8 @@ fn validate_render(desc: &SceneDesc, src: &SceneSource) -> Result<RenderSettings
         adaptive_radius: r.adaptive_radius,
         exposure_ev: in_range(r.exposure_ev, -40.0, 40.0, "render.exposure_ev", src)?,
         view: r.view,
+        integrator: r.integrator,
+        rr_depth: r.rr_depth,
     })
 }
 
@@ -589,6 +694,16 @@ fn validate_materials(desc: &SceneDesc, src: &SceneSource) -> Result<Vec<Materia
         }
         if !m.ior.is_finite() || m.ior <= 0.0 || m.ior > 100.0 {
             return Err(src.err(&f("ior"), format!("must be a number in (0, 100], got {}", m.ior)));
+        }
+        in_range(m.roughness, 0.0, 1.0, &f("roughness"), src)?;
+        if m.kind == MaterialKind::Plastic && (m.ior - 1.0).abs() < 1e-4 {
+            return Err(src.err(
+                &f("ior"),
+                "a plastic's coat needs an ior different from 1 (an ior of 1 is no coat: use lambert)",
+            ));
+        }
+        if let Some(e) = m.emission {
+            color(e, 1e9, &f("emission"), src)?;
         }
         if m.albedo_texture.as_deref().is_some_and(|t| t.trim().is_empty()) {
             return Err(src.err(&f("albedo_texture"), "the texture path is empty"));

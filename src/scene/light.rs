@@ -42,6 +42,9 @@ pub struct LightSample {
     /// emission through this, so a colour or intensity edit needs no re-trace.
     pub scale: f32,
     pub distance: f32,
+    /// The solid-angle density the sample was drawn with (area lights), or infinity for a
+    /// point or directional light (a delta distribution: no multiple importance sampling).
+    pub pdf: f32,
 }
 
 impl LightSample {
@@ -51,8 +54,21 @@ impl LightSample {
             irradiance: emission * scale,
             scale,
             distance,
+            pdf: f32::INFINITY,
         }
     }
+
+    fn with_pdf(self, pdf: f32) -> Self {
+        Self { pdf, ..self }
+    }
+}
+
+/// Where a ray meets an area light's surface (path mode: area lights are visible emitters).
+#[derive(Clone, Copy, Debug)]
+pub struct LightHit {
+    pub t: f32,
+    /// Radiance the light emits toward the ray's origin (zero from a quad's back).
+    pub radiance: Vec3,
 }
 
 impl Light {
@@ -82,6 +98,71 @@ impl Light {
     /// Whether the light has area (its samples need random numbers).
     pub fn is_area(&self) -> bool {
         matches!(self, Light::Sphere { .. } | Light::Quad { .. })
+    }
+
+    /// The closest point in `(0, t_max)` where `ray` meets the light's surface (sphere and
+    /// quad lights; point and directional lights have none), with the radiance it emits
+    /// toward the ray's origin: `I / (pi R^2)` for a sphere, `I / A` from a quad's front.
+    #[inline]
+    pub fn intersect(&self, o: Vec3, d: Vec3, t_max: f32) -> Option<LightHit> {
+        match *self {
+            Light::Sphere {
+                center,
+                radius,
+                intensity,
+            } if radius > 0.0 => {
+                let t = crate::accel::sphere::intersect_sphere(o, d, center, radius, t_max)?;
+                Some(LightHit {
+                    t,
+                    radiance: intensity / (std::f32::consts::PI * radius * radius),
+                })
+            }
+            Light::Quad {
+                center,
+                edge_u,
+                edge_v,
+                intensity,
+            } => {
+                let n = edge_u.cross(edge_v);
+                let denom = n.dot(d);
+                if denom == 0.0 {
+                    return None;
+                }
+                let t = n.dot(center - o) / denom;
+                if !(t > 0.0 && t < t_max) {
+                    return None;
+                }
+                let x = o + t * d - center;
+                // Coordinates along the edges, in [-1/2, 1/2] inside.
+                let a = x.dot(edge_u) / edge_u.length_squared();
+                let b = x.dot(edge_v) / edge_v.length_squared();
+                if a.abs() > 0.5 || b.abs() > 0.5 {
+                    return None;
+                }
+                let front = denom < 0.0;
+                let radiance = if front { intensity / n.length() } else { Vec3::ZERO };
+                Some(LightHit { t, radiance })
+            }
+            _ => None,
+        }
+    }
+
+    /// The solid-angle density with which [`Self::sample`] from `p` gives direction `wi`,
+    /// where the light's surface lies at distance `t` along it (area lights; 0 otherwise).
+    #[inline]
+    pub fn pdf(&self, p: Vec3, wi: Vec3, t: f32) -> f32 {
+        match *self {
+            Light::Sphere { center, radius, .. } if radius > 0.0 => {
+                crate::scene::emitters::sphere_cone_pdf(p, center, radius)
+            }
+            Light::Quad { edge_u, edge_v, .. } => {
+                let n = edge_u.cross(edge_v);
+                let area = n.length();
+                let cos_l = -(n / area).dot(wi);
+                if cos_l <= 0.0 { 0.0 } else { t * t / (area * cos_l) }
+            }
+            _ => 0.0,
+        }
     }
 
     /// The light's contribution at `p` for the sample point `u` in [0,1)^2 (ignored by
@@ -152,7 +233,8 @@ fn sample_sphere(p: Vec3, center: Vec3, radius: f32, intensity: Vec3, u: (f32, f
     let distance = (dc * cos_t - (radius * radius - dc2 * sin_t * sin_t).max(0.0).sqrt()).max(0.0);
     // L_e / pdf = I / (pi R^2) * 2 pi (1 - cos_max).
     let scale = 2.0 * one_minus_cos_max / (radius * radius);
-    Some(LightSample::new(wi, intensity, scale, distance))
+    let pdf = 1.0 / (std::f32::consts::TAU * one_minus_cos_max);
+    Some(LightSample::new(wi, intensity, scale, distance).with_pdf(pdf))
 }
 
 /// Uniform area sampling of the quad, converted to solid angle.
@@ -179,7 +261,8 @@ fn sample_quad(
         return None;
     }
     // L_e * A * cos_l / d^2 with L_e = I / A.
-    Some(LightSample::new(wi, intensity, cos_l / d2, distance))
+    let area = edge_u.cross(edge_v).length();
+    Some(LightSample::new(wi, intensity, cos_l / d2, distance).with_pdf(d2 / (area * cos_l)))
 }
 
 #[cfg(test)]

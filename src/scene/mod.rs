@@ -6,6 +6,8 @@
 pub mod assets;
 mod build;
 pub mod camera;
+pub mod emitters;
+pub mod environment;
 pub mod geometry;
 pub mod instance;
 pub mod light;
@@ -17,6 +19,8 @@ pub mod transform;
 
 pub use build::{SceneBuilder, SceneSource};
 pub use camera::Camera;
+pub use emitters::Emitters;
+pub use environment::Environment;
 pub use geometry::{Geometry, Hit, PrimRef, SurfaceHit};
 pub use light::Light;
 pub use material::Material;
@@ -42,6 +46,8 @@ pub struct RenderSettings {
     pub adaptive_radius: u32,
     pub exposure_ev: f32,
     pub view: crate::scene_desc::View,
+    pub integrator: crate::scene_desc::Integrator,
+    pub rr_depth: u32,
 }
 
 /// A render-ready scene.
@@ -58,6 +64,10 @@ pub struct Scene {
     /// Per object: whether shadow rays use the shadow-terminator fix (`terminator_fix`).
     pub object_terminator_fix: Vec<bool>,
     pub lights: Vec<Light>,
+    /// Light from infinitely far away (`[environment]`), if the scene has one.
+    pub environment: Option<Arc<Environment>>,
+    /// The emissive triangles and spheres, sampled as lights.
+    pub emitters: Arc<Emitters>,
     pub geometry: Arc<Geometry>,
     /// Seconds spent reading files for this build (0 when everything came from the cache).
     pub load_seconds: f64,

@@ -1,7 +1,8 @@
 //! Image textures for the diffuse colour (`albedo_texture` in a scene, `map_Kd` in MTL):
 //! decoded once to linear RGB, sampled with bilinear filtering and repeat or clamp wrapping.
 //! Filtering across a pixel footprint comes from the anti-aliasing samples (every sample looks
-//! up its own point); there are no mipmaps.
+//! up its own point); there are no mipmaps. Environment maps are decoded here too
+//! ([`load_radiance_image`]), without the clamp to [0, 1] a reflectance gets.
 //!
 //! Conventions: `(u, v) = (0, 0)` is the image's bottom-left corner and `v` grows upward (OBJ's
 //! convention); texel centres sit at `(i + 0.5) / width`. 8- and 16-bit images are sRGB-encoded
@@ -63,6 +64,60 @@ impl TextureMap {
     }
 }
 
+/// Decodes an image file within the texture limits: the header first, so a file claiming
+/// absurd dimensions is refused with its size named before any texel memory is reserved.
+fn decode_image(path: &Path) -> Result<image::DynamicImage, String> {
+    let meta = std::fs::metadata(path).map_err(|e| format!("cannot open: {e}"))?;
+    if !meta.is_file() {
+        return Err("not a regular file".into());
+    }
+    let (w, h) = image::image_dimensions(path).map_err(|e| format!("cannot read: {e}"))?;
+    if w > MAX_TEXTURE_SIDE || h > MAX_TEXTURE_SIDE {
+        return Err(format!("{w}x{h} texels, above the limit of {MAX_TEXTURE_SIDE} a side"));
+    }
+    let mut reader = image::ImageReader::open(path)
+        .map_err(|e| format!("cannot open: {e}"))?
+        .with_guessed_format()
+        .map_err(|e| format!("cannot read: {e}"))?;
+    let mut limits = image::Limits::default();
+    limits.max_image_width = Some(MAX_TEXTURE_SIDE);
+    limits.max_image_height = Some(MAX_TEXTURE_SIDE);
+    limits.max_alloc = Some(MAX_TEXTURE_BYTES);
+    reader.limits(limits);
+    reader.decode().map_err(|e| format!("cannot decode: {e}"))
+}
+
+/// An image's texels as linear RGB, rows top to bottom, unclamped: floating-point images
+/// (EXR, HDR) as stored, 8- and 16-bit ones decoded from sRGB.
+fn linear_texels(img: image::DynamicImage) -> Vec<Vec3> {
+    use image::DynamicImage as D;
+    match img {
+        D::ImageRgb32F(_) | D::ImageRgba32F(_) => img.into_rgb32f().pixels().map(|p| Vec3::from(p.0)).collect(),
+        D::ImageLuma8(_) | D::ImageLumaA8(_) | D::ImageRgb8(_) | D::ImageRgba8(_) => {
+            let lut = srgb8_table();
+            img.into_rgb8()
+                .pixels()
+                .map(|p| Vec3::from(p.0.map(|c| lut[c as usize])))
+                .collect()
+        }
+        // 16-bit integer images are sRGB-encoded like 8-bit ones; decode them exactly.
+        _ => img
+            .into_rgb16()
+            .pixels()
+            .map(|p| Vec3::from(p.0.map(|c| srgb_to_linear(c as f32 / 65535.0))))
+            .collect(),
+    }
+}
+
+/// A radiance image (an environment map): its size and linear texels, rows top to bottom,
+/// unclamped (HDR and EXR values are radiance, not reflectance). Same formats and limits as
+/// [`Texture::load`].
+pub fn load_radiance_image(path: &Path) -> Result<(u32, u32, Vec<Vec3>), String> {
+    let img = decode_image(path)?;
+    let (w, h) = (img.width(), img.height());
+    Ok((w, h, linear_texels(img)))
+}
+
 /// The sRGB transfer function's inverse (IEC 61966-2-1).
 pub fn srgb_to_linear(c: f32) -> f32 {
     if c <= 0.04045 {
@@ -110,28 +165,10 @@ impl Texture {
         })
     }
 
-    /// Reads a PNG, JPEG or EXR file. The error says why, for a warning that names the file.
+    /// Reads a PNG, JPEG, EXR or Radiance HDR file. The error says why, for a warning that
+    /// names the file.
     pub fn load(path: &Path) -> Result<Self, String> {
-        let meta = std::fs::metadata(path).map_err(|e| format!("cannot open: {e}"))?;
-        if !meta.is_file() {
-            return Err("not a regular file".into());
-        }
-        // The header first: a file claiming absurd dimensions is refused with its size named,
-        // before any texel memory is reserved.
-        let (w, h) = image::image_dimensions(path).map_err(|e| format!("cannot read: {e}"))?;
-        if w > MAX_TEXTURE_SIDE || h > MAX_TEXTURE_SIDE {
-            return Err(format!("{w}x{h} texels, above the limit of {MAX_TEXTURE_SIDE} a side"));
-        }
-        let mut reader = image::ImageReader::open(path)
-            .map_err(|e| format!("cannot open: {e}"))?
-            .with_guessed_format()
-            .map_err(|e| format!("cannot read: {e}"))?;
-        let mut limits = image::Limits::default();
-        limits.max_image_width = Some(MAX_TEXTURE_SIDE);
-        limits.max_image_height = Some(MAX_TEXTURE_SIDE);
-        limits.max_alloc = Some(MAX_TEXTURE_BYTES);
-        reader.limits(limits);
-        let img = reader.decode().map_err(|e| format!("cannot decode: {e}"))?;
+        let img = decode_image(path)?;
         let label = path.display().to_string();
         let (w, h) = (img.width(), img.height());
         use image::DynamicImage as D;
@@ -141,20 +178,7 @@ impl Texture {
                 let texels = rgb.pixels().map(|p| p.0).collect();
                 Self::from_srgb8(w, h, texels, &label)
             }
-            D::ImageRgb32F(_) | D::ImageRgba32F(_) => {
-                let rgb = img.into_rgb32f();
-                let texels = rgb.pixels().map(|p| Vec3::from(p.0)).collect();
-                Self::from_linear(w, h, texels, &label)
-            }
-            // 16-bit integer images are sRGB-encoded like 8-bit ones; decode them exactly.
-            _ => {
-                let rgb = img.into_rgb16();
-                let texels = rgb
-                    .pixels()
-                    .map(|p| Vec3::from(p.0.map(|c| srgb_to_linear(c as f32 / 65535.0))))
-                    .collect();
-                Self::from_linear(w, h, texels, &label)
-            }
+            _ => Self::from_linear(w, h, linear_texels(img), &label),
         }
     }
 

@@ -25,6 +25,50 @@ pub struct SceneDesc {
     pub lights: Vec<LightDesc>,
     #[serde(default)]
     pub objects: Vec<ObjectDesc>,
+    /// `[environment]`: light from every direction at infinity; without it, rays that escape
+    /// see `render.background`, which lights nothing.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub environment: Option<EnvironmentDesc>,
+}
+
+/// `[environment]`: a constant radiance (`color`) or a latitude-longitude map (`map`), seen by
+/// rays that escape in both integrators and lighting the scene in path mode.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct EnvironmentDesc {
+    /// Constant linear RGB radiance from every direction, each >= 0.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub color: Option<[f32; 3]>,
+    /// A latitude-longitude radiance map (Radiance `.hdr` or EXR), relative to the scene file;
+    /// Mitsuba 3's `envmap` convention: direction d reads `u = atan2(d.x, -d.z) / 2pi`
+    /// (wrapped to [0, 1)), `v = acos(d.y) / pi`, row 0 straight up.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub map: Option<String>,
+    /// Scale of the radiance, >= 0. Default 1.
+    #[serde(default = "default_one", skip_serializing_if = "is_one")]
+    pub intensity: f32,
+    /// The map turned about +y by this many degrees (right-handed). Default 0.
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub rotate_deg: f32,
+}
+
+impl EnvironmentDesc {
+    /// A constant sky of radiance `color`.
+    pub fn constant(color: [f32; 3]) -> Self {
+        Self {
+            color: Some(color),
+            map: None,
+            intensity: 1.0,
+            rotate_deg: 0.0,
+        }
+    }
+}
+
+fn default_one() -> f32 {
+    1.0
+}
+fn is_one(v: &f32) -> bool {
+    *v == 1.0
 }
 
 /// `[camera]`: a pinhole (or thin-lens) perspective camera.
@@ -126,6 +170,45 @@ pub struct RenderDesc {
     /// What the image shows: `shaded` (default), `normals`, `geometric_normals`, `depth`,
     /// `albedo` or `cost` (see `tracer::views`).
     pub view: View,
+    /// The light transport: `whitted` (default, the paper's recursion) or `path` (path
+    /// tracing with next-event estimation and multiple importance sampling).
+    #[serde(skip_serializing_if = "Integrator::is_whitted")]
+    pub integrator: Integrator,
+    /// Path mode: Russian roulette ends paths from this bounce on (unbiased). Default 5.
+    #[serde(skip_serializing_if = "is_default_rr_depth")]
+    pub rr_depth: u32,
+}
+
+/// Which light-transport algorithm renders the shaded view.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Integrator {
+    /// Whitted ray tracing: direct light with shadow rays, perfect mirror and dielectric
+    /// branches (the course paper's algorithm).
+    #[default]
+    Whitted,
+    /// Unidirectional path tracing (global illumination).
+    Path,
+}
+
+impl Integrator {
+    pub fn is_whitted(&self) -> bool {
+        *self == Integrator::Whitted
+    }
+
+    pub fn name(self) -> &'static str {
+        match self {
+            Integrator::Whitted => "whitted",
+            Integrator::Path => "path",
+        }
+    }
+}
+
+/// Default `render.rr_depth`.
+pub const DEFAULT_RR_DEPTH: u32 = 5;
+
+fn is_default_rr_depth(v: &u32) -> bool {
+    *v == DEFAULT_RR_DEPTH
 }
 
 /// What the film accumulates: shaded radiance or a diagnostic view of the primary hits.
@@ -157,6 +240,8 @@ impl Default for RenderDesc {
             adaptive_radius: 1,
             exposure_ev: 0.0,
             view: View::Shaded,
+            integrator: Integrator::Whitted,
+            rr_depth: DEFAULT_RR_DEPTH,
         }
     }
 }
@@ -168,6 +253,12 @@ pub enum MaterialKind {
     #[default]
     Lambert,
     BlinnPhong,
+    /// A conductor: `albedo` is the reflectance at normal incidence (Schlick Fresnel), GGX
+    /// microfacets with alpha = roughness^2; roughness 0 is a perfect mirror.
+    Metal,
+    /// A dielectric coat (`ior`, GGX roughness) over a Lambert base (`albedo`), with Mitsuba
+    /// 3's `plastic` / `roughplastic` energy bookkeeping (`nonlinear = false`).
+    Plastic,
 }
 
 /// `[[materials]]`: a named material.
@@ -200,6 +291,14 @@ pub struct MaterialDesc {
     /// Exact Fresnel split of the dielectric (true, default), or the paper's F = 0.
     #[serde(default = "default_true")]
     pub fresnel: bool,
+    /// Metal and plastic: microfacet roughness in [0, 1] (GGX alpha = roughness^2); 0 is
+    /// perfectly smooth. Default 0.
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub roughness: f32,
+    /// Radiance emitted from the front side (triangle winding, sphere outside) of every
+    /// surface with this material, linear RGB, each >= 0. Such objects are lights.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub emission: Option<[f32; 3]>,
     /// Diffuse colour from an image file (PNG, JPEG or EXR; 8/16-bit images are sRGB and
     /// decoded to linear), relative to the scene file, or for MTL materials (`map_Kd`) to the
     /// MTL file. It replaces `albedo` on surfaces with texture coordinates (meshes with `vt`,
@@ -242,6 +341,8 @@ impl MaterialDesc {
             transparency: 0.0,
             ior: default_ior(),
             fresnel: true,
+            roughness: 0.0,
+            emission: None,
             albedo_texture: None,
             texture_wrap: None,
             texture_scale: None,

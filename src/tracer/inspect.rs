@@ -62,6 +62,9 @@ impl SceneNames {
 pub enum InspectError {
     /// The pixel lies outside the `width x height` image.
     PixelOutside { x: u32, y: u32, width: u32, height: u32 },
+    /// The scene renders with the path integrator, whose samples are paths, not the Whitted
+    /// ray trees this inspector draws.
+    PathIntegrator,
 }
 
 impl std::fmt::Display for InspectError {
@@ -70,6 +73,11 @@ impl std::fmt::Display for InspectError {
             InspectError::PixelOutside { x, y, width, height } => write!(
                 f,
                 "pixel ({x}, {y}) is outside the {width}x{height} image (x in 0..{width}, y in 0..{height})"
+            ),
+            InspectError::PathIntegrator => write!(
+                f,
+                "the ray-tree inspector traces Whitted samples; this scene uses integrator = \"path\" \
+                 (switch to Whitted to inspect its rays)"
             ),
         }
     }
@@ -471,6 +479,9 @@ pub fn inspect_pixel(
     let (width, height) = (scene.settings.width, scene.settings.height);
     if x >= width || y >= height {
         return Err(InspectError::PixelOutside { x, y, width, height });
+    }
+    if !scene.settings.integrator.is_whitted() {
+        return Err(InspectError::PathIntegrator);
     }
     // The same sample point as `render::trace_sample` (a test holds the two together).
     let sampler = PixelSampler::new(scene.settings.seed, x, y);

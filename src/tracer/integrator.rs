@@ -60,7 +60,7 @@ impl Skips {
 
 /// Shadow rays stop this fraction short of a point light, so a light resting on a surface is
 /// not shadowed by that surface (pbrt's ShadowEpsilon).
-const SHADOW_EPSILON: f32 = 1e-4;
+pub(super) const SHADOW_EPSILON: f32 = 1e-4;
 
 /// What a ray is for.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
@@ -330,10 +330,15 @@ impl<'a> Tracer<'a> {
         let mut cost = TraversalCost::default();
         let trace = || scene.geometry.intersect_skipping(ray, f32::INFINITY, &mut cost, skip);
         let Some(hit) = rec.intersect(ray, depth, trace) else {
+            // An environment is seen where the ray escapes; without one, the background.
+            let seen = match &scene.environment {
+                Some(env) => env.eval(ray.d),
+                None => scene.settings.background,
+            };
             if R::ACTIVE {
-                rec.miss(scene.settings.background);
+                rec.miss(seen);
             }
-            return Radiance::constant(scene.settings.background);
+            return Radiance::constant(seen);
         };
         // The recorder (the ray-tree inspector) reports texture coordinates; shading reads
         // them only for a textured material.
@@ -353,8 +358,9 @@ impl<'a> Tracer<'a> {
         let mut l = Radiance::ZERO;
         let local_w = m.local_weight();
         // The diffuse term factors out of a constant albedo, for lights that are factored.
+        let factorable = matches!(m.kind, MaterialKind::Lambert | MaterialKind::BlinnPhong);
         let mut diffuse = primary
-            .filter(|_| m.albedo_map.is_none() && scene.lights.len() <= FACTORED_LIGHTS)
+            .filter(|_| factorable && m.albedo_map.is_none() && scene.lights.len() <= FACTORED_LIGHTS)
             .map(|p| {
                 p.factored = true;
                 p.albedo = m.albedo;
@@ -381,6 +387,12 @@ impl<'a> Tracer<'a> {
                 *d *= local_w;
             }
         }
+        if m.is_emissive()
+            && let Some(front) = self.emitting_normal(&hit, &si)
+            && wo.dot(front) > 0.0
+        {
+            l.base += m.emission;
+        }
         if depth >= scene.settings.max_depth {
             if R::ACTIVE && (m.reflectivity > 0.0 || m.transparency > 0.0) {
                 rec.note(NoteKind::MaxDepth {
@@ -398,7 +410,27 @@ impl<'a> Tracer<'a> {
             let tp = throughput * w;
             (w > 0.0 || !self.skips.zero_weight_branches) && tp.max_element() >= cutoff
         };
-        if worth(m.reflectivity) {
+        if let Some(w) = coat_mirror_weight(m, m.albedo_at(si.uv), n.dot(wo), local_w) {
+            // Metal and plastic: one mirror branch for the coat (or conductor) reflection and
+            // the mirror weight, tinted by the Fresnel reflectance.
+            if (throughput * w).max_element() >= cutoff && w.max_element() > 0.0 {
+                let wr = self.reflected_dir(wo, n, ng, c);
+                let child = self.spawn(&hit, &si, ng, wr);
+                c.reflection += 1;
+                let mirror = self.branch(
+                    Branch::Mirror,
+                    &child,
+                    depth + 1,
+                    throughput * w,
+                    w.max_element(),
+                    c,
+                    rec,
+                );
+                l.add_scaled_rgb(&mirror, w);
+            } else if R::ACTIVE && w.max_element() > 0.0 {
+                note_cutoff(rec, Branch::Mirror, throughput * w, cutoff);
+            }
+        } else if worth(m.reflectivity) {
             let wr = self.reflected_dir(wo, n, ng, c);
             let child = self.spawn(&hit, &si, ng, wr);
             c.reflection += 1;
@@ -515,7 +547,7 @@ impl<'a> Tracer<'a> {
     /// away, so shadow rays from the facet hit the neighbouring facets: a dark, faceted band
     /// at the terminator. Lighting is still evaluated at the true hit point.
     #[inline]
-    fn shadow_origin(&self, hit: &Hit, si: &SurfaceHit, ng: Vec3) -> ShadowOrigin {
+    pub(super) fn shadow_origin(&self, hit: &Hit, si: &SurfaceHit, ng: Vec3) -> ShadowOrigin {
         let scene = self.scene;
         let on_surface = ShadowOrigin {
             p: si.p,
@@ -555,7 +587,7 @@ impl<'a> Tracer<'a> {
     /// A secondary ray leaving the surface toward `w`, its origin offset by the hit point's
     /// error bound to the side `w` goes, and the instance it cannot hit.
     #[inline(always)]
-    fn spawn(&self, hit: &Hit, si: &SurfaceHit, ng: Vec3, w: Vec3) -> (Ray, u32) {
+    pub(super) fn spawn(&self, hit: &Hit, si: &SurfaceHit, ng: Vec3, w: Vec3) -> (Ray, u32) {
         let ray = Ray::new(offset_ray_origin(si.p, si.p_error, ng, w), w);
         (ray, self.left_behind(hit, ng, w, w))
     }
@@ -563,7 +595,7 @@ impl<'a> Tracer<'a> {
     /// The instance a ray leaving `hit` (its origin offset along `ng` to the side of `side`)
     /// in direction `d` cannot hit, when that skip is on.
     #[inline]
-    fn left_behind(&self, hit: &Hit, ng: Vec3, side: Vec3, d: Vec3) -> u32 {
+    pub(super) fn left_behind(&self, hit: &Hit, ng: Vec3, side: Vec3, d: Vec3) -> u32 {
         match hit.prim {
             PrimRef::Triangle(i) if self.skips.plane_left_behind => {
                 self.scene.geometry.plane_left_behind(i, ng, side, d)
@@ -655,6 +687,9 @@ impl<'a> Tracer<'a> {
                 let specular = match m.kind {
                     MaterialKind::Lambert => Vec3::ZERO,
                     MaterialKind::BlinnPhong => m.specular * blinn_phong_lobe(m.shininess, n, wo, ls.wi) * e,
+                    MaterialKind::Metal | MaterialKind::Plastic => {
+                        (brdf_with_albedo(m, albedo, n, wo, ls.wi) - albedo * FRAC_1_PI) * e
+                    }
                 };
                 let record = shadow_record(li, Ray::new(o, d), t_max, si.p, &ls, cos, m.local_weight());
                 rec.shadow(&ShadowRecord {
@@ -665,17 +700,72 @@ impl<'a> Tracer<'a> {
                 });
             }
         }
+        if !self.scene.emitters.is_empty() {
+            l.base += self.emitter_light(hit, si, &shadow_from, m, albedo, n, ng, wo, depth, c);
+        }
         l
     }
+
+    /// Light from one point on an emissive primitive (chosen by power) through a shadow
+    /// ray: soft shadows that converge with the camera samples, as an area light's do.
+    #[allow(clippy::too_many_arguments)]
+    fn emitter_light(
+        &self,
+        hit: &Hit,
+        si: &SurfaceHit,
+        from: &ShadowOrigin,
+        m: &Material,
+        albedo: Vec3,
+        n: Vec3,
+        ng: Vec3,
+        wo: Vec3,
+        depth: u32,
+        c: &mut RayCounters,
+    ) -> Vec3 {
+        let key = &self.sample;
+        let dim = WHITTED_EMITTER_DIMS + 2 * depth;
+        let (u_pick, _) = key.sampler.dimension_2d(key.index, dim + 1);
+        let Some(es) = self
+            .scene
+            .emitters
+            .sample(si.p, u_pick, key.sampler.dimension_2d(key.index, dim))
+        else {
+            return Vec3::ZERO;
+        };
+        let cos = n.dot(es.wi);
+        if cos <= 0.0 || es.wi.dot(ng) <= 0.0 || !self.unoccluded(hit, si, from, ng, es.wi, es.distance, None, c) {
+            return Vec3::ZERO;
+        }
+        brdf_with_albedo(m, albedo, n, wo, es.wi) * es.radiance * (cos / es.pdf)
+    }
+}
+
+/// Whitted's sample dimensions for emissive primitives: two pairs per depth, far from the
+/// area lights' `2 + light + 16 depth`.
+const WHITTED_EMITTER_DIMS: u32 = 1 << 16;
+
+/// Whitted's meaning of a metal's or plastic's specular reflection: a mirror branch weighted
+/// by its Fresnel reflectance at `cos_o` (Schlick's with F0 = albedo for metal, the coat's
+/// dielectric one for plastic) times the local weight, plus `reflectivity`; None for the
+/// other kinds, whose mirror is `reflectivity` alone. The rough lobes show in the highlights
+/// of lights (local shading); Whitted traces no glossy rays.
+#[inline]
+fn coat_mirror_weight(m: &Material, albedo: Vec3, cos_o: f32, local_w: f32) -> Option<Vec3> {
+    let fresnel = match m.kind {
+        MaterialKind::Lambert | MaterialKind::BlinnPhong => return None,
+        MaterialKind::Metal => super::bsdf::schlick(albedo, cos_o),
+        MaterialKind::Plastic => Vec3::splat(fresnel_dielectric(cos_o.max(0.0), m.ior)),
+    };
+    Some(fresnel * local_w + Vec3::splat(m.reflectivity))
 }
 
 /// Where a hit's shadow rays leave from, before the offset: the hit point, or a point
 /// lifted off the surface by the shadow-terminator fix (`on_surface` false).
 #[derive(Clone, Copy, Debug)]
-struct ShadowOrigin {
-    p: Vec3,
-    p_error: Vec3,
-    on_surface: bool,
+pub(super) struct ShadowOrigin {
+    pub(super) p: Vec3,
+    pub(super) p_error: Vec3,
+    pub(super) on_surface: bool,
 }
 
 /// A traced, unblocked-by-default shadow record with nothing lit (the caller fills in the rest).

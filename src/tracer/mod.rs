@@ -2,10 +2,11 @@
 //! schedule, and the background worker that runs it. Knows nothing of the GUI: the worker
 //! wakes its client through a callback.
 
+pub mod bsdf;
 pub mod film;
 pub mod inspect;
 pub mod integrator;
-pub mod optics;
+pub mod path;
 pub mod radiance;
 pub mod render;
 pub mod reshade;
@@ -14,6 +15,10 @@ pub mod shading;
 pub mod stats;
 pub mod views;
 pub mod worker;
+
+/// The reflection and refraction laws and Fresnel, which live with the other numeric building
+/// blocks (`math::optics`) because materials precompute with them too.
+pub use crate::math::optics;
 
 pub use film::Film;
 pub use integrator::{Skips, Tracer};

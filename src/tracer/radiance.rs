@@ -43,6 +43,15 @@ impl Radiance {
         }
     }
 
+    /// `self += w * other` with a colour weight, channel by channel.
+    #[inline]
+    pub fn add_scaled_rgb(&mut self, other: &Radiance, w: Vec3) {
+        self.base += other.base * w;
+        for (a, b) in self.per_light.iter_mut().zip(&other.per_light) {
+            *a += *b * w;
+        }
+    }
+
     /// `self * w`, part by part.
     #[inline]
     pub fn scaled(mut self, w: f32) -> Self {

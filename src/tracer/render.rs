@@ -15,7 +15,7 @@ use super::views::{depth_far, view_value};
 use crate::math::Ray;
 use crate::math::sampling::PixelSampler;
 use crate::scene::{RenderSettings, Scene};
-use crate::scene_desc::View;
+use crate::scene_desc::{Integrator, View};
 use glam::Vec3;
 use rayon::prelude::*;
 use std::panic::{AssertUnwindSafe, catch_unwind};
@@ -158,7 +158,9 @@ impl TileResult {
     }
 }
 
-/// One camera sample: the deterministic (seed, pixel, index) sample point, traced.
+/// One camera sample: the deterministic (seed, pixel, index) sample point, traced by the
+/// scene's integrator (or evaluated as its diagnostic view). The one per-sample entry point
+/// every pass, the inspector's totals and the benches go through.
 #[inline]
 pub fn trace_sample(tracer: &Tracer, x: u32, y: u32, index: u32, c: &mut RayCounters) -> Vec3 {
     trace_sample_rec(tracer, x, y, index, c, &mut NoRecorder)
@@ -180,7 +182,11 @@ pub fn trace_sample_rec<R: RayRecorder>(
         c.primary += 1;
         return view_value(scene, scene.settings.view, &ray, depth_far(scene));
     }
-    tracer.radiance_primary_rec(&ray, c, rec)
+    match scene.settings.integrator {
+        Integrator::Whitted => tracer.radiance_primary_rec(&ray, c, rec),
+        // Path samples are never re-shaded (`reshade::cacheable`), so nothing is recorded.
+        Integrator::Path => tracer.radiance_path(&ray, c),
+    }
 }
 
 /// The camera ray of sample `index` of pixel `(x, y)`, and the tracer keyed to that sample.

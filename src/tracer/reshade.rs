@@ -60,6 +60,13 @@ pub const MAX_CACHED_PIXELS: u64 = 2_100_000;
 /// Whether a render of `scene` may use the cache: the blocks covering its image (whole
 /// blocks, so a long thin image counts its padding) hold at most [`MAX_CACHED_PIXELS`].
 pub fn cacheable(scene: &Scene) -> bool {
+    // The logs and the factored values describe Whitted trees lit by `scene.lights` alone.
+    let whitted_only = scene.settings.integrator == crate::scene_desc::Integrator::Whitted
+        && scene.environment.is_none()
+        && scene.emitters.is_empty();
+    if !whitted_only {
+        return false;
+    }
     let padded = |n: u32| (n as u64).div_ceil(BLOCK as u64) * BLOCK as u64;
     padded(scene.settings.width) * padded(scene.settings.height) <= MAX_CACHED_PIXELS
 }

@@ -1,10 +1,12 @@
-//! Local shading models. Both are BRDFs in physical units, so radiance is
-//! `f * E * cos(theta_i)` for irradiance `E` at normal incidence.
+//! Local shading models for Whitted shading. All are BRDFs in physical units, so radiance is
+//! `f * E * cos(theta_i)` for irradiance `E` at normal incidence. Metal and plastic use the
+//! path integrator's BSDF (`tracer::bsdf`), whose non-delta lobes are what a light shows.
 //! - Lambert: `f = albedo / pi`.
 //! - Blinn-Phong: `f = albedo / pi + specular * (s + 8) / (8 pi) * max(0, n . h)^s`, the
 //!   energy-normalised lobe (Akenine-Moller et al., Real-Time Rendering) with the half vector
 //!   `h = normalize(wo + wi)` of the paper's eq. 7.
 
+use super::bsdf::Bsdf;
 use crate::scene::Material;
 use crate::scene_desc::MaterialKind;
 use glam::Vec3;
@@ -25,16 +27,26 @@ pub fn brdf_with_albedo(m: &Material, albedo: Vec3, n: Vec3, wo: Vec3, wi: Vec3)
     match m.kind {
         MaterialKind::Lambert => diffuse,
         MaterialKind::BlinnPhong => diffuse + specular_brdf(m, n, wo, wi),
+        MaterialKind::Metal | MaterialKind::Plastic => microfacet_brdf(m, albedo, n, wo, wi),
     }
 }
 
-/// The BRDF's specular part alone (zero for Lambert): [`brdf_with_albedo`] is
-/// `albedo / pi` plus this.
+/// A metal's or plastic's BRDF value (its non-delta lobes), as the path integrator's BSDF
+/// evaluates it.
+#[inline]
+fn microfacet_brdf(m: &Material, albedo: Vec3, n: Vec3, wo: Vec3, wi: Vec3) -> Vec3 {
+    Bsdf::new(m, albedo, n, n, true).local_brdf(wo, wi)
+}
+
+/// The BRDF's specular part alone (zero for Lambert): for Lambert and Blinn-Phong
+/// [`brdf_with_albedo`] is `albedo / pi` plus this. Metal and plastic do not split so (their
+/// albedo is not a factor of the whole); this is their whole BRDF with the constant albedo.
 #[inline]
 pub fn specular_brdf(m: &Material, n: Vec3, wo: Vec3, wi: Vec3) -> Vec3 {
     match m.kind {
         MaterialKind::Lambert => Vec3::ZERO,
         MaterialKind::BlinnPhong => m.specular * blinn_phong_lobe(m.shininess, n, wo, wi),
+        MaterialKind::Metal | MaterialKind::Plastic => microfacet_brdf(m, m.albedo, n, wo, wi),
     }
 }
 

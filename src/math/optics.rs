@@ -54,6 +54,20 @@ pub fn fresnel_dielectric(cos_i: f32, eta: f32) -> f32 {
     (0.5 * (r_parl * r_parl + r_perp * r_perp)) as f32
 }
 
+/// The hemispherical average of the dielectric Fresnel reflectance for relative index `eta`
+/// (the fraction of diffuse light an interface reflects), by the fits Mitsuba 3 uses: Egan
+/// and Hilgeman (1973) for `eta < 1`, d'Eon and Irving (2011) otherwise (below 0.2% relative
+/// error for `eta` in [1, 10]).
+pub fn fresnel_diffuse_reflectance(eta: f32) -> f32 {
+    let inv = 1.0 / eta;
+    if eta < 1.0 {
+        0.0636 * inv + eta * (eta * -1.4399 + 0.7099) + 0.6681
+    } else {
+        let c = [0.919317f32, -3.4793, 6.75335, -7.80989, 4.98554, -1.36881];
+        c.iter().rev().fold(0.0, |acc, &k| acc * inv + k)
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -65,6 +79,26 @@ mod tests {
         assert!((fresnel_dielectric(c45, 1.5) - 0.0502399).abs() < 1e-6);
         assert!((fresnel_dielectric(10f32.to_radians().cos(), 1.0 / 1.5) - 0.0400830).abs() < 1e-6);
         assert_eq!(fresnel_dielectric(0.2, 1.0 / 1.5), 1.0);
+    }
+
+    /// The fits agree with the hemispherical average `2 int F(cos) cos dcos` computed by
+    /// quadrature.
+    #[test]
+    fn diffuse_fresnel_fits_match_the_integral() {
+        for eta in [1.0f32 / 1.5, 1.33, 1.5, 2.0] {
+            let n = 20000;
+            let integral: f64 = (0..n)
+                .map(|k| {
+                    let c = (k as f64 + 0.5) / n as f64;
+                    2.0 * fresnel_dielectric(c as f32, eta) as f64 * c / n as f64
+                })
+                .sum();
+            let fit = fresnel_diffuse_reflectance(eta) as f64;
+            assert!(
+                (fit - integral).abs() < 0.01 * integral.max(0.05),
+                "eta {eta}: {fit} vs {integral}"
+            );
+        }
     }
 
     #[test]
