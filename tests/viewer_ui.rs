@@ -225,6 +225,7 @@ fn final_render_png_is_byte_identical_to_glint_render() {
         quiet: true,
         view: None,
         reference: None,
+        integrator: None,
     };
     glint::cli::run_render(&args).expect("glint render");
     assert_eq!(
