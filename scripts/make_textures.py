@@ -1,10 +1,12 @@
 #!/usr/bin/env python3
 """Writes the procedural textures shipped in assets/ (no dependencies beyond the standard
 library): uv_grid.png, a colour-coded grid that shows how texture coordinates run over a
-surface, and tiles.png, a two-tone tile for floors. Deterministic: rerunning gives the same
-bytes. Public domain (CC0), like everything written for Glint."""
+surface, tiles.png, a two-tone tile for floors, and sky.exr, a latitude-longitude sky
+(zenith-to-horizon gradient, darker ground, a small bright sun) for path-traced scenes.
+Deterministic: rerunning gives the same bytes. Public domain (CC0), like everything written for Glint."""
 
 import colorsys
+import math
 import struct
 import sys
 import zlib
@@ -56,10 +58,79 @@ def tiles(x, y, size=128):
     return (200, 190, 170) if ((x // half) + (y // half)) % 2 else (120, 100, 82)
 
 
+def write_exr(path, width, height, pixel):
+    """An uncompressed scanline OpenEXR file of 32-bit float R, G, B channels; pixel(x, y)
+    gives linear RGB, row 0 on top."""
+
+    def attr(name, kind, data):
+        return name.encode() + b"\0" + kind.encode() + b"\0" + struct.pack("<i", len(data)) + data
+
+    channels = b"".join(c + b"\0" + struct.pack("<iBBBBii", 2, 0, 0, 0, 0, 1, 1) for c in (b"B", b"G", b"R")) + b"\0"
+    box = struct.pack("<iiii", 0, 0, width - 1, height - 1)
+    header = b"".join([
+        struct.pack("<ii", 20000630, 2),
+        attr("channels", "chlist", channels),
+        attr("compression", "compression", b"\0"),
+        attr("dataWindow", "box2i", box),
+        attr("displayWindow", "box2i", box),
+        attr("lineOrder", "lineOrder", b"\0"),
+        attr("pixelAspectRatio", "float", struct.pack("<f", 1.0)),
+        attr("screenWindowCenter", "v2f", struct.pack("<ff", 0.0, 0.0)),
+        attr("screenWindowWidth", "float", struct.pack("<f", 1.0)),
+        b"\0",
+    ])
+    line_bytes = 3 * 4 * width
+    first = len(header) + 8 * height
+    offsets = b"".join(struct.pack("<Q", first + y * (8 + line_bytes)) for y in range(height))
+    lines = bytearray()
+    for y in range(height):
+        row = [pixel(x, y) for x in range(width)]
+        lines += struct.pack("<ii", y, line_bytes)
+        for c in (2, 1, 0):  # channels in name order: B, G, R
+            lines += struct.pack(f"<{width}f", *(p[c] for p in row))
+    Path(path).write_bytes(header + offsets + bytes(lines))
+
+
+SKY_W, SKY_H = 256, 128
+SUN_ELEVATION_DEG, SUN_AZIMUTH_DEG = 35.0, 150.0  # azimuth atan2(x, -z), the map's u
+SUN_RADIANCE, SUN_CORE_DEG, SUN_EDGE_DEG = 200.0, 2.0, 4.0
+
+
+def smoothstep(t):
+    t = min(max(t, 0.0), 1.0)
+    return t * t * (3 - 2 * t)
+
+
+def sky_radiance(d):
+    """Zenith blue to horizon white, brighter toward the sun's azimuth, a darker ground below
+    the horizon, and the sun: a disc of SUN_CORE_DEG fading to 0 at SUN_EDGE_DEG (smooth at
+    the texel scale, so the map's importance sampling finds all of it)."""
+    x, y, z = d
+    el, az = math.radians(SUN_ELEVATION_DEG), math.radians(SUN_AZIMUTH_DEG)
+    sun = (math.cos(el) * math.sin(az), math.sin(el), -math.cos(el) * math.cos(az))
+    zenith, horizon = (0.15, 0.35, 0.9), (1.0, 1.0, 1.0)
+    up = min(max(y, 0.0), 1.0)
+    glow = 1 + 0.4 * math.cos(math.atan2(x, -z) - az)
+    ground = 1 - 0.6 * smoothstep(-y / 0.3)
+    cos_sun = min(max(x * sun[0] + y * sun[1] + z * sun[2], -1.0), 1.0)
+    s = smoothstep((SUN_EDGE_DEG - math.degrees(math.acos(cos_sun))) / (SUN_EDGE_DEG - SUN_CORE_DEG))
+    sun_rgb = (1.0, 0.95, 0.85)
+    return tuple((h + (zt - h) * up) * glow * ground + SUN_RADIANCE * c * s for h, zt, c in zip(horizon, zenith, sun_rgb))
+
+
+def sky(x, y):
+    """Glint's (and Mitsuba's) latitude-longitude convention at texel centres: u = atan2(d.x,
+    -d.z) / 2pi, v = acos(d.y) / pi, row 0 straight up."""
+    phi = 2 * math.pi * (x + 0.5) / SKY_W
+    theta = math.pi * (y + 0.5) / SKY_H
+    return sky_radiance((math.sin(theta) * math.sin(phi), math.cos(theta), -math.sin(theta) * math.cos(phi)))
+
+
 def main(out_dir):
     out = Path(out_dir)
     write_png(out / "uv_grid.png", 512, 512, uv_grid)
     write_png(out / "tiles.png", 128, 128, tiles)
+    write_exr(out / "sky.exr", SKY_W, SKY_H, sky)
 
 
 if __name__ == "__main__":
