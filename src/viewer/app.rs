@@ -150,6 +150,8 @@ pub enum DialogPurpose {
     SaveAs,
     /// The albedo texture of material `i`.
     AlbedoTexture(usize),
+    /// The environment's latitude-longitude map.
+    EnvironmentMap,
 }
 
 impl GlintApp {
@@ -478,6 +480,12 @@ impl GlintApp {
                     self.save_as(p);
                 }
                 (Some(p), DialogPurpose::AlbedoTexture(i)) => self.set_albedo_texture(i, &p),
+                (Some(p), DialogPurpose::EnvironmentMap) => {
+                    if let Some(e) = self.desc.environment.as_mut() {
+                        e.map = Some(absolute(&p).display().to_string());
+                        e.color = None;
+                    }
+                }
                 (None, _) => self
                     .messages
                     .push("no file chosen (no native dialog is available here: type a path)".into()),

@@ -6,7 +6,8 @@ use super::app::{DialogPurpose, GlintApp, Guarded, Selection};
 use super::camera_ctl;
 use crate::scene::camera::Camera;
 use crate::scene_desc::{
-    LightDesc, LightKind, MaterialDesc, MaterialKind, ObjectDesc, ObjectKind, Scale, Shading, ShadingOverride,
+    EnvironmentDesc, Integrator, LightDesc, LightKind, MaterialDesc, MaterialKind, ObjectDesc, ObjectKind, Scale,
+    Shading, ShadingOverride,
 };
 use egui::{Color32, DragValue, Pos2, Rect, Sense, Stroke, Ui, Vec2};
 use glam::Vec3;
@@ -269,6 +270,9 @@ impl GlintApp {
         egui::CollapsingHeader::new("Lights")
             .default_open(true)
             .show(ui, |ui| self.lights_ui(ui));
+        egui::CollapsingHeader::new("Environment")
+            .default_open(true)
+            .show(ui, |ui| self.environment_ui(ui));
         egui::CollapsingHeader::new("Render")
             .default_open(true)
             .show(ui, |ui| self.render_ui(ui));
@@ -489,6 +493,8 @@ impl GlintApp {
             ui.label("kind");
             ui.radio_value(&mut m.kind, MaterialKind::Lambert, "Lambert");
             ui.radio_value(&mut m.kind, MaterialKind::BlinnPhong, "Blinn-Phong");
+            ui.radio_value(&mut m.kind, MaterialKind::Metal, "metal");
+            ui.radio_value(&mut m.kind, MaterialKind::Plastic, "plastic");
         });
         color(ui, "albedo", &mut m.albedo, 1.0);
         if super::material_texture::albedo_texture_ui(ui, i, m) && self.dialog.is_none() {
@@ -499,6 +505,18 @@ impl GlintApp {
         if m.kind == MaterialKind::BlinnPhong {
             color(ui, "specular", &mut m.specular, 1.0);
             num(ui, "shininess", &mut m.shininess, 0.5, 0.0..=1e6);
+        }
+        if matches!(m.kind, MaterialKind::Metal | MaterialKind::Plastic) {
+            // GGX with alpha = roughness^2; 0 is the perfect mirror (metal) or smooth coat.
+            ui.add(egui::Slider::new(&mut m.roughness, 0.0..=1.0).text("roughness"));
+        }
+        // Emission makes every object with this material a light (front side only).
+        let mut emissive = m.emission.is_some();
+        if ui.checkbox(&mut emissive, "emissive").changed() {
+            m.emission = emissive.then_some([1.0, 1.0, 1.0]);
+        }
+        if let Some(e) = m.emission.as_mut() {
+            color(ui, "emission", e, 1e4);
         }
         num(ui, "reflectivity", &mut m.reflectivity, 0.005, 0.0..=1.0);
         num(ui, "transparency", &mut m.transparency, 0.005, 0.0..=1.0);
@@ -642,10 +660,18 @@ impl GlintApp {
 
     fn render_ui(&mut self, ui: &mut Ui) {
         let r = &mut self.desc.render;
+        ui.horizontal(|ui| {
+            ui.label("integrator");
+            ui.radio_value(&mut r.integrator, Integrator::Whitted, "Whitted");
+            ui.radio_value(&mut r.integrator, Integrator::Path, "path");
+        });
         num(ui, "width", &mut r.width, 1.0, 16..=4096);
         num(ui, "height", &mut r.height, 1.0, 16..=4096);
         num(ui, "target spp", &mut r.spp, 1.0, 1..=65536);
         num(ui, "max depth", &mut r.max_depth, 1.0, 0..=64);
+        if r.integrator == Integrator::Path {
+            num(ui, "roulette from bounce", &mut r.rr_depth, 1.0, 0..=64);
+        }
         num(ui, "seed", &mut r.seed, 1.0, 0..=u64::MAX);
         // Adaptive sampling (docs/performance.md): stop pixels whose neighbourhood converged.
         num(
@@ -660,7 +686,9 @@ impl GlintApp {
             num(ui, "adaptive radius", &mut r.adaptive_radius, 0.1, 0..=8);
         }
         ui.add(egui::Slider::new(&mut r.exposure_ev, -8.0..=8.0).text("exposure (EV)"));
-        color(ui, "background", &mut r.background, 100.0);
+        if self.desc.environment.is_none() {
+            color(ui, "background", &mut r.background, 100.0);
+        }
         ui.horizontal_wrapped(|ui| {
             ui.label("view");
             for v in crate::tracer::views::View::ALL {
@@ -679,6 +707,54 @@ impl GlintApp {
         if threads != self.threads {
             self.threads = threads;
             self.start_render();
+        }
+    }
+
+    /// The `[environment]`: none (the background is seen and lights nothing), a constant sky
+    /// or a latitude-longitude map, with its intensity and rotation.
+    fn environment_ui(&mut self, ui: &mut Ui) {
+        let env = &mut self.desc.environment;
+        let mut mode = match env {
+            None => 0,
+            Some(e) if e.map.is_some() => 2,
+            Some(_) => 1,
+        };
+        let before = mode;
+        ui.horizontal(|ui| {
+            ui.label("environment");
+            ui.radio_value(&mut mode, 0, "none");
+            ui.radio_value(&mut mode, 1, "colour");
+            ui.radio_value(&mut mode, 2, "map");
+        });
+        if mode != before {
+            let (intensity, rotate_deg) = env.as_ref().map_or((1.0, 0.0), |e| (e.intensity, e.rotate_deg));
+            let background = self.desc.render.background;
+            *env = match mode {
+                0 => None,
+                1 => Some(EnvironmentDesc::constant(background)),
+                _ => Some(EnvironmentDesc {
+                    color: None,
+                    map: Some(String::new()),
+                    intensity,
+                    rotate_deg,
+                }),
+            };
+        }
+        let Some(e) = env.as_mut() else { return };
+        let mut browse = false;
+        if let Some(c) = e.color.as_mut() {
+            color(ui, "sky colour", c, 1e4);
+        } else if let Some(map) = e.map.as_mut() {
+            ui.horizontal(|ui| {
+                path_field(ui, "sky map", map);
+                browse = ui.button("Browse…").clicked();
+            });
+        }
+        num(ui, "sky intensity", &mut e.intensity, 0.01, 0.0..=1e6);
+        ui.add(egui::Slider::new(&mut e.rotate_deg, -180.0..=180.0).text("sky rotation (deg)"));
+        if browse && self.dialog.is_none() {
+            let rx = super::tasks::file_dialog(false, self.wake.clone());
+            self.dialog = Some((DialogPurpose::EnvironmentMap, rx));
         }
     }
 

@@ -261,7 +261,8 @@ pub fn file_dialog(save: bool, wake: Wake) -> Receiver<Option<PathBuf>> {
     let _ = std::thread::Builder::new().name("glint-dialog".into()).spawn(move || {
         let dialog = rfd::FileDialog::new()
             .add_filter("scene", &["toml"])
-            .add_filter("mesh", &["obj"]);
+            .add_filter("mesh", &["obj"])
+            .add_filter("image", &["png", "jpg", "jpeg", "exr", "hdr"]);
         let picked = if save { dialog.save_file() } else { dialog.pick_file() };
         let _ = tx.send(picked);
         wake();
