@@ -173,6 +173,45 @@ fn edit_to_image_worker(
     }
 }
 
+/// The path integrator after a camera move, on the emissive Cornell box: the same progressive
+/// schedule (path mode keeps no re-shading cache), validated against the headless render.
+fn path_camera_row(pool: &rayon::ThreadPool, reps: usize, width: u32, height: u32) -> serde_json::Value {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/cornell_emissive.toml");
+    let (mut desc, src) = SceneSource::read(&path).expect("Cornell scene");
+    (desc.render.width, desc.render.height, desc.render.spp) = (width, height, 1);
+    let mut builder = SceneBuilder::default();
+    let mut film = Film::new(0, 0);
+    edit_to_image(&mut builder, &desc, &src, pool, &mut film, None);
+    let (mut coarse, mut full) = (Vec::new(), Vec::new());
+    let mut d = desc.clone();
+    for i in 0..reps {
+        d = desc.clone();
+        d.camera.position[0] += 0.01 * (i as f32 + 1.0);
+        let (c, f, _) = edit_to_image(&mut builder, &d, &src, pool, &mut film, None);
+        coarse.push(c);
+        full.push(f);
+    }
+    let scene = builder.build(&d, &src).expect("scene");
+    let head = render_image(
+        &scene,
+        &RenderOptions {
+            threads: THREADS,
+            ..RenderOptions::default()
+        },
+        &|_| {},
+    );
+    assert!(
+        head.film.pixels == film.pixels,
+        "path camera: progressive film differs from the headless render"
+    );
+    let (c, f) = (median(coarse), median(full));
+    println!(
+        "path camera (cornell_emissive, integrator = path): first coarse {c:.1} ms, full-res 1 spp {f:.1} ms (target 500 ms)"
+    );
+    json!({ "edit": "path_camera", "scene": "cornell_emissive", "first_coarse_ms": c, "full_res_ms": f,
+        "width": width, "height": height, "threads": THREADS })
+}
+
 fn median(mut v: Vec<f64>) -> f64 {
     v.sort_by(f64::total_cmp);
     v[v.len() / 2]
@@ -361,6 +400,9 @@ fn main() {
         );
     }
     println!("re-shading cache: {:.1} MB", cache.bytes() as f64 / 1e6);
+    if only.as_deref().is_none_or(|o| o.split(',').any(|e| e == "path_camera")) {
+        rows.push(path_camera_row(&pool, reps, width, height));
+    }
     let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("target/bench");
     std::fs::create_dir_all(&dir).expect("target/bench");
     let out = dir.join("interactive.json");
