@@ -55,7 +55,10 @@ fn patch(colour: Vec3) -> impl Fn(u32, u32) -> Vec3 {
 }
 
 fn image(f: impl Fn(u32, u32) -> Vec3) -> Vec<Vec3> {
-    (0..H).flat_map(|y| (0..W).map(move |x| (x, y))).map(|(x, y)| f(x, y)).collect()
+    (0..H)
+        .flat_map(|y| (0..W).map(move |x| (x, y)))
+        .map(|(x, y)| f(x, y))
+        .collect()
 }
 
 /// The script's `means.txt` line for `name`: (pixels per degree, mean), and its map.
@@ -90,7 +93,10 @@ fn agree(name: &str, test: &[Vec3], reference: &[Vec3], ppd: f32) -> (f32, f64) 
         }
     }
     let mean_diff = (got.mean - want_mean).abs();
-    println!("{name}: mean {:.8} (reference {want_mean:.8}, off by {mean_diff:.2e}), worst pixel off by {worst:.2e}", got.mean);
+    println!(
+        "{name}: mean {:.8} (reference {want_mean:.8}, off by {mean_diff:.2e}), worst pixel off by {worst:.2e}",
+        got.mean
+    );
     assert!(
         worst <= 1e-3,
         "{name}: pixel ({}, {}) is {} against the reference's {}",
@@ -99,7 +105,11 @@ fn agree(name: &str, test: &[Vec3], reference: &[Vec3], ppd: f32) -> (f32, f64) 
         got.errors[at],
         want[at]
     );
-    assert!(mean_diff <= 1e-4 * want_mean, "{name}: mean {} vs {want_mean}", got.mean);
+    assert!(
+        mean_diff <= 1e-4 * want_mean,
+        "{name}: mean {} vs {want_mean}",
+        got.mean
+    );
     (worst, mean_diff)
 }
 
@@ -121,7 +131,12 @@ fn noise_at_30_pixels_per_degree() {
 
 #[test]
 fn a_shifted_edge() {
-    agree("edge", &image(edge_at(22)), &image(edge_at(20)), DEFAULT_PIXELS_PER_DEGREE);
+    agree(
+        "edge",
+        &image(edge_at(22)),
+        &image(edge_at(20)),
+        DEFAULT_PIXELS_PER_DEGREE,
+    );
 }
 
 #[test]

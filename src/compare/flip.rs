@@ -330,10 +330,7 @@ fn feature_difference(w: usize, h: usize, r: &[Vec3], t: &[Vec3], ppd: f32) -> V
     let features = |img: &[Vec3]| -> Vec<(f32, f32)> {
         const ONE_OVER_116: f32 = 1.0 / 116.0;
         const SIXTEEN_OVER_116: f32 = 16.0 / 116.0;
-        let gray: Vec<[f32; 3]> = img
-            .iter()
-            .map(|c| [c.x * ONE_OVER_116 + SIXTEEN_OVER_116; 3])
-            .collect();
+        let gray: Vec<[f32; 3]> = img.iter().map(|c| [c.x * ONE_OVER_116 + SIXTEEN_OVER_116; 3]).collect();
         let rows = convolve(&gray, w, h, &row_taps, false);
         let split: Vec<[f32; 4]> = rows.iter().map(|&[dx, ddx, g]| [dx, ddx, g, g]).collect();
         convolve(&split, w, h, &column_taps, true)
@@ -396,7 +393,10 @@ mod tests {
         }
         // White is L* = 100 with no chroma.
         let white = xyz_to_lab(linear_rgb_to_xyz(Vec3::ONE));
-        assert!((white - Vec3::new(100.0, 0.0, 0.0)).abs().max_element() < 1e-3, "{white}");
+        assert!(
+            (white - Vec3::new(100.0, 0.0, 0.0)).abs().max_element() < 1e-3,
+            "{white}"
+        );
     }
 
     #[test]
