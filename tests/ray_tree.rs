@@ -522,3 +522,62 @@ fn mesh_scenes_trees_match_the_renderer() {
         );
     }
 }
+
+/// In path mode a sample is a chain of segments: the tree's total is the path's value bit for
+/// bit, its shadow, bounce and primary counts are the tracer's, and the leaves (next-event
+/// estimates and the emission each segment found, all weighted by the path's throughput) add
+/// up to it.
+#[test]
+fn path_samples_are_chains_that_match_the_renderer() {
+    for file in ["scenes/cornell_emissive.toml", "scenes/materials.toml"] {
+        let path = Path::new(env!("CARGO_MANIFEST_DIR")).join(file);
+        let desc = glint::scene_desc::load_scene_file(&path).unwrap_or_else(|e| panic!("{e}"));
+        let names = SceneNames::from_desc(&desc);
+        let s = Scene::load(&path)
+            .unwrap_or_else(|e| panic!("{e}"))
+            .with_resolution(32, 24);
+        let base = Tracer::new(&s);
+        let (mut bounces, mut emitters) = (0, 0);
+        for y in 0..24 {
+            for x in 0..32 {
+                for k in 0..2 {
+                    let t = inspect_pixel(&s, &names, x, y, k, Skips::default()).expect("inside");
+                    let mut c = RayCounters::default();
+                    let l = trace_sample(&base, x, y, k, &mut c);
+                    assert_eq!(
+                        t.radiance.map(f32::to_bits),
+                        l.to_array().map(f32::to_bits),
+                        "{file} ({x}, {y}) #{k}"
+                    );
+                    assert!(
+                        close(t.leaf_sum(), l, 1e-4),
+                        "{file} ({x}, {y}): {} vs {l}",
+                        t.leaf_sum()
+                    );
+                    let r = t.rays;
+                    assert_eq!(
+                        (r.primary as u64, r.shadow as u64, r.bounce as u64),
+                        (c.primary, c.shadow, c.bounce),
+                        "{file} ({x}, {y}) ray counts"
+                    );
+                    // A chain: every node has at most one bounce child, one depth deeper.
+                    for n in t.nodes() {
+                        let next: Vec<_> = n.children.iter().filter(|c| c.branch == Branch::Bounce).collect();
+                        assert!(next.len() <= 1);
+                        if let Some(b) = next.first() {
+                            assert_eq!(b.depth, n.depth + 1);
+                            bounces += 1;
+                        }
+                        for sh in n.children.iter().filter_map(|c| c.shadow.as_ref()) {
+                            emitters += usize::from(sh.light_kind == "emitter" || sh.light_kind == "environment");
+                        }
+                    }
+                }
+            }
+        }
+        assert!(
+            bounces > 500 && emitters > 500,
+            "{file}: {bounces} bounces, {emitters} emitter estimates"
+        );
+    }
+}

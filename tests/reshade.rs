@@ -708,3 +708,29 @@ fn an_unprepared_cache_is_ignored() {
     assert!(r.pixels == plain.pixels);
     assert_eq!(cache.reused(), Reuse::default());
 }
+
+/// The cache describes Whitted trees lit by `[[lights]]` alone: path mode, an environment or
+/// an emissive material turn it off, and a worker job that switches to path mode after a
+/// cached Whitted one streams the fresh path render.
+#[test]
+fn path_mode_environments_and_emitters_are_not_cached() {
+    use glint::scene_desc::{EnvironmentDesc, Integrator};
+    use glint::tracer::reshade::cacheable;
+    let (base, src) = desc();
+    let build = |f: &dyn Fn(&mut SceneDesc)| {
+        let mut d = base.clone();
+        f(&mut d);
+        SceneBuilder::default().build(&d, &src).expect("builds")
+    };
+    assert!(cacheable(&build(&|_| {})));
+    assert!(!cacheable(&build(&|d| d.render.integrator = Integrator::Path)));
+    assert!(!cacheable(&build(
+        &|d| d.environment = Some(EnvironmentDesc::constant([0.2; 3]))
+    )));
+    assert!(!cacheable(&build(&|d| material(d, "clay").emission = Some([1.0; 3]))));
+    let (image, reference, _) = worker_image(true, |d| {
+        d.render.integrator = Integrator::Path;
+        material(d, "clay").albedo = [0.1, 0.8, 0.3];
+    });
+    assert_eq!(image, reference, "path mode through the worker");
+}

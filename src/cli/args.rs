@@ -12,8 +12,8 @@ pub const USAGE: &str = "usage:
   glint inspect SCENE.toml --pixel X,Y [--sample N] [--json OUT.json]
                                           the ray tree of one pixel's sample: every ray, what it
                                           hit, normals, shading terms, each branch's contribution
-                                          (also --width W --height H --seed S --quiet, and
-                                          --integrator whitted for a path-traced scene)
+                                          (also --width W --height H --seed S --integrator NAME
+                                          --quiet; a path-traced sample is a chain of bounces)
 options for render:
   -o, --output FILE     output image; .png (sRGB 8-bit) or .exr (linear float)
   --width W --height H  image size in pixels (default: the scene's [render])

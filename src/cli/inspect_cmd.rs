@@ -22,7 +22,7 @@ pub struct InspectArgs {
     pub width: Option<u32>,
     pub height: Option<u32>,
     pub seed: Option<u64>,
-    /// The scene's integrator overridden (only Whitted samples are ray trees).
+    /// The scene's integrator overridden (a Whitted ray tree or a path).
     pub integrator: Option<crate::scene_desc::Integrator>,
     /// No tree on standard output.
     pub quiet: bool,
@@ -88,7 +88,6 @@ pub fn run_inspect(a: &InspectArgs) -> Result<RayTree, CliError> {
     let names = SceneNames::from_desc(&desc);
     let tree = inspect_pixel(&scene, &names, a.x, a.y, a.sample, Skips::default()).map_err(|e| match e {
         InspectError::PixelOutside { .. } => usage(format!("--pixel {},{}: {e}", a.x, a.y)),
-        InspectError::PathIntegrator => usage(format!("{}: {e} (or pass --integrator whitted)", a.scene.display())),
     })?;
     if !a.quiet {
         print!("{}", tree.to_text());

@@ -131,10 +131,13 @@ pub struct PlasticTables {
     pub internal_reflectance: f32,
 }
 
+/// Plastic tables by the bits of (alpha, eta).
+type TableCache = HashMap<(u32, u32), Arc<PlasticTables>>;
+
 impl PlasticTables {
     /// Tables for GGX `alpha` and relative index `eta`, computed once per pair and shared.
     pub fn for_material(alpha: f32, eta: f32) -> Arc<PlasticTables> {
-        static CACHE: OnceLock<Mutex<HashMap<(u32, u32), Arc<PlasticTables>>>> = OnceLock::new();
+        static CACHE: OnceLock<Mutex<TableCache>> = OnceLock::new();
         let key = (alpha.to_bits(), eta.to_bits());
         let cache = CACHE.get_or_init(Default::default);
         if let Some(t) = cache.lock().ok().and_then(|c| c.get(&key).cloned()) {

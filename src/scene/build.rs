@@ -87,6 +87,10 @@ impl SceneSource {
     }
 }
 
+/// A decoded environment map: the file's modification time, the bits of the intensity and
+/// rotation it was built for, and the map (or why it could not be read).
+type CachedEnvironment = (Option<SystemTime>, u32, u32, Result<Arc<Environment>, String>);
+
 /// Builds scenes, caching loaded meshes and the last geometry between builds.
 #[derive(Default)]
 pub struct SceneBuilder {
@@ -99,7 +103,7 @@ pub struct SceneBuilder {
     blas: BlasCache,
     /// Environment maps by path and modification time, with the intensity and rotation
     /// they were built for: a material edit does not decode or re-tabulate the sky.
-    environments: HashMap<PathBuf, (Option<SystemTime>, u32, u32, Result<Arc<Environment>, String>)>,
+    environments: HashMap<PathBuf, CachedEnvironment>,
     /// Whether small sphere sets skip the BVH (on by default; off only to test the skip).
     pub disable_sphere_linear: bool,
     /// Whether a few mesh instances skip the top-level BVH (on by default; off only to test

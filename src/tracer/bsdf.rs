@@ -339,7 +339,8 @@ impl<'a> Bsdf<'a> {
             return None;
         }
         let (f, pdf) = self.local_eval(wo_l, wi_l);
-        if !(pdf > 0.0) || f.max_element() <= 0.0 {
+        // NaN densities fail too.
+        if pdf.partial_cmp(&0.0) != Some(std::cmp::Ordering::Greater) || f.max_element() <= 0.0 {
             return None;
         }
         Some(BsdfSample {

@@ -7,7 +7,8 @@
 //! Knows nothing of the GUI: the viewer and `glint inspect` both draw from [`RayTree`].
 
 use super::integrator::{
-    Branch, DielectricRecord, NoteKind, RayKind, RayRecorder, SampleKey, ShadowRecord, Skips, Tracer,
+    Branch, DielectricRecord, EMITTER_LIGHT, ENVIRONMENT_LIGHT, NoteKind, RayKind, RayRecorder, SampleKey,
+    ShadowRecord, Skips, Tracer,
 };
 use super::stats::RayCounters;
 use crate::math::Ray;
@@ -62,9 +63,6 @@ impl SceneNames {
 pub enum InspectError {
     /// The pixel lies outside the `width x height` image.
     PixelOutside { x: u32, y: u32, width: u32, height: u32 },
-    /// The scene renders with the path integrator, whose samples are paths, not the Whitted
-    /// ray trees this inspector draws.
-    PathIntegrator,
 }
 
 impl std::fmt::Display for InspectError {
@@ -73,11 +71,6 @@ impl std::fmt::Display for InspectError {
             InspectError::PixelOutside { x, y, width, height } => write!(
                 f,
                 "pixel ({x}, {y}) is outside the {width}x{height} image (x in 0..{width}, y in 0..{height})"
-            ),
-            InspectError::PathIntegrator => write!(
-                f,
-                "the ray-tree inspector traces Whitted samples; this scene uses integrator = \"path\" \
-                 (switch to Whitted to inspect its rays)"
             ),
         }
     }
@@ -204,6 +197,9 @@ pub struct RayNode {
     pub material: Option<MaterialInfo>,
     /// The background radiance a miss returned.
     pub background: Option<[f32; 3]>,
+    /// Path mode: the emission this ray found (an emissive hit, a visible light or the sky),
+    /// MIS weight and path throughput included: what it adds to the pixel.
+    pub emitted: Option<[f32; 3]>,
     pub shadow: Option<ShadowInfo>,
     pub dielectric: Option<DielectricInfo>,
     pub terms: Option<ShadingTerms>,
@@ -219,11 +215,13 @@ pub struct RayCounts {
     pub shadow: u32,
     pub reflection: u32,
     pub refraction: u32,
+    /// Path-mode bounces.
+    pub bounce: u32,
 }
 
 impl RayCounts {
     pub fn total(&self) -> u32 {
-        self.primary + self.shadow + self.reflection + self.refraction
+        self.primary + self.shadow + self.reflection + self.refraction + self.bounce
     }
 }
 
@@ -297,13 +295,17 @@ impl RayTree {
     }
 
     /// The sum of what the tree's leaves give the pixel: every unblocked shadow ray's
-    /// reflected light and every miss's background, each times its path weight. Equals
-    /// `radiance` up to floating-point rounding (the recursion sums in another order).
+    /// reflected light and every miss's background, each times its path weight, and in path
+    /// mode every emission a path segment found. Equals `radiance` up to floating-point
+    /// rounding (the recursion sums in another order).
     pub fn leaf_sum(&self) -> Vec3 {
         let mut s = Vec3::ZERO;
         self.root.walk(&mut |n| {
             if n.kind == RayKind::Shadow || n.background.is_some() {
                 s += Vec3::from(n.contribution);
+            }
+            if let Some(e) = n.emitted {
+                s += Vec3::from(e);
             }
         });
         s
@@ -412,6 +414,16 @@ fn node_text(s: &mut String, n: &RayNode, indent: usize) {
     if let Some(b) = &n.background {
         let _ = writeln!(s, "{pad}miss: background {}", v3(*b));
     }
+    if n.kind == RayKind::Bounce {
+        let _ = writeln!(s, "{pad}path throughput {}", v3(n.throughput));
+    }
+    if let Some(e) = &n.emitted {
+        let _ = writeln!(
+            s,
+            "{pad}emission found: {} (throughput and MIS weight included)",
+            v3(*e)
+        );
+    }
     if let Some(h) = &n.hit {
         let _ = writeln!(s, "{pad}{}", hit_line(h));
         let _ = writeln!(
@@ -480,9 +492,6 @@ pub fn inspect_pixel(
     if x >= width || y >= height {
         return Err(InspectError::PixelOutside { x, y, width, height });
     }
-    if !scene.settings.integrator.is_whitted() {
-        return Err(InspectError::PathIntegrator);
-    }
     // The same sample point as `render::trace_sample` (a test holds the two together).
     let sampler = PixelSampler::new(scene.settings.seed, x, y);
     let (u, v) = sampler.pixel_offset(sample);
@@ -495,7 +504,11 @@ pub fn inspect_pixel(
     };
     let mut rec = TreeRecorder::new(scene, names);
     let mut c = RayCounters::default();
-    let l = tracer.radiance_primary_rec(&ray, &mut c, &mut rec);
+    let l = if scene.settings.integrator.is_whitted() {
+        tracer.radiance_primary_rec(&ray, &mut c, &mut rec)
+    } else {
+        tracer.radiance_path_rec(&ray, &mut c, &mut rec)
+    };
     let root = rec.root.take().unwrap_or_else(|| empty_node(&ray));
     Ok(RayTree {
         pixel: [x, y],
@@ -525,6 +538,7 @@ fn empty_node(ray: &Ray) -> RayNode {
         hit: None,
         material: None,
         background: None,
+        emitted: None,
         shadow: None,
         dielectric: None,
         terms: None,
@@ -619,6 +633,7 @@ impl RayRecorder for TreeRecorder<'_> {
             RayKind::Reflection => self.counts.reflection += 1,
             RayKind::Refraction => self.counts.refraction += 1,
             RayKind::Shadow => self.counts.shadow += 1,
+            RayKind::Bounce => self.counts.bounce += 1,
         }
         let mut n = empty_node(ray);
         n.kind = kind;
@@ -646,6 +661,10 @@ impl RayRecorder for TreeRecorder<'_> {
             node.end = si.p.to_array();
             node.hit = Some(info);
             node.material = Some(material);
+        }
+        // Path vertices sample one BSDF; the Whitted split into terms does not apply.
+        let whitted = self.scene.settings.integrator.is_whitted();
+        if let Some(node) = self.current().filter(|_| whitted) {
             node.terms = Some(ShadingTerms::default());
         }
     }
@@ -653,6 +672,13 @@ impl RayRecorder for TreeRecorder<'_> {
     fn miss(&mut self, background: Vec3) {
         if let Some(node) = self.current() {
             node.background = Some(background.to_array());
+        }
+    }
+
+    fn emission(&mut self, radiance: Vec3) {
+        if let Some(node) = self.current() {
+            let before = node.emitted.map_or(Vec3::ZERO, Vec3::from);
+            node.emitted = Some((before + radiance).to_array());
         }
     }
 
@@ -681,8 +707,16 @@ impl RayRecorder for TreeRecorder<'_> {
             contribution: (weight * s.radiance).to_array(),
             shadow: Some(ShadowInfo {
                 light: s.light,
-                light_name: self.names.light(s.light),
-                light_kind: light.map_or("light", light_kind),
+                light_name: match s.light {
+                    EMITTER_LIGHT => "emissive surface".to_string(),
+                    ENVIRONMENT_LIGHT => "environment".to_string(),
+                    i => self.names.light(i),
+                },
+                light_kind: match s.light {
+                    EMITTER_LIGHT => "emitter",
+                    ENVIRONMENT_LIGHT => "environment",
+                    _ => light.map_or("light", light_kind),
+                },
                 light_point: s.light_point.map(|p| p.to_array()),
                 cos_theta: s.cos_theta,
                 irradiance: s.irradiance.to_array(),
@@ -733,11 +767,15 @@ impl RayRecorder for TreeRecorder<'_> {
                 let part = n.factor * radiance;
                 if let Some(t) = &mut p.terms {
                     let slot = match n.branch {
-                        Branch::Mirror => &mut t.mirror,
-                        Branch::DielectricReflection => &mut t.dielectric_reflected,
-                        _ => &mut t.refracted,
+                        Branch::Mirror => Some(&mut t.mirror),
+                        Branch::DielectricReflection => Some(&mut t.dielectric_reflected),
+                        Branch::Refraction => Some(&mut t.refracted),
+                        // A path bounce carries the whole BSDF, not one Whitted term.
+                        Branch::Primary | Branch::Shadow | Branch::Bounce => None,
                     };
-                    *slot = (Vec3::from(*slot) + part).to_array();
+                    if let Some(slot) = slot {
+                        *slot = (Vec3::from(*slot) + part).to_array();
+                    }
                 }
                 p.children.push(n);
             }

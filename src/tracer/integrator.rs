@@ -70,6 +70,8 @@ pub enum RayKind {
     Shadow,
     Reflection,
     Refraction,
+    /// A path-tracing bounce (path mode), sampled from the whole BSDF.
+    Bounce,
 }
 
 /// Which term of the surface response a ray belongs to.
@@ -84,7 +86,14 @@ pub enum Branch {
     /// The dielectric's transmission, weighted by `transparency * (1 - F) / eta^2`.
     Refraction,
     Shadow,
+    /// The next segment of a path (path mode), in the direction the BSDF sampled.
+    Bounce,
 }
+
+/// [`ShadowRecord::light`] of next-event estimation toward an emissive surface (path mode).
+pub const EMITTER_LIGHT: usize = usize::MAX - 1;
+/// [`ShadowRecord::light`] of next-event estimation toward the environment (path mode).
+pub const ENVIRONMENT_LIGHT: usize = usize::MAX;
 
 impl Branch {
     pub fn kind(self) -> RayKind {
@@ -93,6 +102,7 @@ impl Branch {
             Branch::Mirror | Branch::DielectricReflection => RayKind::Reflection,
             Branch::Refraction => RayKind::Refraction,
             Branch::Shadow => RayKind::Shadow,
+            Branch::Bounce => RayKind::Bounce,
         }
     }
 
@@ -103,6 +113,7 @@ impl Branch {
             Branch::DielectricReflection => "dielectric reflection",
             Branch::Refraction => "refraction",
             Branch::Shadow => "shadow",
+            Branch::Bounce => "path bounce",
         }
     }
 }
@@ -143,6 +154,9 @@ pub struct DielectricRecord {
 pub enum NoteKind {
     /// `depth` reached `max_depth`: no reflection or refraction rays from this hit.
     MaxDepth { max_depth: u32 },
+    /// Path mode: Russian roulette ended the path after sampling `bounce`, which it would
+    /// have continued with `probability`.
+    Roulette { bounce: u32, probability: f32 },
     /// The branch's throughput fell below `min_contribution`.
     BelowCutoff {
         branch: Branch,
@@ -156,6 +170,9 @@ impl NoteKind {
         match *self {
             NoteKind::MaxDepth { max_depth } => {
                 format!("max_depth {max_depth} reached: no reflection or refraction rays")
+            }
+            NoteKind::Roulette { bounce, probability } => {
+                format!("Russian roulette ended the path at bounce {bounce} (continue probability {probability:.3})")
             }
             NoteKind::BelowCutoff {
                 branch,
@@ -180,6 +197,9 @@ pub trait RayRecorder {
     /// The current ray hit a surface; `n`, `ng` are oriented toward the ray's origin.
     fn hit(&mut self, _hit: &Hit, _si: &SurfaceHit, _m: &Material, _n: Vec3, _ng: Vec3, _front: bool) {}
     fn miss(&mut self, _background: Vec3) {}
+    /// Path mode: the current ray's hit (or the light or sky it reached) emits `radiance`
+    /// toward the pixel, MIS weight and path throughput included.
+    fn emission(&mut self, _radiance: Vec3) {}
     fn shadow(&mut self, _s: &ShadowRecord) {}
     fn dielectric(&mut self, _d: &DielectricRecord) {}
     fn note(&mut self, _note: NoteKind) {}

@@ -20,7 +20,10 @@
 //! count.
 
 use super::bsdf::Bsdf;
-use super::integrator::{SHADOW_EPSILON, ShadowOrigin, Tracer};
+use super::integrator::{
+    Branch, EMITTER_LIGHT, ENVIRONMENT_LIGHT, NoRecorder, NoteKind, RayRecorder, SHADOW_EPSILON, ShadowOrigin,
+    ShadowRecord, Tracer,
+};
 use super::stats::RayCounters;
 use crate::math::Ray;
 use crate::math::float::offset_ray_origin;
@@ -38,6 +41,17 @@ const SLOT_EMITTER_POINT: u32 = 2;
 const SLOT_EMITTER_PICK: u32 = 3;
 const SLOT_ENVIRONMENT: u32 = 4;
 const SLOT_FIRST_LIGHT: u32 = 5;
+
+/// A path vertex as next-event estimation sees it.
+struct Vertex<'a> {
+    hit: &'a Hit,
+    si: &'a SurfaceHit,
+    from: &'a ShadowOrigin,
+    /// The geometric normal on the side the path arrived from.
+    ng: Vec3,
+    wo: Vec3,
+    index: u32,
+}
 
 /// What the previous vertex's BSDF sample says about the next hit, for MIS.
 #[derive(Clone, Copy, Debug)]
@@ -73,6 +87,13 @@ impl Tracer<'_> {
 
     /// Radiance along a camera ray, by path tracing.
     pub fn radiance_path(&self, camera_ray: &Ray, c: &mut RayCounters) -> Vec3 {
+        self.radiance_path_rec(camera_ray, c, &mut NoRecorder)
+    }
+
+    /// [`Self::radiance_path`], reporting the path to `rec` (the ray-tree inspector): a chain
+    /// of segments, each node's throughput the path's, its shadow rays and emission already
+    /// weighted by it, and its radiance what the path adds to the pixel from that segment on.
+    pub fn radiance_path_rec<R: RayRecorder>(&self, camera_ray: &Ray, c: &mut RayCounters, rec: &mut R) -> Vec3 {
         let scene = self.scene;
         let settings = &scene.settings;
         c.primary += 1;
@@ -87,17 +108,31 @@ impl Tracer<'_> {
             pdf: 0.0,
             delta: true,
         };
+        // What the pixel had when each recorded segment began.
+        let mut open: Vec<Vec3> = Vec::new();
+        if R::ACTIVE {
+            rec.begin(Branch::Primary, &ray, 0, beta, 1.0);
+            open.push(l);
+        }
         for vertex in 0u32.. {
             let mut cost = TraversalCost::default();
             let hit = scene.geometry.intersect_skipping(&ray, f32::INFINITY, &mut cost, skip);
             let t_hit = hit.map_or(f32::INFINITY, |h| h.t);
             if let Some((li, lh)) = self.closest_light_shape(&ray, t_hit) {
                 let w = prev.weight(scene.lights[li].pdf(prev.p, ray.d, lh.t));
-                l += beta * lh.radiance * w;
+                let e = beta * lh.radiance * w;
+                l += e;
+                if R::ACTIVE {
+                    rec.emission(e);
+                }
                 break;
             }
             let Some(hit) = hit else {
-                l += beta * self.escaped(&ray, &prev);
+                let e = beta * self.escaped(&ray, &prev);
+                l += e;
+                if R::ACTIVE {
+                    rec.emission(e);
+                }
                 break;
             };
             let si = scene.geometry.surface_with(
@@ -110,6 +145,9 @@ impl Tracer<'_> {
             let wo = -ray.d;
             let outside = wo.dot(si.ng) >= 0.0;
             let (ng, n) = if outside { (si.ng, si.n) } else { (-si.ng, -si.n) };
+            if R::ACTIVE {
+                rec.hit(&hit, &si, m, n, ng, outside);
+            }
             if m.is_emissive()
                 && let Some(front) = self.emitting_normal(&hit, &si)
                 && wo.dot(front) > 0.0
@@ -121,22 +159,39 @@ impl Tracer<'_> {
                         .emitters
                         .pdf_hit(&scene.geometry, hit.prim, prev.p, si.p, front, m.emission)
                 };
-                l += beta * m.emission * prev.weight(light_pdf);
+                let e = beta * m.emission * prev.weight(light_pdf);
+                l += e;
+                if R::ACTIVE {
+                    rec.emission(e);
+                }
             }
             if vertex > settings.max_depth {
+                if R::ACTIVE {
+                    rec.note(NoteKind::MaxDepth {
+                        max_depth: settings.max_depth,
+                    });
+                }
                 break;
             }
             let bsdf = Bsdf::new(m, m.albedo_at(si.uv), n, ng, outside);
             if bsdf.has_smooth_lobe() {
                 let from = self.shadow_origin(&hit, &si, ng);
-                l += beta * self.direct_light(&bsdf, &hit, &si, &from, ng, wo, vertex, c);
+                let at = Vertex {
+                    hit: &hit,
+                    si: &si,
+                    from: &from,
+                    ng,
+                    wo,
+                    index: vertex,
+                };
+                l += beta * self.direct_light(&bsdf, &at, beta, c, rec);
             }
             let (u_lobe, u_rr) = self.path_sample(vertex, SLOT_LOBE_AND_ROULETTE);
             let Some(bs) = bsdf.sample(wo, u_lobe, self.path_sample(vertex, SLOT_BSDF)) else {
                 break;
             };
             beta *= bs.weight;
-            if !(beta.max_element() > 0.0) || !beta.is_finite() {
+            if !beta.is_finite() || beta.max_element() <= 0.0 {
                 break;
             }
             eta_scale *= bs.eta * bs.eta;
@@ -146,15 +201,28 @@ impl Tracer<'_> {
                 delta: bs.delta,
             };
             (ray, skip) = self.spawn(&hit, &si, ng, bs.wi);
-            c.bounce += 1;
             // Bounce `vertex + 1` has been sampled.
             if vertex + 1 >= settings.rr_depth {
                 let q = (beta.max_element() * eta_scale).min(0.95);
                 if u_rr >= q {
+                    if R::ACTIVE {
+                        rec.note(NoteKind::Roulette {
+                            bounce: vertex + 1,
+                            probability: q,
+                        });
+                    }
                     break;
                 }
                 beta /= q;
             }
+            c.bounce += 1;
+            if R::ACTIVE {
+                rec.begin(Branch::Bounce, &ray, vertex + 1, beta, 1.0);
+                open.push(l);
+            }
+        }
+        while let Some(before) = open.pop() {
+            rec.end(l - before);
         }
         l
     }
@@ -206,60 +274,160 @@ impl Tracer<'_> {
     }
 
     /// Next-event estimation at a vertex: every light, one emissive primitive and the
-    /// environment, each through a shadow ray, weighted against BSDF sampling.
-    #[allow(clippy::too_many_arguments)]
-    fn direct_light(
+    /// environment, each through a shadow ray, weighted against BSDF sampling. `beta` (the
+    /// path's throughput) only scales what `rec` is told.
+    fn direct_light<R: RayRecorder>(
         &self,
         bsdf: &Bsdf,
-        hit: &Hit,
-        si: &SurfaceHit,
-        from: &ShadowOrigin,
-        ng: Vec3,
-        wo: Vec3,
-        vertex: u32,
+        at: &Vertex,
+        beta: Vec3,
         c: &mut RayCounters,
+        rec: &mut R,
     ) -> Vec3 {
         let scene = self.scene;
         let mut l = Vec3::ZERO;
         for (li, light) in scene.lights.iter().enumerate() {
             let u = if light.is_area() {
-                self.path_sample(vertex, SLOT_FIRST_LIGHT + li as u32)
+                self.path_sample(at.index, SLOT_FIRST_LIGHT + li as u32)
             } else {
                 (0.5, 0.5)
             };
-            let Some(ls) = light.sample(si.p, u) else { continue };
-            let (f, bsdf_pdf) = bsdf.eval(wo, ls.wi);
+            let Some(ls) = light.sample(at.si.p, u) else { continue };
+            let (f, bsdf_pdf) = bsdf.eval(at.wo, ls.wi);
             if f.max_element() <= 0.0 {
                 continue;
             }
-            if self.unoccluded(hit, si, from, ng, ls.wi, ls.distance, Some(li), c) {
-                l += f * ls.irradiance * power_heuristic(ls.pdf, bsdf_pdf);
+            let visible = self.unoccluded(at.hit, at.si, at.from, at.ng, ls.wi, ls.distance, Some(li), c);
+            let e = f * ls.irradiance * power_heuristic(ls.pdf, bsdf_pdf);
+            if visible {
+                l += e;
+            }
+            if R::ACTIVE {
+                let point = ls.distance.is_finite().then(|| at.si.p + ls.wi * ls.distance);
+                self.record_shadow(rec, at, li, ls.wi, ls.distance, point, ls.irradiance, visible, beta * e);
             }
         }
         if !scene.emitters.is_empty() {
-            let (u_pick, _) = self.path_sample(vertex, SLOT_EMITTER_PICK);
-            if let Some(es) = scene
-                .emitters
-                .sample(si.p, u_pick, self.path_sample(vertex, SLOT_EMITTER_POINT))
-            {
-                let (f, bsdf_pdf) = bsdf.eval(wo, es.wi);
-                if f.max_element() > 0.0 && self.unoccluded(hit, si, from, ng, es.wi, es.distance, None, c) {
-                    l += f * es.radiance * (power_heuristic(es.pdf, bsdf_pdf) / es.pdf);
+            let (u_pick, _) = self.path_sample(at.index, SLOT_EMITTER_PICK);
+            let u = self.path_sample(at.index, SLOT_EMITTER_POINT);
+            if let Some(es) = scene.emitters.sample(at.si.p, u_pick, u) {
+                let (f, bsdf_pdf) = bsdf.eval(at.wo, es.wi);
+                if f.max_element() > 0.0 {
+                    let visible = self.unoccluded(at.hit, at.si, at.from, at.ng, es.wi, es.distance, None, c);
+                    let e = f * es.radiance * (power_heuristic(es.pdf, bsdf_pdf) / es.pdf);
+                    if visible {
+                        l += e;
+                    }
+                    if R::ACTIVE {
+                        let point = Some(at.si.p + es.wi * es.distance);
+                        let irradiance = es.radiance / es.pdf;
+                        self.record_shadow(
+                            rec,
+                            at,
+                            EMITTER_LIGHT,
+                            es.wi,
+                            es.distance,
+                            point,
+                            irradiance,
+                            visible,
+                            beta * e,
+                        );
+                    }
                 }
             }
         }
         if let Some(env) = scene.environment.as_deref().filter(|e| e.is_sampleable())
-            && let Some(es) = env.sample(self.path_sample(vertex, SLOT_ENVIRONMENT))
+            && let Some(es) = env.sample(self.path_sample(at.index, SLOT_ENVIRONMENT))
         {
-            let (f, bsdf_pdf) = bsdf.eval(wo, es.wi);
-            if f.max_element() > 0.0
-                && es.pdf > 0.0
-                && self.unoccluded(hit, si, from, ng, es.wi, f32::INFINITY, None, c)
-            {
-                l += f * es.radiance * (power_heuristic(es.pdf, bsdf_pdf) / es.pdf);
+            let (f, bsdf_pdf) = bsdf.eval(at.wo, es.wi);
+            if f.max_element() > 0.0 && es.pdf > 0.0 {
+                let visible = self.unoccluded(at.hit, at.si, at.from, at.ng, es.wi, f32::INFINITY, None, c);
+                let e = f * es.radiance * (power_heuristic(es.pdf, bsdf_pdf) / es.pdf);
+                if visible {
+                    l += e;
+                }
+                if R::ACTIVE {
+                    let irradiance = es.radiance / es.pdf;
+                    self.record_shadow(
+                        rec,
+                        at,
+                        ENVIRONMENT_LIGHT,
+                        es.wi,
+                        f32::INFINITY,
+                        None,
+                        irradiance,
+                        visible,
+                        beta * e,
+                    );
+                }
             }
         }
         l
+    }
+
+    /// Tells `rec` about one next-event estimate (a shadow ray toward `wi`); `radiance` is
+    /// what it gives the pixel when visible, path throughput included.
+    #[allow(clippy::too_many_arguments)]
+    fn record_shadow<R: RayRecorder>(
+        &self,
+        rec: &mut R,
+        at: &Vertex,
+        light: usize,
+        wi: Vec3,
+        distance: f32,
+        light_point: Option<Vec3>,
+        irradiance: Vec3,
+        visible: bool,
+        radiance: Vec3,
+    ) {
+        let Some((ray, t_max, _)) = self.shadow_segment(at.hit, at.si, at.from, at.ng, wi, distance) else {
+            return;
+        };
+        rec.shadow(&ShadowRecord {
+            light,
+            ray,
+            t_max,
+            light_point,
+            cos_theta: wi.dot(at.si.n).abs(),
+            irradiance,
+            traced: true,
+            blocked: !visible,
+            diffuse: Vec3::ZERO,
+            specular: Vec3::ZERO,
+            radiance: if visible { radiance } else { Vec3::ZERO },
+            local_weight: 1.0,
+        });
+    }
+
+    /// The shadow ray from the hit toward `wi` that must clear `distance` (infinite: to the
+    /// environment or a directional light), its `t_max` and the instance it may skip; None
+    /// when the direction degenerates.
+    fn shadow_segment(
+        &self,
+        hit: &Hit,
+        si: &SurfaceHit,
+        from: &ShadowOrigin,
+        ng: Vec3,
+        wi: Vec3,
+        distance: f32,
+    ) -> Option<(Ray, f32, u32)> {
+        let o = offset_ray_origin(from.p, from.p_error, ng, wi);
+        let (d, t_max) = if distance.is_finite() {
+            let to = si.p + wi * distance - o;
+            let len = to.length();
+            (to / len, len * (1.0 - SHADOW_EPSILON))
+        } else {
+            (wi, f32::INFINITY)
+        };
+        if !d.is_finite() {
+            return None;
+        }
+        let skip = if from.on_surface {
+            self.left_behind(hit, ng, wi, d)
+        } else {
+            NO_INSTANCE
+        };
+        Some((Ray::new(o, d), t_max, skip))
     }
 
     /// Whether the shadow ray from the hit toward `wi` clears `distance` (infinite: the
@@ -278,24 +446,10 @@ impl Tracer<'_> {
         light: Option<usize>,
         c: &mut RayCounters,
     ) -> bool {
-        let o = offset_ray_origin(from.p, from.p_error, ng, wi);
-        let (d, t_max) = if distance.is_finite() {
-            let to = si.p + wi * distance - o;
-            let len = to.length();
-            (to / len, len * (1.0 - SHADOW_EPSILON))
-        } else {
-            (wi, f32::INFINITY)
-        };
-        if !d.is_finite() {
+        let Some((ray, t_max, skip)) = self.shadow_segment(hit, si, from, ng, wi, distance) else {
             return false;
-        }
-        c.shadow += 1;
-        let ray = Ray::new(o, d);
-        let skip = if from.on_surface {
-            self.left_behind(hit, ng, wi, d)
-        } else {
-            NO_INSTANCE
         };
+        c.shadow += 1;
         if self.scene.geometry.occluded_skipping(&ray, t_max, skip) {
             return false;
         }

@@ -17,6 +17,8 @@ pub const PRIMARY_COLOR: Color32 = Color32::from_rgb(255, 255, 255);
 pub const REFLECTION_COLOR: Color32 = Color32::from_rgb(80, 200, 255);
 pub const REFRACTION_COLOR: Color32 = Color32::from_rgb(90, 255, 120);
 pub const SHADOW_COLOR: Color32 = Color32::from_rgb(255, 220, 60);
+/// Path-mode bounces (sampled from the whole BSDF): violet.
+pub const BOUNCE_COLOR: Color32 = Color32::from_rgb(190, 120, 255);
 pub const BLOCKED_COLOR: Color32 = Color32::from_rgb(255, 60, 60);
 
 /// The inspector's state (display only, not saved with the scene).
@@ -52,6 +54,7 @@ pub fn ray_color(kind: RayKind, blocked: bool) -> Color32 {
         RayKind::Refraction => REFRACTION_COLOR,
         RayKind::Shadow if blocked => BLOCKED_COLOR,
         RayKind::Shadow => SHADOW_COLOR,
+        RayKind::Bounce => BOUNCE_COLOR,
     }
 }
 
@@ -387,6 +390,7 @@ mod tests {
             ray_color(RayKind::Refraction, false),
             ray_color(RayKind::Shadow, false),
             ray_color(RayKind::Shadow, true),
+            ray_color(RayKind::Bounce, false),
         ];
         for i in 0..all.len() {
             for j in i + 1..all.len() {
