@@ -749,6 +749,18 @@ pub fn thread_pool(threads: usize) -> rayon::ThreadPool {
         })
 }
 
+/// `tile_size`, halved (down to 8) until a `width x height` image has at least four tiles per
+/// thread: a small image in one tile would keep every thread but one idle. Tiles only
+/// schedule work; the image is the same for any tile size.
+pub fn tile_size_for(width: u32, height: u32, tile_size: u32, threads: usize) -> u32 {
+    let mut size = tile_size.max(1);
+    let tiles = |s: u32| width.div_ceil(s) as usize * height.div_ceil(s) as usize;
+    while size > 8 && tiles(size) < 4 * threads {
+        size /= 2;
+    }
+    size
+}
+
 /// Renders the whole image to `scene.settings.spp` samples per pixel. `progress` receives the
 /// fraction of sample work done, from render threads.
 pub fn render_image(scene: &Scene, opts: &RenderOptions, progress: &(dyn Fn(f64) + Sync)) -> RenderOutput {
@@ -760,7 +772,7 @@ pub fn render_image(scene: &Scene, opts: &RenderOptions, progress: &(dyn Fn(f64)
     };
     let (w, h) = (scene.settings.width, scene.settings.height);
     let mut film = Film::new(w, h);
-    let tiles = tiles_centre_first(w, h, opts.tile_size);
+    let tiles = tiles_centre_first(w, h, tile_size_for(w, h, opts.tile_size, pool.current_num_threads()));
     let total_work = (w as u64 * h as u64 * scene.settings.spp as u64).max(1) as f64;
     let done = AtomicU64::new(0);
     let mut counters = RayCounters::default();
@@ -784,5 +796,19 @@ pub fn render_image(scene: &Scene, opts: &RenderOptions, progress: &(dyn Fn(f64)
         counters,
         seconds: start.elapsed().as_secs_f64(),
         threads: pool.current_num_threads(),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::tile_size_for;
+
+    #[test]
+    fn small_images_get_enough_tiles_for_every_thread() {
+        // 64x64 on 2 threads: one 64-pixel tile would idle a thread; 16 gives 16 tiles.
+        assert_eq!(tile_size_for(64, 64, 64, 2), 16);
+        assert_eq!(tile_size_for(1280, 720, 64, 2), 64);
+        assert_eq!(tile_size_for(4, 4, 64, 16), 8, "never below 8");
+        assert_eq!(tile_size_for(640, 480, 32, 0), 32);
     }
 }
