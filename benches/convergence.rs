@@ -9,7 +9,9 @@
 //! ADAPTIVE_MIN_SPP, `adaptive_radius` = ADAPTIVE_RADIUS) run side by side. Reports the time
 //! and the mean spp each mode needs to reach an RMSE of 0.5/255 (interpolated in log-log
 //! between passes), and their ratios: the time one is what a user waits, the samples one is
-//! the same comparison without the machine's load in it.
+//! the same comparison without the machine's load in it. Path-traced scenes (`integrator =
+//! "path"`), noisier per sample, run at 160 pixels wide against a 2048-spp reference, up to
+//! 512 spp, to an RMSE of 4/255 (the `PATH` budget).
 //!
 //! Writes `target/bench/convergence.csv` and the log-log plot `target/bench/convergence.png`
 //! (x: seconds, y: RMSE, both log10, one labelled decade per grid line; solid = uniform, dashed =
@@ -34,6 +36,29 @@ const ADAPTIVE_MIN_SPP: u32 = 4;
 const ADAPTIVE_RADIUS: u32 = 1;
 const TARGET_RMSE: f64 = 0.5 / 255.0;
 const THREADS: usize = 2;
+
+/// What one scene is measured with: path-traced scenes are far noisier per sample than
+/// Whitted ones, so they run smaller, against a deeper reference, to a looser target.
+#[derive(Clone, Copy)]
+struct Budget {
+    width: u32,
+    reference_spp: u32,
+    max_spp: u32,
+    target_rmse: f64,
+}
+
+const WHITTED: Budget = Budget {
+    width: WIDTH,
+    reference_spp: REFERENCE_SPP,
+    max_spp: MAX_SPP,
+    target_rmse: TARGET_RMSE,
+};
+const PATH: Budget = Budget {
+    width: 160,
+    reference_spp: 2048,
+    max_spp: 512,
+    target_rmse: 4.0 / 255.0,
+};
 
 struct Point {
     seconds: f64,
@@ -61,7 +86,7 @@ fn errors(img: &[Vec3], reference: &[Vec3], scale: f32) -> (f64, f64) {
     ((se / n).sqrt(), rel / n)
 }
 
-fn progressive(scene: &Scene, reference: &[Vec3], pool: &rayon::ThreadPool) -> Vec<Point> {
+fn progressive(scene: &Scene, reference: &[Vec3], pool: &rayon::ThreadPool, max_spp: u32) -> Vec<Point> {
     let tracer = Tracer::new(scene);
     let (w, h) = (scene.settings.width, scene.settings.height);
     let scale = 2f32.powf(scene.settings.exposure_ev);
@@ -69,7 +94,7 @@ fn progressive(scene: &Scene, reference: &[Vec3], pool: &rayon::ThreadPool) -> V
     let tiles = tiles_centre_first(w, h, 16);
     let mut points = Vec::new();
     let mut traced = 0.0;
-    for pass in schedule(MAX_SPP, false) {
+    for pass in schedule(max_spp, false) {
         let t = Instant::now();
         let report = pool.install(|| run_pass(&tracer, &mut film, &tiles, pass, &|| true, None, &|_| true));
         assert!(matches!(report.end, PassEnd::Done), "not stopped");
@@ -113,8 +138,8 @@ fn main() {
     let mut series: Vec<(usize, bool, Vec<Point>)> = Vec::new();
     let mut names = Vec::new();
     println!(
-        "{:<14} {:>9} | {:>18} {:>18} | {:>7} {:>7}   (to RMSE 0.5/255, {WIDTH} px wide, {THREADS} threads)",
-        "scene", "ref spp", "uniform s (spp)", "adaptive s (spp)", "time", "samples"
+        "{:<16} {:>9} | {:>18} {:>18} | {:>7} {:>7}   (to RMSE 0.5/255 at {WIDTH} px wide; path scenes to 4/255 at {} px; {THREADS} threads)",
+        "scene", "ref spp", "uniform s (spp)", "adaptive s (spp)", "time", "samples", PATH.width
     );
     for (si, file) in files.iter().enumerate() {
         let name = file
@@ -123,13 +148,18 @@ fn main() {
             .unwrap_or_default();
         names.push(name.clone());
         let (mut desc, src) = SceneSource::read(file).unwrap_or_else(|e| panic!("{}: {e}", file.display()));
+        let budget = if desc.render.integrator.is_whitted() {
+            WHITTED
+        } else {
+            PATH
+        };
         let (w0, h0) = (desc.render.width, desc.render.height);
-        desc.render.width = WIDTH;
-        desc.render.height = (WIDTH * h0 / w0).max(1);
+        desc.render.width = budget.width;
+        desc.render.height = (budget.width * h0 / w0).max(1);
         desc.render.adaptive_threshold = 0.0;
         let mut builder = SceneBuilder::default();
         let mut rdesc = desc.clone();
-        rdesc.render.spp = REFERENCE_SPP;
+        rdesc.render.spp = budget.reference_spp;
         rdesc.render.seed = desc.render.seed.wrapping_add(0x9e37_79b9);
         let rscene = builder.build(&rdesc, &src).expect("reference scene");
         let reference = render_image(
@@ -149,7 +179,7 @@ fn main() {
         let mut row = Vec::new();
         for adaptive in [false, true] {
             let mut d = desc.clone();
-            d.render.spp = MAX_SPP;
+            d.render.spp = budget.max_spp;
             if adaptive {
                 let env = |k: &str| std::env::var(k).ok().and_then(|v| v.parse::<f32>().ok());
                 d.render.adaptive_threshold = env("GLINT_ADAPTIVE_THRESHOLD").unwrap_or(ADAPTIVE_THRESHOLD);
@@ -157,7 +187,7 @@ fn main() {
                 d.render.adaptive_radius = env("GLINT_ADAPTIVE_RADIUS").map_or(ADAPTIVE_RADIUS, |v| v as u32);
             }
             let scene = builder.build(&d, &src).expect("scene");
-            let pts = progressive(&scene, &reference, &pool);
+            let pts = progressive(&scene, &reference, &pool, budget.max_spp);
             // Validation: error must fall as samples are added (uniform) and end small.
             let last = pts.last().expect("points");
             assert!(
@@ -172,10 +202,10 @@ fn main() {
                     p.seconds, p.spp, p.rmse, p.rel_mse
                 );
             }
-            let t = crossing(&pts, TARGET_RMSE, |p| p.seconds);
+            let t = crossing(&pts, budget.target_rmse, |p| p.seconds);
             // Samples to the target: the same crossing on the spp axis, which, unlike
             // seconds, does not depend on the machine's load.
-            let spp_at = crossing(&pts, TARGET_RMSE, |p| p.spp);
+            let spp_at = crossing(&pts, budget.target_rmse, |p| p.spp);
             row.push((t, spp_at, last.rmse));
             series.push((si, adaptive, pts));
         }
@@ -189,7 +219,8 @@ fn main() {
         };
         let (speed, samples) = (ratio(row[0].0, row[1].0), ratio(row[0].1, row[1].1));
         println!(
-            "{name:<14} {REFERENCE_SPP:>9} | {:>18} {:>18} | {speed} {samples}",
+            "{name:<16} {:>9} | {:>18} {:>18} | {speed} {samples}",
+            budget.reference_spp,
             fmt(row[0]),
             fmt(row[1])
         );

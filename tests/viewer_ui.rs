@@ -296,3 +296,45 @@ fn focusing_on_a_surface_and_switching_the_view_re_render() {
     let n = (shown * 2.0 - glam::Vec3::ONE).normalize();
     assert!(n.dot(-cam.forward) > 0.8, "normal shown {n}");
 }
+
+/// The path-tracing controls edit the scene and re-render it: the integrator switch, a
+/// material turned into rough metal and made emissive, and a constant sky with its intensity.
+#[test]
+fn path_tracing_controls_edit_the_scene_and_re_render() {
+    use glint::scene_desc::{Integrator, MaterialKind};
+    let (mut h, _dir) = open("path");
+    let old_gen = h.state().generation;
+    h.get_by_label("path").click();
+    step_until(&mut h, "the path render", |a| a.generation > old_gen && converged(a));
+    assert_eq!(h.state().desc.render.integrator, Integrator::Path);
+    assert_eq!(
+        h.state().scene.as_ref().expect("scene").settings.integrator,
+        Integrator::Path
+    );
+    h.get_by_label("red").click();
+    h.step();
+    h.get_by_label("metal").click();
+    h.step();
+    h.get_by_label("roughness").set_value_accesskit(0.4);
+    h.get_by_label("emissive").click();
+    h.step();
+    h.get_by_label("emission green").set_value_accesskit(3.0);
+    h.get_by_label("colour").click();
+    h.step();
+    h.get_by_label("sky intensity").set_value_accesskit(2.0);
+    let old_gen = h.state().generation;
+    step_until(&mut h, "the edits to render", |a| {
+        a.generation > old_gen && converged(a)
+    });
+    let app = h.state();
+    let m = &app.desc.materials[0];
+    assert_eq!(m.kind, MaterialKind::Metal);
+    assert!((m.roughness - 0.4).abs() < 1e-6, "{}", m.roughness);
+    assert_eq!(m.emission.map(|e| e[1]), Some(3.0));
+    let env = app.desc.environment.as_ref().expect("an environment");
+    assert!(env.color.is_some() && env.intensity == 2.0);
+    let scene = app.scene.as_ref().expect("scene");
+    assert!(scene.materials[0].is_emissive() && scene.environment.is_some());
+    assert!(!scene.emitters.is_empty(), "the emissive ball is a light");
+    assert!(app.image.linear.iter().all(|c| c.is_finite()));
+}

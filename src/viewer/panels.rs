@@ -508,7 +508,7 @@ impl GlintApp {
         }
         if matches!(m.kind, MaterialKind::Metal | MaterialKind::Plastic) {
             // GGX with alpha = roughness^2; 0 is the perfect mirror (metal) or smooth coat.
-            ui.add(egui::Slider::new(&mut m.roughness, 0.0..=1.0).text("roughness"));
+            num(ui, "roughness", &mut m.roughness, 0.005, 0.0..=1.0);
         }
         // Emission makes every object with this material a light (front side only).
         let mut emissive = m.emission.is_some();

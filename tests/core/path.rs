@@ -200,16 +200,112 @@ fn bad_path_keys_name_the_field() {
             base.replace("color = [0.5, 0.5, 0.5]", "color = [0.5, 0.5, 0.5]\nintensity = -1.0"),
             "intensity",
         ),
+        (
+            base.replace("color = [0.5, 0.5, 0.5]", &format!("map = \"{}\"", garbage_map())),
+            "garbage.exr",
+        ),
     ];
     for (text, needle) in cases {
-        let message = match glint::scene::Scene::from_toml_str(&text, &assets.join("bad.toml"), &assets) {
-            Err(e) => e.to_string(),
-            Ok(s) => s.warnings.join("\n"),
+        // Errors name the scene file; an unreadable map is a warning naming the map file and
+        // the field, and the sky is black.
+        let (message, file) = match glint::scene::Scene::from_toml_str(&text, &assets.join("bad.toml"), &assets) {
+            Err(e) => (e.to_string(), "bad.toml"),
+            Ok(s) => {
+                assert!(s.environment.as_ref().is_some_and(|e| e.eval(Vec3::Y) == Vec3::ZERO));
+                (s.warnings.join("\n"), "environment.map")
+            }
         };
         assert!(message.contains(needle), "{needle}: {message}");
-        assert!(
-            message.contains("bad.toml") || needle == "missing-sky.exr",
-            "names the file: {message}"
-        );
+        assert!(message.contains(file), "names {file}: {message}");
+    }
+}
+
+/// A file named like an EXR that holds no image.
+fn garbage_map() -> String {
+    let dir = std::env::temp_dir().join(format!("glint-garbage-map-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("temp dir");
+    let path = dir.join("garbage.exr");
+    std::fs::write(&path, b"v/1\x01not an exr at all").expect("write");
+    path.display().to_string()
+}
+
+#[test]
+fn a_radiance_hdr_map_lights_the_scene_as_its_texels_say() {
+    // A 4x3 Radiance map: the top row 2.0, the rest 0.25 (exact in RGBE).
+    let dir = std::env::temp_dir().join(format!("glint-hdr-map-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("temp dir");
+    let path = dir.join("sky.hdr");
+    let texels: Vec<image::Rgb<f32>> = (0..12)
+        .map(|i| image::Rgb(if i < 4 { [2.0; 3] } else { [0.25; 3] }))
+        .collect();
+    let file = std::fs::File::create(&path).expect("create");
+    image::codecs::hdr::HdrEncoder::new(file)
+        .encode(&texels, 4, 3)
+        .expect("encode");
+    let text = furnace(0.5, 4, 1).replace("color = [0.5, 0.5, 0.5]", &format!("map = \"{}\"", path.display()));
+    let s = scene_from(&text, &root().join("assets"));
+    assert!(s.warnings.is_empty(), "{:?}", s.warnings);
+    let env = s.environment.as_ref().expect("the map");
+    // Straight up reads row 0 and straight down the last row.
+    assert!((env.eval(Vec3::Y).x - 2.0).abs() < 1e-5, "{}", env.eval(Vec3::Y));
+    assert!((env.eval(Vec3::NEG_Y).x - 0.25).abs() < 1e-5);
+    assert!(env.is_sampleable());
+}
+
+#[test]
+fn adaptive_sampling_in_path_mode_is_deterministic_and_stops_pixels() {
+    let assets = root().join("assets");
+    let text = furnace(0.5, 8, 64).replace("max_depth = 8", "max_depth = 8\nadaptive_threshold = 0.05");
+    assert!(text.contains("adaptive_threshold"));
+    let s = scene_from(&text, &assets);
+    let bits = |img: &[Vec3]| {
+        img.iter()
+            .flat_map(|c| c.to_array().map(f32::to_bits))
+            .collect::<Vec<_>>()
+    };
+    let opts = |threads| glint::tracer::render::RenderOptions {
+        threads,
+        ..Default::default()
+    };
+    let one = glint::tracer::render::render_image(&s, &opts(1), &|_| {});
+    let two = glint::tracer::render::render_image(&s, &opts(2), &|_| {});
+    assert_eq!(bits(&one.film.linear_image()), bits(&two.film.linear_image()));
+    let (_, taken) = one.film.sample_counts();
+    let all = 64 * 24 * 18;
+    eprintln!("adaptive path: {taken} of {all} samples");
+    assert!(taken < all / 2, "the flat sky pixels stop early: {taken} of {all}");
+}
+
+#[test]
+fn stats_json_counts_the_path_bounces() {
+    let dir = super::support::scratch("path-stats");
+    let stats = dir.join("stats.json");
+    let status = std::process::Command::new(env!("CARGO_BIN_EXE_glint"))
+        .args(["render", "scenes/default.toml", "-o"])
+        .arg(dir.join("p.png"))
+        .args([
+            "--width",
+            "32",
+            "--height",
+            "24",
+            "--spp",
+            "2",
+            "--quiet",
+            "--integrator",
+            "path",
+            "--stats",
+        ])
+        .arg(&stats)
+        .current_dir(root())
+        .status()
+        .expect("run glint");
+    assert!(status.success());
+    let v: serde_json::Value = serde_json::from_slice(&std::fs::read(&stats).expect("stats")).expect("json");
+    assert_eq!(v["integrator"], "path");
+    let rays = &v["rays"];
+    assert_eq!(rays["primary"], 32 * 24 * 2);
+    assert!(rays["bounce"].as_u64().is_some_and(|b| b > 0), "{rays}");
+    for key in ["shadow", "reflection", "refraction"] {
+        assert!(rays.get(key).is_some(), "the existing key {key} stays");
     }
 }
