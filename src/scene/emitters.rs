@@ -115,11 +115,14 @@ impl Emitters {
         self.prims.len()
     }
 
-    /// A point on an emitter seen from `p`: `u_pick` chooses the primitive, `u` the point.
+    /// A point on an emitter seen from `p`, chosen by power, from one 2D sample `u`.
     /// None when the point faces away from `p` or `p` is inside an emissive sphere.
     #[inline]
-    pub fn sample(&self, p: Vec3, u_pick: f32, u: (f32, f32)) -> Option<EmitterSample> {
-        let (k, prob, _) = self.pick.sample(u_pick)?;
+    pub fn sample(&self, p: Vec3, u: (f32, f32)) -> Option<EmitterSample> {
+        // One 2D point does both: its first coordinate picks the emitter and, stretched over
+        // the chosen bin, places the point on it (pbrt's remapping).
+        let (k, prob, u0) = self.pick.sample(u.0)?;
+        let u = (u0, u.1);
         let le = self.radiance[k];
         match self.prims[k] {
             EmitterPrim::Triangle { p: v, n } => {

@@ -85,6 +85,13 @@ impl<'a> Bsdf<'a> {
         }
     }
 
+    /// Whether [`Self::sample`] reads its `u_lobe`: more than one lobe has weight, or the
+    /// material's own response chooses between two (Blinn-Phong, plastic). When it does not,
+    /// any `u_lobe` in [0, 1) gives the same sample.
+    pub fn chooses(&self) -> bool {
+        self.p_local < 1.0 || matches!(self.m.kind, MaterialKind::BlinnPhong | MaterialKind::Plastic)
+    }
+
     /// Whether any lobe is not a delta (next-event estimation can reach it).
     pub fn has_smooth_lobe(&self) -> bool {
         self.p_local > 0.0

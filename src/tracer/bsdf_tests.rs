@@ -322,3 +322,43 @@ fn schlick_limits() {
     assert!((schlick(Vec3::splat(0.04), 1.0).x - 0.04).abs() < 1e-7);
     assert!((schlick(Vec3::splat(0.04), 0.0).x - 1.0).abs() < 1e-6);
 }
+
+/// A BSDF that says it makes no choice gives the same sample for any `u_lobe` (the path
+/// integrator then skips drawing one); the ones that choose do read it.
+#[test]
+fn bsdfs_that_make_no_choice_ignore_u_lobe() {
+    let white = [1.0f32; 3];
+    let cases = [
+        (material(MaterialKind::Lambert, [0.5; 3], 0.0, |_| {}), false),
+        (material(MaterialKind::Metal, white, 0.3, |_| {}), false),
+        (material(MaterialKind::Metal, white, 0.0, |_| {}), false),
+        (material(MaterialKind::Plastic, [0.5; 3], 0.3, |_| {}), true),
+        (material(MaterialKind::BlinnPhong, [0.5; 3], 0.0, |_| {}), true),
+        (
+            material(MaterialKind::Lambert, [0.5; 3], 0.0, |d| d.reflectivity = 0.3),
+            true,
+        ),
+        (
+            material(MaterialKind::Lambert, white, 0.0, |d| d.transparency = 1.0),
+            true,
+        ),
+    ];
+    for (m, chooses) in &cases {
+        let b = bsdf(m);
+        assert_eq!(b.chooses(), *chooses, "{:?}", m.kind);
+        if *chooses {
+            continue;
+        }
+        let wo = wo_at(40.0);
+        for k in 0..200u64 {
+            let u = (uniform(k, 1), uniform(k, 2));
+            let a = b
+                .sample(wo, 0.0, u)
+                .map(|s| (s.wi.to_array(), s.weight.to_array(), s.pdf));
+            let c = b
+                .sample(wo, uniform(k, 0), u)
+                .map(|s| (s.wi.to_array(), s.weight.to_array(), s.pdf));
+            assert_eq!(a, c, "{:?}", m.kind);
+        }
+    }
+}

@@ -743,12 +743,11 @@ impl<'a> Tracer<'a> {
         c: &mut RayCounters,
     ) -> Vec3 {
         let key = &self.sample;
-        let dim = WHITTED_EMITTER_DIMS + 2 * depth;
-        let (u_pick, _) = key.sampler.dimension_2d(key.index, dim + 1);
+        let dim = WHITTED_EMITTER_DIMS + depth;
         let Some(es) = self
             .scene
             .emitters
-            .sample(si.p, u_pick, key.sampler.dimension_2d(key.index, dim))
+            .sample(si.p, key.sampler.dimension_2d(key.index, dim))
         else {
             return Vec3::ZERO;
         };
@@ -760,7 +759,7 @@ impl<'a> Tracer<'a> {
     }
 }
 
-/// Whitted's sample dimensions for emissive primitives: two pairs per depth, far from the
+/// Whitted's sample dimensions for emissive primitives: one pair per depth, far from the
 /// area lights' `2 + light + 16 depth`.
 const WHITTED_EMITTER_DIMS: u32 = 1 << 16;
 

@@ -37,10 +37,9 @@ const DIMS_PER_VERTEX: u32 = 32;
 /// Slots within a vertex's dimension pairs.
 const SLOT_BSDF: u32 = 0;
 const SLOT_LOBE_AND_ROULETTE: u32 = 1;
-const SLOT_EMITTER_POINT: u32 = 2;
-const SLOT_EMITTER_PICK: u32 = 3;
-const SLOT_ENVIRONMENT: u32 = 4;
-const SLOT_FIRST_LIGHT: u32 = 5;
+const SLOT_EMITTER: u32 = 2;
+const SLOT_ENVIRONMENT: u32 = 3;
+const SLOT_FIRST_LIGHT: u32 = 4;
 
 /// A path vertex as next-event estimation sees it.
 struct Vertex<'a> {
@@ -186,7 +185,13 @@ impl Tracer<'_> {
                 };
                 l += beta * self.direct_light(&bsdf, &at, beta, c, rec);
             }
-            let (u_lobe, u_rr) = self.path_sample(vertex, SLOT_LOBE_AND_ROULETTE);
+            // Only a BSDF with a choice to make reads u_lobe, and only roulette reads u_rr.
+            let roulette = vertex + 1 >= settings.rr_depth;
+            let (u_lobe, u_rr) = if roulette || bsdf.chooses() {
+                self.path_sample(vertex, SLOT_LOBE_AND_ROULETTE)
+            } else {
+                (0.0, 0.0)
+            };
             let Some(bs) = bsdf.sample(wo, u_lobe, self.path_sample(vertex, SLOT_BSDF)) else {
                 break;
             };
@@ -202,7 +207,7 @@ impl Tracer<'_> {
             };
             (ray, skip) = self.spawn(&hit, &si, ng, bs.wi);
             // Bounce `vertex + 1` has been sampled.
-            if vertex + 1 >= settings.rr_depth {
+            if roulette {
                 let q = (beta.max_element() * eta_scale).min(0.95);
                 if u_rr >= q {
                     if R::ACTIVE {
@@ -308,9 +313,7 @@ impl Tracer<'_> {
             }
         }
         if !scene.emitters.is_empty() {
-            let (u_pick, _) = self.path_sample(at.index, SLOT_EMITTER_PICK);
-            let u = self.path_sample(at.index, SLOT_EMITTER_POINT);
-            if let Some(es) = scene.emitters.sample(at.si.p, u_pick, u) {
+            if let Some(es) = scene.emitters.sample(at.si.p, self.path_sample(at.index, SLOT_EMITTER)) {
                 let (f, bsdf_pdf) = bsdf.eval(at.wo, es.wi);
                 if f.max_element() > 0.0 {
                     let visible = self.unoccluded(at.hit, at.si, at.from, at.ng, es.wi, es.distance, None, c);
