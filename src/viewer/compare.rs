@@ -336,7 +336,7 @@ impl GlintApp {
                 .add_enabled(self.compare.dialog.is_none(), egui::Button::new("Browse reference…"))
                 .clicked()
             {
-                self.compare.dialog = Some(super::tasks::image_file_dialog(self.wake.clone()));
+                self.compare.dialog = Some(super::tasks::image_file_dialog(&["png", "exr"], self.wake.clone()));
             }
         });
         if let Some(p) = load {

@@ -498,7 +498,7 @@ impl GlintApp {
         });
         color(ui, "albedo", &mut m.albedo, 1.0);
         if super::material_texture::albedo_texture_ui(ui, i, m) && self.dialog.is_none() {
-            let rx = super::tasks::file_dialog(false, self.wake.clone());
+            let rx = super::tasks::image_file_dialog(&["png", "jpg", "jpeg", "exr"], self.wake.clone());
             self.dialog = Some((DialogPurpose::AlbedoTexture(i), rx));
         }
         let m = &mut self.desc.materials[i];
@@ -753,7 +753,7 @@ impl GlintApp {
         num(ui, "sky intensity", &mut e.intensity, 0.01, 0.0..=1e6);
         ui.add(egui::Slider::new(&mut e.rotate_deg, -180.0..=180.0).text("sky rotation (deg)"));
         if browse && self.dialog.is_none() {
-            let rx = super::tasks::file_dialog(false, self.wake.clone());
+            let rx = super::tasks::image_file_dialog(&["hdr", "exr"], self.wake.clone());
             self.dialog = Some((DialogPurpose::EnvironmentMap, rx));
         }
     }

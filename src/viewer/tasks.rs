@@ -261,8 +261,7 @@ pub fn file_dialog(save: bool, wake: Wake) -> Receiver<Option<PathBuf>> {
     let _ = std::thread::Builder::new().name("glint-dialog".into()).spawn(move || {
         let dialog = rfd::FileDialog::new()
             .add_filter("scene", &["toml"])
-            .add_filter("mesh", &["obj"])
-            .add_filter("image", &["png", "jpg", "jpeg", "exr", "hdr"]);
+            .add_filter("mesh", &["obj"]);
         let picked = if save { dialog.save_file() } else { dialog.pick_file() };
         let _ = tx.send(picked);
         wake();
@@ -270,11 +269,12 @@ pub fn file_dialog(save: bool, wake: Wake) -> Receiver<Option<PathBuf>> {
     rx
 }
 
-/// Like [`file_dialog`], for picking a PNG or EXR image (the reference to compare with).
-pub fn image_file_dialog(wake: Wake) -> Receiver<Option<PathBuf>> {
+/// Like [`file_dialog`], for picking an image with one of `extensions` (a reference to compare
+/// with, an albedo texture, a sky map).
+pub fn image_file_dialog(extensions: &'static [&'static str], wake: Wake) -> Receiver<Option<PathBuf>> {
     let (tx, rx) = channel();
     let _ = std::thread::Builder::new().name("glint-dialog".into()).spawn(move || {
-        let picked = rfd::FileDialog::new().add_filter("image", &["png", "exr"]).pick_file();
+        let picked = rfd::FileDialog::new().add_filter("image", extensions).pick_file();
         let _ = tx.send(picked);
         wake();
     });
