@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Independent check of Glint's Whitted images against Mitsuba 3 (issue 5, optional).
+"""Independent check of Glint's Whitted images against Mitsuba 3 (optional; not run by CI).
 
 On diffuse-only scenes lit by point lights, Mitsuba's `direct` integrator computes what
 Glint's Whitted tracer computes: albedo / pi * I * cos / d^2 with hard shadows, box-filtered

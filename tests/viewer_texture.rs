@@ -1,4 +1,4 @@
-//! The viewer's texture controls (issue 7): typing a texture path on the selected material and
+//! The viewer's texture controls: typing a texture path on the selected material and
 //! pressing Enter re-renders the ball with the texture's colour; dropping an image on the
 //! window while a material is selected does the same (and is refused with a message when no
 //! material is selected).

@@ -58,7 +58,7 @@ fn intersect_precise(
     // The rounding error of `o - center`, recovered exactly (Knuth's TwoSum). For a sphere
     // many radii away it is far larger than the radius' own ulp, and it is first-order in the
     // closest-approach vector below; adding it back keeps the hit/miss decision right for
-    // rays grazing a sphere up to ~1e6 radii away (issue 5, sphere precision).
+    // rays grazing a sphere up to ~1e6 radii away (the stress suite's sphere precision test).
     let f_err = two_sum_err(o, -center, f);
     // Closest-approach form of the discriminant, divided through by a. The fused multiply-add
     // leaves only b's own error, which moves the point along d and so changes |l|^2 only to

@@ -1,7 +1,7 @@
 //! The Whitted recursion: local shading from every light with hard shadows, plus mirror
 //! reflection and a smooth dielectric, each branch traced to `max_depth` bounces.
 //!
-//! Surface response (issue 2's contract):
+//! Surface response (docs/scene-format.md):
 //! `(1 - r - t) * local + r * mirror + t * (F * reflected + (1 - F) * refracted)`,
 //! with F the exact Fresnel reflectance (or 0 when `fresnel = false`, 1 under total internal
 //! reflection). Refracted radiance is scaled by `1 / eta^2` (radiance compression across the

@@ -1,4 +1,4 @@
-//! Two-level geometry (issue 4): meshes are built once as object-space BLAS, shared by every
+//! Two-level geometry: meshes are built once as object-space BLAS, shared by every
 //! object using them, and a transform edit rebuilds only the top level. Checked: the BLAS is
 //! reused (same allocation) across a transform edit and the image equals a fresh build's bit
 //! for bit; instanced copies count their triangles once in memory; and closest hits through

@@ -1,4 +1,4 @@
-//! The numerical-stability suite (issue 5). Each test prints its figures and merges them into
+//! The numerical-stability suite. Each test prints its figures and merges them into
 //! `target/stress/report.json`; `docs/accuracy.md` shows the current table. Heavy variants are
 //! `#[ignore]`d; CI runs them with `cargo test --release --test stress -- --ignored`.
 
