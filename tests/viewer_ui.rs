@@ -338,3 +338,54 @@ fn path_tracing_controls_edit_the_scene_and_re_render() {
     assert!(!scene.emitters.is_empty(), "the emissive ball is a light");
     assert!(app.image.linear.iter().all(|c| c.is_finite()));
 }
+
+/// The menu bar drives the same actions as the panels and keys: Render > Path tracing switches
+/// the integrator, View > a diagnostic view and the number keys switch the view, Edit > Undo
+/// takes the edit back, and Help > Keyboard shortcuts opens the sheet.
+#[test]
+fn menus_and_shortcuts_act_on_the_scene() {
+    use glint::scene_desc::{Integrator, View};
+    let (mut h, _dir) = open("menus");
+    h.get_by_label("Render").click();
+    steps(&mut h, 3);
+    h.get_by_label("Path tracing").click();
+    steps(&mut h, 3);
+    assert_eq!(h.state().desc.render.integrator, Integrator::Path);
+    h.get_by_label("View").click();
+    steps(&mut h, 3);
+    // An item's label ends with its shortcut ("Normals" then "2").
+    h.get_by_label_contains("Normals").click();
+    steps(&mut h, 3);
+    assert_eq!(h.state().desc.render.view, View::Normals);
+    h.key_press(egui::Key::Num5);
+    steps(&mut h, 3);
+    assert_eq!(h.state().desc.render.view, View::ALL[4]);
+    // Let the edits settle into the history, then undo the last one.
+    h.step();
+    h.get_by_label("Edit").click();
+    steps(&mut h, 3);
+    // The file bar has an Undo button too; the menu's item is the last one drawn.
+    h.get_all_by_label_contains("Undo")
+        .last()
+        .expect("the menu's Undo")
+        .click();
+    steps(&mut h, 3);
+    assert_eq!(
+        h.state().desc.render.view,
+        View::Normals,
+        "undo takes the key's edit back"
+    );
+    h.get_by_label("Help").click();
+    steps(&mut h, 3);
+    h.get_by_label_contains("Keyboard shortcuts").click();
+    steps(&mut h, 3);
+    h.step();
+    let _ = h.get_by_label("this sheet");
+}
+
+/// A few frames: a menu opens the frame after its click, and its item acts the frame after.
+fn steps(h: &mut Harness<'static, GlintApp>, n: usize) {
+    for _ in 0..n {
+        h.step();
+    }
+}

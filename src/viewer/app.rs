@@ -152,6 +152,10 @@ pub enum DialogPurpose {
     AlbedoTexture(usize),
     /// The environment's latitude-longitude map.
     EnvironmentMap,
+    /// Where File > Export Image writes.
+    ExportImage,
+    /// Where File > Render Final writes.
+    RenderFinal,
 }
 
 impl GlintApp {
@@ -480,6 +484,14 @@ impl GlintApp {
                     self.save_as(p);
                 }
                 (Some(p), DialogPurpose::AlbedoTexture(i)) => self.set_albedo_texture(i, &p),
+                (Some(p), DialogPurpose::ExportImage) => {
+                    self.export_path = p.display().to_string();
+                    self.export_current(p);
+                }
+                (Some(p), DialogPurpose::RenderFinal) => {
+                    self.final_path = p.display().to_string();
+                    self.render_final(p);
+                }
                 (Some(p), DialogPurpose::EnvironmentMap) => {
                     if let Some(e) = self.desc.environment.as_mut() {
                         e.map = Some(absolute(&p).display().to_string());
@@ -805,6 +817,8 @@ impl GlintApp {
         }
         self.poll_tasks();
         self.handle_dropped_files(&ctx);
+        // Before `handle_shortcuts`: its Ctrl+S would also take Ctrl+Shift+S.
+        self.menu_shortcuts(&ctx);
         self.handle_shortcuts(&ctx);
         self.panels_ui(ui);
         self.after_edits(&before, &ctx);
@@ -831,6 +845,7 @@ impl GlintApp {
             }
         }
         self.confirm_ui(ctx);
+        self.shortcut_sheet(ctx);
     }
 
     fn confirm_ui(&mut self, ctx: &egui::Context) {

@@ -8,6 +8,7 @@ mod compare;
 mod history;
 mod image_view;
 mod material_texture;
+mod menus;
 mod panels;
 mod ray_tree;
 mod stats_panel;

@@ -66,6 +66,7 @@ fn path_field(ui: &mut Ui, label: &str, text: &mut String) {
 
 impl GlintApp {
     pub(super) fn panels_ui(&mut self, ui: &mut Ui) {
+        egui::Panel::top("glint-menu").show(ui, |ui| self.menu_ui(ui));
         egui::Panel::top("glint-files").show(ui, |ui| self.files_ui(ui));
         egui::Panel::bottom("glint-status").show(ui, |ui| self.status_ui(ui));
         egui::Panel::left("glint-inspector")
@@ -273,7 +274,7 @@ impl GlintApp {
         egui::CollapsingHeader::new("Environment")
             .default_open(true)
             .show(ui, |ui| self.environment_ui(ui));
-        egui::CollapsingHeader::new("Render")
+        egui::CollapsingHeader::new("Render settings")
             .default_open(true)
             .show(ui, |ui| self.render_ui(ui));
     }

@@ -1,0 +1,218 @@
+//! The menu bar (File, Edit, View, Render, Help), the keyboard shortcuts it lists, and the
+//! shortcut sheet. Every item calls the same `GlintApp` action as its button or key, so a
+//! menu and a shortcut cannot disagree.
+
+use super::app::{DialogPurpose, GlintApp, Guarded};
+use crate::scene_desc::Integrator;
+use crate::tracer::views::View;
+use egui::{Context, Key, KeyboardShortcut, Modifiers, Ui};
+
+const OPEN: KeyboardShortcut = KeyboardShortcut::new(Modifiers::COMMAND, Key::O);
+const SAVE: KeyboardShortcut = KeyboardShortcut::new(Modifiers::COMMAND, Key::S);
+const SAVE_AS: KeyboardShortcut = KeyboardShortcut::new(Modifiers::COMMAND.plus(Modifiers::SHIFT), Key::S);
+const EXPORT: KeyboardShortcut = KeyboardShortcut::new(Modifiers::COMMAND, Key::E);
+const UNDO: KeyboardShortcut = KeyboardShortcut::new(Modifiers::COMMAND, Key::Z);
+const REDO: KeyboardShortcut = KeyboardShortcut::new(Modifiers::COMMAND.plus(Modifiers::SHIFT), Key::Z);
+/// The diagnostic views by number key, in `View::ALL`'s order.
+const VIEW_KEYS: [Key; 6] = [Key::Num1, Key::Num2, Key::Num3, Key::Num4, Key::Num5, Key::Num6];
+
+/// What the shortcut sheet lists: keys, then what they do.
+const SHORTCUTS: [(&str, &str); 14] = [
+    ("Ctrl+O", "open a scene or model"),
+    ("Ctrl+S", "save"),
+    ("Ctrl+Shift+S", "save as"),
+    ("Ctrl+E", "export the image"),
+    ("Ctrl+Z / Ctrl+Shift+Z", "undo / redo"),
+    ("F", "frame the scene"),
+    ("S", "cycle shading: per mesh, all flat, all smooth"),
+    ("1-6", "shaded, normals, geometric normals, depth, albedo, cost view"),
+    ("F1", "this sheet"),
+    ("left drag", "orbit"),
+    ("middle drag, Shift + left drag", "pan"),
+    ("wheel", "dolly"),
+    ("Alt + click", "inspect the pixel's rays"),
+    ("Ctrl + click", "focus on the surface (with an aperture)"),
+];
+
+fn sheet_id() -> egui::Id {
+    egui::Id::unique("glint-shortcut-sheet")
+}
+
+/// A menu item with its shortcut shown beside it.
+fn item(ui: &mut Ui, text: &str, shortcut: Option<&KeyboardShortcut>) -> bool {
+    let mut b = egui::Button::new(text);
+    if let Some(s) = shortcut {
+        b = b.shortcut_text(ui.ctx().format_shortcut(s));
+    }
+    ui.add(b).clicked()
+}
+
+impl GlintApp {
+    pub(super) fn menu_ui(&mut self, ui: &mut Ui) {
+        egui::MenuBar::new().ui(ui, |ui| {
+            ui.menu_button("File", |ui| self.file_menu(ui));
+            ui.menu_button("Edit", |ui| {
+                if item(ui, "Undo", Some(&UNDO)) {
+                    self.undo();
+                }
+                if item(ui, "Redo", Some(&REDO)) {
+                    self.redo();
+                }
+            });
+            ui.menu_button("View", |ui| self.view_menu(ui));
+            ui.menu_button("Render", |ui| self.render_menu(ui));
+            ui.menu_button("Help", |ui| {
+                if item(
+                    ui,
+                    "Keyboard shortcuts",
+                    Some(&KeyboardShortcut::new(Modifiers::NONE, Key::F1)),
+                ) {
+                    toggle_sheet(ui.ctx());
+                }
+                ui.label(format!("Glint {}", env!("CARGO_PKG_VERSION")));
+            });
+        });
+    }
+
+    fn file_menu(&mut self, ui: &mut Ui) {
+        if item(ui, "Open…", Some(&OPEN)) {
+            self.ask_path(DialogPurpose::Open, false);
+        }
+        if item(ui, "Reload", None) {
+            self.guarded(Guarded::Reload);
+        }
+        ui.separator();
+        if item(ui, "Save", Some(&SAVE)) {
+            self.save();
+        }
+        if item(ui, "Save As…", Some(&SAVE_AS)) {
+            self.ask_path(DialogPurpose::SaveAs, true);
+        }
+        ui.separator();
+        if item(ui, "Export Image…", Some(&EXPORT)) {
+            self.ask_path(DialogPurpose::ExportImage, true);
+        }
+        if item(ui, "Render Final…", None) {
+            self.ask_path(DialogPurpose::RenderFinal, true);
+        }
+        ui.separator();
+        if item(ui, "Quit", None) {
+            // The close request goes through the unsaved-changes guard like the window's.
+            ui.ctx().send_viewport_cmd(egui::ViewportCommand::Close);
+        }
+    }
+
+    fn view_menu(&mut self, ui: &mut Ui) {
+        if item(ui, "Frame All", Some(&KeyboardShortcut::new(Modifiers::NONE, Key::F))) {
+            self.frame_scene();
+        }
+        if item(ui, "Reset Camera", None) {
+            self.reset_camera();
+        }
+        ui.separator();
+        for (v, key) in View::ALL.into_iter().zip(VIEW_KEYS) {
+            let shortcut = ui.ctx().format_shortcut(&KeyboardShortcut::new(Modifiers::NONE, key));
+            let text = view_title(v);
+            if ui
+                .add(egui::Button::selectable(self.desc.render.view == v, text).shortcut_text(shortcut))
+                .clicked()
+            {
+                self.desc.render.view = v;
+            }
+        }
+    }
+
+    fn render_menu(&mut self, ui: &mut Ui) {
+        let r = &mut self.desc.render;
+        for (integrator, text) in [
+            (Integrator::Whitted, "Whitted ray tracing"),
+            (Integrator::Path, "Path tracing"),
+        ] {
+            if ui
+                .add(egui::Button::selectable(r.integrator == integrator, text))
+                .clicked()
+            {
+                r.integrator = integrator;
+            }
+        }
+        ui.separator();
+        let mut adaptive = r.adaptive_threshold > 0.0;
+        if ui.checkbox(&mut adaptive, "Adaptive sampling").changed() {
+            // The threshold the shipped path scenes use; the inspector's field refines it.
+            r.adaptive_threshold = if adaptive { 0.01 } else { 0.0 };
+        }
+    }
+
+    /// Opens the native file dialog for `purpose` (one at a time).
+    fn ask_path(&mut self, purpose: DialogPurpose, save: bool) {
+        if self.dialog.is_none() {
+            let rx = super::tasks::file_dialog(save, self.wake.clone());
+            self.dialog = Some((purpose, rx));
+        }
+    }
+
+    /// The shortcuts the menus list that the frame loop does not handle itself; none acts
+    /// while a text field has the keyboard.
+    pub(super) fn menu_shortcuts(&mut self, ctx: &Context) {
+        let pressed = |s: &KeyboardShortcut| ctx.input_mut(|i| i.consume_shortcut(s));
+        if pressed(&SAVE_AS) {
+            self.ask_path(DialogPurpose::SaveAs, true);
+        }
+        if pressed(&OPEN) {
+            self.ask_path(DialogPurpose::Open, false);
+        }
+        if pressed(&EXPORT) {
+            self.ask_path(DialogPurpose::ExportImage, true);
+        }
+        if ctx.egui_wants_keyboard_input() {
+            return;
+        }
+        if ctx.input(|i| i.key_pressed(Key::F1)) {
+            toggle_sheet(ctx);
+        }
+        for (v, key) in View::ALL.into_iter().zip(VIEW_KEYS) {
+            if ctx.input(|i| i.key_pressed(key) && i.modifiers.is_none()) {
+                self.desc.render.view = v;
+            }
+        }
+    }
+
+    /// The shortcut sheet (Help > Keyboard shortcuts, F1), while it is open.
+    pub(super) fn shortcut_sheet(&self, ctx: &Context) {
+        let mut open = ctx.data(|d| d.get_temp::<bool>(sheet_id()).unwrap_or(false));
+        if open {
+            egui::Window::new("Keyboard shortcuts")
+                .open(&mut open)
+                .resizable(false)
+                .show(ctx, |ui| {
+                    egui::Grid::new("glint-shortcuts").striped(true).show(ui, |ui| {
+                        for (keys, what) in SHORTCUTS {
+                            ui.label(keys);
+                            ui.label(what);
+                            ui.end_row();
+                        }
+                    });
+                });
+            ctx.data_mut(|d| d.insert_temp(sheet_id(), open));
+        }
+    }
+}
+
+fn toggle_sheet(ctx: &Context) {
+    ctx.data_mut(|d| {
+        let open = d.get_temp::<bool>(sheet_id()).unwrap_or(false);
+        d.insert_temp(sheet_id(), !open);
+    });
+}
+
+/// A view's name as a menu shows it.
+fn view_title(v: View) -> &'static str {
+    match v {
+        View::Shaded => "Shaded",
+        View::Normals => "Normals",
+        View::GeometricNormals => "Geometric normals",
+        View::Depth => "Depth",
+        View::Albedo => "Albedo",
+        View::Cost => "Traversal cost",
+    }
+}
