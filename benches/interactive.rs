@@ -173,6 +173,27 @@ fn edit_to_image_worker(
     }
 }
 
+/// The headless render of `d`, checked to be the progressive `film` bit for bit.
+fn headless_render_of(
+    builder: &mut SceneBuilder,
+    d: &SceneDesc,
+    src: &SceneSource,
+    film: &Film,
+    name: &str,
+) -> glint::tracer::render::RenderOutput {
+    let scene = builder.build(d, src).expect("scene");
+    let opts = RenderOptions {
+        threads: THREADS,
+        ..RenderOptions::default()
+    };
+    let head = render_image(&scene, &opts, &|_| {});
+    assert!(
+        head.film.pixels == film.pixels,
+        "{name}: progressive film differs from the headless render"
+    );
+    head
+}
+
 /// The path integrator after a camera move, on the emissive Cornell box: the same progressive
 /// schedule (path mode keeps no re-shading cache), validated against the headless render.
 fn path_camera_row(pool: &rayon::ThreadPool, reps: usize, width: u32, height: u32) -> serde_json::Value {
@@ -191,19 +212,7 @@ fn path_camera_row(pool: &rayon::ThreadPool, reps: usize, width: u32, height: u3
         coarse.push(c);
         full.push(f);
     }
-    let scene = builder.build(&d, &src).expect("scene");
-    let head = render_image(
-        &scene,
-        &RenderOptions {
-            threads: THREADS,
-            ..RenderOptions::default()
-        },
-        &|_| {},
-    );
-    assert!(
-        head.film.pixels == film.pixels,
-        "path camera: progressive film differs from the headless render"
-    );
+    headless_render_of(&mut builder, &d, &src, &film, "path camera");
     let (c, f) = (median(coarse), median(full));
     println!(
         "path camera (cornell_emissive, integrator = path): first coarse {c:.1} ms, full-res 1 spp {f:.1} ms (target 500 ms)"
@@ -328,19 +337,7 @@ fn main() {
         }
         // Validation: the progressive film is the headless render, bit for bit.
         let d = last.expect("ran");
-        let scene = builder.build(&d, &src).expect("scene");
-        let head = render_image(
-            &scene,
-            &RenderOptions {
-                threads: THREADS,
-                ..RenderOptions::default()
-            },
-            &|_| {},
-        );
-        assert!(
-            head.film.pixels == film.pixels,
-            "{name}: progressive film differs from the headless render"
-        );
+        let head = headless_render_of(&mut builder, &d, &src, &film, name);
         assert_eq!(film.sample_counts().0, 1, "{name}: every pixel has its sample");
         let reference = head.film.linear_image();
         assert!(

@@ -1,4 +1,5 @@
-//! Glint: a Whitted-style CPU ray tracer with an interactive, progressively refining viewer.
+//! Glint: a CPU ray tracer (Whitted and path tracing) with an interactive, progressively
+//! refining viewer.
 //!
 //! The crate is layered, one folder per layer:
 //! - [`scene_desc`]: the TOML scene format exactly as users write it (`SceneDesc`), with
@@ -9,7 +10,9 @@
 //! - [`tracer`]: camera rays, shading, the recursion, the film, progressive scheduling and
 //!   the render worker;
 //! - [`cli`]: the headless `glint render` command;
-//! - [`compare`]: image metrics (RMSE, relMSE, PSNR) and difference heat maps;
+//! - [`compare`]: image metrics (RMSE, relMSE, PSNR, LDR-FLIP) and difference heat maps;
+//! - [`math`] and [`atomic_file`], at the bottom: numeric building blocks and colour, and
+//!   saving files so that a crash never leaves half of one;
 //! - `viewer` (feature `gui`): the egui/eframe front end. Nothing else names egui or wgpu.
 //!
 //! # Conventions
@@ -27,6 +30,7 @@
 //!   image's bits do not depend on the thread count or the order in which tiles run.
 
 pub mod accel;
+pub mod atomic_file;
 pub mod cli;
 pub mod compare;
 pub mod image_io;

@@ -132,7 +132,7 @@ pub fn summary(c: &CompareJson) -> String {
 
 fn write_json(path: &Path, v: &impl Serialize) -> Result<(), CliError> {
     let json = serde_json::to_string_pretty(v).map_err(|e| CliError::Output(e.to_string()))?;
-    crate::image_io::write_atomically(path, json.as_bytes())
+    crate::atomic_file::write_atomically(path, json.as_bytes())
         .map_err(|e| CliError::Output(format!("{}: cannot write: {e}", path.display())))
 }
 

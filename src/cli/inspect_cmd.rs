@@ -93,7 +93,7 @@ pub fn run_inspect(a: &InspectArgs) -> Result<RayTree, CliError> {
         print!("{}", tree.to_text());
     }
     if let Some(path) = &a.json {
-        crate::image_io::write_atomically(path, tree.to_json().as_bytes())
+        crate::atomic_file::write_atomically(path, tree.to_json().as_bytes())
             .map_err(|e| CliError::Output(format!("{}: {e}", path.display())))?;
     }
     Ok(tree)

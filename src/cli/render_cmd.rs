@@ -204,7 +204,7 @@ pub fn run_render(a: &RenderArgs) -> Result<RenderStatsJson, CliError> {
     }
     if let Some(path) = &a.stats {
         let json = serde_json::to_string_pretty(&stats).map_err(|e| CliError::Output(e.to_string()))?;
-        crate::image_io::write_atomically(path, json.as_bytes())
+        crate::atomic_file::write_atomically(path, json.as_bytes())
             .map_err(|e| CliError::Output(format!("{}: cannot write statistics: {e}", path.display())))?;
     }
     Ok(stats)

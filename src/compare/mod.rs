@@ -8,7 +8,7 @@ pub mod flip;
 pub use flip::{DEFAULT_PIXELS_PER_DEGREE, FlipMap, flip_to_reference, ldr_flip};
 
 use crate::image_io::{ImageError, ImageFormat, load_linear_image};
-use crate::tracer::film::luminance;
+use crate::math::color::luminance;
 use glam::Vec3;
 use serde::Serialize;
 use std::path::Path;
@@ -297,7 +297,7 @@ impl DiffHeatMap {
         image::codecs::png::PngEncoder::new(&mut out)
             .write_image(&self.rgb, self.width, self.height, image::ExtendedColorType::Rgb8)
             .map_err(|e| err(e.to_string()))?;
-        crate::image_io::write_atomically(path, &out).map_err(|e| err(format!("cannot write: {e}")))
+        crate::atomic_file::write_atomically(path, &out).map_err(|e| err(format!("cannot write: {e}")))
     }
 }
 

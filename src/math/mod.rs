@@ -1,6 +1,7 @@
-//! Small numeric building blocks shared by the tracer: rays, robust ray offsets, and
-//! deterministic sample sequences, warps and discrete distributions.
+//! Small numeric building blocks shared by every layer: rays, robust ray offsets, colour,
+//! deterministic sample sequences, warps and discrete distributions, optics and microfacets.
 
+pub mod color;
 pub mod float;
 pub mod microfacet;
 pub mod optics;

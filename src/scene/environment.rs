@@ -48,11 +48,7 @@ pub struct EnvironmentSample {
     pub pdf: f32,
 }
 
-/// Relative luminance of linear sRGB / Rec. 709 primaries (Mitsuba's `luminance`).
-#[inline]
-pub fn luminance(c: Vec3) -> f32 {
-    0.212671 * c.x + 0.715160 * c.y + 0.072169 * c.z
-}
+pub use crate::math::color::luminance;
 
 impl Environment {
     /// A constant radiance from every direction.

@@ -9,10 +9,11 @@
 //! and decoded to linear here (the crate's colour convention); floating-point images (EXR) are
 //! already linear. Alpha is ignored.
 
+use crate::math::color::{srgb_decode, srgb8_table};
 use crate::scene_desc::TextureWrap;
 use glam::{Vec2, Vec3};
 use std::path::Path;
-use std::sync::{Arc, OnceLock};
+use std::sync::Arc;
 
 /// Largest texture side accepted; bigger files are refused with a warning.
 pub const MAX_TEXTURE_SIDE: u32 = 16384;
@@ -104,7 +105,7 @@ fn linear_texels(img: image::DynamicImage) -> Vec<Vec3> {
         _ => img
             .into_rgb16()
             .pixels()
-            .map(|p| Vec3::from(p.0.map(|c| srgb_to_linear(c as f32 / 65535.0))))
+            .map(|p| Vec3::from(p.0.map(|c| srgb_decode(c as f32 / 65535.0))))
             .collect(),
     }
 }
@@ -116,20 +117,6 @@ pub fn load_radiance_image(path: &Path) -> Result<(u32, u32, Vec<Vec3>), String>
     let img = decode_image(path)?;
     let (w, h) = (img.width(), img.height());
     Ok((w, h, linear_texels(img)))
-}
-
-/// The sRGB transfer function's inverse (IEC 61966-2-1).
-pub fn srgb_to_linear(c: f32) -> f32 {
-    if c <= 0.04045 {
-        c / 12.92
-    } else {
-        ((c + 0.055) / 1.055).powf(2.4)
-    }
-}
-
-fn srgb8_table() -> &'static [f32; 256] {
-    static TABLE: OnceLock<[f32; 256]> = OnceLock::new();
-    TABLE.get_or_init(|| std::array::from_fn(|i| srgb_to_linear(i as f32 / 255.0)))
 }
 
 impl Texture {

@@ -112,7 +112,7 @@ pub fn scene_to_toml(desc: &SceneDesc) -> String {
 /// Writes `desc` to `path` atomically.
 pub fn save_scene_file(desc: &SceneDesc, path: &Path) -> Result<(), SceneError> {
     let text = scene_to_toml(desc);
-    crate::image_io::write_atomically(path, text.as_bytes()).map_err(|e| SceneError::Io {
+    crate::atomic_file::write_atomically(path, text.as_bytes()).map_err(|e| SceneError::Io {
         path: path.to_path_buf(),
         message: format!("cannot save: {e}"),
     })

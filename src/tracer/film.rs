@@ -22,11 +22,7 @@ pub struct PixelAccum {
     pub taken: u32,
 }
 
-/// Rec. 709 luminance of linear RGB.
-#[inline]
-pub fn luminance(c: Vec3) -> f32 {
-    0.2126 * c.x + 0.7152 * c.y + 0.0722 * c.z
-}
+pub use crate::math::color::{luminance, srgb_decode, srgb_encode, to_srgb8};
 
 impl PixelAccum {
     #[inline]
@@ -258,40 +254,6 @@ impl FilmTile<'_> {
         let rows = self.rows.iter_mut().skip(dy).step_by(stride.max(1) as usize);
         rows.map(move |r| r.get_mut(dx..).unwrap_or_default())
     }
-}
-
-/// sRGB transfer function of a linear value in [0, 1].
-#[inline]
-pub fn srgb_encode(v: f32) -> f32 {
-    if v <= 0.003_130_8 {
-        12.92 * v
-    } else {
-        1.055 * v.powf(1.0 / 2.4) - 0.055
-    }
-}
-
-/// sRGB decode to linear.
-#[inline]
-pub fn srgb_decode(v: f32) -> f32 {
-    if v <= 0.04045 {
-        v / 12.92
-    } else {
-        ((v + 0.055) / 1.055).powf(2.4)
-    }
-}
-
-/// A linear radiance scaled by 2^exposure_ev, clamped and sRGB-encoded to 8 bits.
-#[inline]
-pub fn to_srgb8(c: Vec3, exposure_scale: f32) -> [u8; 3] {
-    let q = |v: f32| {
-        let v = if v.is_finite() {
-            (v * exposure_scale).clamp(0.0, 1.0)
-        } else {
-            0.0
-        };
-        (srgb_encode(v) * 255.0 + 0.5) as u8
-    };
-    [q(c.x), q(c.y), q(c.z)]
 }
 
 #[cfg(test)]

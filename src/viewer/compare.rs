@@ -6,7 +6,7 @@
 
 use super::app::GlintApp;
 use crate::compare::{self, Image, Metrics};
-use crate::tracer::film::to_srgb8;
+use crate::math::color::to_srgb8;
 use egui::{Color32, ColorImage, Pos2, Rect, Sense, Stroke, TextureHandle, TextureOptions, Ui, Vec2};
 use std::path::PathBuf;
 use std::sync::mpsc::Receiver;

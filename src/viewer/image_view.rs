@@ -3,7 +3,7 @@
 //! tile by tile with `TextureHandle::set_partial`. Exposure changes re-resolve the stored
 //! linear image; they never re-trace.
 
-use crate::tracer::film::to_srgb8;
+use crate::math::color::to_srgb8;
 use crate::tracer::render::{Tile, TileGrid};
 use crate::tracer::worker::tile_blocks;
 use egui::{Color32, ColorImage, TextureHandle, TextureOptions};

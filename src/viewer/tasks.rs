@@ -310,7 +310,7 @@ pub fn write_recovery(dir: &Path, desc: &SceneDesc, source: &SceneSource) -> std
         source.file.display(),
         crate::scene_desc::scene_to_toml(desc)
     );
-    crate::image_io::write_atomically(&recovery_file(dir), text.as_bytes())
+    crate::atomic_file::write_atomically(&recovery_file(dir), text.as_bytes())
 }
 
 /// A recovery file left by a session that did not exit cleanly: the description and the
