@@ -72,13 +72,37 @@ fn decode_image(path: &Path) -> Result<image::DynamicImage, String> {
         return Err("not a regular file".into());
     }
     let (w, h) = image::image_dimensions(path).map_err(|e| format!("cannot read: {e}"))?;
-    if w > MAX_TEXTURE_SIDE || h > MAX_TEXTURE_SIDE {
-        return Err(format!("{w}x{h} texels, above the limit of {MAX_TEXTURE_SIDE} a side"));
-    }
-    let mut reader = image::ImageReader::open(path)
+    check_header(w, h)?;
+    let reader = image::ImageReader::open(path)
         .map_err(|e| format!("cannot open: {e}"))?
         .with_guessed_format()
         .map_err(|e| format!("cannot read: {e}"))?;
+    decode_limited(reader)
+}
+
+/// [`decode_image`] for an image held in memory (one embedded in a glTF file), the format
+/// guessed from its first bytes.
+fn decode_image_bytes(bytes: &[u8]) -> Result<image::DynamicImage, String> {
+    let open = || {
+        image::ImageReader::new(std::io::Cursor::new(bytes))
+            .with_guessed_format()
+            .map_err(|e| format!("cannot read: {e}"))
+    };
+    let (w, h) = open()?.into_dimensions().map_err(|e| format!("cannot read: {e}"))?;
+    check_header(w, h)?;
+    decode_limited(open()?)
+}
+
+fn check_header(w: u32, h: u32) -> Result<(), String> {
+    if w > MAX_TEXTURE_SIDE || h > MAX_TEXTURE_SIDE {
+        return Err(format!("{w}x{h} texels, above the limit of {MAX_TEXTURE_SIDE} a side"));
+    }
+    Ok(())
+}
+
+fn decode_limited<R: std::io::BufRead + std::io::Seek>(
+    mut reader: image::ImageReader<R>,
+) -> Result<image::DynamicImage, String> {
     let mut limits = image::Limits::default();
     limits.max_image_width = Some(MAX_TEXTURE_SIDE);
     limits.max_image_height = Some(MAX_TEXTURE_SIDE);
@@ -168,17 +192,40 @@ impl Texture {
     /// Reads a PNG, JPEG, EXR or Radiance HDR file. The error says why, for a warning that
     /// names the file.
     pub fn load(path: &Path) -> Result<Self, String> {
-        let img = decode_image(path)?;
-        let label = path.display().to_string();
+        Self::from_image(decode_image(path)?, &path.display().to_string())
+    }
+
+    /// Decodes an image held in memory (PNG, JPEG, EXR or HDR, told apart by their first
+    /// bytes), with the same limits as [`Texture::load`]; `label` names it in messages.
+    pub fn from_encoded(bytes: &[u8], label: &str) -> Result<Self, String> {
+        Self::from_image(decode_image_bytes(bytes)?, label)
+    }
+
+    fn from_image(img: image::DynamicImage, label: &str) -> Result<Self, String> {
         let (w, h) = (img.width(), img.height());
         use image::DynamicImage as D;
         match img {
             D::ImageLuma8(_) | D::ImageLumaA8(_) | D::ImageRgb8(_) | D::ImageRgba8(_) => {
                 let rgb = img.into_rgb8();
                 let texels = rgb.pixels().map(|p| p.0).collect();
-                Self::from_srgb8(w, h, texels, &label)
+                Self::from_srgb8(w, h, texels, label)
             }
-            _ => Self::from_linear(w, h, linear_texels(img), &label),
+            _ => Self::from_linear(w, h, linear_texels(img), label),
+        }
+    }
+
+    /// The same image with every texel multiplied by `factor` (linear RGB, each in [0, 1]):
+    /// a glTF base colour factor applied once, at load, since a texture replaces the albedo.
+    pub fn scaled(&self, factor: Vec3) -> Self {
+        let texels = (0..self.height)
+            .flat_map(|y| (0..self.width).map(move |x| (x, y)))
+            .map(|(x, y)| self.texel(x, y) * factor)
+            .collect();
+        Self {
+            width: self.width,
+            height: self.height,
+            texels: Texels::Linear(texels),
+            label: self.label.clone(),
         }
     }
 

@@ -17,7 +17,12 @@ impl Transform {
         let r = Mat4::from_rotation_z(rotate_deg.z.to_radians())
             * Mat4::from_rotation_y(rotate_deg.y.to_radians())
             * Mat4::from_rotation_x(rotate_deg.x.to_radians());
-        let m = Mat4::from_translation(translate) * r * Mat4::from_scale(scale);
+        Self::from_matrix(Mat4::from_translation(translate) * r * Mat4::from_scale(scale))
+    }
+
+    /// The transform of an affine matrix (a glTF node's, composed parent times child); the
+    /// caller checks that it is finite and invertible.
+    pub fn from_matrix(m: Mat4) -> Self {
         let linear = Mat3::from_mat4(m);
         Self {
             world_from_object: m,
