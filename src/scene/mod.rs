@@ -9,6 +9,7 @@ pub mod camera;
 pub mod emitters;
 pub mod environment;
 pub mod geometry;
+pub mod gltf;
 pub mod instance;
 pub mod light;
 pub mod material;
