@@ -6,6 +6,8 @@ use std::path::PathBuf;
 pub const USAGE: &str = "usage:
   glint [SCENE.toml]                      open the viewer (default: scenes/default.toml)
   glint render SCENE.toml -o OUT.png|OUT.exr [options]
+                                          SCENE may also be a glTF model (.gltf, .glb): it opens
+                                          framed, under a sky and a key light, on a ground
   glint compare A.png|A.exr B.png|B.exr [--diff OUT.png] [--json OUT.json]
                                           RMSE, relMSE, PSNR and max difference of A against
                                           the reference B (exit 1 if unreadable or sizes differ)

@@ -6,6 +6,7 @@
 use super::emitters::Emitters;
 use super::environment::Environment;
 use super::geometry::{Geometry, ObjectShape};
+use super::gltf::{GltfModel, is_gltf_path, load_gltf_file};
 use super::instance::BlasCache;
 use super::obj::{ObjLimits, ObjMesh, load_obj_bytes, load_obj_file_with};
 use super::texture::{Texture, TextureMap, load_radiance_image};
@@ -57,8 +58,22 @@ pub struct SceneSource {
 }
 
 impl SceneSource {
-    /// Reads and parses a scene file.
+    /// Reads and parses a scene file; a glTF file (`.gltf`, `.glb`) opens as a scene made
+    /// for it (see [`super::gltf::scene_for_model`]).
     pub fn read(path: &Path) -> Result<(SceneDesc, SceneSource), SceneError> {
+        if is_gltf_path(path) {
+            let desc = super::gltf::scene_for_model(path).map_err(|e| SceneError::Field {
+                path: path.to_path_buf(),
+                at: None,
+                field: String::new(),
+                message: if path.exists() {
+                    e.to_string()
+                } else {
+                    "file not found".into()
+                },
+            })?;
+            return Ok((desc, SceneSource::for_file(path, None)));
+        }
         // One read: the text used for line numbers is exactly the text that was parsed.
         let text = read_scene_text(path)?;
         let desc = parse_scene_str(&text, path)?;
@@ -95,6 +110,9 @@ type CachedEnvironment = (Option<SystemTime>, u32, u32, Result<Arc<Environment>,
 #[derive(Default)]
 pub struct SceneBuilder {
     meshes: HashMap<PathBuf, (Option<SystemTime>, Arc<ObjMesh>)>,
+    /// Loaded glTF files by path and modification time (their meshes' `Arc`s keep the BLAS
+    /// cache hitting across builds).
+    gltf_models: HashMap<PathBuf, (Option<SystemTime>, Arc<GltfModel>)>,
     /// Decoded textures (or why they could not be read) by path and modification time, so
     /// a material edit does not decode its image again.
     textures: HashMap<PathBuf, (Option<SystemTime>, TextureLoad)>,
@@ -112,6 +130,22 @@ pub struct SceneBuilder {
     /// Called while a mesh file is read with its path and the fraction read, in [0, 1]
     /// (about every 1% of a large file). None (default): no progress reports.
     pub load_progress: Option<LoadProgress>,
+}
+
+/// The file behind a mesh object: an OBJ mesh, or a glTF file's meshes and materials.
+#[derive(Clone)]
+enum MeshSource {
+    Obj(Arc<ObjMesh>),
+    Gltf(Arc<GltfModel>),
+}
+
+impl MeshSource {
+    fn has_texcoords(&self) -> bool {
+        match self {
+            MeshSource::Obj(m) => !m.texcoords.is_empty(),
+            MeshSource::Gltf(g) => g.has_texcoords(),
+        }
+    }
 }
 
 /// A decoded texture, or why it could not be read.
@@ -162,7 +196,7 @@ impl SceneBuilder {
             let (shape, key, mesh) = self.validate_object(o, &field, src, &mut warnings)?;
             if let (Some(m), Some(mesh)) = (mat, &mesh)
                 && materials[m as usize].albedo_map.is_some()
-                && mesh.texcoords.is_empty()
+                && !mesh.has_texcoords()
             {
                 warnings.push(format!(
                     "{field}: material \"{}\" has an albedo_texture, but the mesh has no texture coordinates \
@@ -172,14 +206,20 @@ impl SceneBuilder {
             }
             shapes.push(shape);
             keys.push(key);
-            meshes_of_objects.push(mesh);
             object_terminator_fix.push(o.terminator_fix.unwrap_or(false));
-            let own = o.shading.unwrap_or_default() == Shading::Smooth;
+            // glTF normals are meant to be interpolated (a flat-shaded export splits its
+            // vertices), so a glTF file is smooth unless the object says otherwise.
+            let own = match (o.shading, &mesh) {
+                (Some(s), _) => s == Shading::Smooth,
+                (None, Some(MeshSource::Gltf(_))) => true,
+                (None, _) => false,
+            };
             object_smooth.push(match settings.shading {
                 ShadingOverride::Auto => own,
                 ShadingOverride::Flat => false,
                 ShadingOverride::Smooth => true,
             });
+            meshes_of_objects.push(mesh);
         }
         let load_seconds = load_start.elapsed().as_secs_f64();
 
@@ -211,7 +251,20 @@ impl SceneBuilder {
             let oi = slot.object as usize;
             let m = match (object_material[oi], slot.mtl, &meshes_of_objects[oi]) {
                 (Some(m), _, _) => m,
-                (None, Some(k), Some(mesh)) => match mtl_index.get(&(slot.object, k)) {
+                (None, Some(k), Some(MeshSource::Gltf(model))) => match mtl_index.get(&(slot.object, k)) {
+                    Some(&m) => m,
+                    None => {
+                        let gm = &model.materials[k as usize];
+                        let mut mat = Material::from_desc(&gm.desc);
+                        mat.name = format!("{}:{}", desc.objects[oi].display_name(oi), mat.name);
+                        mat.albedo_map = gm.albedo_map.clone();
+                        materials.push(mat);
+                        let m = (materials.len() - 1) as u32;
+                        mtl_index.insert((slot.object, k), m);
+                        m
+                    }
+                },
+                (None, Some(k), Some(MeshSource::Obj(mesh))) => match mtl_index.get(&(slot.object, k)) {
                     Some(&m) => m,
                     None => {
                         let mtl = &mesh.materials[k as usize];
@@ -265,7 +318,7 @@ impl SceneBuilder {
         field: &str,
         src: &SceneSource,
         warnings: &mut Vec<String>,
-    ) -> Result<(ObjectShape, String, Option<Arc<ObjMesh>>), SceneError> {
+    ) -> Result<(ObjectShape, String, Option<MeshSource>), SceneError> {
         let forbid = |present: bool, key: &str, kind: &str| -> Result<(), SceneError> {
             if present {
                 Err(src.err(
@@ -344,16 +397,53 @@ impl SceneBuilder {
                 let rel = o
                     .path
                     .as_deref()
-                    .ok_or_else(|| src.err(&pf, "a mesh needs a `path` to an OBJ file"))?;
+                    .ok_or_else(|| src.err(&pf, "a mesh needs a `path` to an OBJ or glTF file"))?;
                 if rel.trim().is_empty() {
                     return Err(src.err(&pf, "the mesh path is empty"));
                 }
                 let path = src.base_dir.join(rel);
+                let weighting = o.normal_weighting.unwrap_or(NormalWeighting::Angle);
+                if is_gltf_path(&path) {
+                    let model = self.load_gltf(&path, src, &pf)?;
+                    for w in &model.warnings {
+                        warnings.push(format!("{}: {w}", path.display()));
+                    }
+                    for m in &model.meshes {
+                        for w in &m.warnings {
+                            warnings.push(format!("{}: {w}", path.display()));
+                        }
+                    }
+                    let parts = model
+                        .instances
+                        .iter()
+                        .map(|inst| {
+                            // A root mesh keeps the object's transform bit for bit (a product
+                            // with the identity could turn -0 into +0).
+                            let t = if inst.world_from_mesh == glam::Mat4::IDENTITY {
+                                transform
+                            } else {
+                                Transform::from_matrix(transform.world_from_object * inst.world_from_mesh)
+                            };
+                            (model.meshes[inst.mesh].clone(), t)
+                        })
+                        .collect();
+                    let mtime = std::fs::metadata(&path).and_then(|m| m.modified()).ok();
+                    let key = format!(
+                        "gltf {} {mtime:?} {weighting:?} {:?}",
+                        path.display(),
+                        transform.world_from_object
+                    );
+                    let shape = ObjectShape::MeshGroup {
+                        parts,
+                        materials: model.materials.len(),
+                        weighting,
+                    };
+                    return Ok((shape, key, Some(MeshSource::Gltf(model))));
+                }
                 let mesh = self.load_mesh(&path, src, &pf)?;
                 for w in &mesh.warnings {
                     warnings.push(format!("{}: {w}", path.display()));
                 }
-                let weighting = o.normal_weighting.unwrap_or(NormalWeighting::Angle);
                 let mtime = std::fs::metadata(&path).and_then(|m| m.modified()).ok();
                 let key = format!(
                     "mesh {} {mtime:?} {weighting:?} {:?}",
@@ -367,7 +457,7 @@ impl SceneBuilder {
                         weighting,
                     },
                     key,
-                    Some(mesh),
+                    Some(MeshSource::Obj(mesh)),
                 ))
             }
         }
@@ -473,6 +563,35 @@ impl SceneBuilder {
                 }
             }
         }
+    }
+
+    /// A glTF file, from the cache while its modification time is unchanged.
+    fn load_gltf(&mut self, path: &Path, src: &SceneSource, field: &str) -> Result<Arc<GltfModel>, SceneError> {
+        let mtime = std::fs::metadata(path).and_then(|m| m.modified()).ok();
+        if let Some((t, m)) = self.gltf_models.get(path)
+            && *t == mtime
+            && mtime.is_some()
+        {
+            return Ok(m.clone());
+        }
+        let model = load_gltf_file(path).map_err(|e| SceneError::Mesh {
+            path: src.file.clone(),
+            at: src
+                .text
+                .as_deref()
+                .and_then(|t| crate::scene_desc::locate_field(t, field)),
+            field: field.to_string(),
+            mesh_path: path.to_path_buf(),
+            line: None,
+            message: if path.exists() {
+                e.to_string()
+            } else {
+                "file not found".into()
+            },
+        })?;
+        let model = Arc::new(model);
+        self.gltf_models.insert(path.to_path_buf(), (mtime, model.clone()));
+        Ok(model)
     }
 
     fn load_mesh(&mut self, path: &Path, src: &SceneSource, field: &str) -> Result<Arc<ObjMesh>, SceneError> {

@@ -43,6 +43,15 @@ pub enum ObjectShape {
         transform: Transform,
         weighting: NormalWeighting,
     },
+    /// Several meshes placed as one object (a glTF file's node tree): each part becomes an
+    /// instance of the object, and all share its material slots: one for triangles without
+    /// a material, then one per file material (`materials` of them), which the parts'
+    /// `triangle_material` index.
+    MeshGroup {
+        parts: Vec<(Arc<ObjMesh>, Transform)>,
+        materials: usize,
+        weighting: NormalWeighting,
+    },
 }
 
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -180,6 +189,25 @@ impl Geometry {
                     g.triangle_count += blas.triangle_count();
                     g.instances
                         .push(Instance::new(blas, transform, object, slot_base, first_tri));
+                }
+                ObjectShape::MeshGroup {
+                    parts,
+                    materials,
+                    weighting,
+                } => {
+                    let slot_base = g.slots.len() as u32;
+                    g.slots.push(MaterialSlot { object, mtl: None });
+                    g.slots.extend((0..*materials).map(|i| MaterialSlot {
+                        object,
+                        mtl: Some(i as u32),
+                    }));
+                    for (mesh, transform) in parts {
+                        let blas = cache.get(mesh, *weighting);
+                        let first_tri = g.triangle_count as u32;
+                        g.triangle_count += blas.triangle_count();
+                        g.instances
+                            .push(Instance::new(blas, transform, object, slot_base, first_tri));
+                    }
                 }
             }
         }

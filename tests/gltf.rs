@@ -1,0 +1,735 @@
+//! glTF import through the public API: geometry placed through a node hierarchy (world
+//! positions worked out by hand), primitive modes and index types, sparse and interleaved
+//! accessors, the material mapping, the three ways of storing buffers (base64, an external
+//! `.bin`, a `.glb`), a glTF copy of an OBJ scene rendering the same bits, and broken files
+//! whose errors name the file and the JSON path.
+
+use glam::{Vec2, Vec3};
+use glint::scene::Scene;
+use glint::scene::gltf::{GltfModel, load_gltf_file};
+use glint::scene_desc::MaterialKind;
+use glint::tracer::render::{RenderOptions, render_image};
+use serde_json::{Value, json};
+use std::path::{Path, PathBuf};
+
+fn scratch(name: &str) -> PathBuf {
+    let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join("gltf").join(name);
+    std::fs::create_dir_all(&dir).expect("scratch dir");
+    dir
+}
+
+fn base64(bytes: &[u8]) -> String {
+    const A: &[u8; 64] = b"ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
+    let mut s = String::new();
+    for c in bytes.chunks(3) {
+        let n = (c[0] as u32) << 16 | (*c.get(1).unwrap_or(&0) as u32) << 8 | *c.get(2).unwrap_or(&0) as u32;
+        for k in 0..4 {
+            if k <= c.len() {
+                s.push(A[(n >> (18 - 6 * k) & 63) as usize] as char);
+            } else {
+                s.push('=');
+            }
+        }
+    }
+    s
+}
+
+/// A glTF document under construction: one binary buffer, its views and accessors.
+#[derive(Default)]
+struct Doc {
+    bin: Vec<u8>,
+    views: Vec<Value>,
+    accessors: Vec<Value>,
+}
+
+impl Doc {
+    fn view(&mut self, bytes: &[u8], stride: Option<usize>) -> usize {
+        while !self.bin.len().is_multiple_of(4) {
+            self.bin.push(0);
+        }
+        let mut v = json!({"buffer": 0, "byteOffset": self.bin.len(), "byteLength": bytes.len()});
+        if let Some(s) = stride {
+            v["byteStride"] = json!(s);
+        }
+        self.bin.extend_from_slice(bytes);
+        self.views.push(v);
+        self.views.len() - 1
+    }
+
+    fn accessor(&mut self, a: Value) -> usize {
+        self.accessors.push(a);
+        self.accessors.len() - 1
+    }
+
+    /// A float accessor of `comps` components an element (VEC2 or VEC3), with min and max.
+    fn floats(&mut self, data: &[f32], comps: usize) -> usize {
+        let bytes: Vec<u8> = data.iter().flat_map(|f| f.to_le_bytes()).collect();
+        let view = self.view(&bytes, None);
+        let ty = if comps == 2 { "VEC2" } else { "VEC3" };
+        let (mut lo, mut hi) = (vec![f32::MAX; comps], vec![f32::MIN; comps]);
+        for e in data.chunks(comps) {
+            for k in 0..comps {
+                lo[k] = lo[k].min(e[k]);
+                hi[k] = hi[k].max(e[k]);
+            }
+        }
+        self.accessor(
+            json!({"bufferView": view, "componentType": 5126, "count": data.len() / comps,
+                              "type": ty, "min": lo, "max": hi}),
+        )
+    }
+
+    fn positions(&mut self, p: &[Vec3]) -> usize {
+        let flat: Vec<f32> = p.iter().flat_map(|v| v.to_array()).collect();
+        self.floats(&flat, 3)
+    }
+
+    /// An index accessor of component type 5121 (u8), 5123 (u16) or 5125 (u32).
+    fn indices(&mut self, idx: &[u32], component: u32) -> usize {
+        let bytes: Vec<u8> = match component {
+            5121 => idx.iter().map(|&i| i as u8).collect(),
+            5123 => idx.iter().flat_map(|&i| (i as u16).to_le_bytes()).collect(),
+            _ => idx.iter().flat_map(|&i| i.to_le_bytes()).collect(),
+        };
+        let view = self.view(&bytes, None);
+        self.accessor(json!({"bufferView": view, "componentType": component, "count": idx.len(), "type": "SCALAR"}))
+    }
+
+    /// The document's JSON with `rest` (meshes, nodes, ...) merged in and the buffer given by
+    /// `uri` (None: the GLB BIN chunk).
+    fn json(&self, rest: Value, uri: Option<String>) -> Value {
+        let mut buffer = json!({"byteLength": self.bin.len()});
+        if let Some(u) = uri {
+            buffer["uri"] = json!(u);
+        }
+        let mut v = json!({
+            "asset": {"version": "2.0"},
+            "buffers": [buffer],
+            "bufferViews": self.views,
+            "accessors": self.accessors,
+        });
+        for (k, x) in rest.as_object().expect("object").clone() {
+            v[k] = x;
+        }
+        v
+    }
+
+    fn write_base64(&self, path: &Path, rest: Value) {
+        let uri = format!("data:application/octet-stream;base64,{}", base64(&self.bin));
+        std::fs::write(path, self.json(rest, Some(uri)).to_string()).expect("write gltf");
+    }
+
+    fn write_external(&self, path: &Path, rest: Value) {
+        let bin_name = path.with_extension("bin");
+        std::fs::write(&bin_name, &self.bin).expect("write bin");
+        let name = bin_name.file_name().and_then(|n| n.to_str()).expect("name").to_string();
+        std::fs::write(path, self.json(rest, Some(name)).to_string()).expect("write gltf");
+    }
+
+    fn write_glb(&self, path: &Path, rest: Value) {
+        let mut js = self.json(rest, None).to_string().into_bytes();
+        while !js.len().is_multiple_of(4) {
+            js.push(b' ');
+        }
+        let mut bin = self.bin.clone();
+        while !bin.len().is_multiple_of(4) {
+            bin.push(0);
+        }
+        let mut out = b"glTF".to_vec();
+        out.extend_from_slice(&2u32.to_le_bytes());
+        out.extend_from_slice(&((12 + 8 + js.len() + 8 + bin.len()) as u32).to_le_bytes());
+        out.extend_from_slice(&(js.len() as u32).to_le_bytes());
+        out.extend_from_slice(b"JSON");
+        out.extend_from_slice(&js);
+        out.extend_from_slice(&(bin.len() as u32).to_le_bytes());
+        out.extend_from_slice(b"BIN\0");
+        out.extend_from_slice(&bin);
+        std::fs::write(path, out).expect("write glb");
+    }
+}
+
+fn load(path: &Path) -> GltfModel {
+    load_gltf_file(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()))
+}
+
+/// A scene holding one mesh object at `path`, with a camera and a light.
+fn scene_text(path: &Path, extra: &str) -> String {
+    format!(
+        "[camera]\nposition = [0.3, 0.8, 4.0]\nlook_at = [0.0, 0.0, 0.0]\nvfov_deg = 35.0\n\
+         [render]\nwidth = 48\nheight = 36\nspp = 2\n\
+         [[materials]]\nname = \"m\"\nalbedo = [0.7, 0.5, 0.3]\n\
+         [[lights]]\nkind = \"point\"\nposition = [2.0, 3.0, 3.0]\nintensity = 40.0\n\
+         [[objects]]\nkind = \"mesh\"\npath = {:?}\n{extra}",
+        path.display().to_string()
+    )
+}
+
+fn scene(path: &Path, extra: &str) -> Scene {
+    let text = scene_text(path, extra);
+    let dir = path.parent().expect("dir");
+    Scene::from_toml_str(&text, &dir.join("inline.toml"), dir).unwrap_or_else(|e| panic!("{e}"))
+}
+
+fn close(a: Vec3, b: Vec3) -> bool {
+    (a - b).abs().max_element() < 1e-5
+}
+
+const TRIANGLE: [Vec3; 3] = [Vec3::ZERO, Vec3::X, Vec3::Y];
+
+#[test]
+fn a_three_level_hierarchy_places_vertices_where_worked_out_by_hand() {
+    let dir = scratch("hierarchy");
+    let mut d = Doc::default();
+    let pos = d.positions(&TRIANGLE);
+    let s = std::f32::consts::FRAC_1_SQRT_2;
+    let rest = json!({
+        "scene": 0,
+        "scenes": [{"nodes": [0, 3]}],
+        "nodes": [
+            // Root: scale 2, then move +1 in x.
+            {"children": [1], "translation": [1.0, 0.0, 0.0], "scale": [2.0, 2.0, 2.0]},
+            // Child: 90 degrees about +z, (x, y, z) -> (-y, x, z).
+            {"children": [2], "rotation": [0.0, 0.0, s, s]},
+            // Grandchild: a column-major matrix moving +3 in z.
+            {"mesh": 0, "matrix": [1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0, 0, 0, 3, 1]},
+            // A second root placing the same mesh at x = -5 (instancing).
+            {"mesh": 0, "translation": [-5.0, 0.0, 0.0]},
+        ],
+        "meshes": [{"primitives": [{"attributes": {"POSITION": pos}}]}],
+    });
+    let path = dir.join("tree.gltf");
+    d.write_base64(&path, rest);
+    let model = load(&path);
+    assert_eq!(model.meshes.len(), 1, "one shared mesh for two nodes");
+    assert_eq!(model.instances.len(), 2);
+
+    // The object moves the whole file up by 10.
+    let sc = scene(&path, "translate = [0.0, 10.0, 0.0]\n");
+    assert_eq!(sc.triangle_count(), 2);
+    let tris = sc.geometry.world_triangles();
+    // v -> v + (0, 0, 3) -> (-y, x, z) -> 2 v + (1, 0, 0) -> + (0, 10, 0).
+    let want_nested = [
+        Vec3::new(1.0, 10.0, 6.0),
+        Vec3::new(1.0, 12.0, 6.0),
+        Vec3::new(-1.0, 10.0, 6.0),
+    ];
+    let want_root = [
+        Vec3::new(-5.0, 10.0, 0.0),
+        Vec3::new(-4.0, 10.0, 0.0),
+        Vec3::new(-5.0, 11.0, 0.0),
+    ];
+    for (got, want) in tris.iter().zip([want_nested, want_root]) {
+        for k in 0..3 {
+            assert!(close(got[k], want[k]), "{got:?} vs {want:?}");
+        }
+    }
+    // Both instances share one BLAS.
+    assert!(std::sync::Arc::ptr_eq(
+        &sc.geometry.instances[0].blas,
+        &sc.geometry.instances[1].blas
+    ));
+}
+
+#[test]
+fn strips_fans_and_every_index_type_triangulate() {
+    let dir = scratch("modes");
+    let mut d = Doc::default();
+    let strip: Vec<Vec3> = (0..6).map(|i| Vec3::new((i / 2) as f32, (i % 2) as f32, 0.0)).collect();
+    let p = d.positions(&strip);
+    let i8s = d.indices(&[0, 1, 2, 3, 4, 5], 5121);
+    let i16s = d.indices(&[0, 1, 2, 3], 5123);
+    let i32s = d.indices(&[0, 1, 2, 2, 1, 3], 5125);
+    let rest = json!({
+        "nodes": [{"mesh": 0}],
+        "meshes": [{"primitives": [
+            {"attributes": {"POSITION": p}, "indices": i8s, "mode": 5},
+            {"attributes": {"POSITION": p}, "indices": i16s, "mode": 6},
+            {"attributes": {"POSITION": p}, "indices": i32s, "mode": 4},
+            {"attributes": {"POSITION": p}, "mode": 0},
+            {"attributes": {"POSITION": p}, "mode": 4},
+        ]}],
+    });
+    let path = dir.join("modes.glb");
+    d.write_glb(&path, rest);
+    let model = load(&path);
+    let m = &model.meshes[0];
+    // Strip of 6: 4 triangles; fan of 4: 2; list of 6 indices: 2; points: none; a list of
+    // 6 vertices without indices: 2.
+    assert_eq!(m.triangles.len(), 4 + 2 + 2 + 2);
+    // Vertices are numbered per primitive (6 each, points skipped).
+    assert_eq!(m.positions.len(), 6 * 4);
+    assert_eq!(&m.triangles[..4], &[[0, 1, 2], [1, 3, 2], [2, 3, 4], [3, 5, 4]]);
+    assert_eq!(&m.triangles[4..6], &[[7, 8, 6], [8, 9, 6]]);
+    assert_eq!(&m.triangles[6..8], &[[12, 13, 14], [14, 13, 15]]);
+    assert_eq!(&m.triangles[8..], &[[18, 19, 20], [21, 22, 23]]);
+    assert!(
+        m.warnings
+            .iter()
+            .any(|w| w.contains("primitives[3]") && w.contains("points")),
+        "{:?}",
+        m.warnings
+    );
+    // Every strip triangle faces the same way (+z or -z), as the first.
+    let n = |t: [u32; 3]| {
+        let q = t.map(|i| m.positions[i as usize]);
+        (q[1] - q[0]).cross(q[2] - q[0]).z.signum()
+    };
+    assert!(m.triangles[..4].iter().all(|&t| n(t) == n(m.triangles[0])));
+}
+
+#[test]
+fn interleaved_and_sparse_accessors_read_like_dense_ones() {
+    let dir = scratch("sparse");
+    let mut d = Doc::default();
+    // Interleaved position + normal, 24 bytes a vertex.
+    let mut bytes = Vec::new();
+    for v in TRIANGLE {
+        for f in v.to_array().into_iter().chain([0.0, 0.0, 1.0]) {
+            bytes.extend_from_slice(&f32::to_le_bytes(f));
+        }
+    }
+    let view = d.view(&bytes, Some(24));
+    let pos = d.accessor(
+        json!({"bufferView": view, "componentType": 5126, "count": 3, "type": "VEC3",
+                                 "min": [0, 0, 0], "max": [1, 1, 0]}),
+    );
+    let nrm =
+        d.accessor(json!({"bufferView": view, "byteOffset": 12, "componentType": 5126, "count": 3, "type": "VEC3"}));
+    // A sparse copy: vertex 2 moved to (0, 2, 0) by one substitution over the dense data.
+    let sidx = d.view(&2u16.to_le_bytes(), None);
+    let sval: Vec<u8> = [0.0f32, 2.0, 0.0].iter().flat_map(|f| f.to_le_bytes()).collect();
+    let sval = d.view(&sval, None);
+    let sparse = d.accessor(json!({"bufferView": view, "componentType": 5126, "count": 3, "type": "VEC3",
+        "min": [0, 0, 0], "max": [1, 2, 0],
+        "sparse": {"count": 1, "indices": {"bufferView": sidx, "componentType": 5123}, "values": {"bufferView": sval}}}));
+    let rest = json!({
+        "nodes": [{"mesh": 0}, {"mesh": 1}],
+        "meshes": [
+            {"primitives": [{"attributes": {"POSITION": pos, "NORMAL": nrm}}]},
+            {"primitives": [{"attributes": {"POSITION": sparse}}]},
+        ],
+    });
+    let path = dir.join("sparse.gltf");
+    d.write_external(&path, rest);
+    let model = load(&path);
+    assert_eq!(model.meshes[0].positions, TRIANGLE.to_vec());
+    assert_eq!(model.meshes[0].normals, vec![Vec3::Z; 3]);
+    assert_eq!(model.meshes[0].normal_indices, vec![Some([0, 1, 2])]);
+    assert_eq!(
+        model.meshes[1].positions,
+        vec![Vec3::ZERO, Vec3::X, Vec3::new(0.0, 2.0, 0.0)]
+    );
+    assert_eq!(model.meshes[1].normal_indices, vec![None]);
+}
+
+/// A 2x1 PNG (red, white), base64 in a data URI.
+fn png_data_uri() -> String {
+    let img = image::RgbImage::from_raw(2, 1, vec![255, 0, 0, 255, 255, 255]).expect("image");
+    let mut png = Vec::new();
+    img.write_to(&mut std::io::Cursor::new(&mut png), image::ImageFormat::Png)
+        .expect("encode");
+    format!("data:image/png;base64,{}", base64(&png))
+}
+
+#[test]
+fn materials_map_onto_metal_plastic_glass_and_emitters() {
+    let dir = scratch("materials");
+    let mut d = Doc::default();
+    let p = d.positions(&TRIANGLE);
+    let uv = d.floats(&[0.0, 0.0, 1.0, 0.0, 0.0, 1.0], 2);
+    let prim = |m: usize| json!({"attributes": {"POSITION": p, "TEXCOORD_0": uv}, "material": m});
+    let rest = json!({
+        "extensionsUsed": ["KHR_materials_emissive_strength", "KHR_materials_transmission", "KHR_materials_ior"],
+        "nodes": [{"mesh": 0}],
+        "meshes": [{"primitives": [prim(0), prim(1), prim(2), prim(3), prim(4)]}],
+        "images": [{"uri": png_data_uri()}],
+        "samplers": [{"wrapS": 33071, "wrapT": 33071}],
+        "textures": [{"source": 0, "sampler": 0}],
+        "materials": [
+            {"name": "gold", "pbrMetallicRoughness": {"baseColorFactor": [1.0, 0.8, 0.3, 1.0],
+                "metallicFactor": 1.0, "roughnessFactor": 0.25}},
+            {"name": "red plastic", "pbrMetallicRoughness": {"baseColorFactor": [0.6, 0.1, 0.1, 1.0],
+                "metallicFactor": 0.2, "roughnessFactor": 0.5}},
+            {"name": "glass", "pbrMetallicRoughness": {"metallicFactor": 0.0, "roughnessFactor": 0.0},
+                "extensions": {"KHR_materials_transmission": {"transmissionFactor": 0.9},
+                               "KHR_materials_ior": {"ior": 1.33}}},
+            {"name": "lamp", "emissiveFactor": [1.0, 0.5, 0.25],
+                "extensions": {"KHR_materials_emissive_strength": {"emissiveStrength": 8.0}}},
+            {"pbrMetallicRoughness": {"baseColorFactor": [0.5, 1.0, 1.0, 1.0], "metallicFactor": 0.0,
+                "baseColorTexture": {"index": 0}}},
+        ],
+    });
+    let path = dir.join("materials.gltf");
+    d.write_base64(&path, rest);
+    let model = load(&path);
+    let m: Vec<_> = model.materials.iter().map(|m| &m.desc).collect();
+    assert_eq!(m.len(), 5);
+    assert_eq!(
+        (m[0].kind, m[0].albedo, m[0].roughness),
+        (MaterialKind::Metal, [1.0, 0.8, 0.3], 0.25)
+    );
+    assert_eq!(
+        (m[1].kind, m[1].albedo, m[1].roughness, m[1].ior),
+        (MaterialKind::Plastic, [0.6, 0.1, 0.1], 0.5, 1.5)
+    );
+    assert_eq!((m[2].transparency, m[2].ior, m[2].name.as_str()), (0.9, 1.33, "glass"));
+    assert_eq!(m[3].emission, Some([8.0, 4.0, 2.0]));
+    assert_eq!(m[4].name, "material 4");
+    // The texture: red then white, the factor's 0.5 in red folded in; clamped as the sampler asks.
+    let map = model.materials[4].albedo_map.as_ref().expect("texture decoded");
+    assert_eq!(map.wrap, glint::scene_desc::TextureWrap::Clamp);
+    assert_eq!(map.texture.texel(0, 0), Vec3::new(0.5, 0.0, 0.0));
+    assert_eq!(map.texture.texel(1, 0), Vec3::new(0.5, 1.0, 1.0));
+    // glTF's v runs down: (u, v) = (0, 1) in the file is (0, 0) in Glint.
+    assert_eq!(model.meshes[0].texcoords[2], Vec2::new(0.0, 0.0));
+
+    // Through a scene: the file's materials, named after the object, unless it gives one.
+    let sc = scene(&path, "name = \"model\"\n");
+    let names: Vec<&str> = (0..5)
+        .map(|k| sc.material_of(sc.geometry.slots.len() as u32 - 5 + k).name.as_str())
+        .collect();
+    assert_eq!(
+        names,
+        [
+            "model:gold",
+            "model:red plastic",
+            "model:glass",
+            "model:lamp",
+            "model:material 4"
+        ]
+    );
+    assert_eq!(sc.emitters.len(), 1, "the lamp's triangle is a light");
+    let own = scene(&path, "material = \"m\"\n");
+    let slot = own.geometry.slots.len() as u32 - 1;
+    assert_eq!(own.material_of(slot).name, "m");
+}
+
+/// A UV sphere: positions and triangles, north pole first.
+fn sphere(rings: usize, segments: usize) -> (Vec<Vec3>, Vec<[u32; 3]>) {
+    let mut v = vec![Vec3::Y];
+    for r in 1..rings {
+        let th = std::f32::consts::PI * r as f32 / rings as f32;
+        for s in 0..segments {
+            let ph = std::f32::consts::TAU * s as f32 / segments as f32;
+            v.push(Vec3::new(th.sin() * ph.cos(), th.cos(), -th.sin() * ph.sin()));
+        }
+    }
+    v.push(Vec3::NEG_Y);
+    let idx = |r: usize, s: usize| (1 + (r - 1) * segments + s % segments) as u32;
+    let last = (v.len() - 1) as u32;
+    let mut t = Vec::new();
+    for s in 0..segments {
+        t.push([0, idx(1, s), idx(1, s + 1)]);
+        for r in 1..rings - 1 {
+            t.push([idx(r, s), idx(r + 1, s), idx(r + 1, s + 1)]);
+            t.push([idx(r, s), idx(r + 1, s + 1), idx(r, s + 1)]);
+        }
+        t.push([idx(rings - 1, s), last, idx(rings - 1, s + 1)]);
+    }
+    (v, t)
+}
+
+fn render(sc: &Scene) -> Vec<Vec3> {
+    let opts = RenderOptions {
+        threads: 2,
+        ..Default::default()
+    };
+    render_image(sc, &opts, &|_| {}).film.linear_image()
+}
+
+#[test]
+fn a_gltf_copy_of_an_obj_renders_the_same_bits() {
+    let dir = scratch("same_bits");
+    let (v, t) = sphere(7, 11);
+    // The OBJ reader renumbers vertices in order of first use; computed normals see the same
+    // sharing either way. The file normals are deliberately not the computed ones.
+    let normals: Vec<Vec3> = v.iter().map(|p| (*p + Vec3::new(0.1, 0.0, 0.0)).normalize()).collect();
+    for with_normals in [false, true] {
+        let mut obj = String::new();
+        for p in &v {
+            obj += &format!("v {} {} {}\n", p.x, p.y, p.z);
+        }
+        if with_normals {
+            for n in &normals {
+                obj += &format!("vn {} {} {}\n", n.x, n.y, n.z);
+            }
+        }
+        for f in &t {
+            let [a, b, c] = f.map(|i| i + 1);
+            obj += &if with_normals {
+                format!("f {a}//{a} {b}//{b} {c}//{c}\n")
+            } else {
+                format!("f {a} {b} {c}\n")
+            };
+        }
+        let obj_path = dir.join(format!("sphere_{with_normals}.obj"));
+        std::fs::write(&obj_path, obj).expect("write obj");
+        let obj_mesh = glint::scene::obj::load_obj_file(&obj_path).expect("obj");
+        assert_eq!(obj_mesh.triangles.len(), t.len());
+
+        let mut d = Doc::default();
+        let p = d.positions(&v);
+        let flat: Vec<u32> = t.iter().flatten().copied().collect();
+        let i = d.indices(&flat, 5125);
+        let mut attrs = json!({"POSITION": p});
+        if with_normals {
+            attrs["NORMAL"] = json!(d.positions(&normals));
+        }
+        let rest = json!({"nodes": [{"mesh": 0}], "meshes": [{"primitives": [{"attributes": attrs, "indices": i}]}]});
+        let gltf_path = dir.join(format!("sphere_{with_normals}.glb"));
+        d.write_glb(&gltf_path, rest);
+
+        let extra = "material = \"m\"\nshading = \"smooth\"\nrotate_deg = [10.0, 30.0, 0.0]\n";
+        let a = render(&scene(&obj_path, extra));
+        let b = render(&scene(&gltf_path, extra));
+        assert_eq!(a.len(), b.len());
+        let lit = a.iter().filter(|c| c.max_element() > 0.0).count();
+        assert!(lit > a.len() / 4, "the sphere fills the view: {lit} lit pixels");
+        let differ = a
+            .iter()
+            .zip(&b)
+            .filter(|(x, y)| x.to_array().map(f32::to_bits) != y.to_array().map(f32::to_bits))
+            .count();
+        assert_eq!(differ, 0, "normals from file: {with_normals}");
+    }
+}
+
+#[test]
+fn base64_external_and_binary_files_load_alike() {
+    let dir = scratch("storage");
+    let mut d = Doc::default();
+    let p = d.positions(&TRIANGLE);
+    let i = d.indices(&[0, 1, 2], 5123);
+    let rest = json!({"nodes": [{"mesh": 0, "translation": [0.0, 0.0, -1.0]}],
+                      "meshes": [{"primitives": [{"attributes": {"POSITION": p}, "indices": i}]}]});
+    d.write_base64(&dir.join("a.gltf"), rest.clone());
+    d.write_external(&dir.join("b.gltf"), rest.clone());
+    d.write_glb(&dir.join("c.glb"), rest);
+    let tris: Vec<_> = ["a.gltf", "b.gltf", "c.glb"]
+        .iter()
+        .map(|n| scene(&dir.join(n), "").geometry.world_triangles())
+        .collect();
+    assert_eq!(
+        tris[0],
+        vec![[
+            Vec3::new(0.0, 0.0, -1.0),
+            Vec3::new(1.0, 0.0, -1.0),
+            Vec3::new(0.0, 1.0, -1.0)
+        ]]
+    );
+    assert_eq!(tris[0], tris[1]);
+    assert_eq!(tris[0], tris[2]);
+}
+
+#[test]
+fn cameras_and_punctual_lights_convert_to_glint_units() {
+    let dir = scratch("lights");
+    let mut d = Doc::default();
+    let p = d.positions(&TRIANGLE);
+    let s = std::f32::consts::FRAC_1_SQRT_2;
+    let rest = json!({
+        "extensionsUsed": ["KHR_lights_punctual"],
+        "extensions": {"KHR_lights_punctual": {"lights": [
+            {"type": "point", "color": [1.0, 0.5, 0.5], "intensity": 20.0},
+            {"type": "directional", "intensity": 3.0},
+            {"type": "spot", "intensity": 5.0, "spot": {"outerConeAngle": 0.5}},
+        ]}},
+        "cameras": [{"type": "perspective", "perspective": {"yfov": 0.5, "znear": 0.1}}],
+        "nodes": [
+            {"mesh": 0},
+            {"camera": 0, "translation": [0.0, 1.0, 5.0]},
+            {"extensions": {"KHR_lights_punctual": {"light": 0}}, "translation": [1.0, 2.0, 3.0]},
+            // Rotated -90 degrees about x: its -z turns to -y (straight down).
+            {"extensions": {"KHR_lights_punctual": {"light": 1}}, "rotation": [-s, 0.0, 0.0, s]},
+            {"extensions": {"KHR_lights_punctual": {"light": 2}}},
+        ],
+    });
+    let mut rest = rest;
+    rest["meshes"] = json!([{"primitives": [{"attributes": {"POSITION": p}}]}]);
+    let path = dir.join("lights.gltf");
+    d.write_base64(&path, rest);
+    let model = load(&path);
+    let cam = model.camera.as_ref().expect("camera");
+    assert!(close(cam.position, Vec3::new(0.0, 1.0, 5.0)));
+    assert!(close(cam.look_at, Vec3::new(0.0, 1.0, 4.0)));
+    assert!((cam.vfov_deg - 0.5f32.to_degrees()).abs() < 1e-4);
+    assert_eq!(model.lights.len(), 3);
+    let l = &model.lights;
+    assert_eq!(
+        (l[0].position, l[0].color, l[0].intensity),
+        (Some([1.0, 2.0, 3.0]), [1.0, 0.5, 0.5], 20.0)
+    );
+    let dir_down = Vec3::from(l[1].direction.expect("direction"));
+    assert!(close(dir_down, Vec3::NEG_Y), "{dir_down}");
+    assert_eq!(l[1].intensity, 3.0);
+    assert!(
+        model.warnings.iter().any(|w| w.contains("spot")),
+        "{:?}",
+        model.warnings
+    );
+}
+
+/// Writes `json` to `name` and returns the scene error for an object loading it.
+fn scene_error(dir: &Path, name: &str, json: &Value) -> String {
+    let path = dir.join(name);
+    std::fs::write(&path, json.to_string()).expect("write");
+    let text = scene_text(&path, "");
+    match Scene::from_toml_str(&text, &dir.join("errors.toml"), dir) {
+        Ok(_) => panic!("{name} loaded"),
+        Err(e) => e.to_string(),
+    }
+}
+
+#[test]
+fn broken_files_name_the_file_and_the_json_path() {
+    let dir = scratch("errors");
+    let mut d = Doc::default();
+    let p = d.positions(&TRIANGLE);
+    let i = d.indices(&[0, 1, 9], 5123);
+    let good = d.json(
+        json!({"nodes": [{"mesh": 0}], "meshes": [{"primitives": [{"attributes": {"POSITION": p}, "indices": i}]}]}),
+        Some(format!("data:application/octet-stream;base64,{}", base64(&d.bin))),
+    );
+    let e = scene_error(&dir, "index.gltf", &good);
+    assert!(e.contains("errors.toml") && e.contains("index.gltf"), "{e}");
+    assert!(
+        e.contains("meshes[0].primitives[0].indices: index 9 out of range for 3 vertices"),
+        "{e}"
+    );
+
+    let mut v = good.clone();
+    v["accessors"][0]["count"] = json!(300);
+    let e = scene_error(&dir, "count.gltf", &v);
+    assert!(
+        e.contains("accessors[0]: 300 elements of 12 bytes") && e.contains("attributes.POSITION"),
+        "{e}"
+    );
+
+    let mut v = good.clone();
+    v["nodes"] = json!([{"children": [1]}, {"children": [0], "mesh": 0}]);
+    let e = scene_error(&dir, "cycle.gltf", &v);
+    assert!(e.contains("nodes[0]: is part of a cycle"), "{e}");
+
+    let mut v = good.clone();
+    v["buffers"][0]["uri"] = json!("data:application/octet-stream;base64,AA!A");
+    let e = scene_error(&dir, "b64.gltf", &v);
+    assert!(
+        e.contains("buffers[0].uri: bad base64: character '!' at offset 2"),
+        "{e}"
+    );
+
+    let mut v = good.clone();
+    v["extensionsRequired"] = json!(["EXT_meshopt_compression"]);
+    v["extensionsUsed"] = json!(["EXT_meshopt_compression"]);
+    let e = scene_error(&dir, "meshopt.gltf", &v);
+    assert!(
+        e.contains("extensionsRequired[0]") && e.contains("EXT_meshopt_compression"),
+        "{e}"
+    );
+
+    let mut v = good.clone();
+    v["meshes"][0]["primitives"][0]["mode"] = json!("triangles");
+    let e = scene_error(&dir, "mode.gltf", &v);
+    assert!(e.contains("meshes[0].primitives[0].mode"), "{e}");
+}
+
+#[test]
+fn an_undecodable_image_warns_and_keeps_the_base_colour() {
+    let dir = scratch("bad_image");
+    let mut d = Doc::default();
+    let p = d.positions(&TRIANGLE);
+    let uv = d.floats(&[0.0; 6], 2);
+    let rest = json!({
+        "nodes": [{"mesh": 0}],
+        "meshes": [{"primitives": [{"attributes": {"POSITION": p, "TEXCOORD_0": uv}, "material": 0}]}],
+        "images": [{"uri": "data:image/png;base64,iVBORw0KGgo="}],
+        "textures": [{"source": 0}],
+        "materials": [{"pbrMetallicRoughness": {"baseColorFactor": [0.2, 0.4, 0.6, 1.0], "baseColorTexture": {"index": 0}}}],
+    });
+    let path = dir.join("bad_image.gltf");
+    d.write_base64(&path, rest);
+    let model = load(&path);
+    assert!(model.materials[0].albedo_map.is_none());
+    assert_eq!(model.materials[0].desc.albedo, [0.2, 0.4, 0.6]);
+    assert!(
+        model
+            .warnings
+            .iter()
+            .any(|w| w.contains("materials[0].pbrMetallicRoughness.baseColorTexture: images[0]")),
+        "{:?}",
+        model.warnings
+    );
+}
+
+#[test]
+fn a_model_opens_without_a_scene_file_framed_lit_and_grounded() {
+    let dir = scratch("standalone");
+    let mut d = Doc::default();
+    // A red box, 2 x 1 x 1, well off the origin.
+    let c: Vec<Vec3> = (0..8)
+        .map(|i| {
+            Vec3::new(
+                10.0 + 2.0 * (i & 1) as f32,
+                5.0 + ((i >> 1) & 1) as f32,
+                -3.0 + (i >> 2) as f32,
+            )
+        })
+        .collect();
+    let p = d.positions(&c);
+    let quads = [
+        [0, 2, 3, 1],
+        [4, 5, 7, 6],
+        [0, 1, 5, 4],
+        [2, 6, 7, 3],
+        [0, 4, 6, 2],
+        [1, 3, 7, 5],
+    ];
+    let idx: Vec<u32> = quads
+        .iter()
+        .flat_map(|q| [q[0], q[1], q[2], q[0], q[2], q[3]])
+        .collect();
+    let i = d.indices(&idx, 5123);
+    let rest = json!({
+        "nodes": [{"mesh": 0}],
+        "meshes": [{"primitives": [{"attributes": {"POSITION": p}, "indices": i, "material": 0}]}],
+        "materials": [{"pbrMetallicRoughness": {"baseColorFactor": [0.8, 0.05, 0.05, 1.0], "metallicFactor": 0.0}}],
+    });
+    let path = dir.join("box.glb");
+    d.write_glb(&path, rest);
+    let (mut desc, src) = glint::scene::SceneSource::read(&path).expect("opens");
+    assert_eq!(desc.objects.len(), 2, "the model and a ground");
+    assert_eq!(desc.lights.len(), 1, "a key light");
+    assert!(desc.environment.is_some(), "a sky");
+    // The albedo view: the box's red covers part of the frame and none of its border.
+    desc.render.width = 64;
+    desc.render.height = 48;
+    desc.render.spp = 1;
+    desc.render.view = glint::scene_desc::View::Albedo;
+    let sc = glint::scene::SceneBuilder::default()
+        .build(&desc, &src)
+        .expect("builds");
+    let img = render(&sc);
+    let red = |v: &Vec3| (v.x - 0.8).abs() < 1e-3 && v.y < 0.1;
+    let (w, h) = (64, 48);
+    let count = img.iter().filter(|v| red(v)).count();
+    assert!(count > w * h / 20, "the box fills part of the frame: {count} pixels");
+    let border = (0..w * h).filter(|&k| k % w == 0 || k % w == w - 1 || k / w == 0 || k / w == h - 1);
+    assert_eq!(border.filter(|&k| red(&img[k])).count(), 0, "the box is framed whole");
+    // The ground shows below it.
+    assert!(img.iter().any(|v| (v.x - 0.5).abs() < 1e-3 && (v.y - 0.5).abs() < 1e-3));
+
+    // `glint render box.glb` renders it too.
+    let out = dir.join("box.png");
+    let status = std::process::Command::new(env!("CARGO_BIN_EXE_glint"))
+        .args([
+            "render",
+            path.to_str().expect("utf-8"),
+            "-o",
+            out.to_str().expect("utf-8"),
+        ])
+        .args(["--width", "32", "--height", "24", "--spp", "1", "--quiet"])
+        .status()
+        .expect("run glint");
+    assert!(status.success());
+    assert!(std::fs::metadata(&out).is_ok_and(|m| m.len() > 0));
+}
