@@ -5,8 +5,9 @@
 //!
 //! Hand-written files state what they must do on their first line (`# expect: render` or
 //! `# expect: error SUBSTRING|SUBSTRING`); files that cannot carry a comment are listed in
-//! `tests/hostile/scenes/EXPECT`. Generated files may do either, but the library and the
-//! binary must agree.
+//! `tests/hostile/scenes/EXPECT`; the glTF files of `tests/hostile/gltf/` (written by
+//! `scripts/make_hostile_gltf.py`) in `tests/hostile/gltf/EXPECT`. Generated files may do
+//! either, but the library and the binary must agree.
 //!
 //! More generated mutants: `GLINT_HOSTILE_MUTANTS=2000 cargo test --test hostile -- --nocapture`.
 
@@ -93,7 +94,7 @@ fn check(case: &Case, lib: &Outcome, bin: &Outcome) -> Result<(), String> {
                 if !lm.contains(s.as_str()) {
                     return Err(format!("library error lacks '{s}': {lm}"));
                 }
-                if case.mesh.is_none() && !bm.contains(s.as_str()) {
+                if !case.is_obj() && !bm.contains(s.as_str()) {
                     return Err(format!("glint render error lacks '{s}': {bm}"));
                 }
             }

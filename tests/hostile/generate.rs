@@ -85,6 +85,30 @@ const OBJ_TOKENS: &[&str] = &[
     "1e39",
 ];
 
+const GLTF_TOKENS: &[&str] = &[
+    "0",
+    "-1",
+    "1e39",
+    "99",
+    "4294967295",
+    "null",
+    "\"\"",
+    "[]",
+    "{}",
+    ",",
+    "]",
+    "}",
+    "\"mesh\": 0,",
+    "\"children\": [0],",
+    "\"byteOffset\": 40,",
+    "\"count\": 1000000,",
+    "\"mode\": 5,",
+    "\"type\": \"MAT4\",",
+    "\"componentType\": 5121,",
+    "\"byteStride\": 4,",
+    "\"sparse\": {\"count\": 2, \"indices\": {\"bufferView\": 1, \"componentType\": 5123}, \"values\": {\"bufferView\": 0}},",
+];
+
 /// The base scene the scene mutants start from (`MESH` is replaced by the OBJ's path).
 const BASE_SCENE: &str = r#"[camera]
 position = [0.0, 1.0, 5.0]
@@ -272,8 +296,49 @@ pub fn generated_cases() -> Vec<Case> {
         let p = write(&dir, &format!("random_{i}.obj"), &bytes);
         cases.push(mesh_case(&dir, p, error(&[])));
     }
+    cases.extend(gltf_cases(&dir, n, &mut rng));
     cases.extend(structural_cases(&dir));
     cases.extend(special_file_cases(&dir));
+    cases
+}
+
+/// Truncations of a valid GLB, mutants of a valid glTF, a deep node chain and deep JSON.
+fn gltf_cases(dir: &Path, n: usize, rng: &mut Rng) -> Vec<Case> {
+    let corpus = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/hostile/gltf");
+    let glb = std::fs::read(corpus.join("valid_triangle.glb")).expect("valid GLB");
+    let gltf = std::fs::read(corpus.join("valid_triangle.gltf")).expect("valid glTF");
+    let mut cases = Vec::new();
+    for cut in (0..glb.len()).step_by(29) {
+        let p = write(dir, &format!("truncated_{cut:04}.glb"), &glb[..cut]);
+        cases.push(mesh_case(dir, p, Expect::Any));
+    }
+    for i in 0..n / 2 {
+        let m = mutate(&gltf, GLTF_TOKENS, rng);
+        let p = write(dir, &format!("mutant_{i:05}.gltf"), &m);
+        cases.push(mesh_case(dir, p, Expect::Any));
+    }
+    // A chain of 20000 nodes, the last holding the mesh: walked without recursion.
+    let mut v: serde_json::Value = serde_json::from_slice(&gltf).expect("valid JSON");
+    let chain: Vec<serde_json::Value> = (0..20_000)
+        .map(|i| {
+            if i == 19_999 {
+                serde_json::json!({"mesh": 0})
+            } else {
+                serde_json::json!({"children": [i + 1], "translation": [0.0, 0.0, 0.0]})
+            }
+        })
+        .collect();
+    v["nodes"] = serde_json::Value::Array(chain);
+    v["scenes"] = serde_json::json!([{"nodes": [0]}]);
+    let p = write(dir, "node_chain.gltf", v.to_string().as_bytes());
+    cases.push(mesh_case(dir, p, Expect::Render));
+    let nested = format!(
+        "{{\"asset\": {{\"version\": \"2.0\"}}, \"extras\": {}{}}}",
+        "[".repeat(5000),
+        "]".repeat(5000)
+    );
+    let p = write(dir, "deep_json.gltf", nested.as_bytes());
+    cases.push(mesh_case(dir, p, error(&["deep_json.gltf"])));
     cases
 }
 

@@ -39,7 +39,7 @@ impl Expect {
     }
 }
 
-/// One input: a scene file (for OBJ cases, a generated scene wrapping the OBJ).
+/// One input: a scene file (for OBJ and glTF cases, a generated scene wrapping the mesh).
 pub struct Case {
     pub scene: PathBuf,
     pub mesh: Option<PathBuf>,
@@ -49,6 +49,12 @@ pub struct Case {
 impl Case {
     pub fn label(&self) -> String {
         self.mesh.as_ref().unwrap_or(&self.scene).display().to_string()
+    }
+    /// Whether the case is an OBJ (whose library message also carries the OBJ reader's own).
+    pub fn is_obj(&self) -> bool {
+        self.mesh
+            .as_ref()
+            .is_some_and(|m| m.extension().and_then(|e| e.to_str()) == Some("obj"))
     }
     /// The file name every error message must contain.
     pub fn name_in_messages(&self) -> String {
@@ -104,18 +110,12 @@ fn toml_string(s: &str) -> String {
     format!("\"{escaped}\"")
 }
 
-/// Every file in `tests/hostile/scenes` and `tests/hostile/meshes`.
+/// Every file in `tests/hostile/scenes`, `tests/hostile/meshes` and `tests/hostile/gltf`.
 pub fn hand_written_cases() -> Vec<Case> {
     let dir = corpus_dir();
     let wrap_dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join("hostile-wrapped");
     std::fs::create_dir_all(&wrap_dir).expect("wrap folder");
-    let listed: Vec<(String, Expect)> = std::fs::read_to_string(dir.join("scenes/EXPECT"))
-        .expect("EXPECT list")
-        .lines()
-        .filter(|l| !l.starts_with('#') && !l.trim().is_empty())
-        .filter_map(|l| l.split_once('\t'))
-        .map(|(n, e)| (n.to_string(), Expect::parse(e)))
-        .collect();
+    let listed = expect_list(&dir.join("scenes/EXPECT"));
     let mut cases = Vec::new();
     for entry in sorted_files(&dir.join("scenes")) {
         let name = entry.file_name().and_then(|n| n.to_str()).unwrap_or("").to_string();
@@ -148,7 +148,36 @@ pub fn hand_written_cases() -> Vec<Case> {
             expect,
         });
     }
+    let gltf_listed = expect_list(&dir.join("gltf/EXPECT"));
+    for entry in sorted_files(&dir.join("gltf")) {
+        let name = entry.file_name().and_then(|n| n.to_str()).unwrap_or("").to_string();
+        if name == "EXPECT" {
+            continue;
+        }
+        let expect = gltf_listed
+            .iter()
+            .find(|(n, _)| *n == name)
+            .map(|(_, e)| e.clone())
+            .unwrap_or_else(|| panic!("{name}: not in gltf/EXPECT"));
+        let stem = name.replace('.', "_");
+        cases.push(Case {
+            scene: wrap_mesh(&wrap_dir, &entry, &stem),
+            mesh: Some(entry),
+            expect,
+        });
+    }
     cases
+}
+
+/// The `NAME<tab>EXPECTATION` lines of an EXPECT file.
+fn expect_list(path: &Path) -> Vec<(String, Expect)> {
+    std::fs::read_to_string(path)
+        .expect("EXPECT list")
+        .lines()
+        .filter(|l| !l.starts_with('#') && !l.trim().is_empty())
+        .filter_map(|l| l.split_once('\t'))
+        .map(|(n, e)| (n.to_string(), Expect::parse(e)))
+        .collect()
 }
 
 fn sorted_files(dir: &Path) -> Vec<PathBuf> {
@@ -170,7 +199,8 @@ pub fn run_library(case: &Case) -> Outcome {
     let worker = std::thread::Builder::new()
         .name("hostile-load".into())
         .spawn(move || {
-            let obj_message = mesh.map(|m| match load_obj_file(&m) {
+            let obj = mesh.filter(|m| m.extension().and_then(|e| e.to_str()) == Some("obj"));
+            let obj_message = obj.map(|m| match load_obj_file(&m) {
                 Ok(_) => String::new(),
                 Err(e) => e.to_string(),
             });
