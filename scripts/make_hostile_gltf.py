@@ -119,8 +119,7 @@ def main():
     write("unsupported_optional_extensions.gltf", g)
 
     g = base()
-    g["accessors"][0] = {"componentType": 5126, "count": 4000000000, "type": "VEC3",
-                         "min": [0, 0, 0], "max": [1, 1, 0]}
+    g["accessors"][0]["count"] = 4000000000
     write("absurd_count.gltf", g)
 
     g = base()
