@@ -733,3 +733,49 @@ fn a_model_opens_without_a_scene_file_framed_lit_and_grounded() {
     assert!(status.success());
     assert!(std::fs::metadata(&out).is_ok_and(|m| m.len() > 0));
 }
+
+#[test]
+fn the_obj_readers_limits_hold_for_the_whole_file() {
+    use glint::scene::gltf::load_gltf_file_with;
+    use glint::scene::obj::ObjLimits;
+    let dir = scratch("limits");
+    let mut d = Doc::default();
+    let p = d.positions(&TRIANGLE);
+    let i = d.indices(&[0, 1, 2, 2, 1, 0], 5123);
+    let rest = json!({"nodes": [{"mesh": 0}, {"mesh": 1}],
+        "meshes": [{"primitives": [{"attributes": {"POSITION": p}}]},
+                   {"primitives": [{"attributes": {"POSITION": p}, "indices": i}]}]});
+    let path = dir.join("two.gltf");
+    d.write_base64(&path, rest);
+    let limits = |t, v| ObjLimits {
+        max_triangles: t,
+        max_vertices: v,
+        ..ObjLimits::default()
+    };
+    let m = load_gltf_file_with(&path, &limits(3, 6)).expect("3 triangles and 6 vertices fit");
+    assert_eq!(m.meshes.iter().map(|m| m.triangles.len()).sum::<usize>(), 3);
+    let e = load_gltf_file_with(&path, &limits(2, 6)).expect_err("3 triangles");
+    assert_eq!(
+        e.to_string(),
+        "meshes[1].primitives[0].indices: 2 triangles would take the file past the limit of 2 triangles (1 read before)"
+    );
+    let e = load_gltf_file_with(&path, &limits(3, 5)).expect_err("6 vertices");
+    assert_eq!(
+        e.to_string(),
+        "meshes[1].primitives[0].attributes.POSITION: 3 vertices would take the file past the limit of 5 vertices \
+         (3 read before)"
+    );
+    // An attribute with another count than POSITION is refused by name.
+    let mut d = Doc::default();
+    let p = d.positions(&TRIANGLE);
+    let n = d.positions(&[Vec3::Z; 2]);
+    let rest =
+        json!({"nodes": [{"mesh": 0}], "meshes": [{"primitives": [{"attributes": {"POSITION": p, "NORMAL": n}}]}]});
+    let path = dir.join("short_normals.gltf");
+    d.write_base64(&path, rest);
+    let e = load_gltf_file(&path).expect_err("2 normals for 3 vertices");
+    assert_eq!(
+        e.to_string(),
+        "meshes[0].primitives[0].attributes.NORMAL: accessors[1] has 2 elements for 3 vertices"
+    );
+}

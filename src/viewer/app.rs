@@ -347,9 +347,7 @@ impl GlintApp {
                         self.replaced = true;
                         self.home_camera = self.desc.camera.clone();
                         self.source = source;
-                        // A glTF model opens as a scene made for it: Save must not write
-                        // TOML over the model, so the scene has no file until Save as.
-                        self.scene_path = (!crate::scene::gltf::is_gltf_path(&path)).then(|| path.clone());
+                        self.scene_path = Some(path.clone());
                         self.open_path = path.display().to_string();
                         self.history.clear();
                         self.edit_before = None;
@@ -685,10 +683,13 @@ impl GlintApp {
 
     pub fn save(&mut self) {
         match self.scene_path.clone() {
+            // A glTF model opens as a scene made for it; saving must not write TOML over it.
+            Some(p) if crate::scene::gltf::is_gltf_path(&p) => self.messages.push(format!(
+                "{} is a glTF model: use Save as to write a scene file",
+                p.display()
+            )),
             Some(p) => self.save_as(p),
-            None => self
-                .messages
-                .push("this scene has no scene file (the embedded scene, or a glTF model): use Save as".into()),
+            None => self.messages.push("the embedded scene has no file: use Save as".into()),
         }
     }
 

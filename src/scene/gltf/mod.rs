@@ -188,8 +188,9 @@ pub fn load_gltf_bytes(bytes: &[u8], dir: &Path, label: &str, limits: &ObjLimits
     let mut mesh_slot = vec![None; doc.meshes().count()];
     let meshes: Vec<gltf::Mesh> = doc.meshes().collect();
     let mut budget = Budget {
-        vertices: limits.max_vertices,
-        triangles: limits.max_triangles,
+        vertices: 0,
+        triangles: 0,
+        limits: *limits,
     };
     let mut placed = 0u64;
     let mut ignored = BTreeSet::new();
@@ -465,10 +466,27 @@ fn convert_light(
     Some(desc)
 }
 
-/// What is left of the file's vertex and triangle limits.
+/// Vertices and triangles read so far, against the file's limits.
 struct Budget {
     vertices: usize,
     triangles: usize,
+    limits: ObjLimits,
+}
+
+impl Budget {
+    fn vertices_left(&self) -> usize {
+        self.limits.max_vertices - self.vertices
+    }
+    fn triangles_left(&self) -> usize {
+        self.limits.max_triangles - self.triangles
+    }
+    /// The error for a primitive that would take the file past a limit.
+    fn exceeded(&self, path: &str, what: &str, adding: usize, max: usize, so_far: usize) -> GltfError {
+        GltfError::new(
+            path,
+            format!("{adding} {what} would take the file past the limit of {max} {what} ({so_far} read before)"),
+        )
+    }
 }
 
 /// Reads one glTF mesh: every triangle primitive appended (vertices numbered per primitive,
@@ -498,12 +516,22 @@ fn read_mesh(
             continue;
         };
         let attr = |name: &str| format!("{path}.attributes.{name}");
-        let (p, _) = data::read_floats(&pos, buffers, &[3], budget.vertices, &attr("POSITION"))?;
+        if pos.count() > budget.vertices_left() {
+            let (max, so_far) = (budget.limits.max_vertices, budget.vertices);
+            return Err(budget.exceeded(&attr("POSITION"), "vertices", pos.count(), max, so_far));
+        }
+        let (p, _) = data::read_floats(&pos, buffers, &[3], budget.vertices_left(), &attr("POSITION"))?;
         let nverts = p.len() / 3;
-        budget.vertices -= nverts;
+        budget.vertices += nverts;
         let indices = match prim.indices() {
             Some(a) => {
-                let cap = budget.triangles.saturating_mul(3).saturating_add(2);
+                // A list, strip or fan of n indices makes at most n triangles.
+                let cap = budget.triangles_left().saturating_mul(3).saturating_add(2);
+                if a.count() > cap {
+                    let (max, so_far) = (budget.limits.max_triangles, budget.triangles);
+                    let adding = a.count() / 3;
+                    return Err(budget.exceeded(&format!("{path}.indices"), "triangles", adding, max, so_far));
+                }
                 data::read_indices(&a, buffers, cap, &format!("{path}.indices"))?
             }
             None => (0..nverts as u32).collect(),
@@ -520,38 +548,37 @@ fn read_mesh(
                 "{path}: {leftover} trailing indices do not make a whole triangle; ignored"
             ));
         }
-        if tris.len() > budget.triangles {
-            return Err(GltfError::new(
-                &path,
-                format!(
-                    "{} triangles pass the file's limit of {} triangles",
-                    tris.len(),
-                    budget.triangles
-                ),
-            ));
+        if tris.len() > budget.triangles_left() {
+            let (max, so_far) = (budget.limits.max_triangles, budget.triangles);
+            return Err(budget.exceeded(&path, "triangles", tris.len(), max, so_far));
         }
-        budget.triangles -= tris.len();
-        let same_count = |name: &str, v: &[f32], k: usize| -> Result<(), GltfError> {
-            if v.len() / k != nverts {
+        budget.triangles += tris.len();
+        // Every attribute has one element per vertex (glTF 2.0 section 3.7.2.1).
+        let same_count = |name: &str, a: &gltf::Accessor| -> Result<(), GltfError> {
+            if a.count() != nverts {
                 return Err(GltfError::new(
                     &attr(name),
-                    format!("{} elements for {nverts} vertices", v.len() / k),
+                    format!(
+                        "accessors[{}] has {} elements for {nverts} vertices",
+                        a.index(),
+                        a.count()
+                    ),
                 ));
             }
             Ok(())
         };
         let normals = match prim.get(&gltf::Semantic::Normals) {
             Some(a) => {
+                same_count("NORMAL", &a)?;
                 let (n, _) = data::read_floats(&a, buffers, &[3], nverts, &attr("NORMAL"))?;
-                same_count("NORMAL", &n, 3)?;
                 Some(n)
             }
             None => None,
         };
         let uvs = match prim.get(&gltf::Semantic::TexCoords(0)) {
             Some(a) => {
+                same_count("TEXCOORD_0", &a)?;
                 let (t, _) = data::read_floats(&a, buffers, &[2], nverts, &attr("TEXCOORD_0"))?;
-                same_count("TEXCOORD_0", &t, 2)?;
                 Some(t)
             }
             None => None,
