@@ -501,8 +501,9 @@ impl GlintApp {
         }
     }
 
-    /// A `.toml` opens as the scene; an `.obj` is added as a mesh object; an image becomes
-    /// the selected material's texture.
+    /// A `.toml` opens as the scene, and so does a glTF model (`.gltf`, `.glb`: a scene made
+    /// for it); an `.obj` is added as a mesh object; an image becomes the selected material's
+    /// texture.
     pub(super) fn open_dropped_or_picked(&mut self, path: PathBuf) {
         let ext = path.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase);
         if super::material_texture::is_texture_file(&path) {

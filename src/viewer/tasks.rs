@@ -262,6 +262,7 @@ pub fn file_dialog(save: bool, wake: Wake) -> Receiver<Option<PathBuf>> {
         let dialog = rfd::FileDialog::new()
             .add_filter("scene", &["toml"])
             .add_filter("mesh", &["obj"])
+            .add_filter("glTF model", &["gltf", "glb"])
             .add_filter("image", &["png", "jpg", "jpeg", "exr", "hdr"]);
         let picked = if save { dialog.save_file() } else { dialog.pick_file() };
         let _ = tx.send(picked);
