@@ -779,3 +779,45 @@ fn the_obj_readers_limits_hold_for_the_whole_file() {
         "meshes[0].primitives[0].attributes.NORMAL: accessors[1] has 2 elements for 3 vertices"
     );
 }
+
+#[test]
+fn images_load_from_a_glb_buffer_view_and_from_a_file_beside_the_model() {
+    let dir = scratch("image_sources");
+    let png = |rgb: [u8; 3]| {
+        let img = image::RgbImage::from_raw(1, 1, rgb.to_vec()).expect("image");
+        let mut out = Vec::new();
+        img.write_to(&mut std::io::Cursor::new(&mut out), image::ImageFormat::Png)
+            .expect("encode");
+        out
+    };
+    std::fs::write(dir.join("blue tex.png"), png([0, 0, 255])).expect("write png");
+    let mut d = Doc::default();
+    let p = d.positions(&TRIANGLE);
+    let uv = d.floats(&[0.0; 6], 2);
+    let green = d.view(&png([0, 255, 0]), None);
+    let prim = |m: usize| json!({"attributes": {"POSITION": p, "TEXCOORD_0": uv}, "material": m});
+    let rest = json!({
+        "nodes": [{"mesh": 0}],
+        "meshes": [{"primitives": [prim(0), prim(1)]}],
+        "images": [{"bufferView": green, "mimeType": "image/png"}, {"uri": "blue%20tex.png"}],
+        "textures": [{"source": 0}, {"source": 1}],
+        "materials": [
+            {"pbrMetallicRoughness": {"baseColorTexture": {"index": 0}}},
+            {"pbrMetallicRoughness": {"baseColorTexture": {"index": 1}}},
+        ],
+    });
+    let path = dir.join("images.glb");
+    d.write_glb(&path, rest);
+    let model = load(&path);
+    let texel = |k: usize| {
+        model.materials[k]
+            .albedo_map
+            .as_ref()
+            .expect("decoded")
+            .texture
+            .texel(0, 0)
+    };
+    assert_eq!(texel(0), Vec3::Y);
+    assert_eq!(texel(1), Vec3::Z);
+    assert!(model.warnings.is_empty(), "{:?}", model.warnings);
+}
