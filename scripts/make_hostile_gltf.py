@@ -144,6 +144,24 @@ def main():
     g["materials"][0]["pbrMetallicRoughness"]["baseColorTexture"] = {"index": 0}
     write("undecodable_image.gltf", g)
 
+    # Inputs that panic inside the gltf crate unless Glint reads around it.
+    g = base()
+    g["meshes"][0]["primitives"][0]["attributes"]["POSITION"] = 5
+    write("position_accessor_out_of_range.gltf", g)
+
+    g = base()
+    g["images"] = [{"bufferView": 1}, {}]
+    g["textures"] = [{"source": 0}, {"source": 1}]
+    g["materials"].append({"pbrMetallicRoughness": {"baseColorTexture": {"index": 1}}})
+    g["materials"][0]["pbrMetallicRoughness"]["baseColorTexture"] = {"index": 0}
+    write("image_without_mime_or_source.gltf", g)
+
+    g = base()
+    g["cameras"] = [{"type": "orthographic", "perspective": {"yfov": 0.7, "znear": 0.1}}]
+    g["nodes"].append({"camera": 0})
+    g["scenes"][0]["nodes"].append(1)
+    write("camera_type_without_its_values.gltf", g)
+
     g = base()
     g["bufferViews"][0]["byteStride"] = 4
     write("stride_too_small.gltf", g)

@@ -106,6 +106,9 @@ const GLTF_TOKENS: &[&str] = &[
     "\"type\": \"MAT4\",",
     "\"componentType\": 5121,",
     "\"byteStride\": 4,",
+    "\"attributes\": {\"POSITION\": 9},",
+    "\"images\": [{\"bufferView\": 0}, {}], \"textures\": [{\"source\": 1}],",
+    "\"cameras\": [{\"type\": \"orthographic\", \"perspective\": {\"yfov\": 1}}],",
     "\"sparse\": {\"count\": 2, \"indices\": {\"bufferView\": 1, \"componentType\": 5123}, \"values\": {\"bufferView\": 0}},",
 ];
 

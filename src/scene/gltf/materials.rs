@@ -50,21 +50,27 @@ impl<'a> Images<'a> {
     }
 
     /// The decoded image `index`, or why it cannot be used.
-    fn get(&mut self, image: &gltf::Image) -> Result<Arc<Texture>, String> {
-        let i = image.index();
+    fn get(&mut self, i: usize) -> Result<Arc<Texture>, String> {
         if let Some(Some(r)) = self.decoded.get(i) {
             return r.clone();
         }
         let label = format!("{} images[{i}]", self.label);
-        let r = match image.source() {
-            gltf::image::Source::View { view, .. } => view_bytes(&view, self.buffers)
+        // Read from the JSON, not `Image::source`, which panics on an image with a buffer
+        // view but no mimeType, or with neither a buffer view nor a URI.
+        let json = self.doc.as_json().images.get(i);
+        let view = json
+            .and_then(|j| j.buffer_view)
+            .and_then(|v| self.doc.views().nth(v.value()));
+        let r = match (view, json.and_then(|j| j.uri.as_deref())) {
+            (Some(view), _) => view_bytes(&view, self.buffers)
                 .map_err(|e| e.to_string())
                 .and_then(|b| Texture::from_encoded(b, &label)),
-            gltf::image::Source::Uri { uri, .. } => match super::data::data_uri(uri) {
+            (None, Some(uri)) => match super::data::data_uri(uri) {
                 Some(bytes) => bytes.and_then(|b| Texture::from_encoded(&b, &label)),
                 None => read_uri(uri, self.dir, crate::scene::texture::MAX_TEXTURE_BYTES)
                     .and_then(|b| Texture::from_encoded(&b, &label)),
             },
+            (None, None) => Err("has neither a bufferView nor a uri".into()),
         }
         .map(Arc::new);
         if let Some(slot) = self.decoded.get_mut(i) {
@@ -133,7 +139,7 @@ fn convert(
             ignored.insert("texture coordinate sets other than TEXCOORD_0");
         }
         let tex = info.texture();
-        match images.get(&tex.source()) {
+        match images.get(tex.source().index()) {
             Ok(t) => {
                 let factor = Vec3::from(albedo);
                 let texture = if factor == Vec3::ONE {

@@ -246,6 +246,25 @@ fn parse_document(json: &[u8]) -> Result<gltf::Document, GltfError> {
         let path = if path == "." { String::new() } else { path };
         GltfError::new(&path, format!("not valid glTF JSON: {}", e.inner()))
     })?;
+    // The gltf crate's validation indexes the accessor of every POSITION attribute without
+    // checking it (gltf-json 1.4.1, mesh.rs), so out-of-range ones are refused first.
+    for (m, mesh) in root.meshes.iter().enumerate() {
+        for (p, prim) in mesh.primitives.iter().enumerate() {
+            let key = gltf::json::validation::Checked::Valid(gltf::Semantic::Positions);
+            if let Some(a) = prim.attributes.get(&key)
+                && a.value() >= root.accessors.len()
+            {
+                return Err(GltfError::new(
+                    &format!("meshes[{m}].primitives[{p}].attributes.POSITION"),
+                    format!(
+                        "refers to accessor {}, but the file has {}",
+                        a.value(),
+                        root.accessors.len()
+                    ),
+                ));
+            }
+        }
+    }
     for (i, ext) in root.extensions_required.iter().enumerate() {
         if !SUPPORTED_EXTENSIONS.contains(&ext.as_str()) {
             return Err(GltfError::new(

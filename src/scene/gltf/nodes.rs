@@ -104,7 +104,7 @@ pub fn flatten_default_scene(doc: &gltf::Document, warnings: &mut Vec<String>) -
         if let Some(cam) = node.camera()
             && flat.camera.is_none()
         {
-            flat.camera = convert_camera(&cam, world, i, warnings);
+            flat.camera = convert_camera(doc, &cam, world, i, warnings);
         }
         if let Some(light) = node.light()
             && let Some(l) = convert_light(&light, world, i, warnings)
@@ -117,10 +117,21 @@ pub fn flatten_default_scene(doc: &gltf::Document, warnings: &mut Vec<String>) -
     Ok(flat)
 }
 
-fn convert_camera(cam: &gltf::Camera, world: Mat4, node: usize, warnings: &mut Vec<String>) -> Option<GltfCamera> {
-    let gltf::camera::Projection::Perspective(p) = cam.projection() else {
+fn convert_camera(
+    doc: &gltf::Document,
+    cam: &gltf::Camera,
+    world: Mat4,
+    node: usize,
+    warnings: &mut Vec<String>,
+) -> Option<GltfCamera> {
+    use gltf::json::camera::Type;
+    use gltf::json::validation::Checked;
+    // From the JSON, not `Camera::projection`, which panics when `type` names the one of
+    // `perspective` and `orthographic` that is absent.
+    let json = doc.as_json().cameras.get(cam.index())?;
+    let (Checked::Valid(Type::Perspective), Some(p)) = (&json.type_, &json.perspective) else {
         warnings.push(format!(
-            "cameras[{}] (nodes[{node}]) is orthographic; Glint's camera is perspective, so it is not used",
+            "cameras[{}] (nodes[{node}]) is not a perspective camera with its `perspective` values; not used",
             cam.index()
         ));
         return None;
@@ -129,7 +140,7 @@ fn convert_camera(cam: &gltf::Camera, world: Mat4, node: usize, warnings: &mut V
     let position = world.transform_point3(Vec3::ZERO);
     let forward = world.transform_vector3(Vec3::NEG_Z).normalize_or_zero();
     let up = world.transform_vector3(Vec3::Y).normalize_or_zero();
-    let vfov_deg = p.yfov().to_degrees();
+    let vfov_deg = p.yfov.to_degrees();
     if !position.is_finite() || forward == Vec3::ZERO || up == Vec3::ZERO || forward.cross(up).length() < 1e-4 {
         warnings.push(format!(
             "cameras[{}] (nodes[{node}]): its transform is degenerate; not used",
