@@ -1,7 +1,8 @@
 //! Interaction tests of the viewer with egui_kittest, driving widgets by their labels: edits
 //! re-render with the new values, flat/smooth switches the tracer's scene and the image,
 //! exports and final renders write the right files, undo restores, and broken input (a bad
-//! scene file, a render-thread panic) shows an error while the last good scene stays.
+//! scene file, a render-thread panic) shows an error while the last good scene stays; a glTF
+//! model opens as a scene made for it, and Save leaves the model untouched.
 #![cfg(feature = "gui")]
 
 #[path = "common/viewer_harness.rs"]
@@ -295,4 +296,23 @@ fn focusing_on_a_surface_and_switching_the_view_re_render() {
     let shown = shown_at(h.state(), ball);
     let n = (shown * 2.0 - glam::Vec3::ONE).normalize();
     assert!(n.dot(-cam.forward) > 0.8, "normal shown {n}");
+}
+
+#[test]
+fn a_gltf_model_opens_as_a_scene_and_save_does_not_overwrite_it() {
+    let dir = temp_dir("gltf");
+    let model = dir.join("triangle.glb");
+    let src = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/hostile/gltf/valid_triangle.glb");
+    std::fs::copy(&src, &model).expect("copy model");
+    let before = std::fs::read(&model).expect("read");
+    let mut h = harness(&model);
+    step_until(&mut h, "the model to render", converged);
+    let app = h.state();
+    assert!(app.title().contains("triangle.glb"), "{}", app.title());
+    assert_eq!(app.desc.objects.len(), 2, "the model and its ground");
+    assert!(app.scene.as_ref().expect("scene").triangle_count() == 1);
+    h.state_mut().save();
+    let last = h.state().messages.last().cloned().unwrap_or_default();
+    assert!(last.contains("Save as"), "{last}");
+    assert_eq!(std::fs::read(&model).expect("read"), before, "the model is untouched");
 }
