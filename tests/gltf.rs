@@ -821,3 +821,45 @@ fn images_load_from_a_glb_buffer_view_and_from_a_file_beside_the_model() {
     assert_eq!(texel(1), Vec3::Z);
     assert!(model.warnings.is_empty(), "{:?}", model.warnings);
 }
+
+#[test]
+fn texture_transform_offset_and_scale_pick_the_texel_gltf_would() {
+    let dir = scratch("texture_transform");
+    // One column, two rows: red on top, blue below; glTF's v = 0.75 is the blue row's centre.
+    let img = image::RgbImage::from_raw(1, 2, vec![255, 0, 0, 0, 0, 255]).expect("image");
+    let mut png = Vec::new();
+    img.write_to(&mut std::io::Cursor::new(&mut png), image::ImageFormat::Png)
+        .expect("encode");
+    let mut d = Doc::default();
+    let p = d.positions(&TRIANGLE);
+    let uv = d.floats(&[0.5, 0.0, 0.5, 0.0, 0.5, 0.0], 2);
+    let tex = |t: Value| json!({"index": 0, "extensions": {"KHR_texture_transform": t}});
+    let rest = json!({
+        "extensionsUsed": ["KHR_texture_transform"],
+        "nodes": [{"mesh": 0}],
+        "meshes": [{"primitives": [{"attributes": {"POSITION": p, "TEXCOORD_0": uv}, "material": 0}]}],
+        "images": [{"uri": format!("data:image/png;base64,{}", base64(&png))}],
+        "samplers": [{"wrapS": 33071, "wrapT": 33071}],
+        "textures": [{"source": 0, "sampler": 0}],
+        "materials": [
+            {"pbrMetallicRoughness": {"baseColorTexture": tex(json!({"offset": [0.0, 0.75], "scale": [1.0, 0.5]}))}},
+            {"pbrMetallicRoughness": {"baseColorTexture": tex(json!({"rotation": 0.3}))}},
+            {"pbrMetallicRoughness": {"baseColorTexture": {"index": 0}}},
+        ],
+    });
+    let path = dir.join("transform.gltf");
+    d.write_base64(&path, rest);
+    let model = load(&path);
+    let map = |k: usize| model.materials[k].albedo_map.clone().expect("texture");
+    // The vertex's glTF (0.5, 0) is Glint's (0.5, 1): the top row untransformed, the blue
+    // row once offset by 0.75 with v scaled by 0.5.
+    let at = model.meshes[0].texcoords[0];
+    assert_eq!(at, Vec2::new(0.5, 1.0));
+    assert_eq!(map(2).sample(at), Vec3::X);
+    assert_eq!(map(0).sample(at), Vec3::Z);
+    assert!(
+        model.warnings.iter().any(|w| w.contains("rotation")),
+        "{:?}",
+        model.warnings
+    );
+}

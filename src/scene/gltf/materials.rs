@@ -158,11 +158,12 @@ fn convert(
                 if matches!(sampler.wrap_s(), gltf::texture::WrappingMode::MirroredRepeat) {
                     ignored.insert("mirrored repeat (repeat is used)");
                 }
+                let (scale, offset) = uv_transform(info.texture_transform(), ignored);
                 Some(TextureMap {
                     texture,
                     wrap: wrap(sampler.wrap_s()),
-                    scale: Vec2::ONE,
-                    offset: Vec2::ZERO,
+                    scale,
+                    offset,
                 })
             }
             Err(why) => {
@@ -190,4 +191,25 @@ fn convert(
         ignored.insert("alphaMode MASK and BLEND (surfaces are opaque)");
     }
     GltfMaterial { desc, albedo_map }
+}
+
+/// `KHR_texture_transform`'s offset and scale as a Glint lookup `uv * scale + offset`. glTF
+/// applies them to its own coordinates, whose v runs down the image (`v_gltf = 1 - v`), so
+/// the lookup's v is `1 - (o_v + s_v (1 - v)) = (1 - o_v - s_v) + s_v v`. Rotation is not
+/// applied (noted in `ignored`); non-finite or absurd values leave the identity.
+fn uv_transform(t: Option<gltf::texture::TextureTransform>, ignored: &mut BTreeSet<&'static str>) -> (Vec2, Vec2) {
+    let Some(t) = t else {
+        return (Vec2::ONE, Vec2::ZERO);
+    };
+    if t.rotation() != 0.0 {
+        ignored.insert("KHR_texture_transform rotation (offset and scale are applied)");
+    }
+    if t.tex_coord().is_some_and(|c| c != 0) {
+        ignored.insert("texture coordinate sets other than TEXCOORD_0");
+    }
+    let (s, o) = (Vec2::from(t.scale()), Vec2::from(t.offset()));
+    if !(s.is_finite() && o.is_finite()) || s.abs().max_element() > 1e6 || o.abs().max_element() > 1e6 {
+        return (Vec2::ONE, Vec2::ZERO);
+    }
+    (s, Vec2::new(o.x, 1.0 - o.y - s.y))
 }

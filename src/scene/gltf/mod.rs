@@ -11,7 +11,7 @@
 //! Deliberately not supported: animations and skins (the rest pose is used, with a warning),
 //! morph targets (the base shape), points and lines (skipped with a warning), vertex colours,
 //! orthographic cameras, compressed meshes (Draco, meshopt: an error when required) and
-//! texture transforms.
+//! texture rotation (`KHR_texture_transform`'s offset and scale are applied).
 //!
 //! Units: glTF is right-handed, y up, in metres, like Glint. Light values are taken as they
 //! are, as the Khronos sample viewer and three.js do: a point light's candela becomes Glint's
@@ -47,6 +47,7 @@ const SUPPORTED_EXTENSIONS: &[&str] = &[
     "KHR_materials_transmission",
     "KHR_materials_ior",
     "KHR_mesh_quantization",
+    "KHR_texture_transform",
 ];
 
 /// A failed glTF load: the JSON path of the problem (empty for the file as a whole) and
