@@ -513,8 +513,9 @@ impl GlintApp {
         }
     }
 
-    /// A `.toml` opens as the scene; an `.obj` is added as a mesh object; an image becomes
-    /// the selected material's texture.
+    /// A `.toml` opens as the scene, and so does a glTF model (`.gltf`, `.glb`: a scene made
+    /// for it); an `.obj` is added as a mesh object; an image becomes the selected material's
+    /// texture.
     pub(super) fn open_dropped_or_picked(&mut self, path: PathBuf) {
         let ext = path.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase);
         if super::material_texture::is_texture_file(&path) {
@@ -695,6 +696,11 @@ impl GlintApp {
 
     pub fn save(&mut self) {
         match self.scene_path.clone() {
+            // A glTF model opens as a scene made for it; saving must not write TOML over it.
+            Some(p) if crate::scene::gltf::is_gltf_path(&p) => self.messages.push(format!(
+                "{} is a glTF model: use Save as to write a scene file",
+                p.display()
+            )),
             Some(p) => self.save_as(p),
             None => self.messages.push("the embedded scene has no file: use Save as".into()),
         }
