@@ -25,13 +25,13 @@ use glint::accel::triangle::{TriRay, intersect_triangle, occludes_triangle};
 use glint::math::Ray;
 use glint::scene::Geometry;
 use glint::scene::geometry::{ObjectShape, TraversalCost};
-use glint::scene::instance::{leaf_blocks, mesh_traversal_cost};
 use obvhs::BvhBuildParams;
 use obvhs::cwbvh::builder::build_cwbvh_from_tris;
 use obvhs::ray::RayHit;
 use rayon::prelude::*;
 use scenes::{
-    bunny_extent, glint_bytes, grid_offsets, load, merged_copies, mesh_object, mrays, primary_rays, scenes, shadow_rays,
+    bunny_extent, glint_bytes, glint_mesh_build, grid_offsets, load, merged_copies, mesh_object, mrays, primary_rays,
+    scenes, shadow_rays,
 };
 use serde_json::json;
 use std::path::Path;
@@ -124,16 +124,7 @@ fn main() {
             let mut ratios = Vec::new();
             for _ in 0..reps {
                 let t = Instant::now();
-                let bvh = pool.install(|| {
-                    let b: Vec<glint::accel::Aabb> = tri_p
-                        .iter()
-                        .map(|t| glint::accel::Aabb::from_point(t[0]).grow(t[1]).grow(t[2]))
-                        .collect();
-                    let bvh = glint::accel::Bvh::build_with_cost(&b, mesh_traversal_cost(b.len()));
-                    // The triangles laid out for the leaf test, as Geometry::build makes them.
-                    let blocks = leaf_blocks(&bvh, |slot| tri_p[bvh.order[slot as usize] as usize]);
-                    (bvh, blocks)
-                });
+                let bvh = pool.install(|| glint_mesh_build(&tri_p));
                 let gt = t.elapsed().as_secs_f64();
                 assert_eq!(bvh.0.nodes, g.instances[0].blas.bvh.nodes, "deterministic build");
                 assert_eq!(bvh.1.len(), g.instances[0].blas.blocks.len());
