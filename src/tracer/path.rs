@@ -312,30 +312,30 @@ impl Tracer<'_> {
                 self.record_shadow(rec, at, li, ls.wi, ls.distance, point, ls.irradiance, visible, beta * e);
             }
         }
-        if !scene.emitters.is_empty() {
-            if let Some(es) = scene.emitters.sample(at.si.p, self.path_sample(at.index, SLOT_EMITTER)) {
-                let (f, bsdf_pdf) = bsdf.eval(at.wo, es.wi);
-                if f.max_element() > 0.0 {
-                    let visible = self.unoccluded(at.hit, at.si, at.from, at.ng, es.wi, es.distance, None, c);
-                    let e = f * es.radiance * (power_heuristic(es.pdf, bsdf_pdf) / es.pdf);
-                    if visible {
-                        l += e;
-                    }
-                    if R::ACTIVE {
-                        let point = Some(at.si.p + es.wi * es.distance);
-                        let irradiance = es.radiance / es.pdf;
-                        self.record_shadow(
-                            rec,
-                            at,
-                            EMITTER_LIGHT,
-                            es.wi,
-                            es.distance,
-                            point,
-                            irradiance,
-                            visible,
-                            beta * e,
-                        );
-                    }
+        if !scene.emitters.is_empty()
+            && let Some(es) = scene.emitters.sample(at.si.p, self.path_sample(at.index, SLOT_EMITTER))
+        {
+            let (f, bsdf_pdf) = bsdf.eval(at.wo, es.wi);
+            if f.max_element() > 0.0 {
+                let visible = self.unoccluded(at.hit, at.si, at.from, at.ng, es.wi, es.distance, None, c);
+                let e = f * es.radiance * (power_heuristic(es.pdf, bsdf_pdf) / es.pdf);
+                if visible {
+                    l += e;
+                }
+                if R::ACTIVE {
+                    let point = Some(at.si.p + es.wi * es.distance);
+                    let irradiance = es.radiance / es.pdf;
+                    self.record_shadow(
+                        rec,
+                        at,
+                        EMITTER_LIGHT,
+                        es.wi,
+                        es.distance,
+                        point,
+                        irradiance,
+                        visible,
+                        beta * e,
+                    );
                 }
             }
         }
