@@ -863,3 +863,35 @@ fn texture_transform_offset_and_scale_pick_the_texel_gltf_would() {
         model.warnings
     );
 }
+
+/// The shipped glTF scene: `assets/teapot.glb` (written from `assets/teapot.obj` by
+/// `scripts/obj_to_glb.py`) has the OBJ's triangles, brings its own rough plastic, and sits
+/// in the scene beside the OBJ teapot.
+#[test]
+fn the_shipped_gltf_teapot_has_the_objs_triangles_and_its_own_material() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let model = load(&root.join("assets/teapot.glb"));
+    let obj = glint::scene::obj::load_obj_file(&root.join("assets/teapot.obj")).expect("teapot.obj");
+    assert_eq!(model.meshes.len(), 1);
+    let m = &model.meshes[0];
+    assert_eq!(m.triangles.len(), obj.triangles.len());
+    // The same corners in the same order (the OBJ reader may number its vertices otherwise).
+    let corners = |mesh: &glint::scene::obj::ObjMesh, t: usize| mesh.triangles[t].map(|i| mesh.positions[i as usize]);
+    let differing = (0..m.triangles.len())
+        .filter(|&t| corners(m, t) != corners(&obj, t))
+        .count();
+    assert_eq!(differing, 0, "triangles whose corners differ");
+    let s = Scene::load(&root.join("scenes/gltf_teapot.toml")).unwrap_or_else(|e| panic!("{e}"));
+    assert!(s.warnings.is_empty(), "{:?}", s.warnings);
+    assert_eq!(s.triangle_count(), 2 + 2 * obj.triangles.len());
+    let plastic = s
+        .materials
+        .iter()
+        .find(|m| m.kind == MaterialKind::Plastic)
+        .expect("the model's material");
+    assert!(
+        (plastic.alpha - 0.25f32 * 0.25).abs() < 1e-6,
+        "roughness 0.25: alpha {}",
+        plastic.alpha
+    );
+}
