@@ -314,7 +314,7 @@ pub fn write_recovery(dir: &Path, desc: &SceneDesc, source: &SceneSource) -> std
     crate::atomic_file::write_atomically(&recovery_file(dir), text.as_bytes())
 }
 
-/// A recovery file left by a session that did not exit cleanly: the description and the
+/// A recovery file left by a viewer that did not exit cleanly: the description and the
 /// scene file it was edited from.
 pub fn read_recovery(dir: &Path) -> Option<(SceneDesc, PathBuf)> {
     let path = recovery_file(dir);
