@@ -195,6 +195,72 @@ impl Distribution1D {
 /// The largest f32 below 1: sample values stay in [0, 1).
 pub const ONE_MINUS_EPSILON: f32 = 1.0 - f32::EPSILON / 2.0;
 
+/// `1 - cos(theta_max)` of the cone a sphere of `radius` subtends from a point at squared
+/// distance `dc2` from its centre, without cancellation for small spheres; None inside the
+/// sphere.
+#[inline]
+fn one_minus_cos_max(dc2: f32, radius: f32) -> Option<f32> {
+    if !dc2.is_finite() || dc2 <= radius * radius {
+        return None;
+    }
+    let sin2_max = radius * radius / dc2;
+    let cos_max = (1.0 - sin2_max).max(0.0).sqrt();
+    Some(sin2_max / (1.0 + cos_max))
+}
+
+/// A direction drawn uniformly in the cone a sphere subtends (pbrt-v4 section 6.2.3).
+#[derive(Clone, Copy, Debug)]
+pub struct ConeSample {
+    pub wi: Vec3,
+    /// Distance to the sphere's near side along `wi`.
+    pub distance: f32,
+    /// `1 - cos(theta_max)` of the cone (its solid angle over 2 pi).
+    pub one_minus_cos_max: f32,
+}
+
+impl ConeSample {
+    /// The solid-angle density of the direction: one over the cone's solid angle.
+    #[inline]
+    pub fn pdf(&self) -> f32 {
+        1.0 / (TAU * self.one_minus_cos_max)
+    }
+}
+
+/// The solid-angle density of [`sample_sphere_cone`] from `p` (0 inside the sphere).
+#[inline]
+pub fn sphere_cone_pdf(p: Vec3, center: Vec3, radius: f32) -> f32 {
+    match one_minus_cos_max((center - p).length_squared(), radius) {
+        Some(om) if om > 0.0 => 1.0 / (TAU * om),
+        _ => 0.0,
+    }
+}
+
+/// A direction uniformly distributed in the cone the sphere (`center`, `radius`) subtends
+/// from `p`; None inside the sphere or when the cone is too thin to have a solid angle.
+#[inline]
+pub fn sample_sphere_cone(p: Vec3, center: Vec3, radius: f32, u: (f32, f32)) -> Option<ConeSample> {
+    let wc = center - p;
+    let dc2 = wc.length_squared();
+    let om_max = one_minus_cos_max(dc2, radius)?;
+    if om_max <= 0.0 {
+        return None;
+    }
+    let dc = dc2.sqrt();
+    let w = wc / dc;
+    let om = u.0 * om_max;
+    let cos_t = 1.0 - om;
+    let sin_t = (om * (2.0 - om)).max(0.0).sqrt();
+    let phi = TAU * u.1;
+    let (t1, t2) = w.any_orthonormal_pair();
+    let wi = (sin_t * phi.cos() * t1 + sin_t * phi.sin() * t2 + cos_t * w).normalize();
+    let distance = (dc * cos_t - (radius * radius - dc2 * sin_t * sin_t).max(0.0).sqrt()).max(0.0);
+    Some(ConeSample {
+        wi,
+        distance,
+        one_minus_cos_max: om_max,
+    })
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

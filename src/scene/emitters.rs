@@ -10,7 +10,7 @@
 
 use super::geometry::{Geometry, PrimRef};
 use super::material::Material;
-use crate::math::warp::{Distribution1D, square_to_triangle};
+use crate::math::warp::{Distribution1D, sample_sphere_cone, sphere_cone_pdf, square_to_triangle};
 use glam::Vec3;
 use std::f32::consts::PI;
 
@@ -147,12 +147,12 @@ impl Emitters {
                 })
             }
             EmitterPrim::Sphere { center, radius } => {
-                let (wi, distance, cone_pdf) = sample_sphere_cone(p, center, radius, u)?;
+                let cone = sample_sphere_cone(p, center, radius, u)?;
                 Some(EmitterSample {
-                    wi,
-                    distance,
+                    wi: cone.wi,
+                    distance: cone.distance,
                     radiance: le,
-                    pdf: prob * cone_pdf,
+                    pdf: prob * cone.pdf(),
                 })
             }
         }
@@ -203,47 +203,4 @@ impl Emitters {
             }
         }
     }
-}
-
-/// `1 - cos(theta_max)` of the cone a sphere subtends from a point at squared distance
-/// `dc2` from its centre, without cancellation for small spheres; None inside the sphere.
-#[inline]
-fn one_minus_cos_max(dc2: f32, radius: f32) -> Option<f32> {
-    if !dc2.is_finite() || dc2 <= radius * radius {
-        return None;
-    }
-    let sin2_max = radius * radius / dc2;
-    let cos_max = (1.0 - sin2_max).max(0.0).sqrt();
-    Some(sin2_max / (1.0 + cos_max))
-}
-
-/// The solid-angle density of [`sample_sphere_cone`] (0 inside the sphere).
-#[inline]
-pub fn sphere_cone_pdf(p: Vec3, center: Vec3, radius: f32) -> f32 {
-    match one_minus_cos_max((center - p).length_squared(), radius) {
-        Some(om) if om > 0.0 => 1.0 / (2.0 * PI * om),
-        _ => 0.0,
-    }
-}
-
-/// A direction uniformly distributed in the cone a sphere subtends from `p` (pbrt-v4
-/// section 6.2.3), the distance to the sphere's near side along it, and the cone density.
-#[inline]
-pub fn sample_sphere_cone(p: Vec3, center: Vec3, radius: f32, u: (f32, f32)) -> Option<(Vec3, f32, f32)> {
-    let wc = center - p;
-    let dc2 = wc.length_squared();
-    let om_max = one_minus_cos_max(dc2, radius)?;
-    if om_max <= 0.0 {
-        return None;
-    }
-    let dc = dc2.sqrt();
-    let w = wc / dc;
-    let om = u.0 * om_max;
-    let cos_t = 1.0 - om;
-    let sin_t = (om * (2.0 - om)).max(0.0).sqrt();
-    let phi = std::f32::consts::TAU * u.1;
-    let (t1, t2) = w.any_orthonormal_pair();
-    let wi = (sin_t * phi.cos() * t1 + sin_t * phi.sin() * t2 + cos_t * w).normalize();
-    let distance = (dc * cos_t - (radius * radius - dc2 * sin_t * sin_t).max(0.0).sqrt()).max(0.0);
-    Some((wi, distance, 1.0 / (2.0 * PI * om_max)))
 }

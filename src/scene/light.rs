@@ -153,7 +153,7 @@ impl Light {
     pub fn pdf(&self, p: Vec3, wi: Vec3, t: f32) -> f32 {
         match *self {
             Light::Sphere { center, radius, .. } if radius > 0.0 => {
-                crate::scene::emitters::sphere_cone_pdf(p, center, radius)
+                crate::math::warp::sphere_cone_pdf(p, center, radius)
             }
             Light::Quad { edge_u, edge_v, .. } => {
                 let n = edge_u.cross(edge_v);
@@ -204,8 +204,6 @@ impl Light {
 /// Uniform sampling of the cone the sphere subtends (pbrt-v4 section 6.2.3).
 #[inline]
 fn sample_sphere(p: Vec3, center: Vec3, radius: f32, intensity: Vec3, u: (f32, f32)) -> Option<LightSample> {
-    let wc = center - p;
-    let dc2 = wc.length_squared();
     if radius <= 0.0 {
         return Light::Point {
             position: center,
@@ -213,28 +211,11 @@ fn sample_sphere(p: Vec3, center: Vec3, radius: f32, intensity: Vec3, u: (f32, f
         }
         .sample(p, u);
     }
-    // Inside or on the light: it cannot be seen as a cone, and lights nothing there.
-    if !dc2.is_finite() || dc2 <= radius * radius {
-        return None;
-    }
-    let dc = dc2.sqrt();
-    let w = wc / dc;
-    let sin2_max = radius * radius / dc2;
-    let cos_max = (1.0 - sin2_max).max(0.0).sqrt();
-    // 1 - cos(theta_max) without cancellation for small lights.
-    let one_minus_cos_max = sin2_max / (1.0 + cos_max);
-    let one_minus_cos = u.0 * one_minus_cos_max;
-    let cos_t = 1.0 - one_minus_cos;
-    let sin_t = (one_minus_cos * (2.0 - one_minus_cos)).max(0.0).sqrt();
-    let phi = std::f32::consts::TAU * u.1;
-    let (t1, t2) = w.any_orthonormal_pair();
-    let wi = (sin_t * phi.cos() * t1 + sin_t * phi.sin() * t2 + cos_t * w).normalize();
-    // Distance to the near side of the sphere along wi.
-    let distance = (dc * cos_t - (radius * radius - dc2 * sin_t * sin_t).max(0.0).sqrt()).max(0.0);
+    // Inside or on the light it cannot be seen as a cone, and lights nothing there.
+    let cone = crate::math::warp::sample_sphere_cone(p, center, radius, u)?;
     // L_e / pdf = I / (pi R^2) * 2 pi (1 - cos_max).
-    let scale = 2.0 * one_minus_cos_max / (radius * radius);
-    let pdf = 1.0 / (std::f32::consts::TAU * one_minus_cos_max);
-    Some(LightSample::new(wi, intensity, scale, distance).with_pdf(pdf))
+    let scale = 2.0 * cone.one_minus_cos_max / (radius * radius);
+    Some(LightSample::new(cone.wi, intensity, scale, cone.distance).with_pdf(cone.pdf()))
 }
 
 /// Uniform area sampling of the quad, converted to solid angle.
