@@ -8,10 +8,9 @@ use super::image_view::ImageView;
 use super::tasks::{self, BuildRequest, BuildThread, FinalSettings, Task};
 use crate::scene::assets::{DEFAULT_SCENE, DEFAULT_SCENE_NAME};
 use crate::scene::{PrimRef, Scene, SceneSource};
-use crate::scene_desc::{SceneDesc, ShadingOverride, parse_scene_str, save_scene_file};
+use crate::scene_desc::{SceneDesc, parse_scene_str, save_scene_file};
 use crate::tracer::render::RenderOptions;
 use crate::tracer::worker::{JobScope, RenderWorker, Wake, WorkerEvent, WorkerStatus};
-use egui::{Key, KeyboardShortcut, Modifiers};
 use glam::Vec3;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
@@ -540,35 +539,6 @@ impl GlintApp {
         }
     }
 
-    fn handle_shortcuts(&mut self, ctx: &egui::Context) {
-        let redo = KeyboardShortcut::new(Modifiers::COMMAND | Modifiers::SHIFT, Key::Z);
-        let undo = KeyboardShortcut::new(Modifiers::COMMAND, Key::Z);
-        let save = KeyboardShortcut::new(Modifiers::COMMAND, Key::S);
-        if ctx.input_mut(|i| i.consume_shortcut(&redo)) {
-            self.redo();
-        }
-        if ctx.input_mut(|i| i.consume_shortcut(&undo)) {
-            self.undo();
-        }
-        if ctx.input_mut(|i| i.consume_shortcut(&save)) {
-            self.save();
-        }
-        if ctx.egui_wants_keyboard_input() {
-            return;
-        }
-        let (frame, shading) = ctx.input(|i| (i.key_pressed(Key::F), i.key_pressed(Key::S) && i.modifiers.is_none()));
-        if frame {
-            self.frame_scene();
-        }
-        if shading {
-            self.desc.render.shading = match self.desc.render.shading {
-                ShadingOverride::Auto => ShadingOverride::Flat,
-                ShadingOverride::Flat => ShadingOverride::Smooth,
-                ShadingOverride::Smooth => ShadingOverride::Auto,
-            };
-        }
-    }
-
     /// Commits an edit in progress to the history.
     fn commit_edit(&mut self) {
         if let Some(before) = self.edit_before.take() {
@@ -823,9 +793,7 @@ impl GlintApp {
         }
         self.poll_tasks();
         self.handle_dropped_files(&ctx);
-        // Before `handle_shortcuts`: its Ctrl+S would also take Ctrl+Shift+S.
-        self.menu_shortcuts(&ctx);
-        self.handle_shortcuts(&ctx);
+        self.shortcuts(&ctx);
         self.panels_ui(ui);
         self.after_edits(&before, &ctx);
         self.autosave();

@@ -1,9 +1,9 @@
-//! The menu bar (File, Edit, View, Render, Help), the keyboard shortcuts it lists, and the
-//! shortcut sheet. Every item calls the same `GlintApp` action as its button or key, so a
-//! menu and a shortcut cannot disagree.
+//! The menu bar (File, Edit, View, Render, Help), the keyboard shortcuts it lists (all of the
+//! viewer's, handled here), and the shortcut sheet. Every item calls the same `GlintApp`
+//! action as its button or key, so a menu and a shortcut cannot disagree.
 
 use super::app::{DialogPurpose, GlintApp, Guarded};
-use crate::scene_desc::Integrator;
+use crate::scene_desc::{Integrator, ShadingOverride};
 use crate::tracer::views::View;
 use egui::{Context, Key, KeyboardShortcut, Modifiers, Ui};
 
@@ -151,12 +151,22 @@ impl GlintApp {
         }
     }
 
-    /// The shortcuts the menus list that the frame loop does not handle itself; none acts
-    /// while a text field has the keyboard.
-    pub(super) fn menu_shortcuts(&mut self, ctx: &Context) {
+    /// Every keyboard shortcut the menus list. The ones with Ctrl act even while a text
+    /// field has the keyboard, the single keys only when none has.
+    pub(super) fn shortcuts(&mut self, ctx: &Context) {
         let pressed = |s: &KeyboardShortcut| ctx.input_mut(|i| i.consume_shortcut(s));
+        // Each Shift variant first: Ctrl+S and Ctrl+Z would also take Ctrl+Shift+S and Z.
         if pressed(&SAVE_AS) {
             self.ask_path(DialogPurpose::SaveAs, true);
+        }
+        if pressed(&REDO) {
+            self.redo();
+        }
+        if pressed(&UNDO) {
+            self.undo();
+        }
+        if pressed(&SAVE) {
+            self.save();
         }
         if pressed(&OPEN) {
             self.ask_path(DialogPurpose::Open, false);
@@ -167,11 +177,22 @@ impl GlintApp {
         if ctx.egui_wants_keyboard_input() {
             return;
         }
+        let unmodified = |key| ctx.input(|i| i.key_pressed(key) && i.modifiers.is_none());
+        if ctx.input(|i| i.key_pressed(Key::F)) {
+            self.frame_scene();
+        }
+        if unmodified(Key::S) {
+            self.desc.render.shading = match self.desc.render.shading {
+                ShadingOverride::Auto => ShadingOverride::Flat,
+                ShadingOverride::Flat => ShadingOverride::Smooth,
+                ShadingOverride::Smooth => ShadingOverride::Auto,
+            };
+        }
         if ctx.input(|i| i.key_pressed(Key::F1)) {
             toggle_sheet(ctx);
         }
         for (v, key) in View::ALL.into_iter().zip(VIEW_KEYS) {
-            if ctx.input(|i| i.key_pressed(key) && i.modifiers.is_none()) {
+            if unmodified(key) {
                 self.desc.render.view = v;
             }
         }
