@@ -100,6 +100,21 @@ impl SceneSource {
             message: message.into(),
         }
     }
+
+    /// A mesh file `mesh_path` named by `field` could not be loaded (`line` in it, if known).
+    fn mesh_err(&self, field: &str, mesh_path: &Path, line: Option<usize>, message: String) -> SceneError {
+        SceneError::Mesh {
+            path: self.file.clone(),
+            at: self
+                .text
+                .as_deref()
+                .and_then(|t| crate::scene_desc::locate_field(t, field)),
+            field: field.to_string(),
+            mesh_path: mesh_path.to_path_buf(),
+            line,
+            message,
+        }
+    }
 }
 
 /// A decoded environment map: the file's modification time, the bits of the intensity and
@@ -574,20 +589,13 @@ impl SceneBuilder {
         {
             return Ok(m.clone());
         }
-        let model = load_gltf_file(path).map_err(|e| SceneError::Mesh {
-            path: src.file.clone(),
-            at: src
-                .text
-                .as_deref()
-                .and_then(|t| crate::scene_desc::locate_field(t, field)),
-            field: field.to_string(),
-            mesh_path: path.to_path_buf(),
-            line: None,
-            message: if path.exists() {
+        let model = load_gltf_file(path).map_err(|e| {
+            let message = if path.exists() {
                 e.to_string()
             } else {
                 "file not found".into()
-            },
+            };
+            src.mesh_err(field, path, None, message)
         })?;
         let model = Arc::new(model);
         self.gltf_models.insert(path.to_path_buf(), (mtime, model.clone()));
@@ -601,17 +609,7 @@ impl SceneBuilder {
         {
             return Ok(m.clone());
         }
-        let mesh_err = |line, message| SceneError::Mesh {
-            path: src.file.clone(),
-            at: src
-                .text
-                .as_deref()
-                .and_then(|t| crate::scene_desc::locate_field(t, field)),
-            field: field.to_string(),
-            mesh_path: path.to_path_buf(),
-            line,
-            message,
-        };
+        let mesh_err = |line, message| src.mesh_err(field, path, line, message);
         let loaded = if path.exists() {
             let progress = |f: f64| {
                 if let Some(cb) = &self.load_progress {
