@@ -1,4 +1,4 @@
-//! Item 3: self-intersection and acne across scale. One scene (a diffuse sphere, a mirror
+//! Self-intersection and acne across scale. One scene (a diffuse sphere, a mirror
 //! sphere and a flat icosphere mesh resting on a floor, lit by a point light) is scaled by
 //! 1e-6 .. 1e6 and moved up to 1e5 from the origin; the light's intensity scales with s^2 so
 //! the radiance is scale invariant. Each image is compared with the unit-scale render:

@@ -1,4 +1,4 @@
-//! Item 9: the non-finite census. Every shipped scene (at reduced size) and the stress
+//! The non-finite census. Every shipped scene (at reduced size) and the stress
 //! scenes report `nonfinite_samples = 0`; the stress scenes are counted by their own tests
 //! too, this gathers the shipped ones in one place.
 

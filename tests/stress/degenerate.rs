@@ -1,4 +1,4 @@
-//! Item 7: degenerate and hostile geometry. Zero-area triangles, duplicate vertices, NaN and
+//! Degenerate and hostile geometry. Zero-area triangles, duplicate vertices, NaN and
 //! Inf coordinates, zero-length and NaN normals in the OBJ; rays with zero, NaN or infinite
 //! directions; an empty scene; a camera inside objects. No panic, no NaN in any pixel, and a
 //! warning for what was dropped.

@@ -1,4 +1,4 @@
-//! Item 8: determinism. The same bits for 1, 2 and more threads, for any tile size and for
+//! Determinism. The same bits for 1, 2 and more threads, for any tile size and for
 //! any tile order (including the viewer's preview passes); equal-distance hits (coincident
 //! quads and coincident spheres with different materials) resolved the same way every time.
 

@@ -1,4 +1,4 @@
-//! Item 5: Snell's law, total internal reflection and Fresnel at every angle; R + T = 1 against
+//! Snell's law, total internal reflection and Fresnel at every angle; R + T = 1 against
 //! the independently computed transmittance; and closed dielectrics (a glass sphere, nested,
 //! touching and internally touching spheres, a glass mesh) in front of a uniform background.
 //!

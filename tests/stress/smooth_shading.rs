@@ -1,4 +1,4 @@
-//! Item 6: smooth-shading artefacts on coarse meshes.
+//! Smooth-shading artefacts on coarse meshes.
 //! - Reflected and refracted rays whose shading-normal direction would leave on the wrong side
 //!   of the geometric surface: how many need bending (a figure), and how many still leave on
 //!   the wrong side after the bend (must be 0).

@@ -1,4 +1,4 @@
-//! Item 1: ray/sphere hit distances against an f64 reference over distance/radius 10..1e6 and
+//! Ray/sphere hit distances against an f64 reference over distance/radius 10..1e6 and
 //! radius 1e-6..1e6, from outside and from points on the surface (spawned secondary rays).
 
 use crate::common::{Rng, quantile, record};

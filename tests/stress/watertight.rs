@@ -1,4 +1,4 @@
-//! Item 2: rays from inside closed meshes must never escape, at the origin and far from it
+//! Rays from inside closed meshes must never escape, at the origin and far from it
 //! (148376, 1234, -223423): random directions, rays aimed exactly at vertices, and rays aimed
 //! at points on edges. A ray from inside must also hit the surface from its inside (ng . d > 0);
 //! a first hit seen from outside means it slipped through a crack and hit another part.
