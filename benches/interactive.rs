@@ -207,7 +207,7 @@ fn path_camera_row(pool: &rayon::ThreadPool, reps: usize, width: u32, height: u3
     let mut d = desc.clone();
     for i in 0..reps {
         d = desc.clone();
-        d.camera.position[0] += 0.01 * (i as f32 + 1.0);
+        d.camera.position[0] += 0.01 * (i as f64 + 1.0);
         let (c, f, _) = edit_to_image(&mut builder, &d, &src, pool, &mut film, None);
         coarse.push(c);
         full.push(f);
@@ -256,7 +256,7 @@ fn main() {
     type Edit = (&'static str, fn(&mut SceneDesc, usize));
     let edits: [Edit; 4] = [
         ("camera", |d, i| {
-            d.camera.position[0] += 0.05 * (i as f32 + 1.0);
+            d.camera.position[0] += 0.05 * (i as f64 + 1.0);
         }),
         ("material", |d, i| {
             let m = d
@@ -272,7 +272,7 @@ fn main() {
         }),
         ("light_move", |d, i| {
             let p = d.lights[0].position.as_mut().expect("point light");
-            p[1] += 0.02 * (i as f32 + 1.0);
+            p[1] += 0.02 * (i as f64 + 1.0);
         }),
     ];
     let mut rows = Vec::new();

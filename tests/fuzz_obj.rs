@@ -306,7 +306,9 @@ fn generated_obj_files_load_exactly_as_the_obj_rules_say() {
                     well_formed(&m)?;
                     prop_assert_eq!(m.triangles.len(), tris.len(), "{}", text);
                     for (t, (p, n, mat)) in tris.iter().enumerate() {
-                        let got = m.triangles[t].map(|i| m.positions[i as usize]);
+                        // In the file's coordinates: a mesh far from the origin for its size is
+                        // stored relative to `origin`, which loses nothing.
+                        let got = m.triangles[t].map(|i| (m.origin + m.positions[i as usize].as_dvec3()).as_vec3());
                         prop_assert!(
                             (0..3).all(|k| same(got[k], p[k])),
                             "triangle {} positions {:?} vs {:?}",

@@ -719,11 +719,15 @@ fn a_model_opens_without_a_scene_file_framed_lit_and_grounded() {
     assert!(img.iter().any(|v| (v.x - 0.5).abs() < 1e-3 && (v.y - 0.5).abs() < 1e-3));
 
     // `glint render box.glb` renders it too.
-    let out = dir.join("box.png");
+    renders_through_the_cli(&path, &dir.join("box.png"));
+}
+
+/// `glint render MODEL -o OUT` (32 x 24, 1 spp) succeeds and writes an image.
+fn renders_through_the_cli(model: &Path, out: &Path) {
     let status = std::process::Command::new(env!("CARGO_BIN_EXE_glint"))
         .args([
             "render",
-            path.to_str().expect("utf-8"),
+            model.to_str().expect("utf-8"),
             "-o",
             out.to_str().expect("utf-8"),
         ])
@@ -731,7 +735,68 @@ fn a_model_opens_without_a_scene_file_framed_lit_and_grounded() {
         .status()
         .expect("run glint");
     assert!(status.success());
-    assert!(std::fs::metadata(&out).is_ok_and(|m| m.len() > 0));
+    assert!(std::fs::metadata(out).is_ok_and(|m| m.len() > 0));
+}
+
+/// The albedo view (64 x 48, 1 spp) of a model opened without a scene file.
+fn opened_model_albedo(path: &Path) -> Vec<Vec3> {
+    let (mut desc, src) = glint::scene::SceneSource::read(path).expect("opens");
+    assert_eq!(desc.objects.len(), 2, "the model and a ground");
+    desc.render.width = 64;
+    desc.render.height = 48;
+    desc.render.spp = 1;
+    desc.render.view = glint::scene_desc::View::Albedo;
+    render(
+        &glint::scene::SceneBuilder::default()
+            .build(&desc, &src)
+            .expect("builds"),
+    )
+}
+
+#[test]
+fn an_obj_model_opens_framed_the_same_at_the_origin_and_at_survey_coordinates() {
+    let dir = scratch("standalone_obj");
+    // A 2 x 1 x 1 box with a red MTL material, written at the origin and far from it.
+    let write = |name: &str, off: [f64; 3]| {
+        let mut text = format!("mtllib {name}.mtl\nusemtl red\n");
+        for i in 0..8 {
+            let c = [2.0 * (i & 1) as f64, ((i >> 1) & 1) as f64, (i >> 2) as f64];
+            text += &format!("v {} {} {}\n", c[0] + off[0], c[1] + off[1], c[2] + off[2]);
+        }
+        for q in [
+            [1, 3, 4, 2],
+            [5, 6, 8, 7],
+            [1, 2, 6, 5],
+            [3, 7, 8, 4],
+            [1, 5, 7, 3],
+            [2, 4, 8, 6],
+        ] {
+            text += &format!("f {} {} {} {}\n", q[0], q[1], q[2], q[3]);
+        }
+        std::fs::write(dir.join(format!("{name}.mtl")), "newmtl red\nKd 0.8 0.05 0.05\n").expect("mtl");
+        let path = dir.join(format!("{name}.obj"));
+        std::fs::write(&path, text).expect("obj");
+        path
+    };
+    let near = write("near", [0.0; 3]);
+    let far = write("far", [148376.0, 1234.0, -223423.0]);
+    let a = opened_model_albedo(&near);
+    let red = |v: &Vec3| (v.x - 0.8).abs() < 1e-3 && v.y < 0.1;
+    let count = a.iter().filter(|v| red(v)).count();
+    assert!(count > 64 * 48 / 20, "the box fills part of the frame: {count} pixels");
+    let b = opened_model_albedo(&far);
+    let differ = a
+        .iter()
+        .zip(&b)
+        .filter(|(x, y)| (**x - **y).abs().max_element() > 1e-3)
+        .count();
+    assert!(
+        differ <= 3,
+        "{differ} pixels differ between the box at the origin and far from it"
+    );
+
+    // `glint render far.obj` renders it too.
+    renders_through_the_cli(&far, &dir.join("far.png"));
 }
 
 #[test]

@@ -247,7 +247,7 @@ fn instances_without_the_top_level_give_the_same_image() {
         .find(|o| o.name.as_deref() == Some("teapot"))
         .expect("teapot")
         .clone();
-    for (i, x) in [-1.2f32, 1.2].into_iter().enumerate() {
+    for (i, x) in [-1.2f64, 1.2].into_iter().enumerate() {
         let mut copy = teapot.clone();
         copy.name = Some(format!("teapot {i}"));
         copy.translate = Some([x, 0.4, 1.6]);

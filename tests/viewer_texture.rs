@@ -6,7 +6,7 @@
 
 #[path = "common/viewer_harness.rs"]
 mod viewer_harness;
-use viewer_harness::{converged, harness, step_until, temp_dir};
+use viewer_harness::{Dropped, converged, harness, step_until, temp_dir};
 
 use egui_kittest::Harness;
 use egui_kittest::kittest::Queryable;
@@ -53,19 +53,6 @@ fn setup(name: &str) -> (Harness<'static, GlintApp>, PathBuf) {
 fn centre(app: &GlintApp) -> glam::Vec3 {
     let (w, h) = (app.image.width as usize, app.image.height as usize);
     app.image.linear[(h / 2) * w + w / 2]
-}
-
-/// A file dropped on the window (egui hands the app a trait object).
-#[derive(Debug)]
-struct Dropped(PathBuf);
-
-impl egui::DroppedFile for Dropped {
-    fn path(&self) -> &Path {
-        &self.0
-    }
-    fn bytes(&self) -> Result<Vec<u8>, String> {
-        std::fs::read(&self.0).map_err(|e| e.to_string())
-    }
 }
 
 fn textured(app: &GlintApp) -> bool {

@@ -2,12 +2,13 @@
 //! re-render with the new values, flat/smooth switches the tracer's scene and the image,
 //! exports and final renders write the right files, undo restores, and broken input (a bad
 //! scene file, a render-thread panic) shows an error while the last good scene stays; a glTF
-//! model opens as a scene made for it, and Save leaves the model untouched.
+//! or OBJ model (opened, or dropped on the window) opens as a scene made for it, and Save
+//! leaves the model untouched.
 #![cfg(feature = "gui")]
 
 #[path = "common/viewer_harness.rs"]
 mod viewer_harness;
-use viewer_harness::{converged, harness, step_until};
+use viewer_harness::{Dropped, converged, harness, step_until};
 
 use egui_kittest::Harness;
 use egui_kittest::kittest::Queryable;
@@ -404,6 +405,39 @@ fn a_gltf_model_opens_as_a_scene_and_save_does_not_overwrite_it() {
     assert!(app.title().contains("triangle.glb"), "{}", app.title());
     assert_eq!(app.desc.objects.len(), 2, "the model and its ground");
     assert!(app.scene.as_ref().expect("scene").triangle_count() == 1);
+    h.state_mut().save();
+    let last = h.state().messages.last().cloned().unwrap_or_default();
+    assert!(last.contains("Save as"), "{last}");
+    assert_eq!(std::fs::read(&model).expect("read"), before, "the model is untouched");
+}
+
+#[test]
+fn a_dropped_obj_model_opens_as_a_scene_and_save_does_not_overwrite_it() {
+    let (mut h, dir) = open("dropped_obj");
+    step_until(&mut h, "the first scene", converged);
+    let model = dir.join("model.obj");
+    std::fs::copy(Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/teapot.obj"), &model).expect("copy model");
+    let before = std::fs::read(&model).expect("read");
+    h.input_mut().dropped_files.push(Arc::new(Dropped(model.clone())));
+    step_until(&mut h, "the model's scene", |a| {
+        a.title().contains("model.obj") && converged(a)
+    });
+    let app = h.state();
+    assert_eq!(app.desc.objects.len(), 2, "the model and its ground");
+    let teapot = glint::scene::obj::load_obj_file(&model).expect("teapot");
+    assert_eq!(
+        app.scene.as_ref().expect("scene").triangle_count(),
+        teapot.triangles.len()
+    );
+    // Framed: the camera looks at the centre of the model's box.
+    let (lo, hi) = teapot
+        .positions
+        .iter()
+        .fold((glam::Vec3::INFINITY, glam::Vec3::NEG_INFINITY), |(lo, hi), &p| {
+            (lo.min(p), hi.max(p))
+        });
+    let centre = ((lo + hi) * 0.5).as_dvec3();
+    assert!((glam::DVec3::from(app.desc.camera.look_at) - centre).length() < 1e-6);
     h.state_mut().save();
     let last = h.state().messages.last().cloned().unwrap_or_default();
     assert!(last.contains("Save as"), "{last}");

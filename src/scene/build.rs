@@ -10,13 +10,13 @@ use super::gltf::{GltfModel, is_gltf_path, load_gltf_file};
 use super::instance::BlasCache;
 use super::obj::{ObjLimits, ObjMesh, load_obj_bytes, load_obj_file_with};
 use super::texture::{Texture, TextureMap, load_radiance_image};
-use super::transform::Transform;
+use super::transform::{Transform, local_origin, matrix64};
 use super::{Camera, Light, Material, RenderSettings, Scene};
 use crate::scene_desc::{
-    LightKind, MaterialKind, NormalWeighting, ObjectDesc, ObjectKind, Scale, SceneDesc, SceneError, Shading,
-    ShadingOverride, parse_scene_str, read_scene_text,
+    LightKind, MAX_COORDINATE, MaterialKind, NormalWeighting, ObjectDesc, ObjectKind, Point, Scale, SceneDesc,
+    SceneError, Shading, ShadingOverride, parse_scene_str, read_scene_text,
 };
-use glam::{Mat3, Vec2, Vec3};
+use glam::{DVec3, Mat3, Vec2, Vec3};
 use std::collections::{HashMap, HashSet};
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
@@ -58,11 +58,11 @@ pub struct SceneSource {
 }
 
 impl SceneSource {
-    /// Reads and parses a scene file; a glTF file (`.gltf`, `.glb`) opens as a scene made
-    /// for it (see [`super::gltf::scene_for_model`]).
+    /// Reads and parses a scene file; a model file (glTF or OBJ) opens as a scene made for
+    /// it (see [`super::model_scene::scene_for_model`]).
     pub fn read(path: &Path) -> Result<(SceneDesc, SceneSource), SceneError> {
-        if is_gltf_path(path) {
-            let desc = super::gltf::scene_for_model(path).map_err(|e| SceneError::Field {
+        if super::model_scene::is_model_path(path) {
+            let desc = super::model_scene::scene_for_model(path).map_err(|e| SceneError::Field {
                 path: path.to_path_buf(),
                 at: None,
                 field: String::new(),
@@ -142,6 +142,9 @@ pub struct SceneBuilder {
     /// Whether a few mesh instances skip the top-level BVH (on by default; off only to test
     /// the skip).
     pub disable_instance_linear: bool,
+    /// Whether the scene is built at the file's own origin instead of a local one near the
+    /// camera (off by default; on only to show what the local origin fixes).
+    pub disable_local_origin: bool,
     /// Called while a mesh file is read with its path and the fraction read, in [0, 1]
     /// (about every 1% of a large file). None (default): no progress reports.
     pub load_progress: Option<LoadProgress>,
@@ -173,13 +176,13 @@ impl SceneBuilder {
     /// Validates `desc` and builds the scene, reusing cached meshes and geometry.
     pub fn build(&mut self, desc: &SceneDesc, src: &SceneSource) -> Result<Scene, SceneError> {
         let settings = validate_render(desc, src)?;
-        let camera = validate_camera(desc, src, settings.width, settings.height)?;
+        let (camera, origin) = validate_camera(desc, src, settings.width, settings.height, !self.disable_local_origin)?;
         let mut materials = validate_materials(desc, src)?;
         let mut warnings = Vec::new();
         for (i, (m, d)) in materials.iter_mut().zip(&desc.materials).enumerate() {
             m.albedo_map = self.texture_map(d, &src.base_dir, &format!("materials[{i}]"), &mut warnings);
         }
-        let lights = validate_lights(desc, src)?;
+        let lights = validate_lights(desc, src, origin)?;
         let environment = self.environment(desc, src, &mut warnings)?;
         let material_index: HashMap<&str, u32> = desc
             .materials
@@ -208,7 +211,7 @@ impl SceneBuilder {
                 None => None,
             };
             object_material.push(mat);
-            let (shape, key, mesh) = self.validate_object(o, &field, src, &mut warnings)?;
+            let (shape, key, mesh) = self.validate_object(o, &field, src, origin, &mut warnings)?;
             if let (Some(m), Some(mesh)) = (mat, &mesh)
                 && materials[m as usize].albedo_map.is_some()
                 && !mesh.has_texcoords()
@@ -313,6 +316,7 @@ impl SceneBuilder {
 
         Ok(Scene {
             camera,
+            origin,
             settings,
             materials,
             slot_material,
@@ -332,6 +336,7 @@ impl SceneBuilder {
         o: &ObjectDesc,
         field: &str,
         src: &SceneSource,
+        origin: DVec3,
         warnings: &mut Vec<String>,
     ) -> Result<(ObjectShape, String, Option<MeshSource>), SceneError> {
         let forbid = |present: bool, key: &str, kind: &str| -> Result<(), SceneError> {
@@ -344,7 +349,7 @@ impl SceneBuilder {
                 Ok(())
             }
         };
-        let translate = finite3(o.translate.unwrap_or([0.0; 3]), &format!("{field}.translate"), src)?;
+        let translate = point(o.translate.unwrap_or([0.0; 3]), &format!("{field}.translate"), src)?;
         let rotate = finite3(o.rotate_deg.unwrap_or([0.0; 3]), &format!("{field}.rotate_deg"), src)?;
         let scale = o.scale.unwrap_or(Scale::Uniform(1.0)).as_vec();
         let scale_field = format!("{field}.scale");
@@ -359,7 +364,8 @@ impl SceneBuilder {
                 "each scale factor must be non-zero (magnitude within 1e-12..1e12)",
             ));
         }
-        let transform = Transform::from_parts(scale, rotate, translate);
+        // Relative to the scene's origin; a mesh far from its own origin is placed again below.
+        let transform = Transform::placed(scale, rotate, translate, origin, DVec3::ZERO);
         match o.kind {
             ObjectKind::Sphere => {
                 forbid(o.path.is_some(), "path", "sphere")?;
@@ -369,7 +375,7 @@ impl SceneBuilder {
                 if o.material.is_none() {
                     return Err(src.err(&format!("{field}.material"), "a sphere needs a `material`"));
                 }
-                let center = finite3(
+                let center = point(
                     o.center
                         .ok_or_else(|| src.err(&format!("{field}.center"), "a sphere needs a `center`"))?,
                     &format!("{field}.center"),
@@ -388,7 +394,12 @@ impl SceneBuilder {
                         "a sphere takes a uniform scale only (a non-uniformly scaled sphere is an ellipsoid; use a mesh)",
                     ));
                 }
-                let world_center = transform.point(center);
+                // Near the origin exactly as an f32 transform places it; far from it, in f64.
+                let world_center = if origin == DVec3::ZERO {
+                    transform.point(center.as_vec3())
+                } else {
+                    (matrix64(scale, rotate, translate).transform_point3(center) - origin).as_vec3()
+                };
                 let world_radius = radius * scale.x.abs();
                 if !world_center.is_finite() || !world_radius.is_finite() || world_radius <= 0.0 {
                     return Err(src.err(field, "the transformed sphere is not finite"));
@@ -456,6 +467,7 @@ impl SceneBuilder {
                     return Ok((shape, key, Some(MeshSource::Gltf(model))));
                 }
                 let mesh = self.load_mesh(&path, src, &pf)?;
+                let transform = Transform::placed(scale, rotate, translate, origin, mesh.origin);
                 for w in &mesh.warnings {
                     warnings.push(format!("{}: {w}", path.display()));
                 }
@@ -691,6 +703,32 @@ fn list_names(desc: &SceneDesc) -> String {
         .join(", ")
 }
 
+/// A position of the file (f64), finite and within [`MAX_COORDINATE`].
+fn point(v: Point, field: &str, src: &SceneSource) -> Result<DVec3, SceneError> {
+    if let Some(k) = v.iter().position(|c| !c.is_finite()) {
+        return Err(src.err(field, format!("component {k} is {}; every number must be finite", v[k])));
+    }
+    if let Some(k) = v.iter().position(|c| c.abs() > MAX_COORDINATE) {
+        return Err(src.err(
+            field,
+            format!(
+                "component {k} is {:e}; coordinates must be within +-{MAX_COORDINATE:e}",
+                v[k]
+            ),
+        ));
+    }
+    Ok(DVec3::from(v))
+}
+
+/// `p` relative to the scene's local origin, in the tracer's f32.
+fn relative(p: DVec3, origin: DVec3, field: &str, src: &SceneSource) -> Result<Vec3, SceneError> {
+    let r = (p - origin).as_vec3();
+    if !r.is_finite() {
+        return Err(src.err(field, "too far from the camera for the tracer's f32 coordinates"));
+    }
+    Ok(r)
+}
+
 fn finite3(v: [f32; 3], field: &str, src: &SceneSource) -> Result<Vec3, SceneError> {
     if let Some(k) = v.iter().position(|c| !c.is_finite()) {
         return Err(src.err(field, format!("component {k} is {}; every number must be finite", v[k])));
@@ -758,10 +796,25 @@ fn validate_render(desc: &SceneDesc, src: &SceneSource) -> Result<RenderSettings
     })
 }
 
-fn validate_camera(desc: &SceneDesc, src: &SceneSource, width: u32, height: u32) -> Result<Camera, SceneError> {
+/// The camera, relative to the scene's local origin, and that origin (see
+/// [`local_origin`]).
+fn validate_camera(
+    desc: &SceneDesc,
+    src: &SceneSource,
+    width: u32,
+    height: u32,
+    local: bool,
+) -> Result<(Camera, DVec3), SceneError> {
     let c = &desc.camera;
-    let position = finite3(c.position, "camera.position", src)?;
-    let look_at = finite3(c.look_at, "camera.look_at", src)?;
+    let position = point(c.position, "camera.position", src)?;
+    let look_at = point(c.look_at, "camera.look_at", src)?;
+    let origin = if local {
+        local_origin(position, look_at)
+    } else {
+        DVec3::ZERO
+    };
+    let position = relative(position, origin, "camera.position", src)?;
+    let look_at = relative(look_at, origin, "camera.look_at", src)?;
     let up = finite3(c.up, "camera.up", src)?;
     let forward = look_at - position;
     if forward.length_squared() == 0.0 || !forward.normalize_or_zero().is_normalized() {
@@ -788,7 +841,7 @@ fn validate_camera(desc: &SceneDesc, src: &SceneSource, width: u32, height: u32)
         }
         cam.focus_distance = f;
     }
-    Ok(cam)
+    Ok((cam, origin))
 }
 
 fn validate_materials(desc: &SceneDesc, src: &SceneSource) -> Result<Vec<Material>, SceneError> {
@@ -844,7 +897,8 @@ fn validate_materials(desc: &SceneDesc, src: &SceneSource) -> Result<Vec<Materia
     Ok(out)
 }
 
-fn validate_lights(desc: &SceneDesc, src: &SceneSource) -> Result<Vec<Light>, SceneError> {
+/// The lights, positioned relative to the scene's local `origin`.
+fn validate_lights(desc: &SceneDesc, src: &SceneSource, origin: DVec3) -> Result<Vec<Light>, SceneError> {
     let mut out = Vec::with_capacity(desc.lights.len());
     for (i, l) in desc.lights.iter().enumerate() {
         let f = |k: &str| format!("lights[{i}].{k}");
@@ -873,7 +927,7 @@ fn validate_lights(desc: &SceneDesc, src: &SceneSource) -> Result<Vec<Light>, Sc
                 let p = l
                     .position
                     .ok_or_else(|| src.err(&f("position"), "an area light needs a `position` (its centre)"))?;
-                let center = finite3(p, &f("position"), src)?;
+                let center = relative(point(p, &f("position"), src)?, origin, &f("position"), src)?;
                 if l.kind == LightKind::Sphere {
                     let radius = l.radius.unwrap_or(0.0);
                     if !radius.is_finite() || radius < 0.0 {
@@ -912,7 +966,7 @@ fn validate_lights(desc: &SceneDesc, src: &SceneSource) -> Result<Vec<Light>, Sc
                     .position
                     .ok_or_else(|| src.err(&f("position"), "a point light needs a `position`"))?;
                 Light::Point {
-                    position: finite3(p, &f("position"), src)?,
+                    position: relative(point(p, &f("position"), src)?, origin, &f("position"), src)?,
                     intensity: tint * intensity,
                 }
             }

@@ -13,6 +13,7 @@ pub mod gltf;
 pub mod instance;
 pub mod light;
 pub mod material;
+pub mod model_scene;
 pub mod normals;
 pub mod obj;
 pub mod texture;
@@ -54,7 +55,11 @@ pub struct RenderSettings {
 /// A render-ready scene.
 #[derive(Clone, Debug)]
 pub struct Scene {
+    /// The camera, like every position of the built scene, relative to `origin`.
     pub camera: Camera,
+    /// The scene file's coordinates of the built scene's zero (see
+    /// [`transform::local_origin`]): zero unless the camera is far from the origin.
+    pub origin: glam::DVec3,
     pub settings: RenderSettings,
     /// The scene's materials, then one per OBJ material in use.
     pub materials: Vec<Material>,

@@ -23,7 +23,7 @@ mod mtl;
 pub use mtl::parse_mtl;
 
 use crate::scene_desc::MaterialDesc;
-use glam::{Vec2, Vec3};
+use glam::{DVec3, Vec2, Vec3};
 use std::collections::HashMap;
 use std::io::BufRead;
 use std::path::Path;
@@ -31,7 +31,7 @@ use std::path::Path;
 /// Meshes larger than this are refused with a clear message instead of exhausting memory
 /// (about 36 bytes a triangle in the mesh, plus the scene's world-space copy and BVH).
 pub const MAX_TRIANGLES: usize = 20_000_000;
-/// Vertex (`v`) lines allowed in one file (about 32 bytes each while loading).
+/// Vertex (`v`) lines allowed in one file (about 44 bytes each while loading).
 pub const MAX_VERTICES: usize = 30_000_000;
 /// OBJ files larger than this are refused before reading.
 pub const MAX_OBJ_BYTES: u64 = 4 << 30;
@@ -59,10 +59,20 @@ impl Default for ObjLimits {
     }
 }
 
+/// A mesh farther from the origin than this many times its own size (a scanned or surveyed
+/// model in world coordinates) is stored relative to its centre, [`ObjMesh::origin`]: read
+/// directly into f32 its vertices would be quantised to a small fraction of their detail.
+const ANCHOR_DISTANCE_IN_SIZES: f64 = 1024.0;
+
 /// An OBJ mesh in object space.
 #[derive(Clone, Debug, Default)]
 pub struct ObjMesh {
+    /// Vertex positions relative to [`ObjMesh::origin`].
     pub positions: Vec<Vec3>,
+    /// Where the positions are measured from, in the file's coordinates (read in f64): zero
+    /// unless the mesh lies far from the origin for its size (`ANCHOR_DISTANCE_IN_SIZES`);
+    /// the scene builder adds it back in f64 when it places the mesh.
+    pub origin: DVec3,
     pub triangles: Vec<[u32; 3]>,
     /// Normals given by the file (may be empty).
     pub normals: Vec<Vec3>,
@@ -196,7 +206,9 @@ impl Renumber {
 /// The parser's state while reading.
 #[derive(Default)]
 struct ObjReader {
-    file_positions: Vec<Vec3>,
+    /// Read in f64 (see [`ObjMesh::origin`]); converted once the mesh's extent is known.
+    file_positions: Vec<DVec3>,
+    positions: Vec<DVec3>,
     file_normals: Vec<Vec3>,
     file_texcoords: Vec<Vec2>,
     pos_renumber: Renumber,
@@ -298,6 +310,38 @@ fn parse_texcoord(words: &mut std::str::SplitWhitespace<'_>) -> Result<Vec2, Str
     Ok(Vec2::from(uv))
 }
 
+/// A `v` line's position, in f64 (see [`ObjMesh::origin`]); a fourth number (the weight of
+/// a rational curve's control point) is ignored.
+fn parse_point(words: &mut std::str::SplitWhitespace<'_>) -> Result<DVec3, String> {
+    let mut v = [0.0f64; 3];
+    for (k, c) in v.iter_mut().enumerate() {
+        let w = words
+            .next()
+            .ok_or_else(|| format!("`v` needs three numbers, found {k}"))?;
+        *c = w.parse().map_err(|_| format!("`v`: '{w}' is not a number"))?;
+    }
+    Ok(DVec3::from(v))
+}
+
+/// The origin a mesh's vertices are stored relative to, axis by axis: the centre of their box
+/// on an axis where it lies more than [`ANCHOR_DISTANCE_IN_SIZES`] of the mesh's size from
+/// zero, else zero. Stored relative to it, every coordinate is at least as precise as read
+/// directly into f32 (and converts back to the same f32).
+fn anchor(positions: &[DVec3]) -> DVec3 {
+    let Some(&first) = positions.first() else {
+        return DVec3::ZERO;
+    };
+    let (lo, hi) = positions
+        .iter()
+        .fold((first, first), |(lo, hi), &p| (lo.min(p), hi.max(p)));
+    let size = (hi - lo).max_element();
+    let far = lo
+        .abs()
+        .max(hi.abs())
+        .cmpgt(DVec3::splat(ANCHOR_DISTANCE_IN_SIZES * size));
+    DVec3::select(far, (lo + hi) * 0.5, DVec3::ZERO)
+}
+
 fn parse_vec3(words: &mut std::str::SplitWhitespace<'_>, what: &str) -> Result<Vec3, String> {
     let mut v = [0.0f32; 3];
     for (k, c) in v.iter_mut().enumerate() {
@@ -350,10 +394,10 @@ impl ObjReader {
                     return Err(format!(
                         "more than {} vertices; Glint's limit per mesh (about {} MiB while loading)",
                         limits.max_vertices,
-                        (limits.max_vertices as u64 * 32) >> 20
+                        (limits.max_vertices as u64 * 44) >> 20
                     ));
                 }
-                let p = parse_vec3(&mut words, "v")?;
+                let p = parse_point(&mut words)?;
                 self.file_positions.push(p);
                 self.pos_renumber.push();
             }
@@ -426,15 +470,16 @@ impl ObjReader {
         let corners = std::mem::take(&mut self.corners);
         for k in 1..corners.len() - 1 {
             let tri = [corners[0], corners[k], corners[k + 1]];
-            if tri.iter().any(|c| !self.file_positions[c.v as usize].is_finite()) {
+            // Finite as f32 (the tracer's type), as a direct f32 parse would be.
+            if tri
+                .iter()
+                .any(|c| !self.file_positions[c.v as usize].as_vec3().is_finite())
+            {
                 self.nonfinite_triangles += 1;
                 continue;
             }
             let g = self.group;
-            let idx = tri.map(|c| {
-                self.pos_renumber
-                    .get(c.v, g, &self.file_positions, &mut self.mesh.positions)
-            });
+            let idx = tri.map(|c| self.pos_renumber.get(c.v, g, &self.file_positions, &mut self.positions));
             let nidx = match (tri[0].vn, tri[1].vn, tri[2].vn) {
                 (Some(a), Some(b), Some(c)) => Some([a, b, c].map(|n| {
                     self.normal_renumber
@@ -510,6 +555,10 @@ impl ObjReader {
     }
 
     fn finish(mut self) -> Result<ObjMesh, ObjError> {
+        let origin = anchor(&self.positions);
+        self.mesh.origin = origin;
+        self.mesh.positions = self.positions.iter().map(|&p| (p - origin).as_vec3()).collect();
+        self.positions = Vec::new();
         // Degenerate but harmless input still deserves a word: zero-area triangles can never be
         // hit and contribute nothing to computed normals; unusable file normals fall back to
         // computed (or face) normals.
@@ -598,6 +647,22 @@ mod tests {
 
     fn load(text: &str) -> Result<ObjMesh, ObjError> {
         load_obj_bytes(text.as_bytes(), &|_| None)
+    }
+
+    #[test]
+    fn a_mesh_far_from_the_origin_keeps_its_detail_relative_to_its_centre() {
+        // A 1 mm triangle at survey coordinates on x and z; f32 alone resolves 1.6 cm there.
+        let m =
+            load("v 148376.0001 0.5 -223423.0\nv 148376.0011 0.5 -223423.0\nv 148376.0001 0.501 -223423.0\nf 1 2 3\n")
+                .expect("loads");
+        assert_eq!(m.origin, DVec3::new(148376.0006, 0.0, -223423.0));
+        let edge = m.positions[1] - m.positions[0];
+        assert!((edge - Vec3::new(0.001, 0.0, 0.0)).length() < 1e-9, "{edge}");
+        assert!(m.warnings.is_empty(), "no longer of zero area: {:?}", m.warnings);
+        // Near the origin nothing moves.
+        let m = load("v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n").expect("loads");
+        assert_eq!(m.origin, DVec3::ZERO);
+        assert_eq!(m.positions[1], Vec3::X);
     }
 
     #[test]

@@ -12,6 +12,15 @@ pub use parse::{load_scene_file, parse_scene_str, read_scene_text, save_scene_fi
 
 use serde::{Deserialize, Serialize};
 
+/// A position in the scene file: f64, so that a scene at survey coordinates (1e5 to 1e7 from
+/// the origin, as CAD, GIS and scanned models are) keeps its detail until the builder takes
+/// out a local origin near the camera and converts to the tracer's f32. Directions, sizes and
+/// colours stay f32.
+pub type Point = [f64; 3];
+
+/// Largest magnitude of a coordinate in a scene file: the tracer's f32 range.
+pub const MAX_COORDINATE: f64 = f32::MAX as f64;
+
 /// A whole scene file.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -75,10 +84,10 @@ fn is_one(v: &f32) -> bool {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct CameraDesc {
-    /// Eye position, world units.
-    pub position: [f32; 3],
+    /// Eye position, world units (f64, like every position in the file: see [`Point`]).
+    pub position: Point,
     /// The point the camera looks at; `look_at - position` must be non-zero.
-    pub look_at: [f32; 3],
+    pub look_at: Point,
     /// Up hint; must not be parallel to the view direction. Default `[0, 1, 0]`.
     #[serde(default = "default_up")]
     pub up: [f32; 3],
@@ -390,7 +399,7 @@ pub struct LightDesc {
     pub name: Option<String>,
     /// Point light position, world units.
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub position: Option<[f32; 3]>,
+    pub position: Option<Point>,
     /// Directional light: the direction the light travels (need not be unit length).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub direction: Option<[f32; 3]>,
@@ -453,7 +462,7 @@ pub struct ObjectDesc {
     pub material: Option<String>,
     /// Sphere centre (object space), world units.
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub center: Option<[f32; 3]>,
+    pub center: Option<Point>,
     /// Sphere radius, > 0.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub radius: Option<f32>,
@@ -474,7 +483,7 @@ pub struct ObjectDesc {
     pub terminator_fix: Option<bool>,
     /// Translation, applied last.
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub translate: Option<[f32; 3]>,
+    pub translate: Option<Point>,
     /// Rotation in degrees about x, then y, then z.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub rotate_deg: Option<[f32; 3]>,
@@ -485,7 +494,7 @@ pub struct ObjectDesc {
 
 impl ObjectDesc {
     /// A sphere object with no transform.
-    pub fn sphere(center: [f32; 3], radius: f32, material: &str) -> Self {
+    pub fn sphere(center: Point, radius: f32, material: &str) -> Self {
         Self {
             kind: ObjectKind::Sphere,
             name: None,

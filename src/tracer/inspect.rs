@@ -237,6 +237,10 @@ pub struct RayTree {
     pub radiance: [f32; 3],
     pub rays: RayCounts,
     pub max_depth: u32,
+    /// Every point and ray origin of the tree is relative to this point of the scene file
+    /// (the built scene's local origin, `Scene::origin`: zero unless the camera is far from
+    /// the origin).
+    pub scene_origin: [f64; 3],
     pub root: RayNode,
 }
 
@@ -518,6 +522,7 @@ pub fn inspect_pixel(
         radiance: l.to_array(),
         rays: rec.counts,
         max_depth: scene.settings.max_depth,
+        scene_origin: scene.origin.to_array(),
         root,
     })
 }

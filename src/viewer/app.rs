@@ -146,6 +146,8 @@ pub struct GlintApp {
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum DialogPurpose {
     Open,
+    /// File > Import Model: a mesh or glTF file added to the scene as an object.
+    ImportModel,
     SaveAs,
     /// The albedo texture of material `i`.
     AlbedoTexture(usize),
@@ -478,6 +480,7 @@ impl GlintApp {
                     self.open_path = p.display().to_string();
                     self.open_dropped_or_picked(p);
                 }
+                (Some(p), DialogPurpose::ImportModel) => self.add_mesh(&p.display().to_string()),
                 (Some(p), DialogPurpose::SaveAs) => {
                     self.save_path = p.display().to_string();
                     self.save_as(p);
@@ -512,11 +515,10 @@ impl GlintApp {
         }
     }
 
-    /// A `.toml` opens as the scene, and so does a glTF model (`.gltf`, `.glb`: a scene made
-    /// for it); an `.obj` is added as a mesh object; an image becomes the selected material's
-    /// texture.
+    /// A `.toml` opens as the scene, and so does a model (`.obj`, `.gltf`, `.glb`: a scene
+    /// made for it, framed and lit; File > Import Model adds one to the scene instead); an
+    /// image becomes the selected material's texture.
     pub(super) fn open_dropped_or_picked(&mut self, path: PathBuf) {
-        let ext = path.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase);
         if super::material_texture::is_texture_file(&path) {
             match self.selection {
                 Selection::Material(i) => self.set_albedo_texture(i, &path),
@@ -526,10 +528,7 @@ impl GlintApp {
             }
             return;
         }
-        match ext.as_deref() {
-            Some("obj") => self.add_mesh(&path.display().to_string()),
-            _ => self.guarded(Guarded::Open(path)),
-        }
+        self.guarded(Guarded::Open(path));
     }
 
     fn handle_dropped_files(&mut self, ctx: &egui::Context) {
@@ -609,7 +608,8 @@ impl GlintApp {
     pub fn frame_scene(&mut self) {
         if let Some(scene) = &self.scene {
             let b = scene.geometry.bounds;
-            camera_ctl::frame(&mut self.desc.camera, b.min, b.max);
+            let o = scene.origin;
+            camera_ctl::frame(&mut self.desc.camera, o + b.min.as_dvec3(), o + b.max.as_dvec3());
         }
     }
 
@@ -666,9 +666,9 @@ impl GlintApp {
 
     pub fn save(&mut self) {
         match self.scene_path.clone() {
-            // A glTF model opens as a scene made for it; saving must not write TOML over it.
-            Some(p) if crate::scene::gltf::is_gltf_path(&p) => self.messages.push(format!(
-                "{} is a glTF model: use Save as to write a scene file",
+            // A model opens as a scene made for it; saving must not write TOML over it.
+            Some(p) if crate::scene::model_scene::is_model_path(&p) => self.messages.push(format!(
+                "{} is a model file: use Save as to write a scene file",
                 p.display()
             )),
             Some(p) => self.save_as(p),

@@ -78,6 +78,9 @@ impl GlintApp {
         if item(ui, "Open…", Some(&OPEN)) {
             self.ask_path(DialogPurpose::Open, false);
         }
+        if item(ui, "Import Model…", None) {
+            self.ask_path(DialogPurpose::ImportModel, false);
+        }
         if item(ui, "Reload", None) {
             self.guarded(Guarded::Reload);
         }

@@ -10,7 +10,7 @@ use crate::scene_desc::{
     Shading, ShadingOverride,
 };
 use egui::{Color32, DragValue, Pos2, Rect, Sense, Stroke, Ui, Vec2};
-use glam::Vec3;
+use glam::{DVec3, Vec3};
 use std::path::PathBuf;
 
 const SELECT_COLOR: Color32 = Color32::from_rgb(255, 160, 40);
@@ -24,13 +24,20 @@ fn num<N: egui::emath::Numeric>(ui: &mut Ui, label: &str, v: &mut N, speed: f64,
 }
 
 /// Three fields named `label x`, `label y`, `label z` for screen readers and tests.
-fn xyz(ui: &mut Ui, label: &str, v: &mut [f32; 3], speed: f64) {
+/// Three drag values: positions (f64) range over the coordinates a scene file allows,
+/// directions and sizes (f32) over +-1e6.
+fn xyz<T: egui::emath::Numeric>(ui: &mut Ui, label: &str, v: &mut [T; 3], speed: f64) {
+    let limit = if T::INTEGRAL || std::mem::size_of::<T>() < 8 {
+        1e6
+    } else {
+        crate::scene_desc::MAX_COORDINATE
+    };
     let names = ["x", "y", "z"].map(|a| format!("{label} {a}"));
     ui.horizontal(|ui| {
         ui.label(label);
         for (c, n) in v.iter_mut().zip(&names) {
             let r = ui
-                .add(DragValue::new(c).speed(speed).range(-1e6..=1e6))
+                .add(DragValue::new(c).speed(speed).range(-limit..=limit))
                 .on_hover_text(n.as_str());
             name_widget(ui, &r, n);
         }
@@ -243,10 +250,10 @@ impl GlintApp {
             num(ui, "aperture radius", &mut c.aperture_radius, 0.001, 0.0..=1e3);
             let mut focus = c
                 .focus_distance
-                .unwrap_or_else(|| (Vec3::from(c.look_at) - Vec3::from(c.position)).length());
+                .unwrap_or_else(|| (DVec3::from(c.look_at) - DVec3::from(c.position)).length() as f32);
             num(ui, "focus distance", &mut focus, 0.01, 1e-3..=1e6);
             if c.focus_distance.is_some()
-                || (focus - (Vec3::from(c.look_at) - Vec3::from(c.position)).length()).abs() > 1e-6
+                || (focus - (DVec3::from(c.look_at) - DVec3::from(c.position)).length() as f32).abs() > 1e-6
             {
                 c.focus_distance = Some(focus);
             }
@@ -545,7 +552,7 @@ impl GlintApp {
         }
         ui.horizontal(|ui| {
             if ui.button("Add point light").clicked() {
-                let at = Vec3::from(self.desc.camera.look_at) + Vec3::new(0.0, 3.0, 0.0);
+                let at = DVec3::from(self.desc.camera.look_at) + DVec3::new(0.0, 3.0, 0.0);
                 self.desc.lights.push(LightDesc {
                     kind: LightKind::Point,
                     name: None,
@@ -574,7 +581,7 @@ impl GlintApp {
                 self.selection = Selection::Light(self.desc.lights.len() - 1);
             }
             if ui.button("Add sphere light").clicked() {
-                let at = Vec3::from(self.desc.camera.look_at) + Vec3::new(0.0, 3.0, 0.0);
+                let at = DVec3::from(self.desc.camera.look_at) + DVec3::new(0.0, 3.0, 0.0);
                 self.desc.lights.push(LightDesc {
                     kind: LightKind::Sphere,
                     name: None,
@@ -827,6 +834,8 @@ impl GlintApp {
         let Some(scene) = &self.scene else { return };
         let cam: Camera = scene.camera;
         let to_screen = |p: Vec3| cam.project(p).map(|(x, y)| rect.min + Vec2::new(x, y) * scale);
+        // The description's positions in the built scene's frame (see `Scene::origin`).
+        let local = |p: [f64; 3]| (DVec3::from(p) - scene.origin).as_vec3();
         let painter = ui.painter_at(rect);
         let stroke = Stroke::new(2.0, SELECT_COLOR);
         match self.selection {
@@ -866,7 +875,7 @@ impl GlintApp {
                             Vec3::from(l.edge_u.unwrap_or_default()),
                             Vec3::from(l.edge_v.unwrap_or_default()),
                         );
-                        let c = Vec3::from(p);
+                        let c = local(p);
                         let corners = [
                             c - 0.5 * u - 0.5 * v,
                             c + 0.5 * u - 0.5 * v,
@@ -880,7 +889,7 @@ impl GlintApp {
                         }
                     }
                     (LightKind::Point | LightKind::Sphere, Some(p), _) => {
-                        if let Some(c) = to_screen(Vec3::from(p)) {
+                        if let Some(c) = to_screen(local(p)) {
                             painter.circle_stroke(c, 7.0, stroke);
                             for k in 0..8 {
                                 let a = k as f32 * std::f32::consts::TAU / 8.0;
@@ -890,7 +899,7 @@ impl GlintApp {
                         }
                     }
                     (LightKind::Directional, _, Some(d)) => {
-                        let target = Vec3::from(self.desc.camera.look_at);
+                        let target = local(self.desc.camera.look_at);
                         let dir = Vec3::from(d).normalize_or_zero();
                         let reach = (target - cam.position).length() * 0.3;
                         if let (Some(a), Some(b)) = (to_screen(target - dir * reach), to_screen(target)) {

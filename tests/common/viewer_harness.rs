@@ -8,6 +8,19 @@ use glint::viewer::{AppOptions, GlintApp};
 use std::path::{Path, PathBuf};
 use std::time::Duration;
 
+/// A file dropped on the window (egui hands the app a trait object).
+#[derive(Debug)]
+pub struct Dropped(pub PathBuf);
+
+impl egui::DroppedFile for Dropped {
+    fn path(&self) -> &Path {
+        &self.0
+    }
+    fn bytes(&self) -> Result<Vec<u8>, String> {
+        std::fs::read(&self.0).map_err(|e| e.to_string())
+    }
+}
+
 /// A red ball and a smooth teapot under one point light, small and quick to converge.
 pub const BALL_AND_TEAPOT: &str = r#"
 [camera]

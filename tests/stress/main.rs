@@ -8,6 +8,7 @@ mod census;
 mod common;
 mod degenerate;
 mod determinism;
+mod far_origin;
 mod refraction;
 mod smooth_shading;
 mod sphere_precision;

@@ -1,9 +1,9 @@
-//! Item 4: thin gaps and near lights. An occluder (a quad, and a sphere) a hair above a floor
+//! Thin gaps and near lights. An occluder (a quad, and a sphere) a hair above a floor
 //! must still shadow it, at the origin and far from it; a point light close to (or on) a
 //! surface must give the closed-form radiance, finite, never Inf or NaN.
 
 use crate::common::{asset_dir, build_scene, f, record, render, repo_assets, v3};
-use glam::Vec3;
+use glam::{DVec3, Vec3};
 use glint::math::Ray;
 use glint::tracer::{RayCounters, Tracer};
 use serde_json::json;
@@ -61,8 +61,9 @@ fn gap_radiance(at: Vec3, h: f32, size: f32, occluder: &str) -> (f32, RayCounter
     let scene = build_scene(&floor_toml(at, &extra, SUN), &asset_dir());
     let mut c = RayCounters::default();
     // Start between floor and occluder (or on the floor when the gap is below an ulp: the
-    // primary ray then leaves the floor point itself, which is what a bounce would do).
-    let o = at + Vec3::new(0.0, h * 0.5, 0.0);
+    // primary ray then leaves the floor point itself, which is what a bounce would do), in the
+    // built scene's frame (relative to its local origin).
+    let o = (at.as_dvec3() + DVec3::new(0.0, f64::from(h) * 0.5, 0.0) - scene.origin).as_vec3();
     let l = Tracer::new(&scene).radiance(&Ray::new(o, Vec3::NEG_Y), 0, Vec3::ONE, &mut c);
     (l.x, c)
 }
@@ -127,10 +128,13 @@ fn near_point_lights_stay_finite_and_exact() {
             nonfinite += bad;
             // The floor point right below the light, against E = I / d^2 (cos = 1).
             let mut rc = RayCounters::default();
-            let o = at + Vec3::new(0.0, 2.0, 0.0);
+            // In the built scene's frame: relative to its local origin, then f32.
+            let local = |p: f64, axis: usize| (p - scene.origin[axis]) as f32;
+            let o = (at.as_dvec3() + DVec3::new(0.0, 2.0, 0.0) - scene.origin).as_vec3();
             let l = Tracer::new(&scene).radiance(&Ray::new(o, Vec3::NEG_Y), 0, Vec3::ONE, &mut rc);
-            // The light's true offset from the floor after both were rounded to f32.
-            let dy = (at.y + d) as f64 - at.y as f64;
+            // The light's true offset from the floor after both were rounded to f32 (in the
+            // file, then relative to the origin).
+            let dy = local(f64::from(at.y + d), 1) as f64 - local(f64::from(at.y), 1) as f64;
             let expected = if dy > 0.0 {
                 0.5 / std::f64::consts::PI * intensity as f64 / (dy * dy)
             } else {
@@ -143,7 +147,8 @@ fn near_point_lights_stay_finite_and_exact() {
             };
             // The hit point itself is only known to a few ulps of |p|, so d^2 carries a relative
             // error of about 2 ulp(|p|) / d; beyond that the radiance must be exact.
-            let ulp = (m.max(1.0).next_up() - m.max(1.0)) as f64;
+            let m_local = (at.as_dvec3() - scene.origin).length() as f32;
+            let ulp = (m_local.max(1.0).next_up() - m_local.max(1.0)) as f64;
             let allowed = 1e-5 + 16.0 * ulp / dy.max(f64::MIN_POSITIVE);
             if dy > 0.0 {
                 worst_rel = worst_rel.max(rel / allowed * 1e-5);

@@ -22,10 +22,8 @@ mod data;
 mod materials;
 mod meshes;
 mod nodes;
-mod standalone;
 
 pub use materials::GltfMaterial;
-pub use standalone::scene_for_model;
 
 use super::obj::{MAX_OBJ_BYTES, ObjLimits, ObjMesh};
 use crate::scene_desc::LightDesc;

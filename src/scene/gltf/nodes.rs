@@ -209,7 +209,7 @@ fn convert_light(
                 warnings.push(format!("{label}: its position is not finite; not used"));
                 return None;
             }
-            desc.position = Some(position.to_array());
+            desc.position = Some(position.as_dvec3().to_array());
         }
     }
     Some(desc)
