@@ -35,7 +35,8 @@ fn scene_file(dir: &Path, text: &str) -> String {
     p.display().to_string()
 }
 
-/// Asserts a usage error: status 2, the message mentions every `needle`, and the usage text.
+/// Asserts a usage error: status 2, the message mentions every `needle`, and where to read
+/// the usage.
 fn assert_usage(args: &[&str], needles: &[&str]) {
     let o = glint(args);
     let e = stderr(&o);
@@ -43,7 +44,7 @@ fn assert_usage(args: &[&str], needles: &[&str]) {
     for n in needles {
         assert!(e.contains(n), "{args:?}: '{n}' missing from: {e}");
     }
-    assert!(e.contains("usage:"), "{args:?}: {e}");
+    assert!(e.starts_with("error: ") && e.contains("try '--help'"), "{args:?}: {e}");
     assert!(!e.contains("panicked"), "{e}");
 }
 
@@ -53,12 +54,15 @@ fn bad_flags_and_values_are_usage_errors_naming_them() {
     let s = scene_file(&dir, SCENE);
     let out = dir.join("o.png").display().to_string();
     assert_usage(&["--bogus"], &["'--bogus'"]);
-    assert_usage(&["render"], &["missing SCENE.toml"]);
-    assert_usage(&["render", &s], &["missing -o"]);
-    assert_usage(&["render", &s, "-o"], &["-o", "missing"]);
+    assert_usage(&["render"], &["required", "<SCENE>"]);
+    assert_usage(&["render", &s], &["required", "--output <FILE>"]);
+    assert_usage(&["render", &s, "-o"], &["a value is required for '--output <FILE>'"]);
     assert_usage(&["render", &s, "-o", &out, "--frobnicate"], &["'--frobnicate'"]);
     assert_usage(&["render", &s, "-o", &out, "extra.toml"], &["'extra.toml'"]);
-    assert_usage(&["render", &s, "-o", &out, "--spp"], &["--spp", "missing value"]);
+    assert_usage(
+        &["render", &s, "-o", &out, "--spp"],
+        &["a value is required for '--spp <N>'"],
+    );
     assert_usage(&["render", &s, "-o", &out, "--spp", "zero"], &["--spp", "'zero'"]);
     assert_usage(&["render", &s, "-o", &out, "--spp", "0"], &["--spp", "'0'"]);
     assert_usage(&["render", &s, "-o", &out, "--spp", "-3"], &["--spp", "'-3'"]);
@@ -85,7 +89,15 @@ fn bad_flags_and_values_are_usage_errors_naming_them() {
         &["render", &s, "-o", &out, "--adaptive-radius", "9"],
         &["--adaptive-radius", "'9'"],
     );
-    assert_usage(&["render", &s, "-o", &out, "--stats"], &["--stats", "missing"]);
+    assert_usage(
+        &["render", &s, "-o", &out, "--stats"],
+        &["a value is required for '--stats <FILE.json>'"],
+    );
+    // A misspelt flag gets a suggestion.
+    assert_usage(
+        &["render", &s, "-o", &out, "--sp", "3"],
+        &["'--sp'", "similar argument exists: '--spp'"],
+    );
     assert_usage(&["a.toml", "b.toml"], &["'b.toml'"]);
     // A resolution set by flags is refused by the flags' names, with the memory it needs.
     assert_usage(
@@ -100,6 +112,14 @@ fn help_prints_usage_and_succeeds() {
     let o = glint(&["--help"]);
     assert_eq!(o.status.code(), Some(0));
     assert!(String::from_utf8_lossy(&o.stdout).contains("glint render SCENE.toml"));
+    for sub in ["render", "compare", "inspect"] {
+        let o = glint(&[sub, "--help"]);
+        assert_eq!(o.status.code(), Some(0), "{sub} --help");
+        assert!(String::from_utf8_lossy(&o.stdout).contains(&format!("Usage: glint {sub}")));
+    }
+    let o = glint(&["completions", "bash"]);
+    assert_eq!(o.status.code(), Some(0));
+    assert!(String::from_utf8_lossy(&o.stdout).contains("--adaptive-radius"));
 }
 
 #[test]

@@ -1,189 +1,202 @@
-//! Argument parsing for `glint`.
+//! Argument parsing for `glint`, with clap's derive API: every subcommand has `--help`,
+//! errors name the flag and the value ("invalid value '0' for '--spp <N>': 0 is not in
+//! 1..=4294967295"), and `glint completions SHELL` prints a completion script. Values are
+//! checked here (ranges, finite numbers, image extensions), so a run never starts with a bad
+//! option.
 
 use super::CliError;
+use super::compare_cmd::CompareArgs;
+use super::inspect_cmd::InspectArgs;
+use crate::image_io::ImageFormat;
+use crate::scene_desc::Integrator;
+use crate::tracer::views::View;
+use clap::{CommandFactory, Parser, Subcommand};
 use std::path::PathBuf;
 
-pub const USAGE: &str = "usage:
-  glint [SCENE.toml]                      open the viewer (default: scenes/default.toml)
-  glint render SCENE.toml -o OUT.png|OUT.exr [options]
-                                          SCENE may also be a glTF model (.gltf, .glb): it opens
-                                          framed, under a sky and a key light, on a ground
-  glint compare A.png|A.exr B.png|B.exr [--diff OUT.png] [--json OUT.json]
-                                          RMSE, relMSE, PSNR and max difference of A against
-                                          the reference B (exit 1 if unreadable or sizes differ)
-  glint inspect SCENE.toml --pixel X,Y [--sample N] [--json OUT.json]
-                                          the ray tree of one pixel's sample: every ray, what it
-                                          hit, normals, shading terms, each branch's contribution
-                                          (also --width W --height H --seed S --integrator NAME
-                                          --quiet; a path-traced sample is a chain of bounces)
-options for render:
-  -o, --output FILE     output image; .png (sRGB 8-bit) or .exr (linear float)
-  --width W --height H  image size in pixels (default: the scene's [render])
-  --spp N               samples per pixel
-  --threads T           render threads (default: all cores; the image is the same)
-  --seed S              sample sequence seed
-  --exposure EV         display exposure in stops (PNG and EXR)
-  --adaptive T          adaptive sampling threshold (relative error; 0 = off)
-  --adaptive-min-spp N  samples before adaptive sampling may stop a pixel (>= 1)
-  --adaptive-radius R   a pixel stops only with its neighbours within R pixels (0-8)
-  --view NAME           shaded (default), normals, geometric_normals, depth, albedo, cost
-  --integrator NAME     whitted or path (global illumination); default: the scene's
-  --stats FILE.json     write render statistics as JSON
-  --reference REF       also print the RMSE etc. against REF.png|REF.exr (and add it to --stats)
-  --quiet               no progress bar or summary";
+/// Examples shown under `glint --help`.
+const EXAMPLES: &str = "Examples:
+  glint                                   open the viewer on scenes/default.toml
+  glint scenes/cornell.toml               open a scene; glint model.glb (or .gltf, .obj) opens a model, framed and lit
+  glint render SCENE.toml -o OUT.png      render headless (.png sRGB 8-bit, .exr linear float)
+  glint compare A.exr B.exr --diff D.png  RMSE, relMSE, PSNR of A against the reference B
+  glint inspect SCENE.toml --pixel 120,80 the ray tree of one pixel's sample
+  glint completions bash > glint.bash     a shell completion script
+
+Exit status: 0 success, 1 a scene, mesh, image or output problem, 2 a command-line mistake.";
+
+#[derive(Parser, Debug)]
+#[command(
+    name = "glint",
+    version,
+    about = "An interactive ray-traced scene viewer, and its headless renderer",
+    args_conflicts_with_subcommands = true,
+    after_help = EXAMPLES
+)]
+struct Cli {
+    /// Scene file (.toml) or model (.obj, .gltf, .glb) to open in the viewer [default:
+    /// scenes/default.toml, else the built-in default scene]
+    #[arg(value_name = "SCENE")]
+    scene: Option<PathBuf>,
+    #[command(subcommand)]
+    command: Option<Sub>,
+}
+
+#[derive(Subcommand, Debug)]
+enum Sub {
+    /// Render a scene (or a model, framed and lit) to a PNG or EXR file, headless
+    Render(RenderArgs),
+    /// Measure an image against a reference: RMSE, relMSE, PSNR, the largest difference, a heat map
+    Compare(CompareArgs),
+    /// Print the ray tree of one camera sample of one pixel
+    Inspect(InspectArgs),
+    /// Print a shell completion script for glint
+    Completions {
+        /// bash, elvish, fish, powershell or zsh
+        shell: clap_complete::Shell,
+    },
+}
 
 /// What to do.
 #[derive(Clone, Debug, PartialEq)]
 pub enum Command {
-    Viewer { scene: Option<PathBuf> },
+    Viewer {
+        scene: Option<PathBuf>,
+    },
     Render(RenderArgs),
-    Compare(super::CompareArgs),
-    Inspect(super::InspectArgs),
-    Help,
+    Compare(CompareArgs),
+    Inspect(InspectArgs),
+    /// Help or version text, for standard output (exit status 0).
+    Help(String),
+    /// A completion script for standard output.
+    Completions(String),
 }
 
 /// Options of `glint render`.
-#[derive(Clone, Debug, Default, PartialEq)]
+#[derive(clap::Args, Clone, Debug, Default, PartialEq)]
 pub struct RenderArgs {
+    /// Scene file (.toml) or model (.obj, .gltf, .glb)
+    #[arg(value_name = "SCENE")]
     pub scene: PathBuf,
+    /// Output image: .png (sRGB 8-bit) or .exr (linear float)
+    #[arg(short, long, value_name = "FILE", value_parser = image_path)]
     pub output: PathBuf,
+    /// Image width in pixels [default: the scene's [render]]
+    #[arg(long, allow_negative_numbers = true, value_name = "W", value_parser = clap::value_parser!(u32).range(1..))]
     pub width: Option<u32>,
+    /// Image height in pixels [default: the scene's [render]]
+    #[arg(long, allow_negative_numbers = true, value_name = "H", value_parser = clap::value_parser!(u32).range(1..))]
     pub height: Option<u32>,
+    /// Samples per pixel
+    #[arg(long, allow_negative_numbers = true, value_name = "N", value_parser = clap::value_parser!(u32).range(1..))]
     pub spp: Option<u32>,
+    /// Render threads [default: all cores; the image is the same for any count]
+    #[arg(long, allow_negative_numbers = true, value_name = "T", value_parser = thread_count)]
     pub threads: Option<usize>,
+    /// Sample sequence seed
+    #[arg(long, allow_negative_numbers = true, value_name = "S")]
     pub seed: Option<u64>,
+    /// Display exposure in stops, in [-40, 40] (PNG and EXR)
+    #[arg(long = "exposure", value_name = "EV", allow_negative_numbers = true, value_parser = exposure)]
     pub exposure_ev: Option<f32>,
+    /// Adaptive sampling threshold (relative error; 0 = off)
+    #[arg(long = "adaptive", allow_negative_numbers = true, value_name = "T", value_parser = non_negative)]
     pub adaptive_threshold: Option<f32>,
+    /// Samples before adaptive sampling may stop a pixel (>= 1)
+    #[arg(long, allow_negative_numbers = true, value_name = "N", value_parser = clap::value_parser!(u32).range(1..))]
     pub adaptive_min_spp: Option<u32>,
+    /// A pixel stops only with its neighbours within R pixels (0-8)
+    #[arg(long, allow_negative_numbers = true, value_name = "R", value_parser = clap::value_parser!(u32).range(0..=8))]
     pub adaptive_radius: Option<u32>,
+    /// Write render statistics as JSON
+    #[arg(long, value_name = "FILE.json")]
     pub stats: Option<PathBuf>,
+    /// No progress bar or summary
+    #[arg(short, long)]
     pub quiet: bool,
-    /// What the image shows (`--view`); the scene's `[render] view` when absent.
-    pub view: Option<crate::tracer::views::View>,
-    /// A PNG or EXR to measure the render against (`--reference`).
+    /// What the image shows: shaded, normals, geometric_normals, depth, albedo, cost [default:
+    /// the scene's]
+    #[arg(long, value_name = "NAME", value_parser = view)]
+    pub view: Option<View>,
+    /// Also print the RMSE etc. against REF.png|REF.exr (and add it to --stats)
+    #[arg(long, value_name = "REF", value_parser = image_path)]
     pub reference: Option<PathBuf>,
-    /// The light transport (`--integrator`); the scene's `[render] integrator` when absent.
-    pub integrator: Option<crate::scene_desc::Integrator>,
+    /// The light transport: whitted or path (global illumination) [default: the scene's]
+    #[arg(long, value_name = "NAME", value_parser = integrator)]
+    pub integrator: Option<Integrator>,
 }
 
+/// A usage error raised after parsing (a size the builder refuses, a pixel outside the
+/// image), worded and followed by the usage text as clap's own errors are.
 pub(super) fn usage(msg: impl Into<String>) -> CliError {
-    CliError::Usage(msg.into())
-}
-
-/// A flag's value parsed as `T` and checked by `ok`; the error names the flag and says
-/// what was expected.
-pub(super) fn number<T: std::str::FromStr>(
-    flag: &str,
-    v: Option<String>,
-    what: &str,
-    ok: impl Fn(&T) -> bool,
-) -> Result<T, CliError> {
-    let v = v.ok_or_else(|| usage(format!("{flag}: missing value (expected {what})")))?;
-    match v.parse::<T>() {
-        Ok(n) if ok(&n) => Ok(n),
-        _ => Err(usage(format!("{flag}: expected {what}, got '{v}'"))),
-    }
+    let e = Cli::command().error(clap::error::ErrorKind::ValueValidation, msg.into());
+    CliError::Usage(e.render().to_string())
 }
 
 /// Parses the arguments after the program name.
 pub fn parse_args(args: impl IntoIterator<Item = String>) -> Result<Command, CliError> {
-    let mut it = args.into_iter();
-    let Some(first) = it.next() else {
-        return Ok(Command::Viewer { scene: None });
+    let cli = match Cli::try_parse_from(std::iter::once("glint".to_string()).chain(args)) {
+        Ok(cli) => cli,
+        Err(e) => {
+            use clap::error::ErrorKind;
+            return match e.kind() {
+                ErrorKind::DisplayHelp | ErrorKind::DisplayVersion => Ok(Command::Help(e.render().to_string())),
+                _ => Err(CliError::Usage(e.render().to_string())),
+            };
+        }
     };
-    match first.as_str() {
-        "-h" | "--help" | "help" => return Ok(Command::Help),
-        "render" => {}
-        "compare" => return super::compare_cmd::parse_compare(it).map(Command::Compare),
-        "inspect" => return super::inspect_cmd::parse_inspect(it).map(Command::Inspect),
-        f if f.starts_with('-') => return Err(usage(format!("unknown option '{f}'"))),
-        _ => {
-            if let Some(extra) = it.next() {
-                return Err(usage(format!("unexpected argument '{extra}'")));
-            }
-            return Ok(Command::Viewer {
-                scene: Some(PathBuf::from(first)),
-            });
+    Ok(match cli.command {
+        None => Command::Viewer { scene: cli.scene },
+        Some(Sub::Render(a)) => Command::Render(a),
+        Some(Sub::Compare(a)) => Command::Compare(a),
+        Some(Sub::Inspect(a)) => Command::Inspect(a),
+        Some(Sub::Completions { shell }) => {
+            let mut script = Vec::new();
+            clap_complete::generate(shell, &mut Cli::command(), "glint", &mut script);
+            Command::Completions(String::from_utf8_lossy(&script).into_owned())
         }
+    })
+}
+
+/// An image path with a known extension (.png or .exr, any case).
+pub(super) fn image_path(s: &str) -> Result<PathBuf, String> {
+    let p = PathBuf::from(s);
+    match ImageFormat::from_path(&p) {
+        Some(_) => Ok(p),
+        None => Err("unknown extension; use .png or .exr".into()),
     }
-    let mut a = RenderArgs::default();
-    let mut scene = None;
-    let mut output = None;
-    while let Some(arg) = it.next() {
-        match arg.as_str() {
-            "-o" | "--output" => {
-                output = Some(PathBuf::from(
-                    it.next().ok_or_else(|| usage("-o: missing output file"))?,
-                ))
-            }
-            "--width" => a.width = Some(number(&arg, it.next(), "a width in pixels >= 1", |&n: &u32| n >= 1)?),
-            "--height" => a.height = Some(number(&arg, it.next(), "a height in pixels >= 1", |&n: &u32| n >= 1)?),
-            "--spp" => a.spp = Some(number(&arg, it.next(), "a whole number >= 1", |&n: &u32| n >= 1)?),
-            "--threads" => {
-                a.threads = Some(number(&arg, it.next(), "a thread count >= 1", |&n: &usize| {
-                    (1..=1024).contains(&n)
-                })?)
-            }
-            "--seed" => a.seed = Some(number(&arg, it.next(), "a whole number", |_: &u64| true)?),
-            "--exposure" => {
-                a.exposure_ev = Some(number(&arg, it.next(), "stops in [-40, 40]", |v: &f32| {
-                    v.is_finite() && v.abs() <= 40.0
-                })?)
-            }
-            "--adaptive" => {
-                a.adaptive_threshold = Some(number(&arg, it.next(), "a threshold >= 0", |v: &f32| {
-                    v.is_finite() && *v >= 0.0
-                })?)
-            }
-            "--adaptive-min-spp" => {
-                a.adaptive_min_spp = Some(number(&arg, it.next(), "a whole number >= 1", |v: &u32| *v >= 1)?)
-            }
-            "--adaptive-radius" => {
-                a.adaptive_radius = Some(number(&arg, it.next(), "pixels in 0..=8", |v: &u32| *v <= 8)?)
-            }
-            "--stats" => a.stats = Some(PathBuf::from(it.next().ok_or_else(|| usage("--stats: missing file"))?)),
-            "--quiet" | "-q" => a.quiet = true,
-            "--reference" => {
-                a.reference = Some(PathBuf::from(
-                    it.next().ok_or_else(|| usage("--reference: missing file"))?,
-                ))
-            }
-            "--view" => {
-                let name = it.next().ok_or_else(|| usage("--view: missing view name"))?;
-                let names = crate::tracer::views::View::ALL.map(|v| v.name()).join(", ");
-                a.view = Some(
-                    crate::tracer::views::View::from_name(&name)
-                        .ok_or_else(|| usage(format!("--view: unknown view '{name}' (one of {names})")))?,
-                );
-            }
-            "--integrator" => a.integrator = Some(integrator_option(it.next())?),
-            "-h" | "--help" => return Ok(Command::Help),
-            f if f.starts_with('-') => return Err(usage(format!("unknown option '{f}'"))),
-            _ if scene.is_none() => scene = Some(PathBuf::from(arg)),
-            _ => return Err(usage(format!("unexpected argument '{arg}'"))),
-        }
+}
+
+fn thread_count(s: &str) -> Result<usize, String> {
+    match s.parse::<usize>() {
+        Ok(n) if (1..=1024).contains(&n) => Ok(n),
+        _ => Err("expected a thread count in 1..=1024".into()),
     }
-    a.scene = scene.ok_or_else(|| usage("render: missing SCENE.toml"))?;
-    a.output = output.ok_or_else(|| usage("render: missing -o OUT.png|OUT.exr"))?;
-    if crate::image_io::ImageFormat::from_path(&a.output).is_none() {
-        return Err(usage(format!(
-            "-o {}: unknown extension; use .png or .exr",
-            a.output.display()
-        )));
+}
+
+fn exposure(s: &str) -> Result<f32, String> {
+    match s.parse::<f32>() {
+        Ok(v) if v.is_finite() && v.abs() <= 40.0 => Ok(v),
+        _ => Err("expected stops in [-40, 40]".into()),
     }
-    Ok(Command::Render(a))
+}
+
+fn non_negative(s: &str) -> Result<f32, String> {
+    match s.parse::<f32>() {
+        Ok(v) if v.is_finite() && v >= 0.0 => Ok(v),
+        _ => Err("expected a finite number >= 0".into()),
+    }
+}
+
+fn view(s: &str) -> Result<View, String> {
+    View::from_name(s).ok_or_else(|| format!("one of {}", View::ALL.map(|v| v.name()).join(", ")))
 }
 
 /// The value of `--integrator`: `whitted` or `path`.
-pub fn integrator_option(value: Option<String>) -> Result<crate::scene_desc::Integrator, CliError> {
-    use crate::scene_desc::Integrator;
-    let name = value.ok_or_else(|| usage("--integrator: missing name (whitted or path)"))?;
-    match name.as_str() {
+pub(super) fn integrator(s: &str) -> Result<Integrator, String> {
+    match s {
         "whitted" => Ok(Integrator::Whitted),
         "path" => Ok(Integrator::Path),
-        _ => Err(usage(format!(
-            "--integrator: unknown integrator '{name}' (whitted or path)"
-        ))),
+        _ => Err("whitted or path".into()),
     }
 }
 
@@ -197,18 +210,21 @@ mod tests {
 
     #[test]
     fn parses_render_flags() {
-        let Ok(Command::Render(a)) = parse("render s.toml -o out.png --spp 4 --threads 2 --seed 9 --stats s.json")
+        let Ok(Command::Render(a)) =
+            parse("render s.toml -o out.png --spp 4 --threads 2 --seed 9 --stats s.json --exposure -1.5")
         else {
             panic!("should parse");
         };
         assert_eq!((a.spp, a.threads, a.seed), (Some(4), Some(2), Some(9)));
         assert_eq!(a.stats, Some(PathBuf::from("s.json")));
+        assert_eq!(a.exposure_ev, Some(-1.5));
     }
 
     #[test]
     fn bad_values_are_named() {
         let e = parse("render s.toml -o out.png --spp zero").expect_err("bad");
         assert!(e.to_string().contains("--spp") && e.to_string().contains("zero"));
+        assert_eq!(e.exit_code(), 2);
         let e = parse("render s.toml -o out.jpg").expect_err("ext");
         assert!(e.to_string().contains("unknown extension"));
         assert!(parse("render s.toml").is_err());
@@ -217,8 +233,38 @@ mod tests {
         let Ok(Command::Render(a)) = parse("render s.toml -o o.png --integrator path") else {
             panic!("should parse");
         };
-        assert_eq!(a.integrator, Some(crate::scene_desc::Integrator::Path));
+        assert_eq!(a.integrator, Some(Integrator::Path));
+        let e = parse("render s.toml -o o.png --spp").expect_err("no value");
+        assert!(e.to_string().contains("a value is required for '--spp <N>'"), "{e}");
         assert!(parse("--bogus").is_err());
         assert_eq!(parse("").expect("viewer"), Command::Viewer { scene: None });
+        assert_eq!(
+            parse("m.glb").expect("viewer"),
+            Command::Viewer {
+                scene: Some(PathBuf::from("m.glb"))
+            }
+        );
+    }
+
+    #[test]
+    fn every_subcommand_has_help_and_completions_are_generated() {
+        for sub in ["", "render ", "compare ", "inspect "] {
+            let Ok(Command::Help(text)) = parse(&format!("{sub}--help")) else {
+                panic!("{sub}--help");
+            };
+            assert!(text.contains("Usage: glint"), "{text}");
+        }
+        let Ok(Command::Help(version)) = parse("--version") else {
+            panic!("--version");
+        };
+        assert!(version.contains(env!("CARGO_PKG_VERSION")));
+        let Ok(Command::Completions(script)) = parse("completions bash") else {
+            panic!("completions");
+        };
+        assert!(
+            script.contains("glint") && script.contains("--integrator"),
+            "{}",
+            &script[..200]
+        );
     }
 }

@@ -3,22 +3,33 @@
 //! [`crate::compare`]; this file parses, loads, prints and writes.
 
 use super::CliError;
-use super::args::usage;
 use crate::compare::{Image, Metrics, compare_to_reference, heat_map_to_reference};
 use serde::Serialize;
 use std::path::{Path, PathBuf};
 
 /// Options of `glint compare`.
-#[derive(Clone, Debug, Default, PartialEq)]
+#[derive(clap::Args, Clone, Debug, Default, PartialEq)]
 pub struct CompareArgs {
-    /// The image under test.
+    /// The image under test (.png or .exr)
+    #[arg(value_name = "A", value_parser = super::args::image_path)]
     pub image: PathBuf,
-    /// The reference it is measured against (relMSE divides by its values).
+    /// The reference it is measured against (relMSE divides by its values)
+    #[arg(value_name = "B", value_parser = super::args::image_path)]
     pub reference: PathBuf,
-    /// Where to write the difference heat map (PNG).
+    /// Write the difference heat map (PNG)
+    #[arg(long, value_name = "OUT.png", value_parser = png_path)]
     pub diff: Option<PathBuf>,
-    /// Where to write the metrics as JSON.
+    /// Write the metrics as JSON
+    #[arg(long, value_name = "OUT.json")]
     pub json: Option<PathBuf>,
+}
+
+fn png_path(s: &str) -> Result<PathBuf, String> {
+    let p = PathBuf::from(s);
+    match crate::image_io::ImageFormat::from_path(&p) {
+        Some(crate::image_io::ImageFormat::Png) => Ok(p),
+        _ => Err("the heat map is written as .png".into()),
+    }
 }
 
 /// The `--json` document of `glint compare`, and the `reference` object of `glint render
@@ -36,43 +47,6 @@ pub struct CompareJson {
     pub diff: Option<String>,
     #[serde(skip_serializing_if = "Option::is_none")]
     pub diff_scale: Option<f32>,
-}
-
-/// Parses the arguments after `compare`.
-pub fn parse_compare(args: impl IntoIterator<Item = String>) -> Result<CompareArgs, CliError> {
-    let mut it = args.into_iter();
-    let mut files = Vec::new();
-    let mut a = CompareArgs::default();
-    while let Some(arg) = it.next() {
-        match arg.as_str() {
-            "--diff" => a.diff = Some(PathBuf::from(it.next().ok_or_else(|| usage("--diff: missing file"))?)),
-            "--json" => a.json = Some(PathBuf::from(it.next().ok_or_else(|| usage("--json: missing file"))?)),
-            f if f.starts_with('-') => return Err(usage(format!("compare: unknown option '{f}'"))),
-            _ => files.push(PathBuf::from(arg)),
-        }
-    }
-    let [image, reference]: [PathBuf; 2] = files
-        .try_into()
-        .map_err(|f: Vec<PathBuf>| usage(format!("compare: expected two images A and B, got {}", f.len())))?;
-    for p in [&image, &reference] {
-        if crate::image_io::ImageFormat::from_path(p).is_none() {
-            return Err(usage(format!(
-                "compare: {}: unknown extension; use .png or .exr",
-                p.display()
-            )));
-        }
-    }
-    if let Some(d) = &a.diff
-        && crate::image_io::ImageFormat::from_path(d) != Some(crate::image_io::ImageFormat::Png)
-    {
-        return Err(usage(format!(
-            "--diff {}: the heat map is written as .png",
-            d.display()
-        )));
-    }
-    a.image = image;
-    a.reference = reference;
-    Ok(a)
 }
 
 fn load(path: &Path) -> Result<Image, CliError> {
@@ -186,9 +160,13 @@ pub fn reference_metrics(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::cli::{Command, parse_args};
 
     fn parse(s: &str) -> Result<CompareArgs, CliError> {
-        parse_compare(s.split_whitespace().map(String::from))
+        match parse_args(format!("compare {s}").split_whitespace().map(String::from))? {
+            Command::Compare(a) => Ok(a),
+            other => panic!("{other:?}"),
+        }
     }
 
     #[test]

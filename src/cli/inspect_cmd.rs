@@ -2,68 +2,52 @@
 //! one camera sample of one pixel, printed as an indented tree (and written as JSON).
 
 use super::CliError;
-use super::args::{number, usage};
+use super::args::usage;
 use crate::scene::{SceneBuilder, SceneSource};
 use crate::tracer::Skips;
 use crate::tracer::inspect::{InspectError, RayTree, SceneNames, inspect_pixel};
 use std::path::PathBuf;
 
 /// Options of `glint inspect`.
-#[derive(Clone, Debug, Default, PartialEq)]
+#[derive(clap::Args, Clone, Debug, Default, PartialEq)]
 pub struct InspectArgs {
+    /// Scene file (.toml) or model (.obj, .gltf, .glb)
+    #[arg(value_name = "SCENE")]
     pub scene: PathBuf,
-    /// The pixel, (0, 0) the top-left corner.
-    pub x: u32,
-    pub y: u32,
-    /// Which of the pixel's camera samples (default 0, the first).
+    /// The pixel, X,Y with (0, 0) the top-left corner
+    #[arg(short, long, value_name = "X,Y", value_parser = parse_pixel)]
+    pub pixel: (u32, u32),
+    /// Which of the pixel's camera samples
+    #[arg(long, allow_negative_numbers = true, value_name = "N", default_value_t = 0)]
     pub sample: u32,
+    /// Write the tree as JSON
+    #[arg(long, value_name = "OUT.json")]
     pub json: Option<PathBuf>,
-    /// Image size overrides (pixel coordinates refer to this size).
+    /// Image width override (the pixel refers to this size)
+    #[arg(long, allow_negative_numbers = true, value_name = "W", value_parser = clap::value_parser!(u32).range(1..))]
     pub width: Option<u32>,
+    /// Image height override
+    #[arg(long, allow_negative_numbers = true, value_name = "H", value_parser = clap::value_parser!(u32).range(1..))]
     pub height: Option<u32>,
+    /// Sample sequence seed
+    #[arg(long, allow_negative_numbers = true, value_name = "S")]
     pub seed: Option<u64>,
-    /// The scene's integrator overridden (a Whitted ray tree or a path).
+    /// The scene's integrator overridden: whitted (a ray tree) or path (a chain of bounces)
+    #[arg(long, value_name = "NAME", value_parser = super::args::integrator)]
     pub integrator: Option<crate::scene_desc::Integrator>,
-    /// No tree on standard output.
+    /// No tree on standard output
+    #[arg(short, long)]
     pub quiet: bool,
 }
 
 /// `X,Y` as two whole numbers.
-fn parse_pixel(v: &str) -> Option<(u32, u32)> {
-    let (x, y) = v.split_once(',')?;
-    Some((x.trim().parse().ok()?, y.trim().parse().ok()?))
-}
-
-/// Parses the arguments after `inspect`.
-pub fn parse_inspect(args: impl IntoIterator<Item = String>) -> Result<InspectArgs, CliError> {
-    let mut it = args.into_iter();
-    let mut a = InspectArgs::default();
-    let (mut scene, mut pixel) = (None, None);
-    while let Some(arg) = it.next() {
-        match arg.as_str() {
-            "--pixel" | "-p" => {
-                let v = it.next().ok_or_else(|| usage("--pixel: missing X,Y"))?;
-                pixel = Some(parse_pixel(&v).ok_or_else(|| {
-                    usage(format!(
-                        "--pixel: expected X,Y (two whole numbers >= 0, e.g. 120,80), got '{v}'"
-                    ))
-                })?);
-            }
-            "--sample" => a.sample = number(&arg, it.next(), "a sample index >= 0", |_: &u32| true)?,
-            "--json" => a.json = Some(PathBuf::from(it.next().ok_or_else(|| usage("--json: missing file"))?)),
-            "--width" => a.width = Some(number(&arg, it.next(), "a width in pixels >= 1", |&n: &u32| n >= 1)?),
-            "--height" => a.height = Some(number(&arg, it.next(), "a height in pixels >= 1", |&n: &u32| n >= 1)?),
-            "--seed" => a.seed = Some(number(&arg, it.next(), "a whole number", |_: &u64| true)?),
-            "--integrator" => a.integrator = Some(super::args::integrator_option(it.next())?),
-            "--quiet" | "-q" => a.quiet = true,
-            f if f.starts_with('-') => return Err(usage(format!("inspect: unknown option '{f}'"))),
-            _ if scene.is_none() => scene = Some(PathBuf::from(arg)),
-            _ => return Err(usage(format!("inspect: unexpected argument '{arg}'"))),
-        }
-    }
-    a.scene = scene.ok_or_else(|| usage("inspect: missing SCENE.toml"))?;
-    (a.x, a.y) = pixel.ok_or_else(|| usage("inspect: missing --pixel X,Y"))?;
-    Ok(a)
+fn parse_pixel(v: &str) -> Result<(u32, u32), String> {
+    let bad = || "expected X,Y (two whole numbers >= 0, e.g. 120,80)".to_string();
+    let (x, y) = v.split_once(',').ok_or_else(bad)?;
+    Ok((
+        x.trim().parse().map_err(|_| bad())?,
+        y.trim().parse().map_err(|_| bad())?,
+    ))
 }
 
 /// Runs `glint inspect`: prints the tree (unless `quiet`) and writes `--json`.
@@ -86,9 +70,10 @@ pub fn run_inspect(a: &InspectArgs) -> Result<RayTree, CliError> {
         eprintln!("warning: {w}");
     }
     let names = SceneNames::from_desc(&desc);
-    let tree = inspect_pixel(&scene, &names, a.x, a.y, a.sample, Skips::default()).map_err(|e| match e {
-        InspectError::PixelOutside { .. } => usage(format!("--pixel {},{}: {e}", a.x, a.y)),
-    })?;
+    let tree =
+        inspect_pixel(&scene, &names, a.pixel.0, a.pixel.1, a.sample, Skips::default()).map_err(|e| match e {
+            InspectError::PixelOutside { .. } => usage(format!("--pixel {},{}: {e}", a.pixel.0, a.pixel.1)),
+        })?;
     if !a.quiet {
         print!("{}", tree.to_text());
     }
@@ -104,13 +89,16 @@ mod tests {
     use super::*;
 
     fn parse(s: &str) -> Result<InspectArgs, CliError> {
-        parse_inspect(s.split_whitespace().map(String::from))
+        match crate::cli::parse_args(format!("inspect {s}").split_whitespace().map(String::from))? {
+            crate::cli::Command::Inspect(a) => Ok(a),
+            other => panic!("{other:?}"),
+        }
     }
 
     #[test]
     fn parses_pixel_sample_and_json() {
         let a = parse("s.toml --pixel 12,7 --sample 3 --json t.json").expect("parses");
-        assert_eq!((a.x, a.y, a.sample), (12, 7, 3));
+        assert_eq!((a.pixel, a.sample), ((12, 7), 3));
         assert_eq!(a.json, Some(PathBuf::from("t.json")));
         assert_eq!(a.scene, PathBuf::from("s.toml"));
     }
@@ -130,13 +118,13 @@ mod tests {
             parse("s.toml")
                 .expect_err("no pixel")
                 .to_string()
-                .contains("missing --pixel")
+                .contains("--pixel <X,Y>")
         );
         assert!(
             parse("--pixel 1,2")
                 .expect_err("no scene")
                 .to_string()
-                .contains("missing SCENE.toml")
+                .contains("<SCENE>")
         );
         assert!(parse("s.toml --pixel 1,2 --bogus").is_err());
     }

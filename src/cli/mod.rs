@@ -1,15 +1,15 @@
 //! The command line: `glint render SCENE -o OUT.png|OUT.exr [options]`, which runs the same
-//! tracer code as the viewer, headless. Parsing is hand-written to keep errors specific
-//! ("--spp: expected a whole number >= 1, got 'x'").
+//! tracer code as the viewer, headless, and `glint compare` and `glint inspect`. Parsing is
+//! clap's (see `args`).
 
 mod args;
 mod compare_cmd;
 mod inspect_cmd;
 mod render_cmd;
 
-pub use args::{Command, RenderArgs, USAGE, parse_args};
-pub use compare_cmd::{CompareArgs, CompareJson, parse_compare, run_compare};
-pub use inspect_cmd::{InspectArgs, parse_inspect, run_inspect};
+pub use args::{Command, RenderArgs, parse_args};
+pub use compare_cmd::{CompareArgs, CompareJson, run_compare};
+pub use inspect_cmd::{InspectArgs, run_inspect};
 pub use render_cmd::{RenderStatsJson, run_render};
 
 use std::fmt;
@@ -26,7 +26,8 @@ pub enum CliError {
 impl fmt::Display for CliError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
-            CliError::Usage(m) => write!(f, "{m}\n\n{USAGE}"),
+            // Already worded and followed by the usage text, as clap renders it.
+            CliError::Usage(m) => write!(f, "{}", m.trim_end()),
             CliError::Scene(e) => write!(f, "{e}"),
             CliError::Output(m) => write!(f, "{m}"),
         }
