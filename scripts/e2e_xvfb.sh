@@ -1,7 +1,9 @@
 #!/usr/bin/env bash
 # End-to-end check of the real viewer binary under Xvfb: launch on the default scene, wait
 # for the refined image, drag the camera with xdotool, and check that the screenshots are not
-# blank and differ after the drag. Screenshots go to $OUT_DIR (default target/e2e).
+# blank and differ after the drag; then resize the window and check that the render's
+# resolution followed (the viewer logs each viewport render size with GLINT_LOG_VIEWPORT).
+# Screenshots go to $OUT_DIR (default target/e2e).
 #
 # Needs: xvfb xauth xdotool imagemagick libx11-xcb1 libxcursor1 libxi6 libxrandr2
 #        libxkbcommon-x11-0 libegl1 libegl-mesa0 libgl1-mesa-dri mesa-vulkan-drivers
@@ -31,6 +33,7 @@ for _ in $(seq 50); do xdpyinfo >/dev/null 2>&1 && break; sleep 0.1; done 2>/dev
 export WGPU_BACKEND=${WGPU_BACKEND:-vulkan,gl}
 export LIBGL_ALWAYS_SOFTWARE=1
 export GLINT_NO_RECOVERY=1
+export GLINT_LOG_VIEWPORT=1
 export WINIT_UNIX_BACKEND=x11
 unset WAYLAND_DISPLAY
 "$BIN" scenes/default.toml >"$OUT_DIR/glint.log" 2>&1 &
@@ -71,4 +74,21 @@ changed=$(compare -metric AE -fuzz 2% "$OUT_DIR/before.png" "$OUT_DIR/after.png"
 changed=${changed%% *}
 echo "pixels changed by the drag: $changed"
 [ "${changed%.*}" -gt 20000 ] || { echo "FAIL: the drag did not change the image"; exit 1; }
+# Resize: the render's resolution follows the viewport (the last logged size shrinks).
+last_size() { grep -o 'viewport render [0-9]*x[0-9]*' "$OUT_DIR/glint.log" | tail -n1 | grep -o '[0-9]*x[0-9]*'; }
+big=$(last_size)
+[ -n "$big" ] || { echo "FAIL: no viewport render size logged"; cat "$OUT_DIR/glint.log"; exit 1; }
+xdotool windowsize "$WIN" 1000 640 || true
+small=""
+for _ in $(seq 50); do
+    small=$(last_size)
+    [ "$small" != "$big" ] && break
+    sleep 0.2
+done
+echo "viewport render: $big before the resize, $small after"
+[ "${small%x*}" -lt "${big%x*}" ] && [ "${small#*x}" -lt "${big#*x}" ] \
+    || { echo "FAIL: the render's resolution did not follow the window"; exit 1; }
+sleep 3
+import -window root "$OUT_DIR/resized.png"
+kill -0 "$APP_PID" 2>/dev/null || { echo "glint died after the resize"; cat "$OUT_DIR/glint.log"; exit 1; }
 echo "e2e OK: screenshots in $OUT_DIR"

@@ -147,7 +147,7 @@ fn errors_name_the_file_and_set_the_exit_code() {
     );
     let o = glint(&["compare", sa]);
     assert_eq!(o.status.code(), Some(2));
-    assert!(text(&o.stderr).contains("usage"), "{}", text(&o.stderr));
+    assert!(text(&o.stderr).contains("Usage: glint compare"), "{}", text(&o.stderr));
     let o = glint(&["compare", sa, "b.jpg"]);
     assert_eq!(o.status.code(), Some(2));
     assert!(text(&o.stderr).contains("b.jpg"));

@@ -418,7 +418,7 @@ fn cli_rejects_bad_and_out_of_range_pixels() {
         (vec!["inspect", &p, "--pixel", "3,30"], "outside the 40x30 image"),
         (vec!["inspect", &p, "--pixel", "3"], "expected X,Y"),
         (vec!["inspect", &p, "--pixel", "-3,4"], "expected X,Y"),
-        (vec!["inspect", &p], "missing --pixel"),
+        (vec!["inspect", &p], "--pixel <X,Y>"),
         (vec!["inspect", &p, "--pixel", "1,1", "--sample", "x"], "--sample"),
     ] {
         let o = glint(&args);

@@ -56,6 +56,18 @@ fn whole_ui_snapshot_through_wgpu() {
     for _ in 0..3 {
         h.step();
     }
+    // Folding it can widen the viewport, whose render follows its size: wait for that one.
+    let mut again = false;
+    for _ in 0..30_000 {
+        h.step();
+        let a = h.state();
+        if a.status.as_ref().is_some_and(|s| s.converged) && !a.is_busy() {
+            again = true;
+            break;
+        }
+        std::thread::sleep(Duration::from_millis(4));
+    }
+    assert!(again, "the re-fitted viewport never converged");
     let image = h.render().expect("wgpu render");
     // The viewport is not blank: the rendered scene has many distinct colours.
     let mut colours: Vec<[u8; 4]> = image.pixels().map(|p| p.0).collect();

@@ -3,12 +3,13 @@
 //! exports and final renders write the right files, undo restores, and broken input (a bad
 //! scene file, a render-thread panic) shows an error while the last good scene stays; a glTF
 //! or OBJ model (opened, or dropped on the window) opens as a scene made for it, and Save
-//! leaves the model untouched.
+//! leaves the model untouched; the render's resolution follows the viewport's size and the
+//! pixel size, and the final render's frame fits in it.
 #![cfg(feature = "gui")]
 
 #[path = "common/viewer_harness.rs"]
 mod viewer_harness;
-use viewer_harness::{Dropped, converged, harness, step_until};
+use viewer_harness::{Dropped, converged, harness, harness_with, step_until};
 
 use egui_kittest::Harness;
 use egui_kittest::kittest::Queryable;
@@ -250,6 +251,8 @@ fn recovery_file_is_offered_and_restores_the_edits() {
         Some(scene.clone()),
         AppOptions {
             recovery_dir: Some(rec.clone()),
+            pixel_size: glint::viewer::PixelSize::Scene,
+            ..Default::default()
         },
     );
     let mut h = Harness::builder()
@@ -442,4 +445,80 @@ fn a_dropped_obj_model_opens_as_a_scene_and_save_does_not_overwrite_it() {
     let last = h.state().messages.last().cloned().unwrap_or_default();
     assert!(last.contains("Save as"), "{last}");
     assert_eq!(std::fs::read(&model).expect("read"), before, "the model is untouched");
+}
+
+#[test]
+fn the_render_follows_the_viewport_size_and_the_pixel_size() {
+    use glint::viewer::PixelSize;
+    let dir = temp_dir("viewport");
+    let scene = write_scene(&dir);
+    let mut h = harness_with(&scene, PixelSize::X4);
+    let fitted = |a: &GlintApp| {
+        converged(a)
+            && a.viewport_fit
+                .is_some_and(|f| (f.width, f.height) == (a.image.width, a.image.height))
+    };
+    step_until(&mut h, "the viewport-sized render", fitted);
+    // The kittest screen is 1 point per pixel: at 4x the image is a quarter of the viewport.
+    let (avail, w4, h4) = {
+        let a = h.state();
+        let avail = a.viewport_avail().expect("a viewport");
+        (avail, a.image.width, a.image.height)
+    };
+    assert_eq!((w4, h4), ((avail.width() / 4.0) as u32, (avail.height() / 4.0) as u32));
+    let built = h.state().scene.as_ref().expect("scene").settings.clone();
+    assert_eq!(
+        (built.width, built.height),
+        (w4, h4),
+        "the tracer renders the viewport's size"
+    );
+    // The document keeps the scene's own size (Render Final and Save use it).
+    assert_eq!((h.state().desc.render.width, h.state().desc.render.height), (64, 48));
+    assert!(!h.state().is_dirty(), "fitting the viewport is not an edit");
+
+    // A smaller window re-renders at the new size at once.
+    h.set_size(egui::vec2(1000.0, 700.0));
+    step_until(&mut h, "the resized render", |a| fitted(a) && a.image.width < w4);
+    let (avail2, w, hgt) = {
+        let a = h.state();
+        (a.viewport_avail().expect("viewport"), a.image.width, a.image.height)
+    };
+    assert!(avail2.width() < avail.width() && avail2.height() < avail.height());
+    assert_eq!(
+        (w, hgt),
+        ((avail2.width() / 4.0) as u32, (avail2.height() / 4.0) as u32)
+    );
+
+    // 2x: twice as fine on each axis; the scene's resolution: the [render] size again.
+    h.state_mut().pixel_size = PixelSize::X2;
+    step_until(&mut h, "the 2x render", |a| fitted(a) && a.image.width > w);
+    let now = h.state().viewport_avail().expect("viewport");
+    assert_eq!(h.state().image.width, (now.width() / 2.0) as u32);
+    h.state_mut().pixel_size = PixelSize::Scene;
+    step_until(&mut h, "the scene-resolution render", |a| {
+        converged(a) && a.viewport_fit.is_none() && (a.image.width, a.image.height) == (64, 48)
+    });
+
+    // The final render's frame fits: in this narrower-than-4:3 viewport the view widens its
+    // vertical field of view so the 4:3 frame's width fits; in a wide window the field of view
+    // is the scene's own.
+    h.state_mut().pixel_size = PixelSize::X4;
+    step_until(&mut h, "the 4x render again", fitted);
+    let a = h.state();
+    let fit = a.viewport_fit.expect("fit");
+    let half = |deg: f32| (f64::from(deg).to_radians() * 0.5).tan();
+    let aspect = fit.width as f64 / fit.height as f64;
+    assert!(aspect < 4.0 / 3.0, "{aspect}");
+    let widened = half(a.desc.camera.vfov_deg) * (4.0 / 3.0) / aspect;
+    assert!(
+        (half(fit.vfov_deg) - widened).abs() < 1e-5,
+        "{} vs {widened}",
+        half(fit.vfov_deg)
+    );
+    h.set_size(egui::vec2(1800.0, 700.0));
+    step_until(&mut h, "the wide render", |a| fitted(a) && a.image.width > fit.width);
+    let a = h.state();
+    let wide = a.viewport_fit.expect("fit");
+    assert!(wide.width as f64 / wide.height as f64 > 4.0 / 3.0);
+    assert_eq!(wide.vfov_deg, a.desc.camera.vfov_deg);
 }

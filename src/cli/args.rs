@@ -125,10 +125,17 @@ pub struct RenderArgs {
     pub integrator: Option<Integrator>,
 }
 
-/// A usage error raised after parsing (a size the builder refuses, a pixel outside the
-/// image), worded and followed by the usage text as clap's own errors are.
-pub(super) fn usage(msg: impl Into<String>) -> CliError {
-    let e = Cli::command().error(clap::error::ErrorKind::ValueValidation, msg.into());
+/// A usage error of subcommand `sub` raised after parsing (a size the builder refuses, a
+/// pixel outside the image), worded and followed by its usage as clap's own errors are.
+pub(super) fn usage(sub: &str, msg: impl Into<String>) -> CliError {
+    let mut cli = Cli::command();
+    // Building names every subcommand `glint SUB` in its usage line.
+    cli.build();
+    let kind = clap::error::ErrorKind::ValueValidation;
+    let e = match cli.find_subcommand_mut(sub) {
+        Some(cmd) => cmd.error(kind, msg.into()),
+        None => cli.error(kind, msg.into()),
+    };
     CliError::Usage(e.render().to_string())
 }
 

@@ -15,7 +15,7 @@ pub struct InspectArgs {
     #[arg(value_name = "SCENE")]
     pub scene: PathBuf,
     /// The pixel, X,Y with (0, 0) the top-left corner
-    #[arg(short, long, value_name = "X,Y", value_parser = parse_pixel)]
+    #[arg(short, long, value_name = "X,Y", allow_hyphen_values = true, value_parser = parse_pixel)]
     pub pixel: (u32, u32),
     /// Which of the pixel's camera samples
     #[arg(long, allow_negative_numbers = true, value_name = "N", default_value_t = 0)]
@@ -72,7 +72,7 @@ pub fn run_inspect(a: &InspectArgs) -> Result<RayTree, CliError> {
     let names = SceneNames::from_desc(&desc);
     let tree =
         inspect_pixel(&scene, &names, a.pixel.0, a.pixel.1, a.sample, Skips::default()).map_err(|e| match e {
-            InspectError::PixelOutside { .. } => usage(format!("--pixel {},{}: {e}", a.pixel.0, a.pixel.1)),
+            InspectError::PixelOutside { .. } => usage("inspect", format!("--pixel {},{}: {e}", a.pixel.0, a.pixel.1)),
         })?;
     if !a.quiet {
         print!("{}", tree.to_text());

@@ -217,7 +217,7 @@ fn resolution_override_error(a: &RenderArgs, e: SceneError) -> CliError {
         SceneError::Field { field, message, .. }
             if (field == "render.width" || field == "render.height") && (a.width.is_some() || a.height.is_some()) =>
         {
-            super::args::usage(format!("--width/--height: {message}"))
+            super::args::usage("render", format!("--width/--height: {message}"))
         }
         _ => CliError::from(e),
     }

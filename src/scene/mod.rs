@@ -19,7 +19,7 @@ pub mod obj;
 pub mod texture;
 pub mod transform;
 
-pub use build::{SceneBuilder, SceneSource};
+pub use build::{MAX_IMAGE_SIDE, MAX_PIXELS, SceneBuilder, SceneSource};
 pub use camera::Camera;
 pub use emitters::Emitters;
 pub use environment::Environment;

@@ -44,11 +44,20 @@ pub enum Guarded {
     Close,
 }
 
+/// Points the viewport may move, with the window unchanged, before its render follows (see
+/// `GlintApp::fit_viewport`).
+const PANEL_JITTER: f32 = 8.0;
+
 /// Construction options (tests turn off the recovery file and the native dialog).
 #[derive(Clone, Debug, Default)]
 pub struct AppOptions {
     /// Folder for the autosave recovery file; `None` disables autosave and recovery.
     pub recovery_dir: Option<PathBuf>,
+    /// The viewport's resolution rule at start (View > Pixel size).
+    pub pixel_size: super::viewport::PixelSize,
+    /// Print each new viewport render size on standard error (`GLINT_LOG_VIEWPORT`; the
+    /// end-to-end script checks that a window resize reached the render).
+    pub log_viewport: bool,
 }
 
 /// Progress of the current generation, from the worker's events. Counted in pixels, not
@@ -134,6 +143,18 @@ pub struct GlintApp {
     pub(super) wake: Wake,
     /// The viewport rectangle the image was drawn in last frame (screen points).
     pub(super) viewport_rect: Option<egui::Rect>,
+    /// How the viewport's render resolution follows its size (View > Pixel size).
+    pub pixel_size: super::viewport::PixelSize,
+    /// The render size and field of view the viewport asks for (None: the scene's own).
+    pub viewport_fit: Option<super::viewport::ViewportFit>,
+    /// Whether the final render's frame is drawn over the viewport (View > Camera frame).
+    pub show_camera_frame: bool,
+    log_viewport: bool,
+    /// The screen's scale, the window's content area and the viewport's available area the
+    /// render was last fitted to.
+    pixels_per_point: f32,
+    window_rect: egui::Rect,
+    viewport_avail: Option<egui::Rect>,
     /// Snapshot A, the loaded reference and the comparison shown (display only).
     pub compare: super::compare::CompareState,
     /// Figures of the current generation for the statistics panel.
@@ -223,6 +244,13 @@ impl GlintApp {
             title: String::new(),
             wake,
             viewport_rect: None,
+            pixel_size: options.pixel_size,
+            viewport_fit: None,
+            show_camera_frame: true,
+            log_viewport: options.log_viewport,
+            pixels_per_point: 1.0,
+            window_rect: egui::Rect::NOTHING,
+            viewport_avail: None,
             compare: Default::default(),
             render_stats: Default::default(),
             ray_tree: super::ray_tree::RayTreeState::new(),
@@ -256,14 +284,33 @@ impl GlintApp {
         self.builder.busy_since.is_some() || self.status.as_ref().is_none_or(|s| !s.converged)
     }
 
-    /// Sends the current description to the build thread.
+    /// Sends the current description to the build thread, at the viewport's size.
     pub(super) fn request_build(&mut self) {
         self.build_id += 1;
+        let fit = self.current_fit();
+        if fit != self.viewport_fit && self.log_viewport {
+            match fit {
+                Some(f) => eprintln!("glint: viewport render {}x{}", f.width, f.height),
+                None => eprintln!(
+                    "glint: viewport render {}x{} (scene resolution)",
+                    self.desc.render.width, self.desc.render.height
+                ),
+            }
+        }
+        self.viewport_fit = fit;
         self.builder.send(BuildRequest::Edit {
             id: self.build_id,
-            desc: self.desc.clone(),
+            desc: super::viewport::apply(&self.desc, fit.as_ref()),
             source: self.source.clone(),
         });
+    }
+
+    /// The fit of the current description to the viewport as of the last frame (None at the
+    /// scene's resolution, or before the first frame).
+    fn current_fit(&self) -> Option<super::viewport::ViewportFit> {
+        let (physical, divider) = self.pixel_rule()?;
+        let r = &self.desc.render;
+        super::viewport::fit(physical, divider, (r.width, r.height), self.desc.camera.vfov_deg)
     }
 
     /// Opens `path` (off the UI thread); the current scene stays until it has built.
@@ -272,7 +319,56 @@ impl GlintApp {
         self.builder.send(BuildRequest::Open {
             id: self.build_id,
             path,
+            pixel_rule: self.pixel_rule(),
         });
+    }
+
+    /// The viewport's available area (points) as of the last frame.
+    pub fn viewport_avail(&self) -> Option<egui::Rect> {
+        self.viewport_avail
+    }
+
+    /// The pixel size in force: the scene's resolution while an image comparison holds a
+    /// snapshot or a reference (they have their own size), else the chosen one.
+    pub fn effective_pixel_size(&self) -> super::viewport::PixelSize {
+        let c = &self.compare;
+        if c.mode != super::compare::CompareMode::Off || c.snapshot.is_some() || c.reference.is_some() {
+            super::viewport::PixelSize::Scene
+        } else {
+            self.pixel_size
+        }
+    }
+
+    /// What a build of a newly opened file needs to fit the viewport: its physical size and
+    /// divider (the field of view comes from the file).
+    fn pixel_rule(&self) -> Option<tasks::PixelRule> {
+        let rect = self.viewport_avail?;
+        let ppp = self.pixels_per_point;
+        let divider = self.effective_pixel_size().divider(ppp)?;
+        Some(((rect.width() * ppp, rect.height() * ppp), divider))
+    }
+
+    /// Fits the render to the viewport (`avail` points in a window whose content is `window`,
+    /// at `pixels_per_point`): a new size (a resize, another pixel size or screen) rebuilds
+    /// the scene (the geometry comes from the cache) and re-renders.
+    ///
+    /// Side panels shrink-wrap text that changes every frame (the statistics), which moves
+    /// the viewport's edge by a pixel back and forth; following that would restart the render
+    /// forever. So with the window unchanged the viewport must move by more than
+    /// [`PANEL_JITTER`] points (a panel dragged by hand) before the render follows.
+    pub(super) fn fit_viewport(&mut self, window: egui::Rect, avail: egui::Rect, pixels_per_point: f32) {
+        let moved = |a: egui::Rect, b: egui::Rect| (a.size() - b.size()).abs().max_elem() > PANEL_JITTER;
+        let refit = window != self.window_rect
+            || pixels_per_point != self.pixels_per_point
+            || self.viewport_avail.is_none_or(|old| moved(old, avail));
+        if refit {
+            self.window_rect = window;
+            self.pixels_per_point = pixels_per_point;
+            self.viewport_avail = Some(avail);
+        }
+        if self.current_fit() != self.viewport_fit && self.scene.is_some() {
+            self.request_build();
+        }
     }
 
     /// Runs `action`, first asking when it would drop unsaved edits.
@@ -361,6 +457,7 @@ impl GlintApp {
                         self.final_settings.height = self.desc.render.height;
                         self.final_settings.spp = self.desc.render.spp;
                         self.image.set_exposure(self.desc.render.exposure_ev);
+                        self.viewport_fit = built.fit;
                         self.messages
                             .push(format!("opened {} in {:.2} s", path.display(), built.seconds));
                     } else {

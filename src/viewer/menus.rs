@@ -123,6 +123,18 @@ impl GlintApp {
                 self.desc.render.view = v;
             }
         }
+        ui.separator();
+        ui.menu_button("Pixel size", |ui| {
+            for p in super::viewport::PixelSize::ALL {
+                if ui
+                    .add(egui::Button::selectable(self.pixel_size == p, p.label()))
+                    .clicked()
+                {
+                    self.pixel_size = p;
+                }
+            }
+        });
+        ui.checkbox(&mut self.show_camera_frame, "Camera frame");
     }
 
     fn render_menu(&mut self, ui: &mut Ui) {

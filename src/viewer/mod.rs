@@ -13,6 +13,7 @@ mod panels;
 mod ray_tree;
 mod stats_panel;
 mod tasks;
+mod viewport;
 
 pub use app::{AppOptions, GlintApp, Guarded, Selection};
 pub use camera_ctl::{dolly, frame, orbit, pan};
@@ -20,6 +21,7 @@ pub use compare::{CompareMode, CompareState, Side};
 pub use ray_tree::RayTreeState;
 pub use stats_panel::{RenderStats, rate};
 pub use tasks::{default_recovery_dir, read_recovery, recovery_file, write_recovery};
+pub use viewport::{PixelSize, ViewportFit};
 
 use std::path::PathBuf;
 
@@ -38,6 +40,8 @@ pub fn run(scene: Option<PathBuf>) -> Result<(), String> {
         } else {
             default_recovery_dir()
         },
+        pixel_size: PixelSize::default(),
+        log_viewport: std::env::var_os("GLINT_LOG_VIEWPORT").is_some(),
     };
     eframe::run_native(
         "Glint",

@@ -209,6 +209,11 @@ impl GlintApp {
                     .desired_width(160.0)
                     .show_percentage(),
             );
+            let size = match self.effective_pixel_size() {
+                super::viewport::PixelSize::Scene => "scene resolution".to_string(),
+                p => format!("pixel size {}", p.label()),
+            };
+            ui.label(format!("{}x{} ({size})", self.image.width, self.image.height));
             if let Some(t) = self.builder.busy_since {
                 ui.spinner();
                 let loading = self.builder.loading.lock().ok().and_then(|l| l.clone());
@@ -667,6 +672,7 @@ impl GlintApp {
     }
 
     fn render_ui(&mut self, ui: &mut Ui) {
+        let viewport = self.viewport_avail();
         let r = &mut self.desc.render;
         ui.horizontal(|ui| {
             ui.label("integrator");
@@ -703,8 +709,10 @@ impl GlintApp {
                 ui.radio_value(&mut r.view, v, v.name());
             }
         });
-        if let Some(rect) = self.viewport_rect
-            && ui.button("Fit resolution to viewport").clicked()
+        // The final render's size from the viewport's (physical pixels), for a still framed
+        // exactly as the viewport shows it.
+        if let Some(rect) = viewport
+            && ui.button("Final resolution = viewport").clicked()
         {
             let ppp = ui.ctx().pixels_per_point();
             r.width = ((rect.width() * ppp) as u32).clamp(16, 4096);
@@ -768,6 +776,9 @@ impl GlintApp {
 
     fn viewport_ui(&mut self, ui: &mut Ui) {
         let avail = ui.available_rect_before_wrap();
+        self.fit_viewport(ui.ctx().content_rect(), avail, ui.ctx().pixels_per_point());
+        // The image scaled to fit: it fills the viewport when its size follows the viewport's,
+        // and is letterboxed at the scene's resolution.
         let (w, h) = (self.image.width.max(1) as f32, self.image.height.max(1) as f32);
         let scale = (avail.width() / w).min(avail.height() / h).max(0.01);
         let rect = Rect::from_center_size(avail.center(), Vec2::new(w * scale, h * scale));
@@ -782,6 +793,7 @@ impl GlintApp {
             );
         }
         self.compare_viewport_ui(ui, rect);
+        self.camera_frame_ui(ui, rect);
         // Navigation.
         if response.dragged() {
             let d = response.drag_delta();
@@ -826,6 +838,35 @@ impl GlintApp {
         }
         self.overlay_ui(ui, rect, scale);
         self.ray_tree_overlay_ui(ui, rect, scale);
+    }
+
+    /// The final render's frame over the viewport, the outside dimmed (View > Camera
+    /// frame): where a still taken now would be cropped.
+    fn camera_frame_ui(&self, ui: &Ui, rect: Rect) {
+        let Some(fit) = self.viewport_fit.filter(|_| self.show_camera_frame) else {
+            return;
+        };
+        let r = &self.desc.render;
+        let (fw, fh) = super::viewport::camera_frame(&fit, (r.width, r.height), self.desc.camera.vfov_deg);
+        let frame = Rect::from_center_size(rect.center(), Vec2::new(rect.width() * fw, rect.height() * fh));
+        let painter = ui.painter_at(rect);
+        let dim = Color32::from_black_alpha(110);
+        for outside in [
+            Rect::from_min_max(rect.min, Pos2::new(rect.max.x, frame.min.y)),
+            Rect::from_min_max(Pos2::new(rect.min.x, frame.max.y), rect.max),
+            Rect::from_min_max(Pos2::new(rect.min.x, frame.min.y), Pos2::new(frame.min.x, frame.max.y)),
+            Rect::from_min_max(Pos2::new(frame.max.x, frame.min.y), Pos2::new(rect.max.x, frame.max.y)),
+        ] {
+            if outside.width() > 0.5 && outside.height() > 0.5 {
+                painter.rect_filled(outside, 0.0, dim);
+            }
+        }
+        painter.rect_stroke(
+            frame,
+            0.0,
+            Stroke::new(1.0, Color32::from_white_alpha(160)),
+            egui::StrokeKind::Inside,
+        );
     }
 
     /// Marks the selection: a projected bounding box (meshes), a circle (spheres), a glyph

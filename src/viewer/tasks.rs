@@ -25,8 +25,13 @@ pub enum BuildRequest {
     Open {
         id: u64,
         path: PathBuf,
+        /// The viewport's physical size and divider, to fit the file's render to it.
+        pixel_rule: Option<PixelRule>,
     },
 }
+
+/// A viewport's physical size (width, height) and physical pixels per render pixel.
+pub type PixelRule = ((f32, f32), f32);
 
 /// A finished build: the description and source it came from, and the scene or the error.
 pub struct Built {
@@ -35,6 +40,8 @@ pub struct Built {
     pub opened: Option<PathBuf>,
     pub result: Result<(SceneDesc, SceneSource, Scene), String>,
     pub seconds: f64,
+    /// The viewport fit an opened file was built with (its description keeps its own size).
+    pub fit: Option<super::viewport::ViewportFit>,
 }
 
 /// The thread that owns the [`SceneBuilder`] (and its mesh cache).
@@ -126,6 +133,7 @@ fn build(builder: &mut SceneBuilder, req: BuildRequest, fresh: &dyn Fn() -> Scen
                 opened: None,
                 result: Err("building the scene panicked (a bug); the previous scene is kept".into()),
                 seconds: 0.0,
+                fit: None,
             }
         }
     }
@@ -133,6 +141,7 @@ fn build(builder: &mut SceneBuilder, req: BuildRequest, fresh: &dyn Fn() -> Scen
 
 fn build_unchecked(builder: &mut SceneBuilder, req: BuildRequest) -> Built {
     let start = Instant::now();
+    let mut fit = None;
     let (id, opened, result) = match req {
         BuildRequest::Edit { id, desc, source } => {
             let r = builder
@@ -141,9 +150,16 @@ fn build_unchecked(builder: &mut SceneBuilder, req: BuildRequest) -> Built {
                 .map_err(|e| e.to_string());
             (id, None, r)
         }
-        BuildRequest::Open { id, path } => {
+        BuildRequest::Open { id, path, pixel_rule } => {
             let r = SceneSource::read(&path)
-                .and_then(|(desc, source)| builder.build(&desc, &source).map(|s| (desc, source, s)))
+                .and_then(|(desc, source)| {
+                    fit = pixel_rule.and_then(|(physical, divider)| {
+                        let r = &desc.render;
+                        super::viewport::fit(physical, divider, (r.width, r.height), desc.camera.vfov_deg)
+                    });
+                    let fitted = super::viewport::apply(&desc, fit.as_ref());
+                    builder.build(&fitted, &source).map(|s| (desc, source, s))
+                })
                 .map_err(|e| e.to_string());
             (id, Some(path), r)
         }
@@ -153,6 +169,7 @@ fn build_unchecked(builder: &mut SceneBuilder, req: BuildRequest) -> Built {
         opened,
         result,
         seconds: start.elapsed().as_secs_f64(),
+        fit,
     }
 }
 
@@ -365,6 +382,7 @@ mod load_progress_tests {
         builds.send(BuildRequest::Open {
             id: 1,
             path: dir.join("scene.toml"),
+            pixel_rule: None,
         });
         let start = Instant::now();
         let built = loop {

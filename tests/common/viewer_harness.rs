@@ -4,7 +4,7 @@
 #![allow(dead_code)] // each suite uses the part it needs
 
 use egui_kittest::Harness;
-use glint::viewer::{AppOptions, GlintApp};
+use glint::viewer::{AppOptions, GlintApp, PixelSize};
 use std::path::{Path, PathBuf};
 use std::time::Duration;
 
@@ -79,10 +79,20 @@ pub fn temp_dir(suite: &str, name: &str) -> PathBuf {
     d
 }
 
-/// The viewer on `scene`, in a 1280x900 window, without recovery files.
+/// The viewer on `scene`, in a 1280x900 window, without recovery files, rendering at the
+/// scene's resolution (the suites' scenes are small, so they converge quickly).
 pub fn harness(scene: &Path) -> Harness<'static, GlintApp> {
+    harness_with(scene, PixelSize::Scene)
+}
+
+/// [`harness`] with the viewport's resolution following its size by `pixel_size`.
+pub fn harness_with(scene: &Path, pixel_size: PixelSize) -> Harness<'static, GlintApp> {
     let ctx = egui::Context::default();
-    let app = GlintApp::new(&ctx, Some(scene.to_path_buf()), AppOptions::default());
+    let options = AppOptions {
+        pixel_size,
+        ..Default::default()
+    };
+    let app = GlintApp::new(&ctx, Some(scene.to_path_buf()), options);
     Harness::builder()
         .with_size(egui::vec2(1280.0, 900.0))
         .build_ui_state(|ui, app: &mut GlintApp| app.frame_ui(ui), app)
