@@ -522,3 +522,50 @@ fn the_render_follows_the_viewport_size_and_the_pixel_size() {
     assert!(wide.width as f64 / wide.height as f64 > 4.0 / 3.0);
     assert_eq!(wide.vfov_deg, a.desc.camera.vfov_deg);
 }
+
+#[test]
+fn hiding_deleting_and_duplicating_objects_from_the_outliner_and_the_keyboard() {
+    let (mut h, dir) = open("outliner");
+    let triangles = |a: &GlintApp| a.scene.as_ref().map_or(0, |s| s.triangle_count());
+    let with_teapot = triangles(h.state());
+    assert!(with_teapot > 0);
+    // Unchecking the teapot's box in the outliner hides it: no triangles are rendered.
+    h.get_by_label("visible teapot").click();
+    step_until(&mut h, "the render without the teapot", |a| {
+        converged(a) && triangles(a) == 0
+    });
+    assert_eq!(h.state().desc.objects[1].visible, Some(false));
+    // Saved, the key is written; loaded again, the teapot stays hidden.
+    let saved = dir.join("hidden.toml");
+    h.state_mut().save_as(saved.clone());
+    let text = std::fs::read_to_string(&saved).expect("saved");
+    assert!(text.contains("visible = false"), "{text}");
+    // H on the selected teapot shows it again.
+    h.get_by_label("teapot").click();
+    steps(&mut h, 2);
+    h.key_press(egui::Key::H);
+    step_until(&mut h, "the teapot again", |a| {
+        converged(a) && triangles(a) == with_teapot
+    });
+    assert_eq!(h.state().desc.objects[1].visible, None, "shown is the default, no key");
+    // Ctrl+D duplicates it (twice the triangles), Delete removes the copy, undo brings it back.
+    h.key_press_modifiers(egui::Modifiers::COMMAND, egui::Key::D);
+    step_until(&mut h, "two teapots", |a| {
+        converged(a) && triangles(a) == 2 * with_teapot
+    });
+    assert_eq!(h.state().desc.objects.len(), 3);
+    assert_eq!(h.state().desc.objects[2].name.as_deref(), Some("teapot copy"));
+    steps(&mut h, 2);
+    h.key_press(egui::Key::Delete);
+    step_until(&mut h, "one teapot", |a| converged(a) && a.desc.objects.len() == 2);
+    assert_eq!(triangles(h.state()), with_teapot);
+    steps(&mut h, 2);
+    h.state_mut().undo();
+    step_until(&mut h, "the copy back", |a| {
+        converged(a) && triangles(a) == 2 * with_teapot
+    });
+    // Escape selects nothing.
+    h.key_press(egui::Key::Escape);
+    steps(&mut h, 2);
+    assert_eq!(h.state().selection, glint::viewer::Selection::None);
+}

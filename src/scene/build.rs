@@ -212,6 +212,18 @@ impl SceneBuilder {
             };
             object_material.push(mat);
             let (shape, key, mesh) = self.validate_object(o, &field, src, origin, &mut warnings)?;
+            // A hidden object is validated (and its mesh stays cached, so showing it again is
+            // instant) but places nothing.
+            let (shape, key) = if o.visible == Some(false) {
+                let hidden = ObjectShape::MeshGroup {
+                    parts: Vec::new(),
+                    materials: 0,
+                    weighting: NormalWeighting::Angle,
+                };
+                (hidden, format!("hidden {key}"))
+            } else {
+                (shape, key)
+            };
             if let (Some(m), Some(mesh)) = (mat, &mesh)
                 && materials[m as usize].albedo_map.is_some()
                 && !mesh.has_texcoords()

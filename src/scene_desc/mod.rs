@@ -481,6 +481,10 @@ pub struct ObjectDesc {
     /// meshes. Default false (shadow rays leave from the flat triangle).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub terminator_fix: Option<bool>,
+    /// `false` hides the object: it is not rendered, hit or lit by (an emissive one lights
+    /// nothing), and stays in the file. Default true.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub visible: Option<bool>,
     /// Translation, applied last.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub translate: Option<Point>,
@@ -505,6 +509,7 @@ impl ObjectDesc {
             shading: None,
             normal_weighting: None,
             terminator_fix: None,
+            visible: None,
             translate: None,
             rotate_deg: None,
             scale: None,
@@ -523,6 +528,7 @@ impl ObjectDesc {
             shading: Some(shading),
             normal_weighting: None,
             terminator_fix: None,
+            visible: None,
             translate: None,
             rotate_deg: None,
             scale: None,

@@ -701,6 +701,41 @@ impl GlintApp {
         }
     }
 
+    /// Edit > Duplicate: a copy of the selected object (named "... copy"), selected.
+    pub fn duplicate_selected(&mut self) {
+        if let Selection::Object(i) = self.selection
+            && let Some(o) = self.desc.objects.get(i)
+        {
+            let mut o = o.clone();
+            o.name = o.name.map(|n| format!("{n} copy"));
+            self.desc.objects.push(o);
+            self.selection = Selection::Object(self.desc.objects.len() - 1);
+        }
+    }
+
+    /// Edit > Delete: removes the selected object or light (one undo step).
+    pub fn delete_selected(&mut self) {
+        match self.selection {
+            Selection::Object(i) if i < self.desc.objects.len() => {
+                self.desc.objects.remove(i);
+            }
+            Selection::Light(i) if i < self.desc.lights.len() => {
+                self.desc.lights.remove(i);
+            }
+            _ => return,
+        }
+        self.selection = Selection::None;
+    }
+
+    /// Edit > Hide / Show: a hidden object is not rendered, hit or lit by.
+    pub fn toggle_selected_visible(&mut self) {
+        if let Selection::Object(i) = self.selection
+            && let Some(o) = self.desc.objects.get_mut(i)
+        {
+            o.visible = if o.visible == Some(false) { None } else { Some(false) };
+        }
+    }
+
     /// Points the camera at the whole scene.
     pub fn frame_scene(&mut self) {
         if let Some(scene) = &self.scene {

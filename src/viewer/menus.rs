@@ -2,7 +2,7 @@
 //! viewer's, handled here), and the shortcut sheet. Every item calls the same `GlintApp`
 //! action as its button or key, so a menu and a shortcut cannot disagree.
 
-use super::app::{DialogPurpose, GlintApp, Guarded};
+use super::app::{DialogPurpose, GlintApp, Guarded, Selection};
 use crate::scene_desc::{Integrator, ShadingOverride};
 use crate::tracer::views::View;
 use egui::{Context, Key, KeyboardShortcut, Modifiers, Ui};
@@ -13,16 +13,24 @@ const SAVE_AS: KeyboardShortcut = KeyboardShortcut::new(Modifiers::COMMAND.plus(
 const EXPORT: KeyboardShortcut = KeyboardShortcut::new(Modifiers::COMMAND, Key::E);
 const UNDO: KeyboardShortcut = KeyboardShortcut::new(Modifiers::COMMAND, Key::Z);
 const REDO: KeyboardShortcut = KeyboardShortcut::new(Modifiers::COMMAND.plus(Modifiers::SHIFT), Key::Z);
+const DUPLICATE: KeyboardShortcut = KeyboardShortcut::new(Modifiers::COMMAND, Key::D);
+const DELETE: KeyboardShortcut = KeyboardShortcut::new(Modifiers::NONE, Key::Delete);
+const HIDE: KeyboardShortcut = KeyboardShortcut::new(Modifiers::NONE, Key::H);
+const SELECT_NONE: KeyboardShortcut = KeyboardShortcut::new(Modifiers::NONE, Key::Escape);
 /// The diagnostic views by number key, in `View::ALL`'s order.
 const VIEW_KEYS: [Key; 6] = [Key::Num1, Key::Num2, Key::Num3, Key::Num4, Key::Num5, Key::Num6];
 
 /// What the shortcut sheet lists: keys, then what they do.
-const SHORTCUTS: [(&str, &str); 14] = [
+const SHORTCUTS: [(&str, &str); 18] = [
     ("Ctrl+O", "open a scene or model"),
     ("Ctrl+S", "save"),
     ("Ctrl+Shift+S", "save as"),
     ("Ctrl+E", "export the image"),
     ("Ctrl+Z / Ctrl+Shift+Z", "undo / redo"),
+    ("Ctrl+D", "duplicate the selected object"),
+    ("Delete", "delete the selected object or light"),
+    ("H", "hide / show the selected object"),
+    ("Escape", "select nothing"),
     ("F", "frame the scene"),
     ("S", "cycle shading: per mesh, all flat, all smooth"),
     ("1-6", "shaded, normals, geometric normals, depth, albedo, cost view"),
@@ -57,6 +65,19 @@ impl GlintApp {
                 }
                 if item(ui, "Redo", Some(&REDO)) {
                     self.redo();
+                }
+                ui.separator();
+                if item(ui, "Duplicate", Some(&DUPLICATE)) {
+                    self.duplicate_selected();
+                }
+                if item(ui, "Delete", Some(&DELETE)) {
+                    self.delete_selected();
+                }
+                if item(ui, "Hide / Show", Some(&HIDE)) {
+                    self.toggle_selected_visible();
+                }
+                if item(ui, "Select None", Some(&SELECT_NONE)) {
+                    self.selection = Selection::None;
                 }
             });
             ui.menu_button("View", |ui| self.view_menu(ui));
@@ -189,6 +210,9 @@ impl GlintApp {
         if pressed(&EXPORT) {
             self.ask_path(DialogPurpose::ExportImage, true);
         }
+        if pressed(&DUPLICATE) {
+            self.duplicate_selected();
+        }
         if ctx.egui_wants_keyboard_input() {
             return;
         }
@@ -205,6 +229,15 @@ impl GlintApp {
         }
         if ctx.input(|i| i.key_pressed(Key::F1)) {
             toggle_sheet(ctx);
+        }
+        if pressed(&DELETE) {
+            self.delete_selected();
+        }
+        if pressed(&HIDE) {
+            self.toggle_selected_visible();
+        }
+        if pressed(&SELECT_NONE) {
+            self.selection = Selection::None;
         }
         for (v, key) in View::ALL.into_iter().zip(VIEW_KEYS) {
             if unmodified(key) {

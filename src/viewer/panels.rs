@@ -291,15 +291,33 @@ impl GlintApp {
             .show(ui, |ui| self.render_ui(ui));
     }
 
+    /// The outliner: every object with its visibility (hidden objects are not rendered) and
+    /// its name, selected by a click here or in the viewport.
     fn objects_ui(&mut self, ui: &mut Ui) {
         for i in 0..self.desc.objects.len() {
             let name = self.desc.objects[i].display_name(i);
-            if ui
-                .selectable_label(self.selection == Selection::Object(i), name)
-                .clicked()
-            {
-                self.selection = Selection::Object(i);
-            }
+            ui.horizontal(|ui| {
+                let mut visible = self.desc.objects[i].visible != Some(false);
+                let r = ui
+                    .checkbox(&mut visible, "")
+                    .on_hover_text("shown in the render (uncheck to hide)");
+                name_widget(ui, &r, &format!("visible {name}"));
+                if r.changed() {
+                    // Shown is the default: a shown object writes no key.
+                    self.desc.objects[i].visible = (!visible).then_some(false);
+                }
+                let text = if visible {
+                    egui::RichText::new(name)
+                } else {
+                    egui::RichText::new(name).weak().italics()
+                };
+                if ui
+                    .selectable_label(self.selection == Selection::Object(i), text)
+                    .clicked()
+                {
+                    self.selection = Selection::Object(i);
+                }
+            });
         }
         ui.horizontal(|ui| {
             if ui.button("Add sphere").clicked() {
@@ -314,16 +332,12 @@ impl GlintApp {
                 self.desc.objects.push(ObjectDesc::sphere(at, 0.5, &material));
                 self.selection = Selection::Object(self.desc.objects.len() - 1);
             }
-            if let Selection::Object(i) = self.selection {
+            if let Selection::Object(_) = self.selection {
                 if ui.button("Duplicate object").clicked() {
-                    let mut o = self.desc.objects[i].clone();
-                    o.name = o.name.map(|n| format!("{n} copy"));
-                    self.desc.objects.push(o);
-                    self.selection = Selection::Object(self.desc.objects.len() - 1);
+                    self.duplicate_selected();
                 }
                 if ui.button("Remove object").clicked() {
-                    self.desc.objects.remove(i);
-                    self.selection = Selection::None;
+                    self.delete_selected();
                 }
             }
         });
@@ -600,11 +614,10 @@ impl GlintApp {
                 });
                 self.selection = Selection::Light(self.desc.lights.len() - 1);
             }
-            if let Selection::Light(i) = self.selection
+            if let Selection::Light(_) = self.selection
                 && ui.button("Remove light").clicked()
             {
-                self.desc.lights.remove(i);
-                self.selection = Selection::None;
+                self.delete_selected();
             }
         });
         if let Selection::Light(i) = self.selection

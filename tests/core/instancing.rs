@@ -3,7 +3,8 @@
 //! reused (same allocation) across a transform edit and the image equals a fresh build's bit
 //! for bit; instanced copies count their triangles once in memory; and closest hits through
 //! rotated, non-uniformly scaled and mirrored instances agree with brute force over the
-//! world-space triangles.
+//! world-space triangles. A hidden object (`visible = false`) places nothing: the image is
+//! the scene's without it, bit for bit, emitters included.
 
 use super::support::{root, scene_from};
 use glam::Vec3;
@@ -171,4 +172,66 @@ fn instanced_hits_agree_with_brute_force_over_world_triangles() {
         "{disagree} of {} rays disagree with brute force",
         hits + misses
     );
+}
+
+#[test]
+fn a_hidden_object_renders_as_if_it_were_not_in_the_file() {
+    let teapot = root().join("assets/teapot.obj");
+    let text = |teapot_visible: &str, with_lamp: bool| {
+        let lamp = if with_lamp {
+            format!(
+                "[[objects]]\nkind = \"sphere\"\nmaterial = \"lamp\"\ncenter = [1.5, 1.5, 0.0]\nradius = 0.3\n{teapot_visible}\n"
+            )
+        } else {
+            String::new()
+        };
+        format!(
+            r#"
+[camera]
+position = [0.0, 1.5, 6.0]
+look_at = [0.0, 0.5, 0.0]
+[render]
+width = 48
+height = 32
+spp = 2
+[[materials]]
+name = "m"
+[[materials]]
+name = "lamp"
+emission = [4.0, 4.0, 4.0]
+[[lights]]
+kind = "point"
+position = [2.0, 5.0, 4.0]
+intensity = 40.0
+[[objects]]
+kind = "mesh"
+path = "{}"
+material = "m"
+{teapot_visible}
+[[objects]]
+kind = "sphere"
+material = "m"
+center = [0.0, -100.0, 0.0]
+radius = 100.0
+{lamp}"#,
+            teapot.display()
+        )
+    };
+    let dir = root();
+    let render = |t: &str| super::support::render(&scene_from(t, &dir), 1);
+    // Hidden teapot and hidden emissive lamp: the floor alone, lit by the point light.
+    let hidden = scene_from(&text("visible = false", true), &dir);
+    assert_eq!(hidden.triangle_count(), 0);
+    assert!(hidden.emitters.is_empty(), "a hidden emitter lights nothing");
+    let floor_only = text("", false).replace(
+        &format!(
+            "[[objects]]\nkind = \"mesh\"\npath = \"{}\"\nmaterial = \"m\"\n",
+            teapot.display()
+        ),
+        "",
+    );
+    assert_eq!(super::support::render(&hidden, 1), render(&floor_only));
+    // Shown again, it is the plain scene.
+    assert_eq!(render(&text("visible = true", true)), render(&text("", true)));
+    assert_ne!(render(&text("", true)), render(&floor_only));
 }
