@@ -39,6 +39,11 @@ fn whole_ui_snapshot_through_wgpu() {
         .with_size(egui::vec2(1200.0, 760.0))
         .renderer(renderer)
         .build_ui_state(|ui, app: &mut GlintApp| app.frame_ui(ui), app);
+    // The statistics panel is all timings (rays/s, ms per pass) that differ from run to run:
+    // fold it before anything is measured, so neither its text nor the width it would give
+    // the tools panel (and so the viewport's render size) depends on the machine's speed.
+    h.step();
+    h.get_by_label("Statistics").click();
     let mut done = false;
     for _ in 0..30_000 {
         h.step();
@@ -50,24 +55,11 @@ fn whole_ui_snapshot_through_wgpu() {
         std::thread::sleep(Duration::from_millis(4));
     }
     assert!(done, "the default scene never converged");
-    // The statistics panel is all timings (rays/s, ms per pass) that differ from run to run:
-    // fold it so the snapshot compares the layout, not the machine's speed.
-    h.get_by_label("Statistics").click();
+    // The log's toasts fade with time and quote timings: clear them for a stable image.
+    h.state_mut().log.entries.clear();
     for _ in 0..3 {
         h.step();
     }
-    // Folding it can widen the viewport, whose render follows its size: wait for that one.
-    let mut again = false;
-    for _ in 0..30_000 {
-        h.step();
-        let a = h.state();
-        if a.status.as_ref().is_some_and(|s| s.converged) && !a.is_busy() {
-            again = true;
-            break;
-        }
-        std::thread::sleep(Duration::from_millis(4));
-    }
-    assert!(again, "the re-fitted viewport never converged");
     let image = h.render().expect("wgpu render");
     // The viewport is not blank: the rendered scene has many distinct colours.
     let mut colours: Vec<[u8; 4]> = image.pixels().map(|p| p.0).collect();

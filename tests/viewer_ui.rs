@@ -1,7 +1,8 @@
 //! Interaction tests of the viewer with egui_kittest, driving widgets by their labels: edits
 //! re-render with the new values, flat/smooth switches the tracer's scene and the image,
 //! exports and final renders write the right files, undo restores, and broken input (a bad
-//! scene file, a render-thread panic) shows an error while the last good scene stays; a glTF
+//! scene file, a render-thread panic) shows an error (in red, in the log, as a toast) while
+//! the last good scene stays; a glTF
 //! or OBJ model (opened, or dropped on the window) opens as a scene made for it, and Save
 //! leaves the model untouched; the render's resolution follows the viewport's size and the
 //! pixel size, and the final render's frame fits in it.
@@ -164,10 +165,16 @@ fn opening_a_bad_scene_shows_the_error_and_keeps_the_old_one() {
     h.get_by_label("Open").click();
     step_until(&mut h, "the error", |a| a.error.is_some());
     h.step();
-    // The message is on screen, naming the file and the field.
-    let _ = h.get_by_label_contains("could not open");
+    h.step();
+    // The message is on screen, naming the file and the field: under the file bar, in the
+    // Log panel and as a toast over the viewport.
+    let shown = h.query_all_by_label_contains("could not open").count();
+    assert!(shown >= 3, "the error is shown {shown} times");
     let err = h.state().error.clone().expect("error");
     assert!(err.contains("bad.toml") && err.contains("camera.look_at"), "{err}");
+    let logged = h.state().log.entries.last().cloned().expect("a log entry");
+    assert_eq!(logged.level, glint::viewer::Level::Error);
+    assert_eq!(logged.text, err);
     let app = h.state();
     assert_eq!(app.desc, desc);
     assert!(Arc::ptr_eq(app.scene.as_ref().expect("scene"), &scene));

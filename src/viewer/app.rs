@@ -161,6 +161,8 @@ pub struct GlintApp {
     pub render_stats: super::stats_panel::RenderStats,
     /// The ray-tree inspector: mode, inspected pixel and its tree (display only).
     pub ray_tree: super::ray_tree::RayTreeState,
+    /// Every message and error with its time: the *Log* panel and the toasts.
+    pub log: super::log_panel::LogState,
 }
 
 /// What a native file dialog was opened for.
@@ -254,6 +256,7 @@ impl GlintApp {
             compare: Default::default(),
             render_stats: Default::default(),
             ray_tree: super::ray_tree::RayTreeState::new(),
+            log: Default::default(),
         };
         let initial = scene.or_else(|| default_path.is_file().then(|| default_path.to_path_buf()));
         match initial {
@@ -926,6 +929,7 @@ impl GlintApp {
         self.poll_tasks();
         self.handle_dropped_files(&ctx);
         self.shortcuts(&ctx);
+        self.log.follow(&self.messages, self.error.as_ref(), Instant::now());
         self.panels_ui(ui);
         self.after_edits(&before, &ctx);
         self.autosave();

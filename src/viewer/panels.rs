@@ -98,6 +98,9 @@ impl GlintApp {
                         egui::CollapsingHeader::new("Ray tree")
                             .default_open(true)
                             .show(ui, |ui| self.ray_tree_ui(ui));
+                        egui::CollapsingHeader::new("Log")
+                            .default_open(true)
+                            .show(ui, |ui| self.log.log_ui(ui));
                     });
             });
         egui::CentralPanel::default().show(ui, |ui| self.viewport_ui(ui));
@@ -851,6 +854,7 @@ impl GlintApp {
         }
         self.overlay_ui(ui, rect, scale);
         self.ray_tree_overlay_ui(ui, rect, scale);
+        self.log.toasts_ui(ui.ctx(), avail);
     }
 
     /// The final render's frame over the viewport, the outside dimmed (View > Camera
