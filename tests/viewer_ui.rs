@@ -576,3 +576,37 @@ fn hiding_deleting_and_duplicating_objects_from_the_outliner_and_the_keyboard() 
     steps(&mut h, 2);
     assert_eq!(h.state().selection, glint::viewer::Selection::None);
 }
+
+#[test]
+fn a_selected_object_is_outlined_along_its_silhouette_and_can_be_framed() {
+    let (mut h, _dir) = open("outline");
+    h.get_by_label("ball").click();
+    let outlined = |a: &GlintApp| a.scene.as_ref().is_some_and(|s| a.outline.ids(s).is_some());
+    step_until(&mut h, "the object ids", outlined);
+    h.step();
+    let app = h.state();
+    let scene = app.scene.clone().expect("scene");
+    let (ids, width) = app.outline.ids(&scene).expect("ids");
+    // The ids are the picking rays': the same as casting them again.
+    assert_eq!(ids, glint::viewer::object_ids(&scene).as_slice());
+    let mask = glint::viewer::outline_mask(ids, width, 0);
+    let drawn: Vec<usize> = (0..mask.len()).filter(|&i| mask[i]).collect();
+    assert!(drawn.len() > 20, "{} outline pixels", drawn.len());
+    // Each lies on the ball, at its edge; and the image agrees: most of them are red (the
+    // rest blend with the background, or lie on the ball's unlit side).
+    assert!(drawn.iter().all(|&i| ids[i] == 0));
+    let red = drawn
+        .iter()
+        .filter(|&&i| app.image.linear[i].x > 1.5 * app.image.linear[i].y)
+        .count();
+    assert!(2 * red > drawn.len(), "{red} of {} outline pixels are red", drawn.len());
+    let inside = ids.iter().filter(|&&id| id == 0).count();
+    assert!(drawn.len() < inside, "an outline, not the whole ball");
+    // View > Frame Selected aims at the ball's centre.
+    h.state_mut().frame_selected();
+    let look = h.state().desc.camera.look_at;
+    assert!(
+        (glam::DVec3::from(look) - glam::DVec3::new(-0.9, 0.5, 0.0)).length() < 1e-4,
+        "{look:?}"
+    );
+}

@@ -163,6 +163,8 @@ pub struct GlintApp {
     pub ray_tree: super::ray_tree::RayTreeState,
     /// Every message and error with its time: the *Log* panel and the toasts.
     pub log: super::log_panel::LogState,
+    /// The selected object's outline (object ids under the pixels, cast off the UI thread).
+    pub outline: super::outline::OutlineState,
 }
 
 /// What a native file dialog was opened for.
@@ -257,6 +259,7 @@ impl GlintApp {
             render_stats: Default::default(),
             ray_tree: super::ray_tree::RayTreeState::new(),
             log: Default::default(),
+            outline: Default::default(),
         };
         let initial = scene.or_else(|| default_path.is_file().then(|| default_path.to_path_buf()));
         match initial {
@@ -745,6 +748,16 @@ impl GlintApp {
             let b = scene.geometry.bounds;
             let o = scene.origin;
             camera_ctl::frame(&mut self.desc.camera, o + b.min.as_dvec3(), o + b.max.as_dvec3());
+        }
+    }
+
+    /// Points the camera at the selected object (View > Frame Selected).
+    pub fn frame_selected(&mut self) {
+        if let (Selection::Object(i), Some(scene)) = (self.selection, &self.scene)
+            && let Some((min, max)) = self.object_bounds(i)
+        {
+            let o = scene.origin;
+            camera_ctl::frame(&mut self.desc.camera, o + min.as_dvec3(), o + max.as_dvec3());
         }
     }
 

@@ -130,6 +130,9 @@ impl GlintApp {
         if item(ui, "Frame All", Some(&KeyboardShortcut::new(Modifiers::NONE, Key::F))) {
             self.frame_scene();
         }
+        if item(ui, "Frame Selected", None) {
+            self.frame_selected();
+        }
         if item(ui, "Reset Camera", None) {
             self.reset_camera();
         }

@@ -852,6 +852,10 @@ impl GlintApp {
                 self.pick(fx, fy);
             }
         }
+        if let (Selection::Object(i), Some(scene)) = (self.selection, self.scene.clone()) {
+            self.outline.follow(&scene, &self.wake);
+            self.outline.paint(ui, &scene, i, rect, SELECT_COLOR);
+        }
         self.overlay_ui(ui, rect, scale);
         self.ray_tree_overlay_ui(ui, rect, scale);
         self.log.toasts_ui(ui.ctx(), avail);
@@ -886,8 +890,7 @@ impl GlintApp {
         );
     }
 
-    /// Marks the selection: a projected bounding box (meshes), a circle (spheres), a glyph
-    /// (lights).
+    /// Marks a selected light with a glyph (objects get their outline, `outline.rs`).
     fn overlay_ui(&self, ui: &Ui, rect: Rect, scale: f32) {
         let Some(scene) = &self.scene else { return };
         let cam: Camera = scene.camera;
@@ -896,78 +899,47 @@ impl GlintApp {
         let local = |p: [f64; 3]| (DVec3::from(p) - scene.origin).as_vec3();
         let painter = ui.painter_at(rect);
         let stroke = Stroke::new(2.0, SELECT_COLOR);
-        match self.selection {
-            Selection::Object(i) => {
-                let sphere = self.desc.objects.get(i).filter(|o| o.kind == ObjectKind::Sphere);
-                if let (Some(_), Some(s)) = (sphere, scene.geometry.spheres.iter().find(|s| s.object as usize == i)) {
-                    if let Some(c) = to_screen(s.center) {
-                        let dist = (s.center - cam.position).length().max(1e-6);
-                        let r_px = s.radius / (dist * cam.tan_half_fov) * 0.5 * cam.height as f32 * scale;
-                        painter.circle_stroke(c, r_px, stroke);
-                    }
-                } else if let Some((min, max)) = self.object_bounds(i) {
-                    let corner = |k: usize| {
-                        Vec3::new(
-                            if k & 1 == 0 { min.x } else { max.x },
-                            if k & 2 == 0 { min.y } else { max.y },
-                            if k & 4 == 0 { min.z } else { max.z },
-                        )
-                    };
-                    for a in 0..8usize {
-                        for bit in [1usize, 2, 4] {
-                            let b = a | bit;
-                            if b != a
-                                && let (Some(p), Some(q)) = (to_screen(corner(a)), to_screen(corner(b)))
-                            {
-                                painter.line_segment([p, q], stroke);
-                            }
+        if let Selection::Light(i) = self.selection {
+            let Some(l) = self.desc.lights.get(i) else { return };
+            match (l.kind, l.position, l.direction) {
+                (LightKind::Quad, Some(p), _) => {
+                    let (u, v) = (
+                        Vec3::from(l.edge_u.unwrap_or_default()),
+                        Vec3::from(l.edge_v.unwrap_or_default()),
+                    );
+                    let c = local(p);
+                    let corners = [
+                        c - 0.5 * u - 0.5 * v,
+                        c + 0.5 * u - 0.5 * v,
+                        c + 0.5 * u + 0.5 * v,
+                        c - 0.5 * u + 0.5 * v,
+                    ];
+                    for k in 0..4 {
+                        if let (Some(a), Some(b)) = (to_screen(corners[k]), to_screen(corners[(k + 1) % 4])) {
+                            painter.line_segment([a, b], stroke);
                         }
                     }
                 }
-            }
-            Selection::Light(i) => {
-                let Some(l) = self.desc.lights.get(i) else { return };
-                match (l.kind, l.position, l.direction) {
-                    (LightKind::Quad, Some(p), _) => {
-                        let (u, v) = (
-                            Vec3::from(l.edge_u.unwrap_or_default()),
-                            Vec3::from(l.edge_v.unwrap_or_default()),
-                        );
-                        let c = local(p);
-                        let corners = [
-                            c - 0.5 * u - 0.5 * v,
-                            c + 0.5 * u - 0.5 * v,
-                            c + 0.5 * u + 0.5 * v,
-                            c - 0.5 * u + 0.5 * v,
-                        ];
-                        for k in 0..4 {
-                            if let (Some(a), Some(b)) = (to_screen(corners[k]), to_screen(corners[(k + 1) % 4])) {
-                                painter.line_segment([a, b], stroke);
-                            }
+                (LightKind::Point | LightKind::Sphere, Some(p), _) => {
+                    if let Some(c) = to_screen(local(p)) {
+                        painter.circle_stroke(c, 7.0, stroke);
+                        for k in 0..8 {
+                            let a = k as f32 * std::f32::consts::TAU / 8.0;
+                            let d = Vec2::angled(a);
+                            painter.line_segment([c + d * 10.0, c + d * 15.0], stroke);
                         }
                     }
-                    (LightKind::Point | LightKind::Sphere, Some(p), _) => {
-                        if let Some(c) = to_screen(local(p)) {
-                            painter.circle_stroke(c, 7.0, stroke);
-                            for k in 0..8 {
-                                let a = k as f32 * std::f32::consts::TAU / 8.0;
-                                let d = Vec2::angled(a);
-                                painter.line_segment([c + d * 10.0, c + d * 15.0], stroke);
-                            }
-                        }
-                    }
-                    (LightKind::Directional, _, Some(d)) => {
-                        let target = local(self.desc.camera.look_at);
-                        let dir = Vec3::from(d).normalize_or_zero();
-                        let reach = (target - cam.position).length() * 0.3;
-                        if let (Some(a), Some(b)) = (to_screen(target - dir * reach), to_screen(target)) {
-                            painter.arrow(a, b - a, stroke);
-                        }
-                    }
-                    _ => {}
                 }
+                (LightKind::Directional, _, Some(d)) => {
+                    let target = local(self.desc.camera.look_at);
+                    let dir = Vec3::from(d).normalize_or_zero();
+                    let reach = (target - cam.position).length() * 0.3;
+                    if let (Some(a), Some(b)) = (to_screen(target - dir * reach), to_screen(target)) {
+                        painter.arrow(a, b - a, stroke);
+                    }
+                }
+                _ => {}
             }
-            _ => {}
         }
     }
 }
