@@ -610,3 +610,83 @@ fn a_selected_object_is_outlined_along_its_silhouette_and_can_be_framed() {
         "{look:?}"
     );
 }
+
+#[test]
+fn dragging_the_gizmos_x_arrow_moves_the_object_along_x_as_the_projection_says() {
+    let (mut h, _dir) = open("gizmo");
+    h.get_by_label("ball").click();
+    step_until(&mut h, "the selection", |a| converged(a) && a.gizmo_target().is_some());
+    let app = h.state();
+    let scene = app.scene.clone().expect("scene");
+    let cam = scene.camera;
+    let (_, centre) = app.gizmo_target().expect("a gizmo");
+    let arrows = glint::viewer::arrows(&cam, centre);
+    let x = arrows.iter().find(|a| a.axis == 0).expect("the x arrow");
+    let rect = app.image_rect().expect("image drawn");
+    let scale = rect.width() / app.image.width as f32;
+    let before = app.desc.objects[0].clone();
+    // From the arrow's middle, 100 screen pixels along its direction on screen.
+    let (dx, dy) = (x.to.0 - x.from.0, x.to.1 - x.from.1);
+    let len = (dx * dx + dy * dy).sqrt();
+    let dir = egui::vec2(dx / len, dy / len);
+    let start = rect.min + egui::vec2((x.from.0 + x.to.0) * 0.5, (x.from.1 + x.to.1) * 0.5) * scale;
+    let end = start + dir * 100.0;
+    let button = |pos, pressed| egui::Event::PointerButton {
+        pos,
+        button: egui::PointerButton::Primary,
+        pressed,
+        modifiers: egui::Modifiers::NONE,
+    };
+    h.input_mut().events.push(egui::Event::PointerMoved(start));
+    h.step();
+    h.input_mut().events.push(button(start, true));
+    h.step();
+    for k in 1..=10 {
+        h.input_mut()
+            .events
+            .push(egui::Event::PointerMoved(start + dir * (10.0 * k as f32)));
+        h.step();
+    }
+    h.input_mut().events.push(button(end, false));
+    h.step();
+    assert!(h.state().gizmo_drag.is_none());
+    // The expected move, from the camera's projection alone: where along x the centre must
+    // go for its axis to pass under each mouse position (found by bisection on `project`).
+    // The inspector's numbers change width as the object moves, which can shift the viewport
+    // under the mouse: each position maps to the film as drawn in its own frame.
+    let film_in = |r: egui::Rect, p: egui::Pos2| {
+        let sc = r.width() / cam.width as f32;
+        ((p.x - r.min.x) / sc, (p.y - r.min.y) / sc)
+    };
+    let last_rect = h.state().image_rect().expect("image drawn");
+    let along = |p: (f32, f32)| {
+        let (mut lo, mut hi) = (-5.0f32, 5.0f32);
+        let screen_x = |s: f32| cam.project(centre + glam::Vec3::X * s).expect("in view");
+        // The projected axis is a line; bisect on the coordinate along its screen direction.
+        let key = |q: (f32, f32)| q.0 * dir.x + q.1 * dir.y;
+        for _ in 0..60 {
+            let mid = 0.5 * (lo + hi);
+            if key(screen_x(mid)) < key(p) {
+                lo = mid
+            } else {
+                hi = mid
+            }
+        }
+        0.5 * (lo + hi)
+    };
+    let expected = along(film_in(last_rect, end)) - along(film_in(rect, start));
+    let after = h.state().desc.objects[0].clone();
+    let moved = glam::DVec3::from(after.translate.expect("translated"))
+        - glam::DVec3::from(before.translate.unwrap_or([0.0; 3]));
+    assert!(moved.y == 0.0 && moved.z == 0.0, "only x moves: {moved}");
+    assert!(
+        (moved.x - f64::from(expected)).abs() < 2e-3,
+        "moved {} vs the projection's {expected}",
+        moved.x
+    );
+    assert!(moved.x > 0.2, "a 100 px drag is a visible move: {}", moved.x);
+    // One undo step takes the whole drag back.
+    step_until(&mut h, "the moved render", converged);
+    h.state_mut().undo();
+    assert_eq!(h.state().desc.objects[0], before);
+}

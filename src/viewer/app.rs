@@ -44,6 +44,22 @@ pub enum Guarded {
     Close,
 }
 
+/// What the translate gizmo moves: an object's `translate`, or a light's `position`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum GizmoTarget {
+    Object(usize),
+    Light(usize),
+}
+
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct GizmoDrag {
+    pub target: GizmoTarget,
+    pub axis: usize,
+    pub start: (f32, f32),
+    pub centre: glam::DVec3,
+    pub original: crate::scene_desc::Point,
+}
+
 /// Points the viewport may move, with the window unchanged, before its render follows (see
 /// `GlintApp::fit_viewport`).
 const PANEL_JITTER: f32 = 8.0;
@@ -165,6 +181,9 @@ pub struct GlintApp {
     pub log: super::log_panel::LogState,
     /// The selected object's outline (object ids under the pixels, cast off the UI thread).
     pub outline: super::outline::OutlineState,
+    /// The translate gizmo's drag in progress: the axis, where it began (film pixels), the
+    /// gizmo's centre then (the built scene's frame) and the moved value as it was.
+    pub gizmo_drag: Option<GizmoDrag>,
 }
 
 /// What a native file dialog was opened for.
@@ -260,6 +279,7 @@ impl GlintApp {
             ray_tree: super::ray_tree::RayTreeState::new(),
             log: Default::default(),
             outline: Default::default(),
+            gizmo_drag: None,
         };
         let initial = scene.or_else(|| default_path.is_file().then(|| default_path.to_path_buf()));
         match initial {
@@ -327,6 +347,11 @@ impl GlintApp {
             path,
             pixel_rule: self.pixel_rule(),
         });
+    }
+
+    /// Where the image was drawn last frame (points).
+    pub fn image_rect(&self) -> Option<egui::Rect> {
+        self.viewport_rect
     }
 
     /// The viewport's available area (points) as of the last frame.
@@ -748,6 +773,47 @@ impl GlintApp {
             let b = scene.geometry.bounds;
             let o = scene.origin;
             camera_ctl::frame(&mut self.desc.camera, o + b.min.as_dvec3(), o + b.max.as_dvec3());
+        }
+    }
+
+    /// What the gizmo would move for the current selection and its centre in the built
+    /// scene's frame: an object's box centre, a point, sphere or quad light's position
+    /// (directional lights have no position to move).
+    pub fn gizmo_target(&self) -> Option<(GizmoTarget, glam::Vec3)> {
+        let scene = self.scene.as_ref()?;
+        match self.selection {
+            Selection::Object(i) if self.desc.objects.get(i)?.visible != Some(false) => {
+                let (min, max) = self.object_bounds(i)?;
+                Some((GizmoTarget::Object(i), (min + max) * 0.5))
+            }
+            Selection::Light(i) => {
+                let p = self.desc.lights.get(i)?.position?;
+                Some((GizmoTarget::Light(i), (glam::DVec3::from(p) - scene.origin).as_vec3()))
+            }
+            _ => None,
+        }
+    }
+
+    /// The value the gizmo edits (an object's translate, a light's position).
+    pub fn gizmo_value(&self, target: GizmoTarget) -> Option<crate::scene_desc::Point> {
+        match target {
+            GizmoTarget::Object(i) => Some(self.desc.objects.get(i)?.translate.unwrap_or([0.0; 3])),
+            GizmoTarget::Light(i) => self.desc.lights.get(i)?.position,
+        }
+    }
+
+    pub fn set_gizmo_value(&mut self, target: GizmoTarget, v: crate::scene_desc::Point) {
+        match target {
+            GizmoTarget::Object(i) => {
+                if let Some(o) = self.desc.objects.get_mut(i) {
+                    o.translate = Some(v);
+                }
+            }
+            GizmoTarget::Light(i) => {
+                if let Some(l) = self.desc.lights.get_mut(i) {
+                    l.position = Some(v);
+                }
+            }
         }
     }
 

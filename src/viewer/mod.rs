@@ -5,6 +5,7 @@
 mod app;
 mod camera_ctl;
 mod compare;
+mod gizmo;
 mod history;
 mod image_view;
 mod log_panel;
@@ -20,6 +21,7 @@ mod viewport;
 pub use app::{AppOptions, GlintApp, Guarded, Selection};
 pub use camera_ctl::{dolly, frame, orbit, pan};
 pub use compare::{CompareMode, CompareState, Side};
+pub use gizmo::{Arrow, arrows, axis_parameter, drag_offset, grab};
 pub use log_panel::{Level, LogEntry, LogState};
 pub use outline::{NO_OBJECT, OutlineState, object_ids, outline_mask};
 pub use ray_tree::RayTreeState;

@@ -810,8 +810,44 @@ impl GlintApp {
         }
         self.compare_viewport_ui(ui, rect);
         self.camera_frame_ui(ui, rect);
+        // The translate gizmo takes a drag that starts on one of its arrows.
+        let film = |p: Pos2| ((p.x - rect.min.x) / scale, (p.y - rect.min.y) / scale);
+        if response.drag_started()
+            && let (Some((target, centre)), Some(scene), Some(origin)) = (
+                self.gizmo_target(),
+                self.scene.as_ref(),
+                ui.input(|i| i.pointer.press_origin()),
+            )
+        {
+            let start = film(origin);
+            if let (Some(axis), Some(original)) = (
+                super::gizmo::grab(&super::gizmo::arrows(&scene.camera, centre), start),
+                self.gizmo_value(target),
+            ) {
+                self.gizmo_drag = Some(super::app::GizmoDrag {
+                    target,
+                    axis,
+                    start,
+                    centre: centre.as_dvec3(),
+                    original,
+                });
+            }
+        }
+        if let (Some(g), Some(scene), Some(p)) = (self.gizmo_drag, self.scene.clone(), response.interact_pointer_pos())
+            && response.dragged()
+        {
+            let snap = ui.input(|i| i.modifiers.command);
+            let offset = super::gizmo::drag_offset(&scene.camera, g.centre, g.axis, g.start, film(p), snap);
+            let moved = (glam::DVec3::from(g.original) + offset).to_array();
+            if self.gizmo_value(g.target) != Some(moved) {
+                self.set_gizmo_value(g.target, moved);
+            }
+        }
+        if response.drag_stopped() {
+            self.gizmo_drag = None;
+        }
         // Navigation.
-        if response.dragged() {
+        if response.dragged() && self.gizmo_drag.is_none() {
             let d = response.drag_delta();
             let shift = ui.input(|i| i.modifiers.shift);
             let was = self.camera_dragging;
@@ -857,6 +893,7 @@ impl GlintApp {
             self.outline.paint(ui, &scene, i, rect, SELECT_COLOR);
         }
         self.overlay_ui(ui, rect, scale);
+        self.gizmo_ui(ui, rect, scale, response.hover_pos().map(film));
         self.ray_tree_overlay_ui(ui, rect, scale);
         self.log.toasts_ui(ui.ctx(), avail);
     }
@@ -888,6 +925,32 @@ impl GlintApp {
             Stroke::new(1.0, Color32::from_white_alpha(160)),
             egui::StrokeKind::Inside,
         );
+    }
+
+    /// The translate gizmo's arrows (x red, y green, z blue; the grabbed or hovered one
+    /// brighter and thicker).
+    fn gizmo_ui(&self, ui: &Ui, rect: Rect, scale: f32, hover: Option<(f32, f32)>) {
+        let (Some((_, centre)), Some(scene)) = (self.gizmo_target(), self.scene.as_ref()) else {
+            return;
+        };
+        let arrows = super::gizmo::arrows(&scene.camera, centre);
+        let active = match self.gizmo_drag {
+            Some(g) => Some(g.axis),
+            None => hover.and_then(|p| super::gizmo::grab(&arrows, p)),
+        };
+        let painter = ui.painter_at(rect);
+        let screen = |(x, y): (f32, f32)| rect.min + Vec2::new(x, y) * scale;
+        for a in &arrows {
+            let base = [
+                Color32::from_rgb(230, 70, 70),
+                Color32::from_rgb(90, 210, 90),
+                Color32::from_rgb(80, 130, 255),
+            ][a.axis];
+            let hot = active == Some(a.axis);
+            let color = if hot { base.gamma_multiply(1.4) } else { base };
+            let (from, to) = (screen(a.from), screen(a.to));
+            painter.arrow(from, to - from, Stroke::new(if hot { 3.5 } else { 2.0 }, color));
+        }
     }
 
     /// Marks a selected light with a glyph (objects get their outline, `outline.rs`).
