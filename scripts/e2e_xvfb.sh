@@ -1,8 +1,9 @@
 #!/usr/bin/env bash
 # End-to-end check of the real viewer binary under Xvfb: launch on the default scene, wait
 # for the refined image, drag the camera with xdotool, and check that the screenshots are not
-# blank and differ after the drag; then resize the window and check that the render's
-# resolution followed (the viewer logs each viewport render size with GLINT_LOG_VIEWPORT).
+# blank and differ after the drag; select the object at the view's centre and drag its gizmo's
+# x arrow, checking that it moved; then resize the window and check that the render's
+# resolution followed (the viewer logs render sizes, gizmo arrows and moves with GLINT_LOG_UI).
 # Screenshots go to $OUT_DIR (default target/e2e).
 #
 # Needs: xvfb xauth xdotool imagemagick libx11-xcb1 libxcursor1 libxi6 libxrandr2
@@ -33,7 +34,7 @@ for _ in $(seq 50); do xdpyinfo >/dev/null 2>&1 && break; sleep 0.1; done 2>/dev
 export WGPU_BACKEND=${WGPU_BACKEND:-vulkan,gl}
 export LIBGL_ALWAYS_SOFTWARE=1
 export GLINT_NO_RECOVERY=1
-export GLINT_LOG_VIEWPORT=1
+export GLINT_LOG_UI=1
 export WINIT_UNIX_BACKEND=x11
 unset WAYLAND_DISPLAY
 "$BIN" scenes/default.toml >"$OUT_DIR/glint.log" 2>&1 &
@@ -74,6 +75,40 @@ changed=$(compare -metric AE -fuzz 2% "$OUT_DIR/before.png" "$OUT_DIR/after.png"
 changed=${changed%% *}
 echo "pixels changed by the drag: $changed"
 [ "${changed%.*}" -gt 20000 ] || { echo "FAIL: the drag did not change the image"; exit 1; }
+# Gizmo: click the object at the view's centre to select it, then drag its x arrow (the
+# viewer logs where the arrows are drawn) 100 px along itself; the object must move.
+xdotool mousemove 678 435 click 1
+arrow=""
+for _ in $(seq 50); do
+    arrow=$(grep -o 'gizmo x arrow [-0-9]*,[-0-9]* -> [-0-9]*,[-0-9]*' "$OUT_DIR/glint.log" | tail -n1 || true)
+    [ -n "$arrow" ] && break
+    sleep 0.2
+done
+[ -n "$arrow" ] || { echo "FAIL: clicking the view's centre selected nothing with a gizmo"; cat "$OUT_DIR/glint.log"; exit 1; }
+read -r sx sy ex ey < <(echo "$arrow" | sed 's/gizmo x arrow //; s/ -> /,/' | tr ',' ' ')
+read -r mx my ux uy < <(awk -v a="$sx" -v b="$sy" -v c="$ex" -v d="$ey" 'BEGIN {
+    l = sqrt((c - a) ^ 2 + (d - b) ^ 2); if (l == 0) l = 1;
+    printf "%d %d %f %f\n", (a + c) / 2, (b + d) / 2, (c - a) / l, (d - b) / l }')
+echo "gizmo x arrow: $arrow; dragging from $mx,$my"
+sleep 2
+import -window root "$OUT_DIR/gizmo_before.png"
+xdotool mousemove "$mx" "$my" mousedown 1
+for i in $(seq 1 20); do
+    xdotool mousemove "$(awk -v m="$mx" -v u="$ux" -v k="$i" 'BEGIN { printf "%d", m + u * 5 * k }')" \
+        "$(awk -v m="$my" -v u="$uy" -v k="$i" 'BEGIN { printf "%d", m + u * 5 * k }')"
+    sleep 0.03
+done
+xdotool mouseup 1
+sleep 1
+moved=$(grep -o 'gizmo moved .*' "$OUT_DIR/glint.log" | tail -n1 || true)
+echo "${moved:-nothing moved}"
+[ -n "$moved" ] || { echo "FAIL: the gizmo drag moved nothing"; exit 1; }
+sleep "$((REFINE_WAIT / 2))"
+import -window root "$OUT_DIR/gizmo_after.png"
+changed=$(compare -metric AE -fuzz 2% "$OUT_DIR/gizmo_before.png" "$OUT_DIR/gizmo_after.png" null: 2>&1 || true)
+changed=${changed%% *}
+echo "pixels changed by the gizmo drag: $changed"
+[ "${changed%.*}" -gt 2000 ] || { echo "FAIL: the gizmo drag did not change the image"; exit 1; }
 # Resize: the render's resolution follows the viewport (the last logged size shrinks).
 last_size() { grep -o 'viewport render [0-9]*x[0-9]*' "$OUT_DIR/glint.log" | tail -n1 | grep -o '[0-9]*x[0-9]*'; }
 big=$(last_size)

@@ -647,18 +647,19 @@ fn dragging_the_gizmos_x_arrow_moves_the_object_along_x_as_the_projection_says()
             .push(egui::Event::PointerMoved(start + dir * (10.0 * k as f32)));
         h.step();
     }
+    // Where the image was drawn in the frame that applied the last move (a side panel can
+    // widen by a few points as its numbers grow, moving the viewport under the mouse; the
+    // object follows the mouse in the image as drawn).
+    let last_rect = h.state().image_rect().expect("image drawn");
     h.input_mut().events.push(button(end, false));
     h.step();
     assert!(h.state().gizmo_drag.is_none());
     // The expected move, from the camera's projection alone: where along x the centre must
     // go for its axis to pass under each mouse position (found by bisection on `project`).
-    // The inspector's numbers change width as the object moves, which can shift the viewport
-    // under the mouse: each position maps to the film as drawn in its own frame.
     let film_in = |r: egui::Rect, p: egui::Pos2| {
         let sc = r.width() / cam.width as f32;
         ((p.x - r.min.x) / sc, (p.y - r.min.y) / sc)
     };
-    let last_rect = h.state().image_rect().expect("image drawn");
     let along = |p: (f32, f32)| {
         let (mut lo, mut hi) = (-5.0f32, 5.0f32);
         let screen_x = |s: f32| cam.project(centre + glam::Vec3::X * s).expect("in view");
@@ -675,9 +676,10 @@ fn dragging_the_gizmos_x_arrow_moves_the_object_along_x_as_the_projection_says()
         0.5 * (lo + hi)
     };
     let expected = along(film_in(last_rect, end)) - along(film_in(rect, start));
+    // The ball has no other transform: its centre (the field the inspector shows) moves.
     let after = h.state().desc.objects[0].clone();
-    let moved = glam::DVec3::from(after.translate.expect("translated"))
-        - glam::DVec3::from(before.translate.unwrap_or([0.0; 3]));
+    assert_eq!(after.translate, None);
+    let moved = glam::DVec3::from(after.center.expect("centre")) - glam::DVec3::from(before.center.expect("centre"));
     assert!(moved.y == 0.0 && moved.z == 0.0, "only x moves: {moved}");
     assert!(
         (moved.x - f64::from(expected)).abs() < 2e-3,

@@ -44,10 +44,12 @@ pub enum Guarded {
     Close,
 }
 
-/// What the translate gizmo moves: an object's `translate`, or a light's `position`.
+/// What the translate gizmo moves: an object's `translate`, an untransformed sphere's
+/// `center` (the field its inspector shows; the same move), or a light's `position`.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum GizmoTarget {
     Object(usize),
+    SphereCentre(usize),
     Light(usize),
 }
 
@@ -71,9 +73,10 @@ pub struct AppOptions {
     pub recovery_dir: Option<PathBuf>,
     /// The viewport's resolution rule at start (View > Pixel size).
     pub pixel_size: super::viewport::PixelSize,
-    /// Print each new viewport render size on standard error (`GLINT_LOG_VIEWPORT`; the
-    /// end-to-end script checks that a window resize reached the render).
-    pub log_viewport: bool,
+    /// Print what the end-to-end script checks from outside on standard error
+    /// (`GLINT_LOG_UI`): each new viewport render size, where the gizmo's arrows are drawn,
+    /// and what a gizmo drag moved.
+    pub log_ui: bool,
 }
 
 /// Progress of the current generation, from the worker's events. Counted in pixels, not
@@ -165,7 +168,9 @@ pub struct GlintApp {
     pub viewport_fit: Option<super::viewport::ViewportFit>,
     /// Whether the final render's frame is drawn over the viewport (View > Camera frame).
     pub show_camera_frame: bool,
-    log_viewport: bool,
+    pub(super) log_ui: bool,
+    /// The gizmo arrows last logged (with `log_ui`), so each placement is logged once.
+    pub(super) logged_gizmo: Option<Vec<(i32, i32, i32, i32)>>,
     /// The screen's scale, the window's content area and the viewport's available area the
     /// render was last fitted to.
     pixels_per_point: f32,
@@ -270,7 +275,8 @@ impl GlintApp {
             pixel_size: options.pixel_size,
             viewport_fit: None,
             show_camera_frame: true,
-            log_viewport: options.log_viewport,
+            log_ui: options.log_ui,
+            logged_gizmo: None,
             pixels_per_point: 1.0,
             window_rect: egui::Rect::NOTHING,
             viewport_avail: None,
@@ -314,7 +320,7 @@ impl GlintApp {
     pub(super) fn request_build(&mut self) {
         self.build_id += 1;
         let fit = self.current_fit();
-        if fit != self.viewport_fit && self.log_viewport {
+        if fit != self.viewport_fit && self.log_ui {
             match fit {
                 Some(f) => eprintln!("glint: viewport render {}x{}", f.width, f.height),
                 None => eprintln!(
@@ -784,7 +790,17 @@ impl GlintApp {
         match self.selection {
             Selection::Object(i) if self.desc.objects.get(i)?.visible != Some(false) => {
                 let (min, max) = self.object_bounds(i)?;
-                Some((GizmoTarget::Object(i), (min + max) * 0.5))
+                let o = &self.desc.objects[i];
+                let plain_sphere = o.kind == crate::scene_desc::ObjectKind::Sphere
+                    && o.rotate_deg.is_none()
+                    && o.scale.is_none()
+                    && o.center.is_some();
+                let target = if plain_sphere {
+                    GizmoTarget::SphereCentre(i)
+                } else {
+                    GizmoTarget::Object(i)
+                };
+                Some((target, (min + max) * 0.5))
             }
             Selection::Light(i) => {
                 let p = self.desc.lights.get(i)?.position?;
@@ -798,6 +814,7 @@ impl GlintApp {
     pub fn gizmo_value(&self, target: GizmoTarget) -> Option<crate::scene_desc::Point> {
         match target {
             GizmoTarget::Object(i) => Some(self.desc.objects.get(i)?.translate.unwrap_or([0.0; 3])),
+            GizmoTarget::SphereCentre(i) => self.desc.objects.get(i)?.center,
             GizmoTarget::Light(i) => self.desc.lights.get(i)?.position,
         }
     }
@@ -807,6 +824,11 @@ impl GlintApp {
             GizmoTarget::Object(i) => {
                 if let Some(o) = self.desc.objects.get_mut(i) {
                     o.translate = Some(v);
+                }
+            }
+            GizmoTarget::SphereCentre(i) => {
+                if let Some(o) = self.desc.objects.get_mut(i) {
+                    o.center = Some(v);
                 }
             }
             GizmoTarget::Light(i) => {

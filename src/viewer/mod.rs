@@ -47,7 +47,7 @@ pub fn run(scene: Option<PathBuf>) -> Result<(), String> {
             default_recovery_dir()
         },
         pixel_size: PixelSize::default(),
-        log_viewport: std::env::var_os("GLINT_LOG_VIEWPORT").is_some(),
+        log_ui: std::env::var_os("GLINT_LOG_UI").is_some(),
     };
     eframe::run_native(
         "Glint",

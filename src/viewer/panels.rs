@@ -80,7 +80,11 @@ impl GlintApp {
             .resizable(true)
             .default_size(330.0)
             .show(ui, |ui| {
-                egui::ScrollArea::vertical().show(ui, |ui| self.inspector_ui(ui));
+                // Full width, not shrunk to the content: numbers that change length as an
+                // object is dragged would otherwise move the panel's edge back and forth.
+                egui::ScrollArea::vertical()
+                    .auto_shrink([false, true])
+                    .show(ui, |ui| self.inspector_ui(ui));
             });
         egui::Panel::right("glint-tools")
             .resizable(true)
@@ -88,6 +92,7 @@ impl GlintApp {
             .show(ui, |ui| {
                 egui::ScrollArea::vertical()
                     .id_salt("glint-tools-scroll")
+                    .auto_shrink([false, true])
                     .show(ui, |ui| {
                         egui::CollapsingHeader::new("Compare")
                             .default_open(true)
@@ -843,8 +848,16 @@ impl GlintApp {
                 self.set_gizmo_value(g.target, moved);
             }
         }
-        if response.drag_stopped() {
-            self.gizmo_drag = None;
+        if response.drag_stopped()
+            && let Some(g) = self.gizmo_drag.take()
+            && self.log_ui
+        {
+            eprintln!(
+                "glint: gizmo moved {:?} from {:?} to {:?}",
+                g.target,
+                g.original,
+                self.gizmo_value(g.target)
+            );
         }
         // Navigation.
         if response.dragged() && self.gizmo_drag.is_none() {
@@ -894,6 +907,7 @@ impl GlintApp {
         }
         self.overlay_ui(ui, rect, scale);
         self.gizmo_ui(ui, rect, scale, response.hover_pos().map(film));
+        self.log_gizmo(rect, scale);
         self.ray_tree_overlay_ui(ui, rect, scale);
         self.log.toasts_ui(ui.ctx(), avail);
     }
@@ -950,6 +964,35 @@ impl GlintApp {
             let color = if hot { base.gamma_multiply(1.4) } else { base };
             let (from, to) = (screen(a.from), screen(a.to));
             painter.arrow(from, to - from, Stroke::new(if hot { 3.5 } else { 2.0 }, color));
+        }
+    }
+
+    /// With `log_ui`, where the gizmo's arrows are on screen (points), once per placement.
+    fn log_gizmo(&mut self, rect: Rect, scale: f32) {
+        if !self.log_ui {
+            return;
+        }
+        let screen = |(x, y): (f32, f32)| rect.min + Vec2::new(x, y) * scale;
+        let placed = match (self.gizmo_target(), self.scene.as_ref()) {
+            (Some((_, centre)), Some(scene)) => super::gizmo::arrows(&scene.camera, centre)
+                .iter()
+                .map(|a| {
+                    let (f, t) = (screen(a.from), screen(a.to));
+                    (
+                        f.x.round() as i32,
+                        f.y.round() as i32,
+                        t.x.round() as i32,
+                        t.y.round() as i32,
+                    )
+                })
+                .collect(),
+            _ => Vec::new(),
+        };
+        if self.logged_gizmo.as_ref() != Some(&placed) {
+            for (axis, a) in ["x", "y", "z"].iter().zip(&placed) {
+                eprintln!("glint: gizmo {axis} arrow {},{} -> {},{}", a.0, a.1, a.2, a.3);
+            }
+            self.logged_gizmo = Some(placed);
         }
     }
 
