@@ -960,3 +960,58 @@ fn the_shipped_gltf_teapot_has_the_objs_triangles_and_its_own_material() {
         plastic.alpha
     );
 }
+
+#[test]
+fn vertex_colours_multiply_the_base_colour_as_floats_and_normalised_bytes() {
+    let dir = scratch("colors");
+    let mut d = Doc::default();
+    // Two quads side by side facing +z: the left coloured red by float RGB, the right green
+    // by normalised unsigned-byte RGBA (alpha ignored).
+    let quad = |x0: f32| {
+        [
+            Vec3::new(x0, -1.0, 0.0),
+            Vec3::new(x0 + 1.0, -1.0, 0.0),
+            Vec3::new(x0 + 1.0, 1.0, 0.0),
+            Vec3::new(x0, 1.0, 0.0),
+        ]
+    };
+    let (pl, pr) = (d.positions(&quad(-1.0)), d.positions(&quad(0.0)));
+    let red = d.floats(&[1.0, 0.0, 0.0].repeat(4), 3);
+    let bytes: Vec<u8> = [0u8, 255, 0, 128].repeat(4);
+    let view = d.view(&bytes, None);
+    let green =
+        d.accessor(json!({"bufferView": view, "componentType": 5121, "normalized": true, "count": 4, "type": "VEC4"}));
+    let i = d.indices(&[0, 1, 2, 0, 2, 3], 5123);
+    let rest = json!({
+        "nodes": [{"mesh": 0}],
+        "meshes": [{"primitives": [
+            {"attributes": {"POSITION": pl, "COLOR_0": red}, "indices": i, "material": 0},
+            {"attributes": {"POSITION": pr, "COLOR_0": green}, "indices": i, "material": 0},
+        ]}],
+        "materials": [{"pbrMetallicRoughness": {"baseColorFactor": [0.5, 0.5, 0.5, 1.0], "metallicFactor": 0.0}}],
+    });
+    let path = dir.join("colors.glb");
+    d.write_glb(&path, rest);
+    let model = load(&path);
+    assert_eq!(model.meshes[0].colors.len(), 8);
+    assert!(
+        model.warnings.iter().all(|w| !w.contains("COLOR_0")),
+        "{:?}",
+        model.warnings
+    );
+    let text = format!(
+        "[camera]\nposition = [0.0, 0.0, 3.0]\nlook_at = [0.0, 0.0, 0.0]\nvfov_deg = 40.0\n\
+         [render]\nwidth = 40\nheight = 20\nspp = 1\nview = \"albedo\"\n\
+         [[objects]]\nkind = \"mesh\"\npath = {:?}\n",
+        path.display().to_string()
+    );
+    let sc = Scene::from_toml_str(&text, &dir.join("inline.toml"), &dir).unwrap_or_else(|e| panic!("{e}"));
+    assert!(
+        !glint::tracer::reshade::cacheable(&sc),
+        "re-shading factors a per-material albedo"
+    );
+    let img = render(&sc);
+    let (left, right) = (img[10 * 40 + 12], img[10 * 40 + 28]);
+    assert!(close(left, Vec3::new(0.5, 0.0, 0.0)), "{left}");
+    assert!(close(right, Vec3::new(0.0, 0.5, 0.0)), "{right}");
+}

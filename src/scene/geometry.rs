@@ -102,6 +102,8 @@ pub struct SurfaceHit {
     /// Texture coordinates: interpolated from the mesh's `vt`, or the sphere's
     /// latitude-longitude mapping; None on triangles without coordinates.
     pub uv: Option<Vec2>,
+    /// The interpolated vertex colour (glTF `COLOR_0`), None where the mesh has none.
+    pub color: Option<Vec3>,
 }
 
 /// Counters of traversal work, for statistics and the cost view.
@@ -521,6 +523,7 @@ impl Geometry {
                     object: s.object,
                     slot: s.slot,
                     uv,
+                    color: None,
                 }
             }
             PrimRef::Triangle(i) => {
@@ -571,6 +574,10 @@ impl Geometry {
                     uv.is_finite().then_some(uv)
                 });
                 let local_slot = blas.tri_mtl[local];
+                let color = blas
+                    .tri_color
+                    .get(local)
+                    .map(|c| (b0 * c[0] + hit.b1 * c[1] + hit.b2 * c[2]).max(Vec3::ZERO));
                 SurfaceHit {
                     t: hit.t,
                     p,
@@ -580,6 +587,7 @@ impl Geometry {
                     object,
                     slot: inst.slot_base + local_slot,
                     uv,
+                    color,
                 }
             }
         }

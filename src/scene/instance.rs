@@ -35,6 +35,8 @@ pub struct MeshBlas {
     pub tri_n: Vec<[Vec3; 3]>,
     /// Per-corner texture coordinates; empty when the mesh has none, NaN for faces without.
     pub tri_uv: Vec<[Vec2; 3]>,
+    /// Per-corner vertex colours; empty when the mesh has none, white for faces without.
+    pub tri_color: Vec<[Vec3; 3]>,
     /// Per triangle: 0 for no MTL material, `k + 1` for the mesh's MTL material `k`.
     pub tri_mtl: Vec<u32>,
     pub bvh: Bvh,
@@ -78,6 +80,8 @@ impl MeshBlas {
         let mut tri_n = Vec::with_capacity(n);
         let with_uv = !mesh.texcoords.is_empty();
         let mut tri_uv = Vec::with_capacity(if with_uv { n } else { 0 });
+        let with_color = !mesh.colors.is_empty();
+        let mut tri_color = Vec::with_capacity(if with_color { n } else { 0 });
         let mut tri_mtl = Vec::with_capacity(n);
         for (ti, tri) in mesh.triangles.iter().enumerate() {
             let p = tri.map(|i| mesh.positions[i as usize]);
@@ -102,6 +106,10 @@ impl MeshBlas {
                 let t = mesh.texcoord_indices.get(ti).copied().flatten();
                 tri_uv.push(t.map_or([Vec2::NAN; 3], |t| t.map(|k| mesh.texcoords[k as usize])));
             }
+            if with_color {
+                let c = mesh.color_indices.get(ti).copied().flatten();
+                tri_color.push(c.map_or([Vec3::ONE; 3], |c| c.map(|k| mesh.colors[k as usize])));
+            }
             tri_mtl.push(mesh.triangle_material[ti].map_or(0, |m| m + 1));
         }
         let bounds: Vec<Aabb> = tri_p
@@ -122,6 +130,11 @@ impl MeshBlas {
             tri_p,
             tri_n: order.iter().map(|&i| tri_n[i as usize]).collect(),
             tri_uv: order.iter().filter(|_| with_uv).map(|&i| tri_uv[i as usize]).collect(),
+            tri_color: order
+                .iter()
+                .filter(|_| with_color)
+                .map(|&i| tri_color[i as usize])
+                .collect(),
             tri_mtl: order.iter().map(|&i| tri_mtl[i as usize]).collect(),
             bvh,
         }

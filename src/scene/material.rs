@@ -71,13 +71,18 @@ impl Material {
         self.emission.max_element() > 0.0
     }
 
-    /// The diffuse reflectance at a surface point with texture coordinates `uv`: the texture
-    /// where there is one and the surface has coordinates, else `albedo`.
+    /// The diffuse reflectance at a surface point with texture coordinates `uv` and vertex
+    /// colour `color`: the texture where there is one and the surface has coordinates, else
+    /// `albedo`, times the vertex colour where the mesh has one (glTF's `COLOR_0`).
     #[inline]
-    pub fn albedo_at(&self, uv: Option<Vec2>) -> Vec3 {
-        match (&self.albedo_map, uv) {
+    pub fn albedo_at(&self, uv: Option<Vec2>, color: Option<Vec3>) -> Vec3 {
+        let base = match (&self.albedo_map, uv) {
             (Some(map), Some(uv)) => map.sample(uv),
             _ => self.albedo,
+        };
+        match color {
+            Some(c) => base * c,
+            None => base,
         }
     }
 

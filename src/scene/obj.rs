@@ -83,6 +83,12 @@ pub struct ObjMesh {
     /// Per-triangle indices into `texcoords`, or None where the face has none (or a
     /// coordinate is not finite).
     pub texcoord_indices: Vec<Option<[u32; 3]>>,
+    /// Vertex colours (glTF `COLOR_0`, linear RGB), multiplying the material's albedo; empty
+    /// when the mesh has none.
+    pub colors: Vec<Vec3>,
+    /// Per-triangle indices into `colors` (empty when the mesh has none; None where a
+    /// triangle has none).
+    pub color_indices: Vec<Option<[u32; 3]>>,
     /// Per-triangle index into `materials`, or None.
     pub triangle_material: Vec<Option<u32>>,
     pub materials: Vec<MaterialDesc>,

@@ -654,7 +654,7 @@ impl RayRecorder for TreeRecorder<'_> {
     fn hit(&mut self, hit: &Hit, si: &SurfaceHit, m: &Material, n: Vec3, ng: Vec3, front: bool) {
         let info = self.hit_info(hit, si, m, n, ng, front);
         let material = MaterialInfo {
-            albedo: m.albedo_at(si.uv).to_array(),
+            albedo: m.albedo_at(si.uv, si.color).to_array(),
             specular: m.specular.to_array(),
             shininess: m.shininess,
             local_weight: m.local_weight(),

@@ -430,7 +430,7 @@ impl<'a> Tracer<'a> {
             let tp = throughput * w;
             (w > 0.0 || !self.skips.zero_weight_branches) && tp.max_element() >= cutoff
         };
-        if let Some(w) = coat_mirror_weight(m, si.uv, n.dot(wo), local_w) {
+        if let Some(w) = coat_mirror_weight(m, si.uv, si.color, n.dot(wo), local_w) {
             // Metal and plastic: one mirror branch for the coat (or conductor) reflection and
             // the mirror weight, tinted by the Fresnel reflectance.
             if (throughput * w).max_element() >= cutoff && w.max_element() > 0.0 {
@@ -643,7 +643,7 @@ impl<'a> Tracer<'a> {
     ) -> Radiance {
         let mut l = Radiance::ZERO;
         // Looked up once per hit: a textured material's albedo varies over the surface.
-        let albedo = m.albedo_at(si.uv);
+        let albedo = m.albedo_at(si.uv, si.color);
         for (li, light) in self.scene.lights.iter().enumerate() {
             let u = if light.is_area() {
                 let key = &self.sample;
@@ -769,11 +769,11 @@ const WHITTED_EMITTER_DIMS: u32 = 1 << 16;
 /// other kinds, whose mirror is `reflectivity` alone. The rough lobes show in the highlights
 /// of lights (local shading); Whitted traces no glossy rays.
 #[inline]
-fn coat_mirror_weight(m: &Material, uv: Option<Vec2>, cos_o: f32, local_w: f32) -> Option<Vec3> {
+fn coat_mirror_weight(m: &Material, uv: Option<Vec2>, color: Option<Vec3>, cos_o: f32, local_w: f32) -> Option<Vec3> {
     let fresnel = match m.kind {
         MaterialKind::Lambert | MaterialKind::BlinnPhong => return None,
         // Only a metal reads its (possibly textured) albedo here: the other kinds pay nothing.
-        MaterialKind::Metal => super::bsdf::schlick(m.albedo_at(uv), cos_o),
+        MaterialKind::Metal => super::bsdf::schlick(m.albedo_at(uv, color), cos_o),
         MaterialKind::Plastic => Vec3::splat(fresnel_dielectric(cos_o.max(0.0), m.ior)),
     };
     Some(fresnel * local_w + Vec3::splat(m.reflectivity))

@@ -172,7 +172,7 @@ impl Tracer<'_> {
                 }
                 break;
             }
-            let bsdf = Bsdf::new(m, m.albedo_at(si.uv), n, ng, outside);
+            let bsdf = Bsdf::new(m, m.albedo_at(si.uv, si.color), n, ng, outside);
             if bsdf.has_smooth_lobe() {
                 let from = self.shadow_origin(&hit, &si, ng);
                 let at = Vertex {

@@ -64,7 +64,9 @@ pub fn cacheable(scene: &Scene) -> bool {
     let whitted_only = scene.settings.integrator == crate::scene_desc::Integrator::Whitted
         && scene.environment.is_none()
         && scene.emitters.is_empty();
-    if !whitted_only {
+    // A factored primary albedo is the material's: vertex colours would change it per pixel.
+    let no_vertex_colors = scene.geometry.instances.iter().all(|i| i.blas.tri_color.is_empty());
+    if !(whitted_only && no_vertex_colors) {
         return false;
     }
     let padded = |n: u32| (n as u64).div_ceil(BLOCK as u64) * BLOCK as u64;

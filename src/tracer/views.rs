@@ -81,7 +81,7 @@ pub fn view_value(scene: &Scene, view: View, ray: &Ray, far: f32) -> Vec3 {
         View::Depth => Vec3::splat((hit.t / far).min(1.0)),
         View::Albedo => {
             let m = scene.material_of(si.slot);
-            m.albedo_at(si.uv) * m.local_weight() + Vec3::splat(m.reflectivity + m.transparency)
+            m.albedo_at(si.uv, si.color) * m.local_weight() + Vec3::splat(m.reflectivity + m.transparency)
         }
         View::Shaded | View::Cost => Vec3::ZERO,
     }

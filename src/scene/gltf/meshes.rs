@@ -45,6 +45,7 @@ pub fn read_mesh(
     let any_uv = mesh
         .primitives()
         .any(|p| p.get(&gltf::Semantic::TexCoords(0)).is_some());
+    let mut any_color = false;
     for prim in mesh.primitives() {
         let path = format!("meshes[{}].primitives[{}]", mesh.index(), prim.index());
         if matches!(
@@ -127,9 +128,24 @@ pub fn read_mesh(
             }
             None => None,
         };
-        if prim.get(&gltf::Semantic::Colors(0)).is_some() {
-            ignored.insert("vertex colours (COLOR_0)");
-        }
+        // COLOR_0 (RGB or RGBA, float or normalised integers; linear) multiplies the base
+        // colour; its alpha is not used.
+        let colors = match prim.get(&gltf::Semantic::Colors(0)) {
+            Some(a) => {
+                same_count("COLOR_0", &a)?;
+                let (c, n) = data::read_floats(&a, buffers, &[3, 4], nverts, &attr("COLOR_0"))?;
+                Some(
+                    c.chunks_exact(n)
+                        .map(|c| {
+                            let unit = |v: f32| if v.is_finite() { v.clamp(0.0, 1.0) } else { 1.0 };
+                            Vec3::new(unit(c[0]), unit(c[1]), unit(c[2]))
+                        })
+                        .collect::<Vec<Vec3>>(),
+                )
+            }
+            None => None,
+        };
+        any_color |= colors.is_some();
         if prim.morph_targets().next().is_some() {
             ignored.insert("morph targets (the base shape is used)");
         }
@@ -147,8 +163,13 @@ pub fn read_mesh(
             out.texcoords
                 .extend(t.chunks_exact(2).map(|c| Vec2::new(c[0], 1.0 - c[1])));
         }
+        let cbase = out.colors.len() as u32;
+        if let Some(c) = &colors {
+            out.colors.extend_from_slice(c);
+        }
         let material = prim.material().index().map(|m| m as u32);
         for t in tris {
+            out.color_indices.push(colors.as_ref().map(|_| t.map(|i| cbase + i)));
             out.triangles.push(t.map(|i| base + i));
             out.normal_indices.push(normals.as_ref().map(|_| t.map(|i| nbase + i)));
             out.texcoord_indices.push(uvs.as_ref().map(|_| t.map(|i| tbase + i)));
@@ -157,6 +178,9 @@ pub fn read_mesh(
     }
     if !any_uv {
         out.texcoord_indices.clear();
+    }
+    if !any_color {
+        out.color_indices.clear();
     }
     Ok(out)
 }

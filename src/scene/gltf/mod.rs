@@ -9,9 +9,10 @@
 //! within the OBJ reader's memory limits ([`ObjLimits`]).
 //!
 //! Deliberately not supported: animations and skins (the rest pose is used, with a warning),
-//! morph targets (the base shape), points and lines (skipped with a warning), vertex colours,
-//! orthographic cameras, compressed meshes (Draco, meshopt: an error when required) and
-//! texture rotation (`KHR_texture_transform`'s offset and scale are applied).
+//! morph targets (the base shape), points and lines (skipped with a warning), the alpha of
+//! vertex colours (`COLOR_0`'s RGB multiplies the base colour), orthographic cameras,
+//! compressed meshes (Draco, meshopt: an error when required) and texture rotation
+//! (`KHR_texture_transform`'s offset and scale are applied).
 //!
 //! Units: glTF is right-handed, y up, in metres, like Glint. Light values are taken as they
 //! are, as the Khronos sample viewer and three.js do: a point light's candela becomes Glint's
