@@ -692,3 +692,49 @@ fn dragging_the_gizmos_x_arrow_moves_the_object_along_x_as_the_projection_says()
     h.state_mut().undo();
     assert_eq!(h.state().desc.objects[0], before);
 }
+
+#[test]
+fn open_recent_lists_opened_and_saved_files_and_panels_can_be_hidden() {
+    let dir = temp_dir("recent");
+    let scene = write_scene(&dir);
+    let state = dir.join("state");
+    let make = || {
+        let ctx = egui::Context::default();
+        let options = AppOptions {
+            recovery_dir: Some(state.clone()),
+            pixel_size: glint::viewer::PixelSize::Scene,
+            ..Default::default()
+        };
+        let app = GlintApp::new(&ctx, Some(scene.clone()), options);
+        Harness::builder()
+            .with_size(egui::vec2(1280.0, 900.0))
+            .build_ui_state(|ui, app: &mut GlintApp| app.frame_ui(ui), app)
+    };
+    let abs = |p: &Path| std::path::absolute(p).expect("absolute");
+    let mut h = make();
+    step_until(&mut h, "the scene", converged);
+    assert_eq!(h.state().recent, vec![abs(&scene)]);
+    let copy = dir.join("copy.toml");
+    h.state_mut().save_as(copy.clone());
+    assert_eq!(h.state().recent, vec![abs(&copy), abs(&scene)]);
+    drop(h);
+    // A new viewer reads the list (and puts the scene it opens first again).
+    let mut h = make();
+    step_until(&mut h, "the scene again", converged);
+    assert_eq!(h.state().recent, vec![abs(&scene), abs(&copy)]);
+    // File > Open Recent > copy.toml opens it.
+    h.get_by_label("File").click();
+    steps(&mut h, 3);
+    h.get_by_label("Open Recent").hover();
+    steps(&mut h, 3);
+    h.get_by_label("copy.toml").click();
+    step_until(&mut h, "the copy", |a| a.title().contains("copy.toml") && converged(a));
+    // View > Panels: the tools panel hides and shows.
+    assert!(h.query_by_label("Compare").is_some());
+    h.state_mut().show_tools = false;
+    steps(&mut h, 2);
+    assert!(h.query_by_label("Compare").is_none());
+    h.state_mut().show_tools = true;
+    steps(&mut h, 2);
+    assert!(h.query_by_label("Compare").is_some());
+}

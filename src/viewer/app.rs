@@ -186,6 +186,12 @@ pub struct GlintApp {
     pub log: super::log_panel::LogState,
     /// The selected object's outline (object ids under the pixels, cast off the UI thread).
     pub outline: super::outline::OutlineState,
+    /// File > Open Recent, newest first (kept beside the recovery file; empty without one).
+    pub recent: Vec<PathBuf>,
+    /// Which panels show (View > Panels).
+    pub show_file_bar: bool,
+    pub show_inspector: bool,
+    pub show_tools: bool,
     /// The translate gizmo's drag in progress: the axis, where it began (film pixels), the
     /// gizmo's centre then (the built scene's frame) and the moved value as it was.
     pub gizmo_drag: Option<GizmoDrag>,
@@ -221,6 +227,11 @@ impl GlintApp {
         });
         let source = SceneSource::for_file(default_path, Some(DEFAULT_SCENE.to_string()));
         let recovery_offer = options.recovery_dir.as_deref().and_then(tasks::read_recovery);
+        let recent = options
+            .recovery_dir
+            .as_deref()
+            .map(tasks::read_recent)
+            .unwrap_or_default();
         let final_settings = FinalSettings {
             width: desc.render.width,
             height: desc.render.height,
@@ -286,6 +297,10 @@ impl GlintApp {
             log: Default::default(),
             outline: Default::default(),
             gizmo_drag: None,
+            recent,
+            show_file_bar: true,
+            show_inspector: true,
+            show_tools: true,
         };
         let initial = scene.or_else(|| default_path.is_file().then(|| default_path.to_path_buf()));
         match initial {
@@ -497,6 +512,7 @@ impl GlintApp {
                         self.viewport_fit = built.fit;
                         self.messages
                             .push(format!("opened {} in {:.2} s", path.display(), built.seconds));
+                        self.remember(&path);
                     } else {
                         self.applied_build_id = built.id;
                     }
@@ -839,6 +855,16 @@ impl GlintApp {
         }
     }
 
+    /// Puts `path` first in File > Open Recent (kept only where a recovery folder is).
+    fn remember(&mut self, path: &Path) {
+        if let Some(dir) = self.recovery_dir.clone()
+            && let Err(e) = tasks::remember_recent(&dir, &mut self.recent, path)
+        {
+            self.messages
+                .push(format!("warning: cannot keep the recent files list: {e}"));
+        }
+    }
+
     /// Points the camera at the selected object (View > Frame Selected).
     pub fn frame_selected(&mut self) {
         if let (Selection::Object(i), Some(scene)) = (self.selection, &self.scene)
@@ -936,6 +962,7 @@ impl GlintApp {
                 self.source = SceneSource::for_file(&path, std::fs::read_to_string(&path).ok());
                 self.scene_path = Some(path.clone());
                 self.messages.push(format!("saved {}", path.display()));
+                self.remember(&path);
                 self.forget_recovery();
             }
             Err(e) => self.error = Some(e.to_string()),

@@ -99,6 +99,18 @@ impl GlintApp {
         if item(ui, "Open…", Some(&OPEN)) {
             self.ask_path(DialogPurpose::Open, false);
         }
+        ui.add_enabled_ui(!self.recent.is_empty(), |ui| {
+            ui.menu_button("Open Recent", |ui| {
+                for p in self.recent.clone() {
+                    let name = p
+                        .file_name()
+                        .map_or_else(|| p.display().to_string(), |n| n.to_string_lossy().into_owned());
+                    if ui.button(name).on_hover_text(p.display().to_string()).clicked() {
+                        self.guarded(Guarded::Open(p));
+                    }
+                }
+            });
+        });
         if item(ui, "Import Model…", None) {
             self.ask_path(DialogPurpose::ImportModel, false);
         }
@@ -159,6 +171,11 @@ impl GlintApp {
             }
         });
         ui.checkbox(&mut self.show_camera_frame, "Camera frame");
+        ui.menu_button("Panels", |ui| {
+            ui.checkbox(&mut self.show_file_bar, "File bar");
+            ui.checkbox(&mut self.show_inspector, "Inspector");
+            ui.checkbox(&mut self.show_tools, "Tools");
+        });
     }
 
     fn render_menu(&mut self, ui: &mut Ui) {

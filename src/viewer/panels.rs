@@ -74,8 +74,20 @@ fn path_field(ui: &mut Ui, label: &str, text: &mut String) {
 impl GlintApp {
     pub(super) fn panels_ui(&mut self, ui: &mut Ui) {
         egui::Panel::top("glint-menu").show(ui, |ui| self.menu_ui(ui));
-        egui::Panel::top("glint-files").show(ui, |ui| self.files_ui(ui));
+        if self.show_file_bar {
+            egui::Panel::top("glint-files").show(ui, |ui| self.files_ui(ui));
+        }
         egui::Panel::bottom("glint-status").show(ui, |ui| self.status_ui(ui));
+        if self.show_inspector {
+            self.inspector_panel(ui);
+        }
+        if self.show_tools {
+            self.tools_panel(ui);
+        }
+        egui::CentralPanel::default().show(ui, |ui| self.viewport_ui(ui));
+    }
+
+    fn inspector_panel(&mut self, ui: &mut Ui) {
         egui::Panel::left("glint-inspector")
             .resizable(true)
             .default_size(330.0)
@@ -86,6 +98,9 @@ impl GlintApp {
                     .auto_shrink([false, true])
                     .show(ui, |ui| self.inspector_ui(ui));
             });
+    }
+
+    fn tools_panel(&mut self, ui: &mut Ui) {
         egui::Panel::right("glint-tools")
             .resizable(true)
             .default_size(270.0)
@@ -108,7 +123,6 @@ impl GlintApp {
                             .show(ui, |ui| self.log.log_ui(ui));
                     });
             });
-        egui::CentralPanel::default().show(ui, |ui| self.viewport_ui(ui));
     }
 
     fn files_ui(&mut self, ui: &mut Ui) {

@@ -320,6 +320,35 @@ pub fn recovery_file(dir: &Path) -> PathBuf {
 /// against that file's folder).
 const RECOVERY_HEADER: &str = "# glint recovery of: ";
 
+/// Files File > Open Recent lists.
+pub const RECENT_FILES: usize = 8;
+
+/// The recently opened or saved files kept in `dir` (the recovery folder), newest first;
+/// unreadable or missing lists are empty.
+pub fn read_recent(dir: &Path) -> Vec<PathBuf> {
+    std::fs::read_to_string(dir.join("recent.txt"))
+        .map(|t| {
+            t.lines()
+                .filter(|l| !l.trim().is_empty())
+                .map(PathBuf::from)
+                .take(RECENT_FILES)
+                .collect()
+        })
+        .unwrap_or_default()
+}
+
+/// `path` put first in `recent` (once, absolute), the list cut to [`RECENT_FILES`] and
+/// written to `dir` atomically.
+pub fn remember_recent(dir: &Path, recent: &mut Vec<PathBuf>, path: &Path) -> std::io::Result<()> {
+    let path = std::path::absolute(path).unwrap_or_else(|_| path.to_path_buf());
+    recent.retain(|p| *p != path);
+    recent.insert(0, path);
+    recent.truncate(RECENT_FILES);
+    std::fs::create_dir_all(dir)?;
+    let text: String = recent.iter().map(|p| format!("{}\n", p.display())).collect();
+    crate::atomic_file::write_atomically(&dir.join("recent.txt"), text.as_bytes())
+}
+
 /// Autosaves `desc` (edited from `source`) atomically.
 pub fn write_recovery(dir: &Path, desc: &SceneDesc, source: &SceneSource) -> std::io::Result<()> {
     std::fs::create_dir_all(dir)?;
