@@ -10,7 +10,7 @@ use super::gltf::{GltfModel, is_gltf_path, load_gltf_file};
 use super::instance::BlasCache;
 use super::obj::{ObjLimits, ObjMesh, load_obj_bytes, load_obj_file_with};
 use super::texture::{Texture, TextureMap, load_radiance_image};
-use super::transform::{Transform, local_origin, matrix64};
+use super::transform::{Transform, local_origin};
 use super::{Camera, Light, Material, RenderSettings, Scene};
 use crate::scene_desc::{
     LightKind, MAX_COORDINATE, MaterialKind, NormalWeighting, ObjectDesc, ObjectKind, Point, Scale, SceneDesc,
@@ -406,12 +406,7 @@ impl SceneBuilder {
                         "a sphere takes a uniform scale only (a non-uniformly scaled sphere is an ellipsoid; use a mesh)",
                     ));
                 }
-                // Near the origin exactly as an f32 transform places it; far from it, in f64.
-                let world_center = if origin == DVec3::ZERO {
-                    transform.point(center.as_vec3())
-                } else {
-                    (matrix64(scale, rotate, translate).transform_point3(center) - origin).as_vec3()
-                };
+                let world_center = Transform::placed_point(scale, rotate, translate, origin, center);
                 let world_radius = radius * scale.x.abs();
                 if !world_center.is_finite() || !world_radius.is_finite() || world_radius <= 0.0 {
                     return Err(src.err(field, "the transformed sphere is not finite"));
@@ -717,9 +712,7 @@ fn list_names(desc: &SceneDesc) -> String {
 
 /// A position of the file (f64), finite and within [`MAX_COORDINATE`].
 fn point(v: Point, field: &str, src: &SceneSource) -> Result<DVec3, SceneError> {
-    if let Some(k) = v.iter().position(|c| !c.is_finite()) {
-        return Err(src.err(field, format!("component {k} is {}; every number must be finite", v[k])));
-    }
+    all_finite(v, f64::is_finite, field, src)?;
     if let Some(k) = v.iter().position(|c| c.abs() > MAX_COORDINATE) {
         return Err(src.err(
             field,
@@ -741,10 +734,21 @@ fn relative(p: DVec3, origin: DVec3, field: &str, src: &SceneSource) -> Result<V
     Ok(r)
 }
 
-fn finite3(v: [f32; 3], field: &str, src: &SceneSource) -> Result<Vec3, SceneError> {
-    if let Some(k) = v.iter().position(|c| !c.is_finite()) {
-        return Err(src.err(field, format!("component {k} is {}; every number must be finite", v[k])));
+/// An error naming the first component of `v` that is not finite, if one is not.
+fn all_finite<T: Copy + std::fmt::Display>(
+    v: [T; 3],
+    finite: fn(T) -> bool,
+    field: &str,
+    src: &SceneSource,
+) -> Result<(), SceneError> {
+    match v.iter().position(|&c| !finite(c)) {
+        Some(k) => Err(src.err(field, format!("component {k} is {}; every number must be finite", v[k]))),
+        None => Ok(()),
     }
+}
+
+fn finite3(v: [f32; 3], field: &str, src: &SceneSource) -> Result<Vec3, SceneError> {
+    all_finite(v, f32::is_finite, field, src)?;
     Ok(Vec3::from(v))
 }
 

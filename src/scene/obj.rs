@@ -316,19 +316,6 @@ fn parse_texcoord(words: &mut std::str::SplitWhitespace<'_>) -> Result<Vec2, Str
     Ok(Vec2::from(uv))
 }
 
-/// A `v` line's position, in f64 (see [`ObjMesh::origin`]); a fourth number (the weight of
-/// a rational curve's control point) is ignored.
-fn parse_point(words: &mut std::str::SplitWhitespace<'_>) -> Result<DVec3, String> {
-    let mut v = [0.0f64; 3];
-    for (k, c) in v.iter_mut().enumerate() {
-        let w = words
-            .next()
-            .ok_or_else(|| format!("`v` needs three numbers, found {k}"))?;
-        *c = w.parse().map_err(|_| format!("`v`: '{w}' is not a number"))?;
-    }
-    Ok(DVec3::from(v))
-}
-
 /// The origin a mesh's vertices are stored relative to, axis by axis: the centre of their box
 /// on an axis where it lies more than [`ANCHOR_DISTANCE_IN_SIZES`] of the mesh's size from
 /// zero, else zero. Stored relative to it, every coordinate is at least as precise as read
@@ -348,15 +335,20 @@ fn anchor(positions: &[DVec3]) -> DVec3 {
     DVec3::select(far, (lo + hi) * 0.5, DVec3::ZERO)
 }
 
-fn parse_vec3(words: &mut std::str::SplitWhitespace<'_>, what: &str) -> Result<Vec3, String> {
-    let mut v = [0.0f32; 3];
+/// The first three numbers of a `what` line (`v` in f64, see [`ObjMesh::origin`]; `vn` in
+/// f32); more (a `v` weight, vertex colours) are ignored.
+fn parse_triple<T: std::str::FromStr + Default + Copy>(
+    words: &mut std::str::SplitWhitespace<'_>,
+    what: &str,
+) -> Result<[T; 3], String> {
+    let mut v = [T::default(); 3];
     for (k, c) in v.iter_mut().enumerate() {
         let w = words
             .next()
             .ok_or_else(|| format!("`{what}` needs three numbers, found {k}"))?;
         *c = w.parse().map_err(|_| format!("`{what}`: '{w}' is not a number"))?;
     }
-    Ok(Vec3::from(v))
+    Ok(v)
 }
 
 const VERTEX: (&str, &str) = ("vertex", "vertices");
@@ -403,12 +395,12 @@ impl ObjReader {
                         (limits.max_vertices as u64 * 44) >> 20
                     ));
                 }
-                let p = parse_point(&mut words)?;
+                let p = DVec3::from(parse_triple::<f64>(&mut words, "v")?);
                 self.file_positions.push(p);
                 self.pos_renumber.push();
             }
             "vn" => {
-                let n = parse_vec3(&mut words, "vn")?;
+                let n = Vec3::from(parse_triple::<f32>(&mut words, "vn")?);
                 self.file_normals.push(n);
                 self.normal_renumber.push();
             }

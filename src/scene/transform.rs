@@ -60,6 +60,15 @@ impl Transform {
         Self::from_matrix(m.as_mat4())
     }
 
+    /// Object-space point `p` (a sphere's centre, f64) placed as [`Transform::placed`]
+    /// places a mesh: near the origin exactly as the f32 transform does, far from it in f64.
+    pub fn placed_point(scale: Vec3, rotate_deg: Vec3, translate: DVec3, origin: DVec3, p: DVec3) -> Vec3 {
+        if origin == DVec3::ZERO {
+            return Self::from_parts(scale, rotate_deg, translate.as_vec3()).point(p.as_vec3());
+        }
+        (matrix64(scale, rotate_deg, translate).transform_point3(p) - origin).as_vec3()
+    }
+
     /// The transform of an affine matrix (a glTF node's, composed parent times child); the
     /// caller checks that it is finite and invertible.
     pub fn from_matrix(m: Mat4) -> Self {
@@ -82,7 +91,7 @@ impl Transform {
 }
 
 /// `world_from_object` in f64 (scale, rotate, translate as [`Transform::from_parts`]).
-pub fn matrix64(scale: Vec3, rotate_deg: Vec3, translate: DVec3) -> DMat4 {
+fn matrix64(scale: Vec3, rotate_deg: Vec3, translate: DVec3) -> DMat4 {
     let r = rotate_deg.as_dvec3();
     DMat4::from_translation(translate)
         * DMat4::from_rotation_z(r.z.to_radians())

@@ -7,7 +7,7 @@ use super::history::History;
 use super::image_view::ImageView;
 use super::tasks::{self, BuildRequest, BuildThread, FinalSettings, Task};
 use crate::scene::assets::{DEFAULT_SCENE, DEFAULT_SCENE_NAME};
-use crate::scene::{PrimRef, Scene, SceneSource};
+use crate::scene::{Scene, SceneSource};
 use crate::scene_desc::{SceneDesc, parse_scene_str, save_scene_file};
 use crate::tracer::render::RenderOptions;
 use crate::tracer::worker::{JobScope, RenderWorker, Wake, WorkerEvent, WorkerStatus};
@@ -355,9 +355,7 @@ impl GlintApp {
     /// The fit of the current description to the viewport as of the last frame (None at the
     /// scene's resolution, or before the first frame).
     fn current_fit(&self) -> Option<super::viewport::ViewportFit> {
-        let (physical, divider) = self.pixel_rule()?;
-        let r = &self.desc.render;
-        super::viewport::fit(physical, divider, (r.width, r.height), self.desc.camera.vfov_deg)
+        super::viewport::fit_desc(&self.desc, self.pixel_rule()?)
     }
 
     /// Opens `path` (off the UI thread); the current scene stays until it has built.
@@ -393,7 +391,7 @@ impl GlintApp {
 
     /// What a build of a newly opened file needs to fit the viewport: its physical size and
     /// divider (the field of view comes from the file).
-    fn pixel_rule(&self) -> Option<tasks::PixelRule> {
+    fn pixel_rule(&self) -> Option<super::viewport::PixelRule> {
         let rect = self.viewport_avail?;
         let ppp = self.pixels_per_point;
         let divider = self.effective_pixel_size().divider(ppp)?;
@@ -791,10 +789,15 @@ impl GlintApp {
 
     /// Points the camera at the whole scene.
     pub fn frame_scene(&mut self) {
-        if let Some(scene) = &self.scene {
-            let b = scene.geometry.bounds;
-            let o = scene.origin;
-            camera_ctl::frame(&mut self.desc.camera, o + b.min.as_dvec3(), o + b.max.as_dvec3());
+        if let Some(b) = self.scene.as_ref().map(|s| s.geometry.bounds) {
+            self.frame_box(b.min, b.max);
+        }
+    }
+
+    /// Points the camera at a box of the built scene (relative to its local origin).
+    fn frame_box(&mut self, min: Vec3, max: Vec3) {
+        if let Some(o) = self.scene.as_ref().map(|s| s.origin) {
+            camera_ctl::frame(&mut self.desc.camera, o + min.as_dvec3(), o + max.as_dvec3());
         }
     }
 
@@ -867,11 +870,10 @@ impl GlintApp {
 
     /// Points the camera at the selected object (View > Frame Selected).
     pub fn frame_selected(&mut self) {
-        if let (Selection::Object(i), Some(scene)) = (self.selection, &self.scene)
+        if let Selection::Object(i) = self.selection
             && let Some((min, max)) = self.object_bounds(i)
         {
-            let o = scene.origin;
-            camera_ctl::frame(&mut self.desc.camera, o + min.as_dvec3(), o + max.as_dvec3());
+            self.frame_box(min, max);
         }
     }
 
@@ -883,12 +885,8 @@ impl GlintApp {
     /// tracer's geometry.
     pub fn pick(&mut self, fx: f32, fy: f32) {
         let Some(scene) = &self.scene else { return };
-        let ray = scene.camera.generate_ray(fx, fy, (0.5, 0.5));
-        let mut cost = crate::scene::geometry::TraversalCost::default();
-        let hit = scene.geometry.intersect(&ray, f32::INFINITY, &mut cost);
-        self.selection = match hit.map(|h| h.prim) {
-            Some(PrimRef::Sphere(i)) => Selection::Object(scene.geometry.spheres[i as usize].object as usize),
-            Some(PrimRef::Triangle(i)) => Selection::Object(scene.geometry.triangle_object(i) as usize),
+        self.selection = match super::outline::object_at(scene, fx, fy) {
+            Some(object) => Selection::Object(object as usize),
             None => Selection::None,
         };
     }

@@ -13,21 +13,23 @@ use std::sync::mpsc::{Receiver, channel};
 /// The id of a pixel whose primary ray hits nothing.
 pub const NO_OBJECT: u32 = u32::MAX;
 
+/// The object (`[[objects]]` index) the picking ray through film position (`fx`, `fy`)
+/// hits first: the lens centre's ray, through the tracer's geometry.
+pub fn object_at(scene: &Scene, fx: f32, fy: f32) -> Option<u32> {
+    let ray = scene.camera.generate_ray(fx, fy, (0.5, 0.5));
+    let mut cost = TraversalCost::default();
+    match scene.geometry.intersect(&ray, f32::INFINITY, &mut cost)?.prim {
+        PrimRef::Sphere(s) => Some(scene.geometry.spheres[s as usize].object),
+        PrimRef::Triangle(t) => Some(scene.geometry.triangle_object(t)),
+    }
+}
+
 /// The object index (`[[objects]]` order) under each pixel's centre, row-major.
 pub fn object_ids(scene: &Scene) -> Vec<u32> {
     let (w, h) = (scene.settings.width, scene.settings.height);
     (0..w * h)
         .into_par_iter()
-        .map(|i| {
-            let (x, y) = (i % w, i / w);
-            let ray = scene.camera.generate_ray(x as f32 + 0.5, y as f32 + 0.5, (0.5, 0.5));
-            let mut cost = TraversalCost::default();
-            match scene.geometry.intersect(&ray, f32::INFINITY, &mut cost).map(|h| h.prim) {
-                Some(PrimRef::Sphere(s)) => scene.geometry.spheres[s as usize].object,
-                Some(PrimRef::Triangle(t)) => scene.geometry.triangle_object(t),
-                None => NO_OBJECT,
-            }
-        })
+        .map(|i| object_at(scene, (i % w) as f32 + 0.5, (i / w) as f32 + 0.5).unwrap_or(NO_OBJECT))
         .collect()
 }
 

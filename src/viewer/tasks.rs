@@ -26,12 +26,9 @@ pub enum BuildRequest {
         id: u64,
         path: PathBuf,
         /// The viewport's physical size and divider, to fit the file's render to it.
-        pixel_rule: Option<PixelRule>,
+        pixel_rule: Option<super::viewport::PixelRule>,
     },
 }
-
-/// A viewport's physical size (width, height) and physical pixels per render pixel.
-pub type PixelRule = ((f32, f32), f32);
 
 /// A finished build: the description and source it came from, and the scene or the error.
 pub struct Built {
@@ -153,10 +150,7 @@ fn build_unchecked(builder: &mut SceneBuilder, req: BuildRequest) -> Built {
         BuildRequest::Open { id, path, pixel_rule } => {
             let r = SceneSource::read(&path)
                 .and_then(|(desc, source)| {
-                    fit = pixel_rule.and_then(|(physical, divider)| {
-                        let r = &desc.render;
-                        super::viewport::fit(physical, divider, (r.width, r.height), desc.camera.vfov_deg)
-                    });
+                    fit = pixel_rule.and_then(|rule| super::viewport::fit_desc(&desc, rule));
                     let fitted = super::viewport::apply(&desc, fit.as_ref());
                     builder.build(&fitted, &source).map(|s| (desc, source, s))
                 })

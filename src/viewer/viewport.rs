@@ -111,6 +111,15 @@ pub fn camera_frame(fit: &ViewportFit, final_size: (u32, u32), vfov_deg: f32) ->
     (width.min(1.0) as f32, height.min(1.0) as f32)
 }
 
+/// A viewport's physical size (width, height) and physical pixels per render pixel.
+pub type PixelRule = ((f32, f32), f32);
+
+/// The fit of `desc`'s final render (its `[render]` size and field of view) to a viewport.
+pub fn fit_desc(desc: &SceneDesc, (physical, divider): PixelRule) -> Option<ViewportFit> {
+    let r = &desc.render;
+    fit(physical, divider, (r.width, r.height), desc.camera.vfov_deg)
+}
+
 /// `desc` as the viewport renders it: the fitted size and field of view.
 pub fn apply(desc: &SceneDesc, fit: Option<&ViewportFit>) -> SceneDesc {
     let mut d = desc.clone();
