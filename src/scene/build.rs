@@ -89,13 +89,17 @@ impl SceneSource {
         }
     }
 
+    /// Where `field` is written in the scene file's text, when the text is known.
+    fn locate(&self, field: &str) -> Option<crate::scene_desc::FileLocation> {
+        self.text
+            .as_deref()
+            .and_then(|t| crate::scene_desc::locate_field(t, field))
+    }
+
     fn err(&self, field: &str, message: impl Into<String>) -> SceneError {
         SceneError::Field {
             path: self.file.clone(),
-            at: self
-                .text
-                .as_deref()
-                .and_then(|t| crate::scene_desc::locate_field(t, field)),
+            at: self.locate(field),
             field: field.to_string(),
             message: message.into(),
         }
@@ -105,10 +109,7 @@ impl SceneSource {
     fn mesh_err(&self, field: &str, mesh_path: &Path, line: Option<usize>, message: String) -> SceneError {
         SceneError::Mesh {
             path: self.file.clone(),
-            at: self
-                .text
-                .as_deref()
-                .and_then(|t| crate::scene_desc::locate_field(t, field)),
+            at: self.locate(field),
             field: field.to_string(),
             mesh_path: mesh_path.to_path_buf(),
             line,

@@ -6,7 +6,7 @@ mod error;
 mod locate;
 mod parse;
 
-pub use error::SceneError;
+pub use error::{FileLocation, SceneError};
 pub use locate::locate_field;
 pub use parse::{load_scene_file, parse_scene_str, read_scene_text, save_scene_file, scene_to_toml};
 

@@ -112,39 +112,24 @@ pub fn read_mesh(
             }
             Ok(())
         };
-        let normals = match prim.get(&gltf::Semantic::Normals) {
+        // An optional per-vertex attribute: its floats and components per element.
+        let attribute = |semantic: gltf::Semantic, name: &str, comps: &[usize]| match prim.get(&semantic) {
             Some(a) => {
-                same_count("NORMAL", &a)?;
-                let (n, _) = data::read_floats(&a, buffers, &[3], nverts, &attr("NORMAL"))?;
-                Some(n)
+                same_count(name, &a)?;
+                data::read_floats(&a, buffers, comps, nverts, &attr(name)).map(Some)
             }
-            None => None,
+            None => Ok(None),
         };
-        let uvs = match prim.get(&gltf::Semantic::TexCoords(0)) {
-            Some(a) => {
-                same_count("TEXCOORD_0", &a)?;
-                let (t, _) = data::read_floats(&a, buffers, &[2], nverts, &attr("TEXCOORD_0"))?;
-                Some(t)
-            }
-            None => None,
-        };
+        let normals = attribute(gltf::Semantic::Normals, "NORMAL", &[3])?.map(|(n, _)| n);
+        let uvs = attribute(gltf::Semantic::TexCoords(0), "TEXCOORD_0", &[2])?.map(|(t, _)| t);
         // COLOR_0 (RGB or RGBA, float or normalised integers; linear) multiplies the base
         // colour; its alpha is not used.
-        let colors = match prim.get(&gltf::Semantic::Colors(0)) {
-            Some(a) => {
-                same_count("COLOR_0", &a)?;
-                let (c, n) = data::read_floats(&a, buffers, &[3, 4], nverts, &attr("COLOR_0"))?;
-                Some(
-                    c.chunks_exact(n)
-                        .map(|c| {
-                            let unit = |v: f32| if v.is_finite() { v.clamp(0.0, 1.0) } else { 1.0 };
-                            Vec3::new(unit(c[0]), unit(c[1]), unit(c[2]))
-                        })
-                        .collect::<Vec<Vec3>>(),
-                )
-            }
-            None => None,
-        };
+        let colors = attribute(gltf::Semantic::Colors(0), "COLOR_0", &[3, 4])?.map(|(c, n)| {
+            let unit = |v: f32| if v.is_finite() { v.clamp(0.0, 1.0) } else { 1.0 };
+            c.chunks_exact(n)
+                .map(|c| Vec3::new(unit(c[0]), unit(c[1]), unit(c[2])))
+                .collect::<Vec<Vec3>>()
+        });
         any_color |= colors.is_some();
         if prim.morph_targets().next().is_some() {
             ignored.insert("morph targets (the base shape is used)");
