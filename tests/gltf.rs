@@ -368,16 +368,18 @@ fn materials_map_onto_metal_plastic_glass_and_emitters() {
         (m[0].kind, m[0].albedo, m[0].roughness),
         (MaterialKind::Metal, [1.0, 0.8, 0.3], 0.25)
     );
+    // Any metallic above 0 is a metal blended with the plastic below it (glTF's Appendix B).
     assert_eq!(
-        (m[1].kind, m[1].albedo, m[1].roughness, m[1].ior),
-        (MaterialKind::Plastic, [0.6, 0.1, 0.1], 0.5, 1.5)
+        (m[1].kind, m[1].albedo, m[1].roughness, m[1].ior, m[1].metallic),
+        (MaterialKind::Metal, [0.6, 0.1, 0.1], 0.5, 1.5, Some(0.2))
     );
+    assert_eq!(m[0].metallic, None, "metallic 1 is the plain metal");
     assert_eq!((m[2].transparency, m[2].ior, m[2].name.as_str()), (0.9, 1.33, "glass"));
     assert_eq!(m[3].emission, Some([8.0, 4.0, 2.0]));
     assert_eq!(m[4].name, "material 4");
     // The texture: red then white, the factor's 0.5 in red folded in; clamped as the sampler asks.
     let map = model.materials[4].albedo_map.as_ref().expect("texture decoded");
-    assert_eq!(map.wrap, glint::scene_desc::TextureWrap::Clamp);
+    assert_eq!(map.wrap, [glint::scene_desc::TextureWrap::Clamp; 2]);
     assert_eq!(map.texture.texel(0, 0), Vec3::new(0.5, 0.0, 0.0));
     assert_eq!(map.texture.texel(1, 0), Vec3::new(0.5, 1.0, 1.0));
     // glTF's v runs down: (u, v) = (0, 1) in the file is (0, 0) in Glint.
@@ -1014,4 +1016,235 @@ fn vertex_colours_multiply_the_base_colour_as_floats_and_normalised_bytes() {
     let (left, right) = (img[10 * 40 + 12], img[10 * 40 + 28]);
     assert!(close(left, Vec3::new(0.5, 0.0, 0.0)), "{left}");
     assert!(close(right, Vec3::new(0.0, 0.5, 0.0)), "{right}");
+}
+
+/// A PNG of `w` x `h` RGBA texels, rows top to bottom.
+fn rgba_png(w: u32, h: u32, texels: &[[u8; 4]]) -> Vec<u8> {
+    let img = image::RgbaImage::from_raw(w, h, texels.concat()).expect("image size");
+    let mut png = Vec::new();
+    img.write_to(&mut std::io::Cursor::new(&mut png), image::ImageFormat::Png)
+        .expect("encode");
+    png
+}
+
+fn png_uri(png: &[u8]) -> String {
+    format!("data:image/png;base64,{}", base64(png))
+}
+
+#[test]
+fn metallic_roughness_and_emissive_textures_read_as_data_and_colour_with_their_factors() {
+    let dir = scratch("mr_emissive");
+    let mut d = Doc::default();
+    let p = d.positions(&TRIANGLE);
+    let uv = d.floats(&[0.0, 0.0, 1.0, 0.0, 0.0, 1.0], 2);
+    // Metallic-roughness: green is roughness, blue metallic, read linearly (128 is 0.502,
+    // not sRGB's 0.216). Emissive: sRGB red and green.
+    let mr = rgba_png(2, 1, &[[0, 128, 255, 255], [0, 255, 0, 255]]);
+    let emissive = rgba_png(2, 1, &[[255, 0, 0, 255], [0, 255, 0, 255]]);
+    let rest = json!({
+        "extensionsUsed": ["KHR_materials_emissive_strength"],
+        "nodes": [{"mesh": 0}],
+        "meshes": [{"primitives": [{"attributes": {"POSITION": p, "TEXCOORD_0": uv}, "material": 0}]}],
+        "images": [{"uri": png_uri(&mr)}, {"uri": png_uri(&emissive)}],
+        "samplers": [{"wrapS": 33648, "wrapT": 33071}],
+        "textures": [{"source": 0, "sampler": 0}, {"source": 1}],
+        "materials": [{
+            "pbrMetallicRoughness": {"baseColorFactor": [0.9, 0.8, 0.7, 1.0], "metallicFactor": 0.5,
+                "roughnessFactor": 0.8, "metallicRoughnessTexture": {"index": 0}},
+            "emissiveFactor": [1.0, 0.5, 0.25], "emissiveTexture": {"index": 1},
+            "extensions": {"KHR_materials_emissive_strength": {"emissiveStrength": 2.0}},
+        }],
+    });
+    let path = dir.join("mr.gltf");
+    d.write_base64(&path, rest);
+    let model = load(&path);
+    assert!(model.warnings.is_empty(), "{:?}", model.warnings);
+    let gm = &model.materials[0];
+    assert_eq!((gm.desc.kind, gm.desc.metallic), (MaterialKind::Metal, Some(0.5)));
+    let mr_map = gm.surface_map.as_ref().expect("metallic-roughness decoded");
+    // Mirrored repeat in s, clamp in t, as the sampler says.
+    assert_eq!(
+        mr_map.wrap,
+        [
+            glint::scene_desc::TextureWrap::Mirror,
+            glint::scene_desc::TextureWrap::Clamp
+        ]
+    );
+    let t0 = mr_map.texture.texel(0, 0);
+    assert!(close(t0, Vec3::new(0.0, 128.0 / 255.0 * 0.8, 0.5)), "{t0}");
+    let m = gm.material();
+    // Texel 0's centre is u = 0.25: roughness 0.4016, metallic 0.5; texel 1's is plain metal.
+    let s = m.surface_at(Some(Vec2::new(0.25, 0.5)), None);
+    assert!((s.alpha - (0.8f32 * 128.0 / 255.0).powi(2)).abs() < 1e-6, "{}", s.alpha);
+    assert_eq!(s.metallic, 0.5);
+    assert!(s.coat.is_some(), "a rough blend has a coat to tabulate");
+    let s = m.surface_at(Some(Vec2::new(0.75, 0.5)), None);
+    assert!((s.alpha - 0.64).abs() < 1e-6 && s.metallic == 0.0);
+    // Emission: the texture times factor times strength; the mean picks it for sampling.
+    assert!(close(
+        m.emission_at(Some(Vec2::new(0.25, 0.5))),
+        Vec3::new(2.0, 0.0, 0.0)
+    ));
+    assert!(close(
+        m.emission_at(Some(Vec2::new(0.75, 0.5))),
+        Vec3::new(0.0, 1.0, 0.0)
+    ));
+    assert!(close(m.emission, Vec3::new(1.0, 0.5, 0.0)), "{}", m.emission);
+}
+
+/// A unit quad in the plane z = `z` facing +z, two triangles, with texture coordinates.
+fn quad_prim(d: &mut Doc, z: f32, material: usize) -> Value {
+    let p = d.positions(&[
+        Vec3::new(-1.0, -1.0, z),
+        Vec3::new(1.0, -1.0, z),
+        Vec3::new(1.0, 1.0, z),
+        Vec3::new(-1.0, 1.0, z),
+    ]);
+    let uv = d.floats(&[0.0, 1.0, 1.0, 1.0, 1.0, 0.0, 0.0, 0.0], 2);
+    let i = d.indices(&[0, 1, 2, 0, 2, 3], 5123);
+    json!({"attributes": {"POSITION": p, "TEXCOORD_0": uv}, "indices": i, "material": material})
+}
+
+fn ray(o: Vec3, d: Vec3) -> glint::math::Ray {
+    glint::math::Ray::new(o, d)
+}
+
+#[test]
+fn alpha_mask_cuts_holes_for_camera_and_shadow_rays() {
+    let dir = scratch("alpha_mask");
+    let mut d = Doc::default();
+    // The front quad's texture: the left half transparent, the right opaque (alpha 0 / 255).
+    let png = rgba_png(2, 1, &[[255, 0, 0, 0], [255, 0, 0, 255]]);
+    let front = quad_prim(&mut d, 0.0, 0);
+    let back = quad_prim(&mut d, -1.0, 1);
+    let rest = json!({
+        "nodes": [{"mesh": 0}],
+        "meshes": [{"primitives": [front, back]}],
+        "images": [{"uri": png_uri(&png)}],
+        "samplers": [{"wrapS": 33071, "wrapT": 33071}],
+        "textures": [{"source": 0, "sampler": 0}],
+        "materials": [
+            {"alphaMode": "MASK", "doubleSided": true,
+                "pbrMetallicRoughness": {"baseColorTexture": {"index": 0}, "metallicFactor": 0.0}},
+            {"doubleSided": true, "pbrMetallicRoughness": {"baseColorFactor": [0.0, 0.0, 0.6, 1.0], "metallicFactor": 0.0}},
+        ],
+    });
+    let path = dir.join("mask.gltf");
+    d.write_base64(&path, rest);
+    let sc = scene(&path, "");
+    assert!(sc.hit_filter.is_some());
+    let mut cost = Default::default();
+    let down = Vec3::new(0.0, 0.0, -1.0);
+    // Through the transparent half a ray reaches the back quad; the opaque half stops it.
+    let hole = sc.intersect(&ray(Vec3::new(-0.5, 0.0, 2.0), down), f32::INFINITY, &mut cost);
+    let solid = sc.intersect(&ray(Vec3::new(0.5, 0.0, 2.0), down), f32::INFINITY, &mut cost);
+    assert!((hole.expect("the back quad").t - 3.0).abs() < 1e-5);
+    assert!((solid.expect("the front quad").t - 2.0).abs() < 1e-5);
+    // Shadow rays see the same holes.
+    let skip = glint::scene::geometry::NO_INSTANCE;
+    assert!(!sc.occluded_skipping(&ray(Vec3::new(-0.5, 0.0, 2.0), down), 2.5, skip));
+    assert!(sc.occluded_skipping(&ray(Vec3::new(0.5, 0.0, 2.0), down), 2.5, skip));
+    // The same file opaque: both rays stop at the front.
+    let opaque = std::fs::read_to_string(&path)
+        .expect("read")
+        .replace("\"alphaMode\":\"MASK\",", "");
+    let opaque_path = dir.join("opaque.gltf");
+    std::fs::write(&opaque_path, opaque).expect("write");
+    let sc2 = scene(&opaque_path, "");
+    assert!(sc2.hit_filter.is_none());
+    let t = sc2.intersect(&ray(Vec3::new(-0.5, 0.0, 2.0), down), f32::INFINITY, &mut cost);
+    assert!((t.expect("front").t - 2.0).abs() < 1e-5);
+}
+
+/// glTF's `doubleSided` defaults to false: back faces are culled for every ray, on mirrored
+/// nodes too (the determinant flips the winding, as the spec says); `doubleSided: true` and
+/// transmissive (glass) materials are seen from both sides.
+#[test]
+fn single_sided_surfaces_are_invisible_from_behind_mirrored_or_not() {
+    let dir = scratch("double_sided");
+    let skip = glint::scene::geometry::NO_INSTANCE;
+    for (name, scale) in [("plain", [1.0, 1.0, 1.0]), ("mirrored", [-1.0, 1.0, 1.0])] {
+        for (kind, material, culled) in [
+            (
+                "default",
+                json!({"pbrMetallicRoughness": {"metallicFactor": 0.0}}),
+                true,
+            ),
+            (
+                "two_sided",
+                json!({"doubleSided": true, "pbrMetallicRoughness": {"metallicFactor": 0.0}}),
+                false,
+            ),
+            (
+                "glass",
+                json!({"extensions": {"KHR_materials_transmission": {"transmissionFactor": 1.0}}}),
+                false,
+            ),
+        ] {
+            let mut d = Doc::default();
+            let q = quad_prim(&mut d, 0.0, 0);
+            let rest = json!({
+                "extensionsUsed": ["KHR_materials_transmission"],
+                "nodes": [{"mesh": 0, "scale": scale}],
+                "meshes": [{"primitives": [q]}],
+                "materials": [material],
+            });
+            let path = dir.join(format!("{name}_{kind}.gltf"));
+            d.write_base64(&path, rest);
+            let sc = scene(&path, "");
+            assert_eq!(sc.hit_filter.is_some(), culled, "{name} {kind}");
+            let mut cost = Default::default();
+            let front = sc.intersect(&ray(Vec3::new(0.2, 0.1, 2.0), -Vec3::Z), f32::INFINITY, &mut cost);
+            let behind = sc.intersect(&ray(Vec3::new(0.2, 0.1, -2.0), Vec3::Z), f32::INFINITY, &mut cost);
+            assert!(front.is_some(), "{name} {kind}: the front is seen");
+            assert_eq!(behind.is_none(), culled, "{name} {kind}: from behind");
+            let shadow = sc.occluded_skipping(&ray(Vec3::new(0.2, 0.1, -2.0), Vec3::Z), 4.0, skip);
+            assert_eq!(shadow, !culled, "{name} {kind}: shadow ray from behind");
+        }
+    }
+}
+
+/// Scene-file keys: `kind = "metal"` with `metallic = 0` renders the plastic of the same
+/// values bit for bit and `metallic = 1` the plain metal, in both integrators; a textured
+/// roughness of one value renders like that roughness (to the coat tables' interpolation).
+#[test]
+fn metallic_zero_and_one_render_the_plastic_and_the_metal_bit_for_bit() {
+    let dir = scratch("metallic_identities");
+    let text = |integrator: &str, material: &str| {
+        format!(
+            "[camera]\nposition = [0.0, 0.6, 3.2]\nlook_at = [0.0, 0.3, 0.0]\nvfov_deg = 40.0\n\
+             [render]\nwidth = 40\nheight = 30\nspp = 4\nmax_depth = 3\nintegrator = \"{integrator}\"\n\
+             [environment]\ncolor = [0.3, 0.35, 0.4]\n\
+             [[materials]]\nname = \"ball\"\nalbedo = [0.8, 0.5, 0.2]\nroughness = 0.35\n{material}\n\
+             [[materials]]\nname = \"floor\"\nalbedo = [0.6, 0.6, 0.6]\n\
+             [[lights]]\nkind = \"point\"\nposition = [2.0, 3.0, 2.0]\nintensity = 30.0\n\
+             [[objects]]\nkind = \"sphere\"\nmaterial = \"ball\"\ncenter = [0.0, 0.5, 0.0]\nradius = 0.5\n\
+             [[objects]]\nkind = \"sphere\"\nmaterial = \"floor\"\ncenter = [0.0, -100.0, 0.0]\nradius = 100.0\n"
+        )
+    };
+    let bits = |integrator: &str, material: &str| {
+        let sc = Scene::from_toml_str(&text(integrator, material), &dir.join("s.toml"), &dir)
+            .unwrap_or_else(|e| panic!("{e}"));
+        render(&sc)
+    };
+    for integrator in ["whitted", "path"] {
+        let plastic = bits(integrator, "kind = \"plastic\"");
+        let metal = bits(integrator, "kind = \"metal\"");
+        assert_eq!(
+            bits(integrator, "kind = \"metal\"\nmetallic = 0.0"),
+            plastic,
+            "{integrator}"
+        );
+        assert_eq!(
+            bits(integrator, "kind = \"metal\"\nmetallic = 1.0"),
+            metal,
+            "{integrator}"
+        );
+        assert_ne!(plastic, metal);
+        // Halfway is neither, and between them on average.
+        let half = bits(integrator, "kind = \"metal\"\nmetallic = 0.5");
+        let mean = |img: &[Vec3]| img.iter().map(|v| v.element_sum() as f64).sum::<f64>();
+        let (a, b, h) = (mean(&plastic), mean(&metal), mean(&half));
+        assert!(h > a.min(b) && h < a.max(b), "{integrator}: {a} {h} {b}");
+    }
 }

@@ -734,3 +734,27 @@ fn path_mode_environments_and_emitters_are_not_cached() {
     });
     assert_eq!(image, reference, "path mode through the worker");
 }
+
+/// Culled back faces decide hits as the geometry does: with a single-sided material the
+/// cache re-shades an edit to the fresh render, and changing the rule itself forgets the
+/// logs (they could hold hits the new rule rejects, or miss ones it adds).
+#[test]
+fn culled_back_faces_keep_the_logs_until_the_rule_changes() {
+    let (mut base, src) = desc();
+    material(&mut base, "clay").double_sided = Some(false);
+    let e = render_edits(base.clone(), &src, &[&|d| material(d, "clay").albedo = [0.2, 0.5, 0.9]]);
+    material_only("single-sided material colour", &e);
+
+    let mut builder = SceneBuilder::default();
+    let mut cache = PrimaryCache::new();
+    let s0 = builder.build(&base, &src).expect("builds");
+    assert!(s0.hit_filter.is_some());
+    cache.prepare(&s0, Skips::default());
+    render_cached(&s0, &cache);
+    material(&mut base, "clay").double_sided = Some(true);
+    let s1 = builder.build(&base, &src).expect("builds");
+    assert!(Arc::ptr_eq(&s0.geometry, &s1.geometry), "the BVHs are reused");
+    assert!(!cache.prepare(&s1, Skips::default()), "a new rule forgets the logs");
+    let (film, _) = render_cached(&s1, &cache);
+    assert_same_bits(&film, &fresh(&s1), "two-sided again");
+}

@@ -277,6 +277,20 @@ pub fn occludes_block(r: &TriRay, b: &TriBlock, count: u32, t_max: f32) -> bool 
 /// distance of the hit before it as its limit (so of equal distances the last lane wins).
 #[inline(always)]
 pub fn intersect_block(r: &TriRay, b: &TriBlock, count: u32, t_max: f32) -> Option<(u32, TriHit)> {
+    intersect_block_where(r, b, count, t_max, |_, _| true)
+}
+
+/// [`intersect_block`] counting only the hits `keep(lane, hit)` accepts (a cut-out's or a
+/// culled back face's hits are not hits): the lanes are still decided in one vector pass,
+/// and a rejected lane leaves the limit where it was.
+#[inline(always)]
+pub fn intersect_block_where(
+    r: &TriRay,
+    b: &TriBlock,
+    count: u32,
+    t_max: f32,
+    keep: impl Fn(u32, &TriHit) -> bool,
+) -> Option<(u32, TriHit)> {
     let scalar = |l: usize, t_max: f32| {
         let p = b.triangle(l);
         intersect_triangle(r, p[0], p[1], p[2], t_max)
@@ -286,7 +300,9 @@ pub fn intersect_block(r: &TriRay, b: &TriBlock, count: u32, t_max: f32) -> Opti
     let count = count.min(BLOCK_LANES as u32);
     if !SIMD_BLOCKS {
         for l in 0..count as usize {
-            if let Some(h) = scalar(l, limit) {
+            if let Some(h) = scalar(l, limit)
+                && keep(l as u32, &h)
+            {
                 limit = h.t;
                 best = Some((l as u32, h));
             }
@@ -315,12 +331,46 @@ pub fn intersect_block(r: &TriRay, b: &TriBlock, count: u32, t_max: f32) -> Opti
         } else {
             scalar(l, limit)
         };
-        if let Some(h) = hit {
+        if let Some(h) = hit
+            && keep(l as u32, &h)
+        {
             limit = h.t;
             best = Some((l as u32, h));
         }
     }
     best
+}
+
+/// Whether a hit in (0, t_max) that `keep` accepts lies among the first `count` triangles of
+/// `b` (the any-hit form of [`intersect_block_where`]).
+#[inline(always)]
+pub fn occludes_block_where(
+    r: &TriRay,
+    b: &TriBlock,
+    count: u32,
+    t_max: f32,
+    keep: impl Fn(u32, &TriHit) -> bool,
+) -> bool {
+    let count = count.min(BLOCK_LANES as u32);
+    let scalar = |l: usize| {
+        let p = b.triangle(l);
+        intersect_triangle(r, p[0], p[1], p[2], t_max).is_some_and(|h| keep(l as u32, &h))
+    };
+    if !SIMD_BLOCKS {
+        return (0..count as usize).any(scalar);
+    }
+    let lanes = block_lanes::<false>(r, b, count, t_max);
+    let (t, inv) = (lanes.t.to_array(), lanes.inv_det.to_array());
+    let e = lanes.e.map(|e| e.to_array());
+    set_bits(lanes.sure).any(|l| {
+        let h = TriHit {
+            t: t[l],
+            b0: e[0][l] * inv[l],
+            b1: e[1][l] * inv[l],
+            b2: e[2][l] * inv[l],
+        };
+        keep(l as u32, &h)
+    }) || set_bits(lanes.unsure).any(scalar)
 }
 
 /// The vector form is only bit-identical to the scalar test where `mul_add` is one fused

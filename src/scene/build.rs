@@ -7,9 +7,11 @@ use super::emitters::Emitters;
 use super::environment::Environment;
 use super::geometry::{Geometry, ObjectShape};
 use super::gltf::{GltfModel, is_gltf_path, load_gltf_file};
+use super::hit_filter::HitFilter;
 use super::instance::BlasCache;
+use super::material::Cutout;
 use super::obj::{ObjLimits, ObjMesh, load_obj_bytes, load_obj_file_with};
-use super::texture::{Texture, TextureMap, load_radiance_image};
+use super::texture::{Encoding, Texture, TextureMap, load_radiance_image};
 use super::transform::{Transform, local_origin};
 use super::{Camera, Light, Material, RenderSettings, Scene};
 use crate::scene_desc::{
@@ -131,7 +133,7 @@ pub struct SceneBuilder {
     gltf_models: HashMap<PathBuf, (Option<SystemTime>, Arc<GltfModel>)>,
     /// Decoded textures (or why they could not be read) by path and modification time, so
     /// a material edit does not decode its image again.
-    textures: HashMap<PathBuf, (Option<SystemTime>, TextureLoad)>,
+    textures: HashMap<(PathBuf, TextureKind), (Option<SystemTime>, TextureLoad)>,
     last_geometry: Option<(Vec<String>, Arc<Geometry>)>,
     /// Mesh BVHs kept across builds: a transform edit rebuilds only the top level.
     blas: BlasCache,
@@ -167,8 +169,16 @@ impl MeshSource {
     }
 }
 
-/// A decoded texture, or why it could not be read.
-type TextureLoad = Result<Arc<Texture>, String>;
+/// A decoded texture (None: an alpha channel the image lacks), or why it could not be read.
+type TextureLoad = Result<Option<Arc<Texture>>, String>;
+
+/// How a texture file is read: sRGB colour, linear data, or its alpha channel alone.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+enum TextureKind {
+    Colour,
+    Data,
+    Alpha,
+}
 
 /// A mesh-loading progress callback: the file and the fraction of it read.
 pub type LoadProgress = Arc<dyn Fn(&Path, f64) + Send + Sync>;
@@ -181,7 +191,7 @@ impl SceneBuilder {
         let mut materials = validate_materials(desc, src)?;
         let mut warnings = Vec::new();
         for (i, (m, d)) in materials.iter_mut().zip(&desc.materials).enumerate() {
-            m.albedo_map = self.texture_map(d, &src.base_dir, &format!("materials[{i}]"), &mut warnings);
+            self.load_material_textures(m, d, &src.base_dir, &format!("materials[{i}]"), &mut warnings);
         }
         let lights = validate_lights(desc, src, origin)?;
         let environment = self.environment(desc, src, &mut warnings)?;
@@ -286,9 +296,8 @@ impl SceneBuilder {
                     Some(&m) => m,
                     None => {
                         let gm = &model.materials[k as usize];
-                        let mut mat = Material::from_desc(&gm.desc);
+                        let mut mat = gm.material();
                         mat.name = format!("{}:{}", desc.objects[oi].display_name(oi), mat.name);
-                        mat.albedo_map = gm.albedo_map.clone();
                         materials.push(mat);
                         let m = (materials.len() - 1) as u32;
                         mtl_index.insert((slot.object, k), m);
@@ -308,7 +317,7 @@ impl SceneBuilder {
                             .and_then(|p| src.base_dir.join(p).parent().map(Path::to_path_buf))
                             .unwrap_or_default();
                         let label = format!("objects[{oi}] material \"{}\"", mtl.name);
-                        mat.albedo_map = self.texture_map(mtl, &mesh_dir, &label, &mut warnings);
+                        self.load_material_textures(&mut mat, mtl, &mesh_dir, &label, &mut warnings);
                         materials.push(mat);
                         let m = (materials.len() - 1) as u32;
                         mtl_index.insert((slot.object, k), m);
@@ -326,6 +335,7 @@ impl SceneBuilder {
             warnings.push(w);
         }
         let emitters = Arc::new(Emitters::build(&geometry, &slot_material, &materials));
+        let hit_filter = HitFilter::build(&geometry, &slot_material, &materials).map(Arc::new);
 
         Ok(Scene {
             camera,
@@ -339,6 +349,7 @@ impl SceneBuilder {
             environment,
             emitters,
             geometry,
+            hit_filter,
             load_seconds,
             warnings,
         })
@@ -500,40 +511,98 @@ impl SceneBuilder {
 
     /// The diffuse texture a material asks for, resolved against `dir`; None (with a warning
     /// naming `label` and the file) when it cannot be read, so the material keeps its albedo.
-    fn texture_map(
+    /// Loads a material's textures (`albedo_texture`, `metallic_roughness_texture`,
+    /// `emission_texture`, and the albedo texture's alpha for `alpha_cutoff`) into `m`, paths
+    /// relative to `dir`. A file that cannot be read is a warning naming it, and the
+    /// material's constant value stands in.
+    fn load_material_textures(
         &mut self,
+        m: &mut Material,
         d: &crate::scene_desc::MaterialDesc,
         dir: &Path,
         label: &str,
         warnings: &mut Vec<String>,
-    ) -> Option<TextureMap> {
-        let rel = d.albedo_texture.as_deref()?;
-        let path = dir.join(rel);
-        let mtime = std::fs::metadata(&path).and_then(|m| m.modified()).ok();
-        let cached = self.textures.get(&path).filter(|(t, _)| *t == mtime && mtime.is_some());
-        let loaded = match cached {
-            Some((_, r)) => r.clone(),
-            None => {
-                let r = Texture::load(&path).map(Arc::new);
-                self.textures.insert(path.clone(), (mtime, r.clone()));
-                r
+    ) {
+        let lookup = |texture| TextureMap {
+            texture,
+            wrap: [d.texture_wrap.unwrap_or_default(); 2],
+            scale: Vec2::from(d.texture_scale.unwrap_or([1.0, 1.0])),
+            offset: Vec2::from(d.texture_offset.unwrap_or([0.0, 0.0])),
+        };
+        let mut load = |key: &str, rel: &Option<String>, kind: TextureKind, instead: &str| {
+            let path = dir.join(rel.as_deref()?);
+            match self.texture(&path, kind) {
+                Ok(t) => t,
+                Err(why) => {
+                    warnings.push(format!("{label}: {key} {}: {why}; {instead}", path.display()));
+                    None
+                }
             }
         };
-        match loaded {
-            Ok(texture) => Some(TextureMap {
-                texture,
-                wrap: d.texture_wrap.unwrap_or_default(),
-                scale: Vec2::from(d.texture_scale.unwrap_or([1.0, 1.0])),
-                offset: Vec2::from(d.texture_offset.unwrap_or([0.0, 0.0])),
-            }),
-            Err(why) => {
-                warnings.push(format!(
-                    "{label}: albedo_texture {}: {why}; the albedo colour is used instead",
-                    path.display()
-                ));
+        m.albedo_map = load(
+            "albedo_texture",
+            &d.albedo_texture,
+            TextureKind::Colour,
+            "the albedo colour is used instead",
+        )
+        .map(lookup);
+        if let Some(cutoff) = d.alpha_cutoff {
+            // A texture that failed to load has been warned about already.
+            let alpha = if m.albedo_map.is_some() {
+                load(
+                    "albedo_texture",
+                    &d.albedo_texture,
+                    TextureKind::Alpha,
+                    "the surface is opaque",
+                )
+            } else {
                 None
-            }
+            };
+            m.cutout = Some(Cutout {
+                cutoff,
+                alpha: 1.0,
+                map: alpha.map(lookup),
+            });
         }
+        if let Some(t) = load(
+            "metallic_roughness_texture",
+            &d.metallic_roughness_texture,
+            TextureKind::Data,
+            "the material's roughness and metallic are used",
+        ) {
+            // Green scales roughness and blue metallic, as in glTF.
+            let factor = Vec3::new(1.0, d.roughness, m.metallic.max(0.0));
+            m.set_surface_map(lookup(Arc::new(t.scaled(factor))));
+        }
+        if let Some(t) = load(
+            "emission_texture",
+            &d.emission_texture,
+            TextureKind::Colour,
+            "the emission colour is used",
+        ) {
+            let e = m.emission;
+            m.set_emission_map(lookup(Arc::new(t.scaled(e))));
+        }
+    }
+
+    /// A decoded texture file of the given kind, cached by path and modification time; Ok(None)
+    /// for an alpha channel the image does not have.
+    fn texture(&mut self, path: &Path, kind: TextureKind) -> Result<Option<Arc<Texture>>, String> {
+        let mtime = std::fs::metadata(path).and_then(|m| m.modified()).ok();
+        let key = (path.to_path_buf(), kind);
+        if let Some((t, r)) = self.textures.get(&key)
+            && *t == mtime
+            && mtime.is_some()
+        {
+            return r.clone();
+        }
+        let r = match kind {
+            TextureKind::Colour => Texture::load(path).map(|t| Some(Arc::new(t))),
+            TextureKind::Data => Texture::load_as(path, Encoding::Linear).map(|t| Some(Arc::new(t))),
+            TextureKind::Alpha => Texture::load_alpha(path).map(|t| t.map(Arc::new)),
+        };
+        self.textures.insert(key, (mtime, r.clone()));
+        r
     }
 
     /// The scene's `[environment]`, validated; a map that cannot be read is a warning (naming
@@ -896,8 +965,32 @@ fn validate_materials(desc: &SceneDesc, src: &SceneSource) -> Result<Vec<Materia
         if let Some(e) = m.emission {
             color(e, 1e9, &f("emission"), src)?;
         }
-        if m.albedo_texture.as_deref().is_some_and(|t| t.trim().is_empty()) {
-            return Err(src.err(&f("albedo_texture"), "the texture path is empty"));
+        for (key, path) in [
+            ("albedo_texture", &m.albedo_texture),
+            ("metallic_roughness_texture", &m.metallic_roughness_texture),
+            ("emission_texture", &m.emission_texture),
+        ] {
+            if path.as_deref().is_some_and(|t| t.trim().is_empty()) {
+                return Err(src.err(&f(key), "the texture path is empty"));
+            }
+        }
+        if let Some(v) = m.metallic {
+            in_range(v, 0.0, 1.0, &f("metallic"), src)?;
+            if m.kind != MaterialKind::Metal {
+                return Err(src.err(
+                    &f("metallic"),
+                    "`metallic` blends a metal with a plastic: it needs kind = \"metal\"",
+                ));
+            }
+        }
+        if m.metallic_roughness_texture.is_some() && !matches!(m.kind, MaterialKind::Metal | MaterialKind::Plastic) {
+            return Err(src.err(
+                &f("metallic_roughness_texture"),
+                "only a metal or a plastic has a roughness for the texture to vary",
+            ));
+        }
+        if let Some(v) = m.alpha_cutoff {
+            in_range(v, 0.0, 1.0, &f("alpha_cutoff"), src)?;
         }
         for (key, v) in [("texture_scale", m.texture_scale), ("texture_offset", m.texture_offset)] {
             if let Some(v) = v

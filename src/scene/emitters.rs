@@ -7,11 +7,17 @@
 //! a point on an emissive triangle is `mean(emission) / total_power` whatever the triangle:
 //! a BSDF ray that hits one gets its light-sampling density for MIS from the hit alone
 //! ([`Emitters::pdf_triangle_hit`]), with no per-primitive table.
+//!
+//! An emission texture varies the radiance over a primitive: the primitive is still picked by
+//! its material's mean emission, and the sampled point reads the texture (so the estimate is
+//! the texture's, only its variance depends on the choice). An alpha-tested cut-out emits
+//! nothing where it is cut away: a sample there carries nothing.
 
-use super::geometry::{Geometry, PrimRef};
-use super::material::Material;
+use super::geometry::{Geometry, PrimRef, sphere_uv};
+use super::material::{Cutout, Material};
+use super::texture::TextureMap;
 use crate::math::warp::{Distribution1D, sample_sphere_cone, sphere_cone_pdf, square_to_triangle};
-use glam::Vec3;
+use glam::{Mat3, Vec2, Vec3};
 use std::f32::consts::PI;
 
 /// One emissive primitive.
@@ -21,19 +27,37 @@ enum EmitterPrim {
     Triangle {
         p: [Vec3; 3],
         n: Vec3,
+        /// Texture coordinates at the corners (read only with a `look`; NaN: none).
+        uv: [Vec2; 3],
+        look: u32,
     },
     Sphere {
         center: Vec3,
         radius: f32,
+        /// The object's inverse linear transform, for texture coordinates.
+        frame: Mat3,
+        look: u32,
     },
+}
+
+/// A primitive whose radiance is its material's constant emission.
+const CONSTANT: u32 = u32::MAX;
+
+/// What varies over an emissive material's surface.
+#[derive(Clone, Debug, PartialEq)]
+struct Look {
+    emission_map: Option<TextureMap>,
+    cutout: Option<Cutout>,
 }
 
 /// The scene's emissive primitives and the distribution that picks one.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct Emitters {
     prims: Vec<EmitterPrim>,
-    /// Each primitive's emitted radiance.
+    /// Each primitive's emitted radiance (its material's mean, for a textured one).
     radiance: Vec<Vec3>,
+    /// The varying materials the primitives' `look` indices name.
+    looks: Vec<Look>,
     pick: Distribution1D,
 }
 
@@ -66,13 +90,40 @@ impl Emitters {
         if !materials.iter().any(Material::is_emissive) {
             return Self::default();
         }
+        // One look per material that varies, in material order.
+        let mut looks = Vec::new();
+        let look_of: Vec<u32> = materials
+            .iter()
+            .map(|m| {
+                if m.emission_map.is_none() && m.cutout.is_none() {
+                    return CONSTANT;
+                }
+                looks.push(Look {
+                    emission_map: m.emission_map.clone(),
+                    cutout: m.cutout.clone(),
+                });
+                (looks.len() - 1) as u32
+            })
+            .collect();
+        let look = |slot: u32| {
+            slot_material
+                .get(slot as usize)
+                .and_then(|&m| look_of.get(m as usize).copied())
+                .unwrap_or(CONSTANT)
+        };
         let (mut prims, mut radiance, mut weights) = (Vec::new(), Vec::new(), Vec::new());
-        for s in &geometry.spheres {
+        for (i, s) in geometry.spheres.iter().enumerate() {
             let le = emission_of(s.slot);
             if le.max_element() > 0.0 {
                 prims.push(EmitterPrim::Sphere {
                     center: s.center,
                     radius: s.radius,
+                    frame: geometry
+                        .sphere_object_from_world
+                        .get(i)
+                        .copied()
+                        .unwrap_or(Mat3::IDENTITY),
+                    look: look(s.slot),
                 });
                 radiance.push(le);
                 weights.push(power(le, 4.0 * PI * s.radius * s.radius));
@@ -93,6 +144,8 @@ impl Emitters {
                 prims.push(EmitterPrim::Triangle {
                     p,
                     n: cross.normalize(),
+                    uv: inst.blas.tri_uv.get(local).copied().unwrap_or([Vec2::NAN; 3]),
+                    look: look(inst.slot_base + mtl),
                 });
                 radiance.push(le);
                 weights.push(power(le, area));
@@ -101,6 +154,7 @@ impl Emitters {
         Self {
             prims,
             radiance,
+            looks,
             pick: Distribution1D::new(weights),
         }
     }
@@ -125,7 +179,7 @@ impl Emitters {
         let u = (u0, u.1);
         let le = self.radiance[k];
         match self.prims[k] {
-            EmitterPrim::Triangle { p: v, n } => {
+            EmitterPrim::Triangle { p: v, n, uv, look } => {
                 let (b0, b1) = square_to_triangle(u);
                 let x = b0 * v[0] + b1 * v[1] + (1.0 - b0 - b1) * v[2];
                 let to = x - p;
@@ -139,23 +193,54 @@ impl Emitters {
                 if cos_l <= 0.0 {
                     return None;
                 }
+                let radiance = if look == CONSTANT {
+                    le
+                } else {
+                    let at = b0 * uv[0] + b1 * uv[1] + (1.0 - b0 - b1) * uv[2];
+                    self.radiance_at(look, at.is_finite().then_some(at), le)?
+                };
                 Some(EmitterSample {
                     wi,
                     distance,
-                    radiance: le,
+                    radiance,
                     pdf: self.area_density(le) * d2 / cos_l,
                 })
             }
-            EmitterPrim::Sphere { center, radius } => {
+            EmitterPrim::Sphere {
+                center,
+                radius,
+                frame,
+                look,
+            } => {
                 let cone = sample_sphere_cone(p, center, radius, u)?;
+                let radiance = if look == CONSTANT {
+                    le
+                } else {
+                    let normal = (p + cone.wi * cone.distance - center).normalize_or_zero();
+                    self.radiance_at(look, Some(sphere_uv((frame * normal).normalize_or_zero())), le)?
+                };
                 Some(EmitterSample {
                     wi: cone.wi,
                     distance: cone.distance,
-                    radiance: le,
+                    radiance,
                     pdf: prob * cone.pdf(),
                 })
             }
         }
+    }
+
+    /// The radiance of a varying primitive at texture coordinates `uv`; None where its
+    /// cut-out removes the surface.
+    #[inline]
+    fn radiance_at(&self, look: u32, uv: Option<Vec2>, le: Vec3) -> Option<Vec3> {
+        let l = &self.looks[look as usize];
+        if l.cutout.as_ref().is_some_and(|c| !c.keeps(uv)) {
+            return None;
+        }
+        Some(match (&l.emission_map, uv) {
+            (Some(map), Some(uv)) => map.sample(uv),
+            _ => le,
+        })
     }
 
     /// The area density of a point on an emissive triangle of radiance `le`: its selection

@@ -6,12 +6,15 @@
 //! transform or file changes, never for material, light, camera or shading edits, and a
 //! transform edit rebuilds only the top level (the mesh BLAS come from a [`BlasCache`]).
 
+use super::hit_filter::{HitFilter, InstanceRules};
 use super::instance::{BlasCache, Instance, MeshBlas};
 use super::obj::ObjMesh;
 use super::transform::Transform;
 use crate::accel::aabb::{RayBoxPrecomp, slab_entry};
 use crate::accel::sphere::{SphereLanes, intersect_sphere, sphere_hit_point};
-use crate::accel::triangle::{TriRay, hit_point, intersect_block, occludes_block};
+use crate::accel::triangle::{
+    TriRay, hit_point, intersect_block, intersect_block_where, occludes_block, occludes_block_where,
+};
 use crate::accel::{Aabb, Bvh, set_bits};
 use crate::math::Ray;
 use crate::scene_desc::NormalWeighting;
@@ -351,6 +354,21 @@ impl Geometry {
     /// passes the planar mesh a secondary ray leaves, see [`Self::plane_left_behind`]).
     #[inline]
     pub fn intersect_skipping(&self, ray: &Ray, t_max: f32, cost: &mut TraversalCost, skip: u32) -> Option<Hit> {
+        self.intersect_filtered(ray, t_max, cost, skip, None)
+    }
+
+    /// [`Self::intersect_skipping`] where `filter`'s rules reject some triangle hits
+    /// (cut-outs, culled back faces; see [`HitFilter`]).
+    #[inline]
+    pub fn intersect_filtered(
+        &self,
+        ray: &Ray,
+        t_max: f32,
+        cost: &mut TraversalCost,
+        skip: u32,
+        filter: Option<&HitFilter>,
+    ) -> Option<Hit> {
+        let rules = |k: usize| filter.and_then(|f| f.instance(k));
         let mut best: Option<Hit> = None;
         let mut t_best = t_max;
         if self.use_sphere_bvh() {
@@ -390,7 +408,7 @@ impl Geometry {
             // One mesh: no top level to walk.
             1 => {
                 if skip != 0
-                    && let Some(h) = self.intersect_instance(&self.instances[0], ray, t_best, cost)
+                    && let Some(h) = self.intersect_instance(&self.instances[0], rules(0), ray, t_best, cost)
                 {
                     best = Some(h);
                 }
@@ -401,7 +419,7 @@ impl Geometry {
                     if k as u32 == skip || !enters(inst, &world, t_best) {
                         continue;
                     }
-                    if let Some(h) = self.intersect_instance(inst, ray, t_best, cost) {
+                    if let Some(h) = self.intersect_instance(inst, rules(k), ray, t_best, cost) {
                         (t_best, best) = (h.t, Some(h));
                     }
                 }
@@ -412,7 +430,7 @@ impl Geometry {
                     if k == skip {
                         return None;
                     }
-                    let h = self.intersect_instance(&self.instances[k as usize], ray, tm, cost)?;
+                    let h = self.intersect_instance(&self.instances[k as usize], rules(k as usize), ray, tm, cost)?;
                     best = Some(h);
                     Some(h.t)
                 });
@@ -424,7 +442,14 @@ impl Geometry {
     /// The closest hit on one instance's triangles in (0, t_max), with a global triangle id
     /// and the world-space distance.
     #[inline]
-    fn intersect_instance(&self, inst: &Instance, ray: &Ray, t_max: f32, cost: &mut TraversalCost) -> Option<Hit> {
+    fn intersect_instance(
+        &self,
+        inst: &Instance,
+        rules: Option<&InstanceRules>,
+        ray: &Ray,
+        t_max: f32,
+        cost: &mut TraversalCost,
+    ) -> Option<Hit> {
         let (o, d) = match &inst.transform {
             None => (ray.o, ray.d),
             Some(t) => t.ray_to_object(ray.o, ray.d),
@@ -436,10 +461,22 @@ impl Geometry {
         cost.nodes += blas.bvh.traverse_closest_leaves(o, d, t_max, |leaf, tm| {
             let slots = blas.bvh.leaf(leaf);
             prims += slots.len() as u32;
-            let (lane, h) = intersect_block(&tr, &blas.blocks[leaf as usize], slots.len() as u32, tm)?;
+            let (local, h) = match rules {
+                None => {
+                    let (lane, h) = intersect_block(&tr, &blas.blocks[leaf as usize], slots.len() as u32, tm)?;
+                    (slots.start + lane, h)
+                }
+                Some(r) => {
+                    let (lane, h) =
+                        intersect_block_where(&tr, &blas.blocks[leaf as usize], slots.len() as u32, tm, |lane, h| {
+                            r.keeps(blas, (slots.start + lane) as usize, d, h)
+                        })?;
+                    (slots.start + lane, h)
+                }
+            };
             best = Some(Hit {
                 t: h.t,
-                prim: PrimRef::Triangle(inst.first_tri + slots.start + lane),
+                prim: PrimRef::Triangle(inst.first_tri + local),
                 b1: h.b1,
                 b2: h.b2,
             });
@@ -458,6 +495,13 @@ impl Geometry {
     /// [`Self::occluded`], not testing instance `skip`.
     #[inline]
     pub fn occluded_skipping(&self, ray: &Ray, t_max: f32, skip: u32) -> bool {
+        self.occluded_filtered(ray, t_max, skip, None)
+    }
+
+    /// [`Self::occluded_skipping`] under `filter`'s rules (see [`Self::intersect_filtered`]).
+    #[inline]
+    pub fn occluded_filtered(&self, ray: &Ray, t_max: f32, skip: u32, filter: Option<&HitFilter>) -> bool {
+        let rules = |k: usize| filter.and_then(|f| f.instance(k));
         let sphere_hit = |s: &SpherePrim| intersect_sphere(ray.o, ray.d, s.center, s.radius, t_max).is_some();
         if self.use_sphere_bvh() {
             if self.sphere_bvh.traverse_any(ray.o, ray.d, t_max, |slot| {
@@ -470,16 +514,16 @@ impl Geometry {
         }
         match self.instances.len() {
             0 => false,
-            1 => skip != 0 && occluded_instance(&self.instances[0], ray, t_max),
+            1 => skip != 0 && occluded_instance(&self.instances[0], rules(0), ray, t_max),
             n if n <= LINEAR_INSTANCES && self.instances_linear => {
                 let world = RayBoxPrecomp::new(ray.o, ray.d);
                 self.instances.iter().enumerate().any(|(k, inst)| {
-                    k as u32 != skip && enters(inst, &world, t_max) && occluded_instance(inst, ray, t_max)
+                    k as u32 != skip && enters(inst, &world, t_max) && occluded_instance(inst, rules(k), ray, t_max)
                 })
             }
             _ => self.tlas.traverse_any(ray.o, ray.d, t_max, |slot| {
                 let k = self.tlas.order[slot as usize];
-                k != skip && occluded_instance(&self.instances[k as usize], ray, t_max)
+                k != skip && occluded_instance(&self.instances[k as usize], rules(k as usize), ray, t_max)
             }),
         }
     }
@@ -603,20 +647,30 @@ fn enters(inst: &Instance, world: &RayBoxPrecomp, t_max: f32) -> bool {
 
 /// Whether anything in one instance blocks the ray in (0, t_max).
 #[inline]
-fn occluded_instance(inst: &Instance, ray: &Ray, t_max: f32) -> bool {
+fn occluded_instance(inst: &Instance, rules: Option<&InstanceRules>, ray: &Ray, t_max: f32) -> bool {
     let (o, d) = match &inst.transform {
         None => (ray.o, ray.d),
         Some(t) => t.ray_to_object(ray.o, ray.d),
     };
     let blas = &inst.blas;
     let tr = TriRay::new(o, d);
-    blas.bvh.traverse_any_leaves(o, d, t_max, |leaf| {
-        occludes_block(
+    blas.bvh.traverse_any_leaves(o, d, t_max, |leaf| match rules {
+        None => occludes_block(
             &tr,
             &blas.blocks[leaf as usize],
             blas.bvh.leaf(leaf).len() as u32,
             t_max,
-        )
+        ),
+        Some(r) => {
+            let first = blas.bvh.leaf(leaf).start;
+            occludes_block_where(
+                &tr,
+                &blas.blocks[leaf as usize],
+                blas.bvh.leaf(leaf).len() as u32,
+                t_max,
+                |lane, h| r.keeps(blas, (first + lane) as usize, d, h),
+            )
+        }
     })
 }
 

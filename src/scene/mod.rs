@@ -10,6 +10,7 @@ pub mod emitters;
 pub mod environment;
 pub mod geometry;
 pub mod gltf;
+pub mod hit_filter;
 pub mod instance;
 pub mod light;
 pub mod material;
@@ -75,6 +76,10 @@ pub struct Scene {
     /// The emissive triangles and spheres, sampled as lights.
     pub emitters: Arc<Emitters>,
     pub geometry: Arc<Geometry>,
+    /// Which triangle hits the materials reject (cut-outs, culled back faces); None when no
+    /// material has such a rule. Rays go through [`Scene::intersect`] and
+    /// [`Scene::occluded_skipping`], which apply it.
+    pub hit_filter: Option<Arc<hit_filter::HitFilter>>,
     /// Seconds spent reading files for this build (0 when everything came from the cache).
     pub load_seconds: f64,
     /// Non-fatal problems found while building (missing MTL, skipped faces, ...).
@@ -82,6 +87,38 @@ pub struct Scene {
 }
 
 impl Scene {
+    /// The closest hit in (0, t_max), under the materials' rules ([`Scene::hit_filter`]).
+    #[inline]
+    pub fn intersect(
+        &self,
+        ray: &crate::math::Ray,
+        t_max: f32,
+        cost: &mut geometry::TraversalCost,
+    ) -> Option<geometry::Hit> {
+        self.intersect_skipping(ray, t_max, cost, geometry::NO_INSTANCE)
+    }
+
+    /// [`Scene::intersect`], not testing instance `skip` (see [`Geometry::intersect_skipping`]).
+    #[inline]
+    pub fn intersect_skipping(
+        &self,
+        ray: &crate::math::Ray,
+        t_max: f32,
+        cost: &mut geometry::TraversalCost,
+        skip: u32,
+    ) -> Option<geometry::Hit> {
+        self.geometry
+            .intersect_filtered(ray, t_max, cost, skip, self.hit_filter.as_deref())
+    }
+
+    /// Whether anything blocks the ray in (0, t_max), not testing instance `skip`, under the
+    /// materials' rules.
+    #[inline]
+    pub fn occluded_skipping(&self, ray: &crate::math::Ray, t_max: f32, skip: u32) -> bool {
+        self.geometry
+            .occluded_filtered(ray, t_max, skip, self.hit_filter.as_deref())
+    }
+
     /// Loads and builds a scene file.
     pub fn load(path: &Path) -> Result<Scene, SceneError> {
         let (desc, source) = SceneSource::read(path)?;

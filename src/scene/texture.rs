@@ -1,5 +1,6 @@
-//! Image textures for the diffuse colour (`albedo_texture` in a scene, `map_Kd` in MTL):
-//! decoded once to linear RGB, sampled with bilinear filtering and repeat or clamp wrapping.
+//! Image textures for a material's colour (`albedo_texture`, `map_Kd` in MTL; emission) and
+//! data (roughness and metallic; the alpha of a cut-out): decoded once to linear RGB, sampled
+//! with bilinear filtering and repeat, clamp or mirror wrapping.
 //! Filtering across a pixel footprint comes from the anti-aliasing samples (every sample looks
 //! up its own point); there are no mipmaps. Environment maps are decoded here too
 //! ([`load_radiance_image`]), without the clamp to [0, 1] a reflectance gets.
@@ -7,7 +8,8 @@
 //! Conventions: `(u, v) = (0, 0)` is the image's bottom-left corner and `v` grows upward (OBJ's
 //! convention); texel centres sit at `(i + 0.5) / width`. 8- and 16-bit images are sRGB-encoded
 //! and decoded to linear here (the crate's colour convention); floating-point images (EXR) are
-//! already linear. Alpha is ignored.
+//! already linear. Data textures ([`Encoding::Linear`]) read integer texels as value / 255,
+//! and an image's alpha channel is read only for cut-outs ([`Texture::load_alpha`]).
 
 use crate::math::color::{srgb_decode, srgb8_table};
 use crate::scene_desc::TextureWrap;
@@ -20,12 +22,22 @@ pub const MAX_TEXTURE_SIDE: u32 = 16384;
 /// Bytes the decoder may allocate for one texture.
 pub const MAX_TEXTURE_BYTES: u64 = 1 << 30;
 
-/// Texel storage: 8-bit sRGB (decoded through a table when sampled, 3 bytes a texel) or linear
-/// floats (12 bytes a texel) for high-bit-depth and float images.
+/// Texel storage: 8-bit sRGB (decoded through a table when sampled, 3 bytes a texel), 8-bit
+/// linear (a value over 255: data textures such as glTF's metallic-roughness and alpha), or
+/// linear floats (12 bytes a texel) for high-bit-depth and float images.
 #[derive(Clone, Debug, PartialEq)]
 enum Texels {
     Srgb8(Vec<[u8; 3]>),
+    Unorm8(Vec<[u8; 3]>),
     Linear(Vec<Vec3>),
+}
+
+/// How an image's integer texels are to be read: as sRGB-encoded colour (albedo, emission) or
+/// as linear data (roughness, metallic, alpha). Float images are linear either way.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum Encoding {
+    Srgb,
+    Linear,
 }
 
 /// A decoded image texture.
@@ -38,11 +50,11 @@ pub struct Texture {
     pub label: String,
 }
 
-/// A material's diffuse texture: the image and how coordinates outside [0, 1] wrap.
+/// A material's texture: the image and how coordinates outside [0, 1] wrap (in u, then v).
 #[derive(Clone, Debug)]
 pub struct TextureMap {
     pub texture: Arc<Texture>,
-    pub wrap: TextureWrap,
+    pub wrap: [TextureWrap; 2],
     /// The lookup uses `uv * scale + offset` (MTL `-s`, `-o`; `texture_scale`, `texture_offset`).
     pub scale: Vec2,
     pub offset: Vec2,
@@ -58,10 +70,28 @@ impl PartialEq for TextureMap {
 }
 
 impl TextureMap {
+    /// A map of `texture` with the identity lookup, wrapping alike in u and v.
+    pub fn new(texture: Arc<Texture>, wrap: TextureWrap) -> Self {
+        Self {
+            texture,
+            wrap: [wrap; 2],
+            scale: Vec2::ONE,
+            offset: Vec2::ZERO,
+        }
+    }
+
     /// The linear RGB value at `uv`.
     #[inline]
     pub fn sample(&self, uv: Vec2) -> Vec3 {
-        self.texture.bilinear(uv * self.scale + self.offset, self.wrap)
+        self.texture.bilinear_wrapped(uv * self.scale + self.offset, self.wrap)
+    }
+
+    /// The same lookup into another image (a material's alpha beside its colour).
+    pub fn with_texture(&self, texture: Arc<Texture>) -> Self {
+        Self {
+            texture,
+            ..self.clone()
+        }
     }
 }
 
@@ -176,33 +206,93 @@ impl Texture {
         })
     }
 
-    /// Reads a PNG, JPEG, EXR or Radiance HDR file. The error says why, for a warning that
-    /// names the file.
+    /// Reads a PNG, JPEG, EXR or Radiance HDR file as sRGB colour. The error says why, for a
+    /// warning that names the file.
     pub fn load(path: &Path) -> Result<Self, String> {
-        Self::from_image(decode_image(path)?, &path.display().to_string())
+        Self::load_as(path, Encoding::Srgb)
+    }
+
+    /// [`Texture::load`] with the integer texels read as `encoding` says.
+    pub fn load_as(path: &Path, encoding: Encoding) -> Result<Self, String> {
+        Self::from_image(decode_image(path)?, &path.display().to_string(), encoding)
     }
 
     /// Decodes an image held in memory (PNG, JPEG, EXR or HDR, told apart by their first
-    /// bytes), with the same limits as [`Texture::load`]; `label` names it in messages.
+    /// bytes) as sRGB colour, with the same limits as [`Texture::load`]; `label` names it in
+    /// messages.
     pub fn from_encoded(bytes: &[u8], label: &str) -> Result<Self, String> {
-        Self::from_image(decode_image_bytes(bytes)?, label)
+        Self::from_encoded_as(bytes, label, Encoding::Srgb)
     }
 
-    fn from_image(img: image::DynamicImage, label: &str) -> Result<Self, String> {
+    /// [`Texture::from_encoded`] with the integer texels read as `encoding` says.
+    pub fn from_encoded_as(bytes: &[u8], label: &str, encoding: Encoding) -> Result<Self, String> {
+        Self::from_image(decode_image_bytes(bytes)?, label, encoding)
+    }
+
+    /// The alpha channel of an image file as a linear texture (grey), or None when the image
+    /// has no alpha channel.
+    pub fn load_alpha(path: &Path) -> Result<Option<Self>, String> {
+        Self::alpha_of(decode_image(path)?, &path.display().to_string())
+    }
+
+    /// [`Texture::load_alpha`] for an image held in memory.
+    pub fn alpha_from_encoded(bytes: &[u8], label: &str) -> Result<Option<Self>, String> {
+        Self::alpha_of(decode_image_bytes(bytes)?, label)
+    }
+
+    fn alpha_of(img: image::DynamicImage, label: &str) -> Result<Option<Self>, String> {
+        if !img.color().has_alpha() {
+            return Ok(None);
+        }
+        let (w, h) = (img.width(), img.height());
+        let texels = img.into_rgba8().pixels().map(|p| [p.0[3]; 3]).collect();
+        check_size(w, h, w as usize * h as usize)?;
+        Ok(Some(Self {
+            width: w,
+            height: h,
+            texels: Texels::Unorm8(texels),
+            label: format!("{label} (alpha)"),
+        }))
+    }
+
+    fn from_image(img: image::DynamicImage, label: &str, encoding: Encoding) -> Result<Self, String> {
         let (w, h) = (img.width(), img.height());
         use image::DynamicImage as D;
         match img {
             D::ImageLuma8(_) | D::ImageLumaA8(_) | D::ImageRgb8(_) | D::ImageRgba8(_) => {
                 let rgb = img.into_rgb8();
-                let texels = rgb.pixels().map(|p| p.0).collect();
-                Self::from_srgb8(w, h, texels, label)
+                let texels: Vec<[u8; 3]> = rgb.pixels().map(|p| p.0).collect();
+                match encoding {
+                    Encoding::Srgb => Self::from_srgb8(w, h, texels, label),
+                    Encoding::Linear => {
+                        check_size(w, h, texels.len())?;
+                        Ok(Self {
+                            width: w,
+                            height: h,
+                            texels: Texels::Unorm8(texels),
+                            label: label.to_string(),
+                        })
+                    }
+                }
+            }
+            D::ImageRgb32F(_)
+            | D::ImageRgba32F(_)
+            | D::ImageLuma16(_)
+            | D::ImageLumaA16(_)
+            | D::ImageRgb16(_)
+            | D::ImageRgba16(_)
+                if encoding == Encoding::Linear =>
+            {
+                let texels = img.into_rgb32f().pixels().map(|p| Vec3::from(p.0)).collect();
+                Self::from_linear(w, h, texels, label)
             }
             _ => Self::from_linear(w, h, linear_texels(img), label),
         }
     }
 
-    /// The same image with every texel multiplied by `factor` (linear RGB, each in [0, 1]):
-    /// a glTF base colour factor applied once, at load, since a texture replaces the albedo.
+    /// The same image with every texel multiplied by `factor` (linear RGB, each >= 0): a glTF
+    /// base colour, roughness or emissive factor applied once, at load, since a Glint texture
+    /// replaces the material's value rather than multiplying it.
     pub fn scaled(&self, factor: Vec3) -> Self {
         let texels = (0..self.height)
             .flat_map(|y| (0..self.width).map(move |x| (x, y)))
@@ -216,6 +306,17 @@ impl Texture {
         }
     }
 
+    /// The mean of every texel (linear).
+    pub fn mean(&self) -> Vec3 {
+        let mut sum = glam::DVec3::ZERO;
+        for y in 0..self.height {
+            for x in 0..self.width {
+                sum += self.texel(x, y).as_dvec3();
+            }
+        }
+        (sum / (self.width as f64 * self.height as f64)).as_vec3()
+    }
+
     pub fn width(&self) -> u32 {
         self.width
     }
@@ -227,7 +328,7 @@ impl Texture {
     /// Bytes of texel data.
     pub fn memory_bytes(&self) -> usize {
         match &self.texels {
-            Texels::Srgb8(t) => t.len() * 3,
+            Texels::Srgb8(t) | Texels::Unorm8(t) => t.len() * 3,
             Texels::Linear(t) => t.len() * 12,
         }
     }
@@ -241,6 +342,7 @@ impl Texture {
                 let lut = srgb8_table();
                 Vec3::from(t[i].map(|c| lut[c as usize]))
             }
+            Texels::Unorm8(t) => Vec3::from(t[i].map(|c| c as f32 * (1.0 / 255.0))),
             Texels::Linear(t) => t[i],
         }
     }
@@ -249,6 +351,12 @@ impl Texture {
     /// coordinates outside [0, 1] by `wrap`. Non-finite coordinates read texel (0, 0).
     #[inline]
     pub fn bilinear(&self, uv: Vec2, wrap: TextureWrap) -> Vec3 {
+        self.bilinear_wrapped(uv, [wrap; 2])
+    }
+
+    /// [`Texture::bilinear`] wrapping u and v each its own way (glTF samplers' `wrapS`, `wrapT`).
+    #[inline]
+    pub fn bilinear_wrapped(&self, uv: Vec2, wrap: [TextureWrap; 2]) -> Vec3 {
         let (w, h) = (self.width as f32, self.height as f32);
         // Continuous texel coordinates with texel centres at integers; v flipped so that
         // v = 1 is row 0.
@@ -259,10 +367,13 @@ impl Texture {
         }
         let (x0, y0) = (x.floor(), y.floor());
         let (fx, fy) = (x - x0, y - y0);
-        let ix = [wrap_index(x0, self.width, wrap), wrap_index(x0 + 1.0, self.width, wrap)];
+        let ix = [
+            wrap_index(x0, self.width, wrap[0]),
+            wrap_index(x0 + 1.0, self.width, wrap[0]),
+        ];
         let iy = [
-            wrap_index(y0, self.height, wrap),
-            wrap_index(y0 + 1.0, self.height, wrap),
+            wrap_index(y0, self.height, wrap[1]),
+            wrap_index(y0 + 1.0, self.height, wrap[1]),
         ];
         let top = self.texel(ix[0], iy[0]).lerp(self.texel(ix[1], iy[0]), fx);
         let bottom = self.texel(ix[0], iy[1]).lerp(self.texel(ix[1], iy[1]), fx);
@@ -277,6 +388,11 @@ fn wrap_index(i: f32, n: u32, wrap: TextureWrap) -> u32 {
     let k = match wrap {
         TextureWrap::Repeat => i - (i / nf).floor() * nf,
         TextureWrap::Clamp => i.clamp(0.0, nf - 1.0),
+        // Period 2n: texels 0..n-1 then n-1..0 (OpenGL's MIRRORED_REPEAT).
+        TextureWrap::Mirror => {
+            let k = i - (i / (2.0 * nf)).floor() * (2.0 * nf);
+            if k >= nf { 2.0 * nf - 1.0 - k } else { k }
+        }
     };
     // `rem` can round up to exactly n for tiny negative i; the min keeps it in range.
     (k as u32).min(n - 1)
@@ -334,6 +450,47 @@ mod tests {
         assert!((a - b).abs().max_element() < 1e-5, "{a} {b}");
         let _ = t.bilinear(Vec2::new(-1e30, 1e30), TextureWrap::Repeat);
         assert_eq!(t.bilinear(Vec2::new(f32::NAN, 0.5), TextureWrap::Repeat), Vec3::ZERO);
+    }
+
+    #[test]
+    fn mirror_reflects_at_each_edge() {
+        // A 4x1 ramp: index i maps to i, then back down across the next period.
+        let idx = |i: f32| wrap_index(i, 4, TextureWrap::Mirror);
+        let got: Vec<u32> = (-4..12).map(|i| idx(i as f32)).collect();
+        assert_eq!(got, [3, 2, 1, 0, 0, 1, 2, 3, 3, 2, 1, 0, 0, 1, 2, 3]);
+        assert!(idx(-1e30) < 4 && idx(1e30) < 4);
+        let t = gradient();
+        // Per-axis wrapping: u clamps while v repeats.
+        let v = t.bilinear_wrapped(Vec2::new(-0.5, 0.75 + 3.0), [TextureWrap::Clamp, TextureWrap::Repeat]);
+        assert_eq!(v, Vec3::splat(0.0));
+    }
+
+    #[test]
+    fn linear_encoding_and_alpha_read_integer_texels_as_data() {
+        let mut png = Vec::new();
+        let img = image::RgbaImage::from_raw(2, 1, vec![255, 128, 0, 64, 10, 20, 30, 255]).expect("size");
+        image::DynamicImage::ImageRgba8(img)
+            .write_to(&mut std::io::Cursor::new(&mut png), image::ImageFormat::Png)
+            .expect("encode");
+        let lin = Texture::from_encoded_as(&png, "l", Encoding::Linear).expect("decodes");
+        assert!(
+            (lin.texel(0, 0) - Vec3::new(1.0, 128.0 / 255.0, 0.0))
+                .abs()
+                .max_element()
+                < 1e-6
+        );
+        let srgb = Texture::from_encoded(&png, "s").expect("decodes");
+        assert!(srgb.texel(0, 0).y < 0.25, "sRGB 128 is about 0.216 linear");
+        let alpha = Texture::alpha_from_encoded(&png, "a")
+            .expect("decodes")
+            .expect("has alpha");
+        assert!((alpha.texel(0, 0).x - 64.0 / 255.0).abs() < 1e-6);
+        assert_eq!(alpha.texel(1, 0), Vec3::ONE);
+        let mut rgb = Vec::new();
+        image::DynamicImage::ImageRgb8(image::RgbImage::new(1, 1))
+            .write_to(&mut std::io::Cursor::new(&mut rgb), image::ImageFormat::Png)
+            .expect("encode");
+        assert!(Texture::alpha_from_encoded(&rgb, "n").expect("decodes").is_none());
     }
 
     #[test]

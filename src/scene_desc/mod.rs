@@ -324,6 +324,29 @@ pub struct MaterialDesc {
     /// See `texture_scale`. Default `[0, 0]`.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub texture_offset: Option<[f32; 2]>,
+    /// Metal: the weight of the metal lobe in [0, 1] (default 1); the rest is a plastic of the
+    /// same `albedo`, `roughness` and `ior`, blended as glTF's metallic-roughness model is
+    /// (its Appendix B: `mix(dielectric, metal, metallic)`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub metallic: Option<f32>,
+    /// Metal and plastic: an image whose green channel multiplies `roughness` and whose blue
+    /// channel multiplies `metallic`, read as linear data (glTF's metallicRoughnessTexture),
+    /// with the albedo texture's wrapping and `texture_scale` / `texture_offset`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub metallic_roughness_texture: Option<String>,
+    /// An sRGB image that multiplies `emission` (glTF's emissiveTexture), looked up like the
+    /// albedo texture.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub emission_texture: Option<String>,
+    /// Alpha-tested cut-outs: where the albedo texture's alpha is below this value (in [0, 1])
+    /// the surface is not there, for every ray, shadow rays included (glTF's alphaMode MASK).
+    /// Unset (default): opaque everywhere.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub alpha_cutoff: Option<f32>,
+    /// Meshes: `false` makes the surface invisible from behind (its back faces, by triangle
+    /// winding, are culled for every ray, as glTF's `doubleSided = false` asks). Default true.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub double_sided: Option<bool>,
 }
 
 /// How a texture lookup outside [0, 1] is brought back into the image.
@@ -335,6 +358,8 @@ pub enum TextureWrap {
     Repeat,
     /// Hold the edge texels.
     Clamp,
+    /// Tile the image, every other copy mirrored (glTF's `MIRRORED_REPEAT`).
+    Mirror,
 }
 
 impl MaterialDesc {
@@ -356,6 +381,11 @@ impl MaterialDesc {
             texture_wrap: None,
             texture_scale: None,
             texture_offset: None,
+            metallic: None,
+            metallic_roughness_texture: None,
+            emission_texture: None,
+            alpha_cutoff: None,
+            double_sided: None,
         }
     }
 }

@@ -4,8 +4,13 @@
 //! - `lambert`: `albedo / pi`;
 //! - `blinn_phong`: Lambert plus the energy-normalised Blinn-Phong lobe (as in Whitted);
 //! - `metal`: GGX with Schlick's Fresnel (`F0 = albedo`), a Schlick-tinted mirror when
-//!   smooth (Mitsuba's `roughconductor` / `conductor` with that Fresnel);
+//!   smooth (Mitsuba's `roughconductor` / `conductor` with that Fresnel); with `metallic`
+//!   below 1, `metallic * metal + (1 - metallic) * plastic` (glTF's Appendix B), each part
+//!   chosen with its weight when sampling;
 //! - `plastic`: Mitsuba's `roughplastic` / `plastic` (`nonlinear = false`, white specular).
+//!
+//! Albedo, roughness and metallic come from the material's textures at the hit
+//! ([`Material::surface_at`]).
 //!
 //! Directions are world-space unit vectors pointing away from the surface; `n` and `ng` are
 //! oriented toward `wo` (surfaces are two-sided), and the dielectric decides entering or
@@ -17,6 +22,7 @@ use crate::math::microfacet::{ggx_d, sample_visible_normal, smith_g1, visible_re
 use crate::math::optics::{fresnel_dielectric, fresnel_diffuse_reflectance, reflect};
 use crate::math::warp::{Frame, ONE_MINUS_EPSILON, cosine_hemisphere_pdf, square_to_cosine_hemisphere};
 use crate::scene::Material;
+use crate::scene::material::{Coat, SurfacePoint};
 use crate::scene_desc::MaterialKind;
 use glam::Vec3;
 use std::f32::consts::{FRAC_1_PI, PI};
@@ -27,6 +33,12 @@ pub struct Bsdf<'a> {
     m: &'a Material,
     /// The diffuse reflectance (or a metal's F0) at the hit (textures applied).
     albedo: Vec3,
+    /// GGX alpha at the hit (0: smooth).
+    alpha: f32,
+    /// A metal's metal-lobe weight at the hit.
+    metallic: f32,
+    /// The rough coat's tables at the hit (None: smooth, or no coat).
+    coat: Option<Coat<'a>>,
     frame: Frame,
     ng: Vec3,
     /// Whether `wo` is on the outside of the surface (the side `ng` pointed to before it was
@@ -64,9 +76,10 @@ fn mean(c: Vec3) -> f32 {
 }
 
 impl<'a> Bsdf<'a> {
-    /// The BSDF of `m` at a hit with shading normal `n` and geometric normal `ng`, both
-    /// already oriented toward `wo`; `outside` says whether `wo` is on the front.
-    pub fn new(m: &'a Material, albedo: Vec3, n: Vec3, ng: Vec3, outside: bool) -> Self {
+    /// The BSDF of `m` at a hit with the surface values `s` (from [`Material::surface_at`]),
+    /// shading normal `n` and geometric normal `ng`, both already oriented toward `wo`;
+    /// `outside` says whether `wo` is on the front.
+    pub fn new(m: &'a Material, s: &SurfacePoint<'a>, n: Vec3, ng: Vec3, outside: bool) -> Self {
         let local = m.local_weight();
         let total = local + m.reflectivity + m.transparency;
         let (p_local, p_mirror) = if total > 0.0 {
@@ -76,7 +89,10 @@ impl<'a> Bsdf<'a> {
         };
         Self {
             m,
-            albedo,
+            albedo: s.albedo,
+            alpha: s.alpha,
+            metallic: s.metallic,
+            coat: s.coat,
             frame: Frame::new(n),
             ng,
             outside,
@@ -89,7 +105,15 @@ impl<'a> Bsdf<'a> {
     /// material's own response chooses between two (Blinn-Phong, plastic). When it does not,
     /// any `u_lobe` in [0, 1) gives the same sample.
     pub fn chooses(&self) -> bool {
-        self.p_local < 1.0 || matches!(self.m.kind, MaterialKind::BlinnPhong | MaterialKind::Plastic)
+        self.p_local < 1.0
+            || matches!(self.m.kind, MaterialKind::BlinnPhong | MaterialKind::Plastic)
+            || self.blends_plastic()
+    }
+
+    /// Whether a metal's plastic part has weight here.
+    #[inline]
+    fn blends_plastic(&self) -> bool {
+        self.m.kind == MaterialKind::Metal && self.metallic < 1.0
     }
 
     /// Whether any lobe is not a delta (next-event estimation can reach it).
@@ -98,7 +122,7 @@ impl<'a> Bsdf<'a> {
             && match self.m.kind {
                 MaterialKind::Lambert => self.albedo.max_element() > 0.0,
                 MaterialKind::BlinnPhong => self.albedo.max_element() > 0.0 || self.m.specular.max_element() > 0.0,
-                MaterialKind::Metal => self.m.alpha > 0.0,
+                MaterialKind::Metal => self.alpha > 0.0 || self.metallic < 1.0,
                 MaterialKind::Plastic => true,
             }
     }
@@ -213,18 +237,33 @@ impl<'a> Bsdf<'a> {
                 let pdf_spec = if wo_h > 0.0 { pdf_h / (4.0 * wo_h) } else { 0.0 };
                 (f, ps * pdf_spec + (1.0 - ps) * cosine_hemisphere_pdf(wi.z))
             }
+            MaterialKind::Metal if !self.blends_plastic() => self.metal_eval(wo, wi),
             MaterialKind::Metal => {
-                if m.alpha <= 0.0 {
-                    return (Vec3::ZERO, 0.0);
-                }
-                let h = (wo + wi).normalize();
-                let d = ggx_d(h, m.alpha);
-                let g = smith_g1(wo, h, m.alpha) * smith_g1(wi, h, m.alpha);
-                let f = schlick(self.albedo, wo.dot(h));
-                (f * (d * g / (4.0 * wo.z)), visible_reflection_pdf(wo, h, m.alpha))
+                let k = self.metallic;
+                let (fm, pm) = if k > 0.0 {
+                    self.metal_eval(wo, wi)
+                } else {
+                    (Vec3::ZERO, 0.0)
+                };
+                let (fp, pp) = self.plastic_eval(wo, wi);
+                (fm * k + fp * (1.0 - k), pm * k + pp * (1.0 - k))
             }
             MaterialKind::Plastic => self.plastic_eval(wo, wi),
         }
+    }
+
+    /// The metal lobe's `f * cos` and density (nothing when smooth: that lobe is a delta).
+    #[inline]
+    fn metal_eval(&self, wo: Vec3, wi: Vec3) -> (Vec3, f32) {
+        let alpha = self.alpha;
+        if alpha <= 0.0 {
+            return (Vec3::ZERO, 0.0);
+        }
+        let h = (wo + wi).normalize();
+        let d = ggx_d(h, alpha);
+        let g = smith_g1(wo, h, alpha) * smith_g1(wi, h, alpha);
+        let f = schlick(self.albedo, wo.dot(h));
+        (f * (d * g / (4.0 * wo.z)), visible_reflection_pdf(wo, h, alpha))
     }
 
     fn blinn_specular_probability(&self) -> f32 {
@@ -247,7 +286,8 @@ impl<'a> Bsdf<'a> {
         let m = self.m;
         let eta = m.ior;
         let inv_eta2 = 1.0 / (eta * eta);
-        match &m.plastic {
+        let alpha = self.alpha;
+        match &self.coat {
             None => {
                 // Smooth coat: only the base is not a delta.
                 let (fo, fi) = (fresnel_dielectric(wo.z, eta), fresnel_dielectric(wi.z, eta));
@@ -258,14 +298,14 @@ impl<'a> Bsdf<'a> {
             }
             Some(t) => {
                 let h = (wo + wi).normalize();
-                let d = ggx_d(h, m.alpha);
-                let g = smith_g1(wo, h, m.alpha) * smith_g1(wi, h, m.alpha);
+                let d = ggx_d(h, alpha);
+                let g = smith_g1(wo, h, alpha) * smith_g1(wi, h, alpha);
                 let spec = fresnel_dielectric(wo.dot(h).max(0.0), eta) * d * g / (4.0 * wo.z);
                 let (to, ti) = (t.transmittance(wo.z), t.transmittance(wi.z));
-                let diffuse = self.albedo / (1.0 - t.internal_reflectance);
+                let diffuse = self.albedo / (1.0 - t.internal_reflectance());
                 let f = Vec3::splat(spec) + diffuse * (FRAC_1_PI * inv_eta2 * wi.z * to * ti);
                 let ps = self.plastic_specular_probability(1.0 - to);
-                let pdf = ps * visible_reflection_pdf(wo, h, m.alpha) + (1.0 - ps) * cosine_hemisphere_pdf(wi.z);
+                let pdf = ps * visible_reflection_pdf(wo, h, alpha) + (1.0 - ps) * cosine_hemisphere_pdf(wi.z);
                 (f, pdf)
             }
         }
@@ -295,46 +335,59 @@ impl<'a> Bsdf<'a> {
                     smooth(square_to_cosine_hemisphere(u))
                 }
             }
-            MaterialKind::Metal if m.alpha <= 0.0 => {
-                let (wi, _) = reflected_direction(wo, self.frame.n, self.ng);
-                Some(BsdfSample {
-                    wi,
-                    weight: schlick(self.albedo, wo_l.z),
-                    pdf: 0.0,
-                    delta: true,
-                    eta: 1.0,
-                })
-            }
             MaterialKind::Metal => {
-                let h = sample_visible_normal(wo_l, m.alpha, u);
-                smooth(reflect(wo_l, h))
+                let k = self.metallic;
+                if k < 1.0 && u_lobe >= k {
+                    let remapped = ((u_lobe - k) / (1.0 - k)).clamp(0.0, ONE_MINUS_EPSILON);
+                    return self.plastic_sample(wo, wo_l, remapped, u);
+                }
+                if self.alpha <= 0.0 {
+                    // The delta lobe, chosen with its own weight: that weight cancels.
+                    let (wi, _) = reflected_direction(wo, self.frame.n, self.ng);
+                    return Some(BsdfSample {
+                        wi,
+                        weight: schlick(self.albedo, wo_l.z),
+                        pdf: 0.0,
+                        delta: true,
+                        eta: 1.0,
+                    });
+                }
+                smooth(reflect(wo_l, sample_visible_normal(wo_l, self.alpha, u)))
             }
-            MaterialKind::Plastic => match &m.plastic {
-                None => {
-                    let fo = fresnel_dielectric(wo_l.z, m.ior);
-                    let ps = self.plastic_specular_probability(fo);
-                    if u_lobe < ps {
-                        let (wi, _) = reflected_direction(wo, self.frame.n, self.ng);
-                        Some(BsdfSample {
-                            wi,
-                            weight: Vec3::splat(fo / ps),
-                            pdf: 0.0,
-                            delta: true,
-                            eta: 1.0,
-                        })
-                    } else {
-                        smooth(square_to_cosine_hemisphere(u))
-                    }
+            MaterialKind::Plastic => self.plastic_sample(wo, wo_l, u_lobe, u),
+        }
+    }
+
+    /// Samples a plastic coat and base (`wo_l` is `wo` in the shading frame).
+    #[inline]
+    fn plastic_sample(&self, wo: Vec3, wo_l: Vec3, u_lobe: f32, u: (f32, f32)) -> Option<BsdfSample> {
+        let m = self.m;
+        let smooth = |wi_l: Vec3| self.smooth_sample(wo_l, wi_l);
+        match &self.coat {
+            None => {
+                let fo = fresnel_dielectric(wo_l.z, m.ior);
+                let ps = self.plastic_specular_probability(fo);
+                if u_lobe < ps {
+                    let (wi, _) = reflected_direction(wo, self.frame.n, self.ng);
+                    Some(BsdfSample {
+                        wi,
+                        weight: Vec3::splat(fo / ps),
+                        pdf: 0.0,
+                        delta: true,
+                        eta: 1.0,
+                    })
+                } else {
+                    smooth(square_to_cosine_hemisphere(u))
                 }
-                Some(t) => {
-                    let ps = self.plastic_specular_probability(1.0 - t.transmittance(wo_l.z));
-                    if u_lobe < ps {
-                        smooth(reflect(wo_l, sample_visible_normal(wo_l, m.alpha, u)))
-                    } else {
-                        smooth(square_to_cosine_hemisphere(u))
-                    }
+            }
+            Some(t) => {
+                let ps = self.plastic_specular_probability(1.0 - t.transmittance(wo_l.z));
+                if u_lobe < ps {
+                    smooth(reflect(wo_l, sample_visible_normal(wo_l, self.alpha, u)))
+                } else {
+                    smooth(square_to_cosine_hemisphere(u))
                 }
-            },
+            }
         }
     }
 

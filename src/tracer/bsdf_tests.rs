@@ -45,6 +45,14 @@ fn smooth_cases() -> Vec<(&'static str, Material)> {
             material(MaterialKind::Plastic, [0.5, 0.5, 0.5], 0.0, |_| {}),
         ),
         (
+            "rough metal 0.4 blended, metallic 0.35",
+            material(MaterialKind::Metal, [0.9, 0.5, 0.2], 0.4, |d| d.metallic = Some(0.35)),
+        ),
+        (
+            "smooth metal blended, metallic 0.6",
+            material(MaterialKind::Metal, [0.3, 0.6, 0.9], 0.0, |d| d.metallic = Some(0.6)),
+        ),
+        (
             "lambert with mirror and glass",
             material(MaterialKind::Lambert, [0.8; 3], 0.0, |d| {
                 d.reflectivity = 0.2;
@@ -64,7 +72,7 @@ fn wo_at(theta_deg: f32) -> Vec3 {
 }
 
 fn bsdf(m: &Material) -> Bsdf<'_> {
-    Bsdf::new(m, m.albedo, Vec3::Z, Vec3::Z, true)
+    Bsdf::new(m, &m.surface_at(None, None), Vec3::Z, Vec3::Z, true)
 }
 
 /// The regularised upper incomplete gamma function Q(a, x) (Numerical Recipes' series and
@@ -267,7 +275,15 @@ fn every_bsdf_conserves_energy() {
     for r in [0.1f32, 0.4, 0.9] {
         cases.push(("rough metal", material(MaterialKind::Metal, white, r, |_| {})));
         cases.push(("rough plastic", material(MaterialKind::Plastic, white, r, |_| {})));
+        cases.push((
+            "blended metal",
+            material(MaterialKind::Metal, white, r, |d| d.metallic = Some(0.5)),
+        ));
     }
+    cases.push((
+        "smooth blended metal",
+        material(MaterialKind::Metal, white, 0.0, |d| d.metallic = Some(0.3)),
+    ));
     let n = 100_000u64;
     for (name, m) in &cases {
         for theta in [0.0f32, 30.0, 60.0, 85.0, 89.5] {
@@ -360,5 +376,63 @@ fn bsdfs_that_make_no_choice_ignore_u_lobe() {
                 .map(|s| (s.wi.to_array(), s.weight.to_array(), s.pdf));
             assert_eq!(a, c, "{:?}", m.kind);
         }
+    }
+}
+
+/// A metal of metallic `k` is `k` times the metal plus `1 - k` times the plastic of the same
+/// albedo, roughness and ior, in value and in density (glTF's Appendix B mix); metallic 1 is
+/// the plain metal bit for bit.
+#[test]
+fn metallic_blends_metal_and_plastic() {
+    let albedo = [0.8, 0.6, 0.2];
+    for roughness in [0.0f32, 0.3, 0.7] {
+        let metal = material(MaterialKind::Metal, albedo, roughness, |_| {});
+        let plastic = material(MaterialKind::Plastic, albedo, roughness, |_| {});
+        let one = material(MaterialKind::Metal, albedo, roughness, |d| d.metallic = Some(1.0));
+        for k in [0.0f32, 0.25, 0.8] {
+            let blend = material(MaterialKind::Metal, albedo, roughness, |d| d.metallic = Some(k));
+            for (a, b) in [(10.0f32, 30.0f32), (45.0, 60.0), (70.0, 5.0)] {
+                let wo = wo_at(a);
+                let phi = 2.0f32;
+                let t = b.to_radians();
+                let wi = Vec3::new(t.sin() * phi.cos(), t.sin() * phi.sin(), t.cos());
+                let (fm, pm) = bsdf(&metal).eval(wo, wi);
+                let (fp, pp) = bsdf(&plastic).eval(wo, wi);
+                let (f, p) = bsdf(&blend).eval(wo, wi);
+                let expect = fm * k + fp * (1.0 - k);
+                assert!(
+                    (f - expect).abs().max_element() <= 1e-6 * expect.max_element().max(1.0),
+                    "roughness {roughness}, metallic {k}: {f} vs {expect}"
+                );
+                assert!((p - (pm * k + pp * (1.0 - k))).abs() <= 1e-6 * p.max(1.0));
+                let (f1, p1) = bsdf(&one).eval(wo, wi);
+                assert_eq!((f1, p1), (fm, pm), "metallic 1 is the metal");
+            }
+        }
+    }
+}
+
+/// A textured roughness reads the coat tables of its two neighbouring levels: at a level's own
+/// roughness that is exactly the untextured material's table.
+#[test]
+fn textured_roughness_meets_the_exact_coat_at_each_level() {
+    use crate::scene::texture::{Texture, TextureMap};
+    use crate::scene_desc::TextureWrap;
+    use glam::Vec2;
+    for (level, roughness) in [(8usize, 0.5f32), (12, 0.75)] {
+        let exact = material(MaterialKind::Plastic, [0.5; 3], roughness, |_| {});
+        let mut textured = material(MaterialKind::Plastic, [0.5; 3], 0.0, |_| {});
+        let t = Texture::from_linear(1, 1, vec![Vec3::new(0.0, roughness, 0.0)], "r").expect("valid");
+        textured.set_surface_map(TextureMap::new(std::sync::Arc::new(t), TextureWrap::Repeat));
+        let s = textured.surface_at(Some(Vec2::splat(0.5)), None);
+        assert_eq!(s.alpha, exact.alpha);
+        let coat = s.coat.expect("rough");
+        let tables = exact.plastic.as_deref().expect("rough");
+        for c in [0.05f32, 0.5, 0.95] {
+            assert_eq!(coat.transmittance(c), tables.transmittance(c), "level {level}, cos {c}");
+        }
+        assert_eq!(coat.internal_reflectance(), tables.internal_reflectance);
+        // Without coordinates the material's own values stand.
+        assert_eq!(textured.surface_at(None, None).alpha, 0.0);
     }
 }

@@ -614,7 +614,7 @@ impl<'a> TreeRecorder<'a> {
     /// not say which it found).
     fn blocker(&self, ray: &Ray, t_max: f32) -> Option<HitInfo> {
         let scene = self.scene;
-        let hit = scene.geometry.intersect(ray, t_max, &mut TraversalCost::default())?;
+        let hit = scene.intersect(ray, t_max, &mut TraversalCost::default())?;
         let si = scene.geometry.surface(ray, &hit, |o| scene.is_smooth(o));
         let m = scene.material_of(si.slot);
         let front = ray.d.dot(si.ng) <= 0.0;

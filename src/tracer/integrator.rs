@@ -9,13 +9,14 @@
 
 use super::optics::{fresnel_dielectric, reflect, refract};
 use super::radiance::{FACTORED_LIGHTS, PrimaryRadiance, Radiance};
-use super::shading::{blinn_phong_lobe, brdf_with_albedo, specular_brdf};
+use super::shading::{blinn_phong_lobe, brdf_at, specular_brdf};
 use super::stats::RayCounters;
 use crate::math::Ray;
 use crate::math::float::gamma;
 use crate::math::float::offset_ray_origin;
 use crate::math::sampling::PixelSampler;
 use crate::scene::geometry::{Hit, NO_INSTANCE, PrimRef, SurfaceHit, TraversalCost};
+use crate::scene::material::SurfacePoint;
 use crate::scene::{Material, Scene};
 use crate::scene_desc::MaterialKind;
 use glam::{Vec2, Vec3};
@@ -348,7 +349,7 @@ impl<'a> Tracer<'a> {
     ) -> Radiance {
         let scene = self.scene;
         let mut cost = TraversalCost::default();
-        let trace = || scene.geometry.intersect_skipping(ray, f32::INFINITY, &mut cost, skip);
+        let trace = || scene.intersect_skipping(ray, f32::INFINITY, &mut cost, skip);
         let Some(hit) = rec.intersect(ray, depth, trace) else {
             // An environment is seen where the ray escapes; without one, the background.
             let seen = match &scene.environment {
@@ -362,7 +363,7 @@ impl<'a> Tracer<'a> {
         };
         // The recorder (the ray-tree inspector) reports texture coordinates; shading reads
         // them only for a textured material.
-        let wants_uv = |slot| R::ACTIVE || scene.material_of(slot).albedo_map.is_some();
+        let wants_uv = |slot| R::ACTIVE || scene.material_of(slot).reads_uv();
         let si = scene.geometry.surface_with(ray, &hit, |o| scene.is_smooth(o), wants_uv);
         let material = scene.material_index(si.slot);
         rec.material(material);
@@ -411,7 +412,7 @@ impl<'a> Tracer<'a> {
             && let Some(front) = self.emitting_normal(&hit, &si)
             && wo.dot(front) > 0.0
         {
-            l.base += m.emission;
+            l.base += m.emission_at(si.uv);
         }
         if depth >= scene.settings.max_depth {
             if R::ACTIVE && (m.reflectivity > 0.0 || m.transparency > 0.0) {
@@ -642,8 +643,9 @@ impl<'a> Tracer<'a> {
         mut diffuse: Option<&mut [f32; FACTORED_LIGHTS]>,
     ) -> Radiance {
         let mut l = Radiance::ZERO;
-        // Looked up once per hit: a textured material's albedo varies over the surface.
-        let albedo = m.albedo_at(si.uv, si.color);
+        // Looked up once per hit: a textured material's values vary over the surface.
+        let surface = m.surface_at(si.uv, si.color);
+        let albedo = surface.albedo;
         for (li, light) in self.scene.lights.iter().enumerate() {
             let u = if light.is_area() {
                 let key = &self.sample;
@@ -681,7 +683,7 @@ impl<'a> Tracer<'a> {
             };
             let blocked = cos > 0.0
                 && rec.occluded(&shadow_ray, t_max, li, depth, || {
-                    self.scene.geometry.occluded_skipping(&shadow_ray, t_max, skip)
+                    self.scene.occluded_skipping(&shadow_ray, t_max, skip)
                 });
             if cos <= 0.0 || blocked {
                 if R::ACTIVE {
@@ -697,7 +699,7 @@ impl<'a> Tracer<'a> {
                     *d += FRAC_1_PI * weight;
                     (specular_brdf(m, n, wo, ls.wi) * weight, *d)
                 }
-                None => (brdf_with_albedo(m, albedo, n, wo, ls.wi) * weight, 0.0),
+                None => (brdf_at(m, &surface, n, wo, ls.wi) * weight, 0.0),
             };
             let emission = light.emission();
             l.add_light(li, unit, emission);
@@ -708,7 +710,7 @@ impl<'a> Tracer<'a> {
                     MaterialKind::Lambert => Vec3::ZERO,
                     MaterialKind::BlinnPhong => m.specular * blinn_phong_lobe(m.shininess, n, wo, ls.wi) * e,
                     MaterialKind::Metal | MaterialKind::Plastic => {
-                        (brdf_with_albedo(m, albedo, n, wo, ls.wi) - albedo * FRAC_1_PI) * e
+                        (brdf_at(m, &surface, n, wo, ls.wi) - albedo * FRAC_1_PI) * e
                     }
                 };
                 let record = shadow_record(li, Ray::new(o, d), t_max, si.p, &ls, cos, m.local_weight());
@@ -721,7 +723,7 @@ impl<'a> Tracer<'a> {
             }
         }
         if !self.scene.emitters.is_empty() {
-            l.base += self.emitter_light(hit, si, &shadow_from, m, albedo, n, ng, wo, depth, c);
+            l.base += self.emitter_light(hit, si, &shadow_from, m, &surface, n, ng, wo, depth, c);
         }
         l
     }
@@ -735,7 +737,7 @@ impl<'a> Tracer<'a> {
         si: &SurfaceHit,
         from: &ShadowOrigin,
         m: &Material,
-        albedo: Vec3,
+        surface: &SurfacePoint,
         n: Vec3,
         ng: Vec3,
         wo: Vec3,
@@ -755,7 +757,7 @@ impl<'a> Tracer<'a> {
         if cos <= 0.0 || es.wi.dot(ng) <= 0.0 || !self.unoccluded(hit, si, from, ng, es.wi, es.distance, None, c) {
             return Vec3::ZERO;
         }
-        brdf_with_albedo(m, albedo, n, wo, es.wi) * es.radiance * (cos / es.pdf)
+        brdf_at(m, surface, n, wo, es.wi) * es.radiance * (cos / es.pdf)
     }
 }
 
@@ -772,8 +774,17 @@ const WHITTED_EMITTER_DIMS: u32 = 1 << 16;
 fn coat_mirror_weight(m: &Material, uv: Option<Vec2>, color: Option<Vec3>, cos_o: f32, local_w: f32) -> Option<Vec3> {
     let fresnel = match m.kind {
         MaterialKind::Lambert | MaterialKind::BlinnPhong => return None,
-        // Only a metal reads its (possibly textured) albedo here: the other kinds pay nothing.
-        MaterialKind::Metal => super::bsdf::schlick(m.albedo_at(uv, color), cos_o),
+        // Only a metal reads its (possibly textured) values here: the other kinds pay nothing.
+        MaterialKind::Metal => {
+            let s = m.surface_at(uv, color);
+            let metal = super::bsdf::schlick(s.albedo, cos_o);
+            if s.metallic < 1.0 {
+                let coat = fresnel_dielectric(cos_o.max(0.0), m.ior);
+                metal * s.metallic + Vec3::splat(coat * (1.0 - s.metallic))
+            } else {
+                metal
+            }
+        }
         MaterialKind::Plastic => Vec3::splat(fresnel_dielectric(cos_o.max(0.0), m.ior)),
     };
     Some(fresnel * local_w + Vec3::splat(m.reflectivity))

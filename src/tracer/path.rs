@@ -115,7 +115,7 @@ impl Tracer<'_> {
         }
         for vertex in 0u32.. {
             let mut cost = TraversalCost::default();
-            let hit = scene.geometry.intersect_skipping(&ray, f32::INFINITY, &mut cost, skip);
+            let hit = scene.intersect_skipping(&ray, f32::INFINITY, &mut cost, skip);
             let t_hit = hit.map_or(f32::INFINITY, |h| h.t);
             if let Some((li, lh)) = self.closest_light_shape(&ray, t_hit) {
                 let w = prev.weight(scene.lights[li].pdf(prev.p, ray.d, lh.t));
@@ -138,7 +138,7 @@ impl Tracer<'_> {
                 &ray,
                 &hit,
                 |o| scene.is_smooth(o),
-                |slot| scene.material_of(slot).albedo_map.is_some(),
+                |slot| scene.material_of(slot).reads_uv(),
             );
             let m = scene.material_of(si.slot);
             let wo = -ray.d;
@@ -158,7 +158,7 @@ impl Tracer<'_> {
                         .emitters
                         .pdf_hit(&scene.geometry, hit.prim, prev.p, si.p, front, m.emission)
                 };
-                let e = beta * m.emission * prev.weight(light_pdf);
+                let e = beta * m.emission_at(si.uv) * prev.weight(light_pdf);
                 l += e;
                 if R::ACTIVE {
                     rec.emission(e);
@@ -172,7 +172,8 @@ impl Tracer<'_> {
                 }
                 break;
             }
-            let bsdf = Bsdf::new(m, m.albedo_at(si.uv, si.color), n, ng, outside);
+            let surface = m.surface_at(si.uv, si.color);
+            let bsdf = Bsdf::new(m, &surface, n, ng, outside);
             if bsdf.has_smooth_lobe() {
                 let from = self.shadow_origin(&hit, &si, ng);
                 let at = Vertex {
@@ -453,7 +454,7 @@ impl Tracer<'_> {
             return false;
         };
         c.shadow += 1;
-        if self.scene.geometry.occluded_skipping(&ray, t_max, skip) {
+        if self.scene.occluded_skipping(&ray, t_max, skip) {
             return false;
         }
         self.scene.settings.integrator != Integrator::Path

@@ -66,7 +66,10 @@ pub fn cacheable(scene: &Scene) -> bool {
         && scene.emitters.is_empty();
     // A factored primary albedo is the material's: vertex colours would change it per pixel.
     let no_vertex_colors = scene.geometry.instances.iter().all(|i| i.blas.tri_color.is_empty());
-    if !(whitted_only && no_vertex_colors) {
+    // Textured roughness and metallic vary what a metal or plastic reflects over the surface,
+    // which the values do not record.
+    let plain_materials = scene.materials.iter().all(|m| m.surface_map.is_none());
+    if !(whitted_only && no_vertex_colors && plain_materials) {
         return false;
     }
     let padded = |n: u32| (n as u64).div_ceil(BLOCK as u64) * BLOCK as u64;
@@ -363,6 +366,8 @@ pub struct PrimaryCache {
     blocks: Vec<Mutex<Block>>,
     epoch: u32,
     geometry: Option<Arc<Geometry>>,
+    /// The hit rules the logs were recorded under.
+    hit_filter: Option<Arc<crate::scene::hit_filter::HitFilter>>,
     /// Value reuse: on for shaded views; parts a pixel (`parts_per_pixel`); the epoch
     /// values must carry (bumped whenever an input other than the lights, a material or a
     /// factored emission changes), and the one values that read the lights must carry
@@ -426,11 +431,14 @@ impl PrimaryCache {
             self.inputs = None;
             self.recorded_camera = None;
         }
-        let kept = self.geometry.as_ref().is_some_and(|g| Arc::ptr_eq(g, &scene.geometry));
+        // Cut-outs and culled faces decide hits as the geometry does.
+        let kept = self.geometry.as_ref().is_some_and(|g| Arc::ptr_eq(g, &scene.geometry))
+            && self.hit_filter == scene.hit_filter;
         if !kept {
             self.next_epoch();
         }
         self.geometry = Some(scene.geometry.clone());
+        self.hit_filter = scene.hit_filter.clone();
         self.next_generation();
         self.last_change.resize(MATERIAL_BITS, 0);
         self.last_albedo_change.resize(MATERIAL_BITS, 0);

@@ -8,34 +8,35 @@
 
 use super::bsdf::Bsdf;
 use crate::scene::Material;
+use crate::scene::material::SurfacePoint;
 use crate::scene_desc::MaterialKind;
 use glam::Vec3;
 use std::f32::consts::{FRAC_1_PI, PI};
 
 /// The BRDF value for unit `wo`, `wi` and shading normal `n` (all on the same side), with the
-/// material's constant albedo.
+/// material's constant values.
 #[inline]
 pub fn brdf(m: &Material, n: Vec3, wo: Vec3, wi: Vec3) -> Vec3 {
-    brdf_with_albedo(m, m.albedo, n, wo, wi)
+    brdf_at(m, &m.surface_at(None, None), n, wo, wi)
 }
 
-/// [`brdf`] with the diffuse reflectance at the shading point (textured materials: the
-/// texture's value there, from [`Material::albedo_at`]).
+/// [`brdf`] with the surface values at the shading point (textured materials: the
+/// textures' values there, from [`Material::surface_at`]).
 #[inline]
-pub fn brdf_with_albedo(m: &Material, albedo: Vec3, n: Vec3, wo: Vec3, wi: Vec3) -> Vec3 {
-    let diffuse = albedo * FRAC_1_PI;
+pub fn brdf_at(m: &Material, s: &SurfacePoint, n: Vec3, wo: Vec3, wi: Vec3) -> Vec3 {
+    let diffuse = s.albedo * FRAC_1_PI;
     match m.kind {
         MaterialKind::Lambert => diffuse,
         MaterialKind::BlinnPhong => diffuse + specular_brdf(m, n, wo, wi),
-        MaterialKind::Metal | MaterialKind::Plastic => microfacet_brdf(m, albedo, n, wo, wi),
+        MaterialKind::Metal | MaterialKind::Plastic => microfacet_brdf(m, s, n, wo, wi),
     }
 }
 
 /// A metal's or plastic's BRDF value (its non-delta lobes), as the path integrator's BSDF
 /// evaluates it.
 #[inline]
-fn microfacet_brdf(m: &Material, albedo: Vec3, n: Vec3, wo: Vec3, wi: Vec3) -> Vec3 {
-    Bsdf::new(m, albedo, n, n, true).local_brdf(wo, wi)
+fn microfacet_brdf(m: &Material, s: &SurfacePoint, n: Vec3, wo: Vec3, wi: Vec3) -> Vec3 {
+    Bsdf::new(m, s, n, n, true).local_brdf(wo, wi)
 }
 
 /// The BRDF's specular part alone (zero for Lambert): for Lambert and Blinn-Phong
@@ -46,7 +47,7 @@ pub fn specular_brdf(m: &Material, n: Vec3, wo: Vec3, wi: Vec3) -> Vec3 {
     match m.kind {
         MaterialKind::Lambert => Vec3::ZERO,
         MaterialKind::BlinnPhong => m.specular * blinn_phong_lobe(m.shininess, n, wo, wi),
-        MaterialKind::Metal | MaterialKind::Plastic => microfacet_brdf(m, m.albedo, n, wo, wi),
+        MaterialKind::Metal | MaterialKind::Plastic => microfacet_brdf(m, &m.surface_at(None, None), n, wo, wi),
     }
 }
 

@@ -61,7 +61,7 @@ pub fn depth_far(scene: &Scene) -> f32 {
 /// The value of a non-shaded view for one camera ray (`far` from [`depth_far`]).
 pub fn view_value(scene: &Scene, view: View, ray: &Ray, far: f32) -> Vec3 {
     let mut cost = TraversalCost::default();
-    let hit = scene.geometry.intersect(ray, f32::INFINITY, &mut cost);
+    let hit = scene.intersect(ray, f32::INFINITY, &mut cost);
     if view == View::Cost {
         return heat_ramp((cost.nodes + cost.prims) as f32 / COST_SCALE);
     }

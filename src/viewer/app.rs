@@ -898,7 +898,7 @@ impl GlintApp {
         let cam = scene.camera;
         let ray = crate::math::Ray::new(cam.position, cam.direction_through(fx, fy));
         let mut cost = crate::scene::geometry::TraversalCost::default();
-        if let Some(hit) = scene.geometry.intersect(&ray, f32::INFINITY, &mut cost) {
+        if let Some(hit) = scene.intersect(&ray, f32::INFINITY, &mut cost) {
             let along_axis = hit.t * ray.d.dot(cam.forward);
             if along_axis.is_finite() && along_axis > 0.0 {
                 self.desc.camera.focus_distance = Some(along_axis);

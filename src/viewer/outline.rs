@@ -18,7 +18,7 @@ pub const NO_OBJECT: u32 = u32::MAX;
 pub fn object_at(scene: &Scene, fx: f32, fy: f32) -> Option<u32> {
     let ray = scene.camera.generate_ray(fx, fy, (0.5, 0.5));
     let mut cost = TraversalCost::default();
-    match scene.geometry.intersect(&ray, f32::INFINITY, &mut cost)?.prim {
+    match scene.intersect(&ray, f32::INFINITY, &mut cost)?.prim {
         PrimRef::Sphere(s) => Some(scene.geometry.spheres[s as usize].object),
         PrimRef::Triangle(t) => Some(scene.geometry.triangle_object(t)),
     }

@@ -1,26 +1,53 @@
-//! glTF materials mapped onto Glint's: the metallic-roughness model becomes a `metal`
-//! (metallic at least 0.5) or a `plastic` (a dielectric coat over the base colour), transmission becomes the
-//! smooth dielectric, emission (with `KHR_materials_emissive_strength`) the emission; the base
-//! colour texture is decoded here (sRGB, through [`Texture`]) with the base colour factor
-//! folded in, since a Glint texture replaces the albedo rather than multiplying it.
+//! glTF materials mapped onto Glint's: the metallic-roughness model becomes a `metal` whose
+//! `metallic` weight blends it with a plastic (a dielectric coat over the base colour, as the
+//! spec's Appendix B mixes the two), or a `plastic` where metallic is 0; transmission becomes
+//! the smooth dielectric, emission (with `KHR_materials_emissive_strength`) the emission;
+//! alphaMode MASK an alpha-tested cut-out, `doubleSided = false` back-face culling. Textures
+//! are decoded here through [`Texture`] (base colour and emissive as sRGB, metallic-roughness
+//! as linear data) with their factors folded in, since a Glint texture replaces the value it
+//! stands for rather than multiplying it.
 //!
-//! Deliberately not mapped (a warning names them once per file): metallic-roughness, normal,
-//! occlusion and emissive textures, alpha modes, texture coordinate sets other than 0.
+//! Deliberately not mapped (a warning names them once per file): normal and occlusion
+//! textures, alphaMode BLEND (rendered opaque), texture coordinate sets other than 0.
 
 use super::data::{read_uri, view_bytes};
-use crate::scene::texture::{Texture, TextureMap};
+use crate::scene::Material;
+use crate::scene::material::Cutout;
+use crate::scene::texture::{Encoding, Texture, TextureMap};
 use crate::scene_desc::{MaterialDesc, MaterialKind, TextureWrap};
 use glam::{Vec2, Vec3};
 use std::collections::BTreeSet;
 use std::path::Path;
 use std::sync::Arc;
 
-/// A converted material: its description (validated values) and its decoded base colour
-/// texture, if it has one that could be read.
+/// A converted material: its description (validated values) and its decoded textures, those
+/// that could be read.
 #[derive(Clone, Debug)]
 pub struct GltfMaterial {
     pub desc: MaterialDesc,
     pub albedo_map: Option<TextureMap>,
+    /// Roughness (green) and metallic (blue), the factors folded in.
+    pub surface_map: Option<TextureMap>,
+    /// Emission, the emissive factor and strength folded in.
+    pub emission_map: Option<TextureMap>,
+    /// alphaMode MASK's test.
+    pub cutout: Option<Cutout>,
+}
+
+impl GltfMaterial {
+    /// The render-ready material.
+    pub fn material(&self) -> Material {
+        let mut m = Material::from_desc(&self.desc);
+        m.albedo_map = self.albedo_map.clone();
+        if let Some(map) = &self.surface_map {
+            m.set_surface_map(map.clone());
+        }
+        if let Some(map) = &self.emission_map {
+            m.set_emission_map(map.clone());
+        }
+        m.cutout = self.cutout.clone();
+        m
+    }
 }
 
 /// A reflectance component from the file, brought into [0, 1] (JSON can spell numbers that
@@ -35,7 +62,19 @@ pub struct Images<'a> {
     pub buffers: &'a [Vec<u8>],
     pub dir: &'a Path,
     pub label: &'a str,
-    decoded: Vec<Option<Result<Arc<Texture>, String>>>,
+    /// Per image: as sRGB colour, as linear data, its alpha (None: no alpha channel).
+    decoded: Vec<[Option<Decoded>; 3]>,
+}
+
+/// A decoded image (None: an alpha channel the image lacks), or why it cannot be used.
+type Decoded = Result<Option<Arc<Texture>>, String>;
+
+/// How an image is read (the index into [`Images`]' per-image slots).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Read {
+    Colour = 0,
+    Data = 1,
+    Alpha = 2,
 }
 
 impl<'a> Images<'a> {
@@ -45,16 +84,22 @@ impl<'a> Images<'a> {
             buffers,
             dir,
             label,
-            decoded: vec![None; doc.images().count()],
+            decoded: vec![[None, None, None]; doc.images().count()],
         }
     }
 
-    /// The decoded image `index`, or why it cannot be used.
-    fn get(&mut self, i: usize) -> Result<Arc<Texture>, String> {
-        if let Some(Some(r)) = self.decoded.get(i) {
+    /// Image `i` read as `how` says (Ok(None): an alpha channel it lacks), or why it cannot
+    /// be used.
+    fn get(&mut self, i: usize, how: Read) -> Decoded {
+        if let Some(Some(r)) = self.decoded.get(i).map(|d| &d[how as usize]) {
             return r.clone();
         }
         let label = format!("{} images[{i}]", self.label);
+        let decode = |b: &[u8]| match how {
+            Read::Colour => Texture::from_encoded(b, &label).map(|t| Some(Arc::new(t))),
+            Read::Data => Texture::from_encoded_as(b, &label, Encoding::Linear).map(|t| Some(Arc::new(t))),
+            Read::Alpha => Texture::alpha_from_encoded(b, &label).map(|t| t.map(Arc::new)),
+        };
         // Read from the JSON, not `Image::source`, which panics on an image with a buffer
         // view but no mimeType, or with neither a buffer view nor a URI.
         let json = self.doc.as_json().images.get(i);
@@ -64,17 +109,15 @@ impl<'a> Images<'a> {
         let r = match (view, json.and_then(|j| j.uri.as_deref())) {
             (Some(view), _) => view_bytes(&view, self.buffers)
                 .map_err(|e| e.to_string())
-                .and_then(|b| Texture::from_encoded(b, &label)),
+                .and_then(decode),
             (None, Some(uri)) => match super::data::data_uri(uri) {
-                Some(bytes) => bytes.and_then(|b| Texture::from_encoded(&b, &label)),
-                None => read_uri(uri, self.dir, crate::scene::texture::MAX_TEXTURE_BYTES)
-                    .and_then(|b| Texture::from_encoded(&b, &label)),
+                Some(bytes) => bytes.and_then(|b| decode(&b)),
+                None => read_uri(uri, self.dir, crate::scene::texture::MAX_TEXTURE_BYTES).and_then(|b| decode(&b)),
             },
             (None, None) => Err("has neither a bufferView nor a uri".into()),
-        }
-        .map(Arc::new);
+        };
         if let Some(slot) = self.decoded.get_mut(i) {
-            *slot = Some(r.clone());
+            slot[how as usize] = Some(r.clone());
         }
         r
     }
@@ -116,8 +159,8 @@ fn convert(
         .filter(|s| s.is_finite() && *s >= 0.0)
         .unwrap_or(1.0);
     let emission = m.emissive_factor().map(|e| (unit(e) * strength).min(1e9));
-    // A coat of ior 1 reflects nothing: such a plastic is a Lambert surface.
-    let kind = if metallic >= 0.5 {
+    // Metallic 0 is a plastic; a coat of ior 1 reflects nothing: such a plastic is Lambert.
+    let kind = if metallic > 0.0 {
         MaterialKind::Metal
     } else if (ior - 1.0).abs() < 1e-4 {
         MaterialKind::Lambert
@@ -133,50 +176,70 @@ fn convert(
     desc.roughness = roughness;
     desc.ior = ior;
     desc.transparency = transmission;
+    desc.metallic = (kind == MaterialKind::Metal && metallic < 1.0).then_some(metallic);
     desc.emission = emission.iter().any(|&e| e > 0.0).then_some(emission);
-    let albedo_map = pbr.base_color_texture().and_then(|info| {
-        if info.tex_coord() != 0 {
-            ignored.insert("texture coordinate sets other than TEXCOORD_0");
-        }
+    desc.double_sided = (!m.double_sided()).then_some(false);
+
+    let mut texture = |info: Option<gltf::texture::Info>, key: &str, how: Read, scale: Vec3| {
+        let info = info?;
         let tex = info.texture();
-        match images.get(tex.source().index()) {
+        let image = tex.source().index();
+        match images.get(image, how) {
             Ok(t) => {
-                let factor = Vec3::from(albedo);
-                let texture = if factor == Vec3::ONE {
+                let t = t?;
+                let texture = if scale == Vec3::ONE {
                     t
                 } else {
-                    Arc::new(t.scaled(factor))
+                    Arc::new(t.scaled(scale))
                 };
-                let sampler = tex.sampler();
-                let wrap = |w| match w {
-                    gltf::texture::WrappingMode::ClampToEdge => TextureWrap::Clamp,
-                    _ => TextureWrap::Repeat,
-                };
-                if sampler.wrap_s() != sampler.wrap_t() {
-                    ignored.insert("different wrapping in s and t (s is used)");
-                }
-                if matches!(sampler.wrap_s(), gltf::texture::WrappingMode::MirroredRepeat) {
-                    ignored.insert("mirrored repeat (repeat is used)");
-                }
-                let (scale, offset) = uv_transform(info.texture_transform(), ignored);
-                Some(TextureMap {
-                    texture,
-                    wrap: wrap(sampler.wrap_s()),
-                    scale,
-                    offset,
-                })
+                Some(lookup(texture, &info, ignored))
             }
             Err(why) => {
-                warnings.push(format!(
-                    "{path}.pbrMetallicRoughness.baseColorTexture: images[{}]: {why}; the base colour is used",
-                    tex.source().index()
-                ));
+                warnings.push(format!("{path}.{key}: images[{image}]: {why}; the factor is used"));
                 None
             }
         }
-    });
-    if pbr.metallic_roughness_texture().is_some() {
-        ignored.insert("metallicRoughnessTexture");
+    };
+    let albedo_map = texture(
+        pbr.base_color_texture(),
+        "pbrMetallicRoughness.baseColorTexture",
+        Read::Colour,
+        Vec3::from(albedo),
+    );
+    let cutout = match m.alpha_mode() {
+        gltf::material::AlphaMode::Mask => Some(Cutout {
+            cutoff: m.alpha_cutoff().filter(|c| c.is_finite()).unwrap_or(0.5),
+            alpha: unit(base[3]),
+            // The alpha of the image the colour came from (decoding failed: warned already).
+            map: if albedo_map.is_some() {
+                texture(
+                    pbr.base_color_texture(),
+                    "pbrMetallicRoughness.baseColorTexture",
+                    Read::Alpha,
+                    Vec3::ONE,
+                )
+            } else {
+                None
+            },
+        }),
+        gltf::material::AlphaMode::Blend | gltf::material::AlphaMode::Opaque => None,
+    };
+    let surface_map = if matches!(kind, MaterialKind::Metal | MaterialKind::Plastic) {
+        texture(
+            pbr.metallic_roughness_texture(),
+            "pbrMetallicRoughness.metallicRoughnessTexture",
+            Read::Data,
+            Vec3::new(1.0, roughness, metallic),
+        )
+    } else {
+        None
+    };
+    let emission_map = match desc.emission {
+        Some(e) => texture(m.emissive_texture(), "emissiveTexture", Read::Colour, Vec3::from(e)),
+        None => None,
+    };
+    if m.alpha_mode() == gltf::material::AlphaMode::Blend {
+        ignored.insert("alphaMode BLEND (rendered opaque)");
     }
     if m.normal_texture().is_some() {
         ignored.insert("normalTexture");
@@ -184,13 +247,34 @@ fn convert(
     if m.occlusion_texture().is_some() {
         ignored.insert("occlusionTexture");
     }
-    if m.emissive_texture().is_some() {
-        ignored.insert("emissiveTexture");
+    GltfMaterial {
+        desc,
+        albedo_map,
+        surface_map,
+        emission_map,
+        cutout,
     }
-    if m.alpha_mode() != gltf::material::AlphaMode::Opaque {
-        ignored.insert("alphaMode MASK and BLEND (surfaces are opaque)");
+}
+
+/// A texture's lookup: its sampler's wrapping per axis and its `KHR_texture_transform`.
+fn lookup(texture: Arc<Texture>, info: &gltf::texture::Info, ignored: &mut BTreeSet<&'static str>) -> TextureMap {
+    if info.tex_coord() != 0 {
+        ignored.insert("texture coordinate sets other than TEXCOORD_0");
     }
-    GltfMaterial { desc, albedo_map }
+    let sampler = info.texture().sampler();
+    let wrap = |w| match w {
+        gltf::texture::WrappingMode::ClampToEdge => TextureWrap::Clamp,
+        gltf::texture::WrappingMode::MirroredRepeat => TextureWrap::Mirror,
+        gltf::texture::WrappingMode::Repeat => TextureWrap::Repeat,
+    };
+    let (scale, offset) = uv_transform(info.texture_transform(), ignored);
+    TextureMap {
+        texture,
+        // glTF's t runs down the image and Glint's v up: the axis is the same, so is its wrap.
+        wrap: [wrap(sampler.wrap_s()), wrap(sampler.wrap_t())],
+        scale,
+        offset,
+    }
 }
 
 /// `KHR_texture_transform`'s offset and scale as a Glint lookup `uv * scale + offset`. glTF
