@@ -552,8 +552,8 @@ fn cameras_and_punctual_lights_convert_to_glint_units() {
     d.write_base64(&path, rest);
     let model = load(&path);
     let cam = model.camera.as_ref().expect("camera");
-    assert!(close(cam.position, Vec3::new(0.0, 1.0, 5.0)));
-    assert!(close(cam.look_at, Vec3::new(0.0, 1.0, 4.0)));
+    assert!(close(cam.position.as_vec3(), Vec3::new(0.0, 1.0, 5.0)));
+    assert!(close(cam.look_at.as_vec3(), Vec3::new(0.0, 1.0, 4.0)));
     assert!((cam.vfov_deg - 0.5f32.to_degrees()).abs() < 1e-4);
     assert_eq!(model.lights.len(), 3);
     let l = &model.lights;
@@ -1246,5 +1246,67 @@ fn metallic_zero_and_one_render_the_plastic_and_the_metal_bit_for_bit() {
         let mean = |img: &[Vec3]| img.iter().map(|v| v.element_sum() as f64).sum::<f64>();
         let (a, b, h) = (mean(&plastic), mean(&metal), mean(&half));
         assert!(h > a.min(b) && h < a.max(b), "{integrator}: {a} {h} {b}");
+    }
+}
+
+/// A glTF file placed at survey coordinates by its node translations (as GIS and CAD exports
+/// are) opens like the same file at the origin: node transforms are read and composed in
+/// f64 until the scene's local origin is taken out.
+#[test]
+fn a_gltf_model_placed_far_away_by_its_nodes_opens_like_the_one_at_the_origin() {
+    let dir = scratch("far_nodes");
+    let write = |name: &str, root: [f64; 3]| {
+        let mut d = Doc::default();
+        // A 2 x 1 x 1 box, its corners numbered as the OBJ box's.
+        let corners: Vec<Vec3> = (0..8)
+            .map(|i| Vec3::new(2.0 * (i & 1) as f32, ((i >> 1) & 1) as f32, (i >> 2) as f32))
+            .collect();
+        let p = d.positions(&corners);
+        let quads = [
+            [0, 2, 3, 1],
+            [4, 5, 7, 6],
+            [0, 1, 5, 4],
+            [2, 6, 7, 3],
+            [0, 4, 6, 2],
+            [1, 3, 7, 5],
+        ];
+        let tris: Vec<u32> = quads
+            .iter()
+            .flat_map(|q| [q[0], q[1], q[2], q[0], q[2], q[3]])
+            .collect();
+        let i = d.indices(&tris, 5123);
+        let rest = json!({
+            // Two boxes under their own far-away roots: f32 translations would move them
+            // apart or together by up to half a unit at 5e6.
+            "nodes": [
+                {"translation": root, "children": [1]},
+                {"translation": [0.25, 0.5, 0.125], "mesh": 0},
+                {"translation": [root[0] + 3.3, root[1] + 0.45, root[2] + 0.2], "mesh": 0},
+            ],
+            "scenes": [{"nodes": [0, 2]}],
+            "meshes": [{"primitives": [{"attributes": {"POSITION": p}, "indices": i, "material": 0}]}],
+            "materials": [{"doubleSided": true,
+                "pbrMetallicRoughness": {"baseColorFactor": [0.8, 0.05, 0.05, 1.0], "metallicFactor": 0.0}}],
+        });
+        let path = dir.join(format!("{name}.gltf"));
+        // serde_json writes f64 translations with every digit.
+        d.write_base64(&path, rest);
+        path
+    };
+    let near = opened_model_albedo(&write("near", [0.0; 3]));
+    let red = |v: &Vec3| (v.x - 0.8).abs() < 1e-3 && v.y < 0.1;
+    let count = near.iter().filter(|v| red(v)).count();
+    assert!(count > 64 * 48 / 20, "the box fills part of the frame: {count} pixels");
+    for (name, root) in [
+        ("survey", [148376.3, 1234.7, -223423.9]),
+        ("five_million", [5e6 + 0.3, 5e6 + 0.7, 5e6 + 0.1]),
+    ] {
+        let far = opened_model_albedo(&write(name, root));
+        let differ = near
+            .iter()
+            .zip(&far)
+            .filter(|(x, y)| (**x - **y).abs().max_element() > 1e-3)
+            .count();
+        assert!(differ <= 3, "{name}: {differ} pixels differ from the box at the origin");
     }
 }

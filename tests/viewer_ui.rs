@@ -310,11 +310,14 @@ fn focusing_on_a_surface_and_switching_the_view_re_render() {
 }
 
 /// The path-tracing controls edit the scene and re-render it: the integrator switch, a
-/// material turned into rough metal and made emissive, and a constant sky with its intensity.
+/// material turned into a rough, half-metallic, single-sided metal and made emissive, and a
+/// constant sky with its intensity.
 #[test]
 fn path_tracing_controls_edit_the_scene_and_re_render() {
     use glint::scene_desc::{Integrator, MaterialKind};
     let (mut h, _dir) = open("path");
+    // Tall enough for a metal's inspector and the environment section below it unscrolled.
+    h.set_size(egui::vec2(1280.0, 1200.0));
     let old_gen = h.state().generation;
     h.get_by_label("path").click();
     step_until(&mut h, "the path render", |a| a.generation > old_gen && converged(a));
@@ -328,6 +331,8 @@ fn path_tracing_controls_edit_the_scene_and_re_render() {
     h.get_by_label("metal").click();
     h.step();
     h.get_by_label("roughness").set_value_accesskit(0.4);
+    h.get_by_label("metallic").set_value_accesskit(0.5);
+    h.get_by_label("double-sided").click();
     h.get_by_label("emissive").click();
     h.step();
     h.get_by_label("emission green").set_value_accesskit(3.0);
@@ -342,11 +347,13 @@ fn path_tracing_controls_edit_the_scene_and_re_render() {
     let m = &app.desc.materials[0];
     assert_eq!(m.kind, MaterialKind::Metal);
     assert!((m.roughness - 0.4).abs() < 1e-6, "{}", m.roughness);
+    assert_eq!((m.metallic, m.double_sided), (Some(0.5), Some(false)));
     assert_eq!(m.emission.map(|e| e[1]), Some(3.0));
     let env = app.desc.environment.as_ref().expect("an environment");
     assert!(env.color.is_some() && env.intensity == 2.0);
     let scene = app.scene.as_ref().expect("scene");
     assert!(scene.materials[0].is_emissive() && scene.environment.is_some());
+    assert_eq!(scene.materials[0].metallic, 0.5, "a metal blended with its coat");
     assert!(!scene.emitters.is_empty(), "the emissive ball is a light");
     assert!(app.image.linear.iter().all(|c| c.is_finite()));
 }

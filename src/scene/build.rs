@@ -464,10 +464,10 @@ impl SceneBuilder {
                         .map(|inst| {
                             // A root mesh keeps the object's transform bit for bit (a product
                             // with the identity could turn -0 into +0).
-                            let t = if inst.world_from_mesh == glam::Mat4::IDENTITY {
+                            let t = if inst.world_from_mesh == glam::DMat4::IDENTITY {
                                 transform
                             } else {
-                                Transform::from_matrix(transform.world_from_object * inst.world_from_mesh)
+                                Transform::placed_within(scale, rotate, translate, origin, inst.world_from_mesh)
                             };
                             (model.meshes[inst.mesh].clone(), t)
                         })

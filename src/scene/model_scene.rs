@@ -49,10 +49,10 @@ fn read_model(path: &Path) -> Result<ModelFacts, String> {
     if is_gltf_path(path) {
         let model = load_gltf_file(path).map_err(|e| e.to_string())?;
         return Ok(ModelFacts {
-            bounds: model.bounds().map(|(lo, hi)| (lo.as_dvec3(), hi.as_dvec3())),
+            bounds: model.bounds(),
             camera: model.camera.as_ref().map(|c| CameraDesc {
-                position: c.position.as_dvec3().to_array(),
-                look_at: c.look_at.as_dvec3().to_array(),
+                position: c.position.to_array(),
+                look_at: c.look_at.to_array(),
                 up: c.up.to_array(),
                 vfov_deg: c.vfov_deg,
                 aperture_radius: 0.0,

@@ -60,6 +60,14 @@ impl Transform {
         Self::from_matrix(m.as_mat4())
     }
 
+    /// [`Transform::placed`] for a mesh inside a file that places it with its own matrix
+    /// (`inner`: a glTF node's, composed in f64): the whole product is formed in f64 and the
+    /// origin taken out before it is rounded to f32.
+    pub fn placed_within(scale: Vec3, rotate_deg: Vec3, translate: DVec3, origin: DVec3, inner: DMat4) -> Self {
+        let m = DMat4::from_translation(-origin) * matrix64(scale, rotate_deg, translate) * inner;
+        Self::from_matrix(m.as_mat4())
+    }
+
     /// Object-space point `p` (a sphere's centre, f64) placed as [`Transform::placed`]
     /// places a mesh: near the origin exactly as the f32 transform does, far from it in f64.
     pub fn placed_point(scale: Vec3, rotate_deg: Vec3, translate: DVec3, origin: DVec3, p: DVec3) -> Vec3 {

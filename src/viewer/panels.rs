@@ -558,6 +558,30 @@ impl GlintApp {
         if matches!(m.kind, MaterialKind::Metal | MaterialKind::Plastic) {
             // GGX with alpha = roughness^2; 0 is the perfect mirror (metal) or smooth coat.
             num(ui, "roughness", &mut m.roughness, 0.005, 0.0..=1.0);
+        } else {
+            // A roughness texture has nothing to vary on the other kinds (the builder refuses it).
+            m.metallic_roughness_texture = None;
+        }
+        if m.kind == MaterialKind::Metal {
+            // The metal's weight; the rest is a plastic coat of the same values (glTF's mix).
+            let mut k = m.metallic.unwrap_or(1.0);
+            num(ui, "metallic", &mut k, 0.005, 0.0..=1.0);
+            m.metallic = (k < 1.0).then_some(k);
+        } else {
+            m.metallic = None;
+        }
+        if m.albedo_texture.is_some() {
+            let mut cut = m.alpha_cutoff.is_some();
+            ui.checkbox(&mut cut, "alpha cut-out")
+                .on_hover_text("Where the albedo texture's alpha is below the cutoff, the surface is not there");
+            match (cut, m.alpha_cutoff) {
+                (true, None) => m.alpha_cutoff = Some(0.5),
+                (false, Some(_)) => m.alpha_cutoff = None,
+                _ => {}
+            }
+            if let Some(c) = m.alpha_cutoff.as_mut() {
+                num(ui, "alpha cutoff", c, 0.005, 0.0..=1.0);
+            }
         }
         // Emission makes every object with this material a light (front side only).
         let mut emissive = m.emission.is_some();
@@ -574,7 +598,13 @@ impl GlintApp {
             m.transparency = 1.0 - m.reflectivity;
         }
         num(ui, "ior", &mut m.ior, 0.005, 0.01..=10.0);
-        ui.checkbox(&mut m.fresnel, "fresnel");
+        ui.horizontal(|ui| {
+            ui.checkbox(&mut m.fresnel, "fresnel");
+            let mut two_sided = m.double_sided.unwrap_or(true);
+            ui.checkbox(&mut two_sided, "double-sided")
+                .on_hover_text("Off: meshes are invisible from behind (back faces culled for every ray)");
+            m.double_sided = (!two_sided).then_some(false);
+        });
     }
 
     fn lights_ui(&mut self, ui: &mut Ui) {

@@ -28,7 +28,7 @@ pub use materials::GltfMaterial;
 
 use super::obj::{MAX_OBJ_BYTES, ObjLimits, ObjMesh};
 use crate::scene_desc::LightDesc;
-use glam::{Mat4, Vec3};
+use glam::{DMat4, DVec3, Vec3};
 use std::collections::BTreeSet;
 use std::path::Path;
 use std::sync::Arc;
@@ -83,7 +83,7 @@ impl std::error::Error for GltfError {}
 #[derive(Clone, Debug, PartialEq)]
 pub struct GltfInstance {
     pub mesh: usize,
-    pub world_from_mesh: Mat4,
+    pub world_from_mesh: DMat4,
     /// The glTF node index, for messages.
     pub node: usize,
 }
@@ -91,8 +91,8 @@ pub struct GltfInstance {
 /// The file's first perspective camera, in file space.
 #[derive(Clone, Debug, PartialEq)]
 pub struct GltfCamera {
-    pub position: Vec3,
-    pub look_at: Vec3,
+    pub position: DVec3,
+    pub look_at: DVec3,
     pub up: Vec3,
     pub vfov_deg: f32,
 }
@@ -120,12 +120,12 @@ impl GltfModel {
 
     /// Bounds of every placed vertex in file space (None when nothing is placed or no vertex
     /// is finite).
-    pub fn bounds(&self) -> Option<(Vec3, Vec3)> {
-        let mut lo = Vec3::INFINITY;
-        let mut hi = Vec3::NEG_INFINITY;
+    pub fn bounds(&self) -> Option<(DVec3, DVec3)> {
+        let mut lo = DVec3::INFINITY;
+        let mut hi = DVec3::NEG_INFINITY;
         for inst in &self.instances {
             for p in &self.meshes[inst.mesh].positions {
-                let w = inst.world_from_mesh.transform_point3(*p);
+                let w = inst.world_from_mesh.transform_point3(p.as_dvec3());
                 if w.is_finite() {
                     lo = lo.min(w);
                     hi = hi.max(w);
@@ -185,7 +185,7 @@ pub fn load_gltf_bytes(bytes: &[u8], dir: &Path, label: &str, limits: &ObjLimits
         }
     }
     let buffers = data::load_buffers(&doc, container.bin, dir, MAX_OBJ_BYTES)?;
-    let flat = nodes::flatten_default_scene(&doc, &mut model.warnings)?;
+    let flat = nodes::flatten_default_scene(&doc, container.json, &mut model.warnings)?;
     let mut mesh_slot = vec![None; doc.meshes().count()];
     let meshes: Vec<gltf::Mesh> = doc.meshes().collect();
     let mut budget = meshes::Budget {

@@ -2,15 +2,20 @@
 //! child, mesh nodes listed with their file-space transforms, the first perspective camera and
 //! the punctual lights converted (see the parent module for units). Nodes must form trees; a
 //! cycle or a node with two parents is an error naming the node.
+//!
+//! Transforms are composed in f64, with each node's translation (or matrix) read from the JSON
+//! text in f64 ([`precise_locals`]): a file placed at survey coordinates by its node
+//! translations (as GIS and CAD exports are) keeps its precision until the scene builder takes
+//! out the local origin. (The `gltf` crate parses them as f32, quantised to half a unit at 5e6.)
 
 use super::{GltfCamera, GltfError, MAX_INSTANCES};
 use crate::scene_desc::{LightDesc, LightKind};
-use glam::{Mat3, Mat4, Vec3};
+use glam::{DMat3, DMat4, DQuat, DVec3, Vec3};
 
 /// What the default scene's node tree holds, flattened.
 pub struct Flat {
     /// Mesh nodes in depth-first order: node index, mesh index, file-space transform.
-    pub mesh_nodes: Vec<(usize, usize, Mat4)>,
+    pub mesh_nodes: Vec<(usize, usize, DMat4)>,
     pub camera: Option<GltfCamera>,
     pub lights: Vec<LightDesc>,
 }
@@ -18,7 +23,8 @@ pub struct Flat {
 /// Walks the default scene (or the first scene; or, with no scenes, every node without a
 /// parent) depth first, composing transforms parent times child. Nodes must form trees: a
 /// node with two parents, or a cycle, is an error.
-pub fn flatten_default_scene(doc: &gltf::Document, warnings: &mut Vec<String>) -> Result<Flat, GltfError> {
+pub fn flatten_default_scene(doc: &gltf::Document, json: &[u8], warnings: &mut Vec<String>) -> Result<Flat, GltfError> {
+    let precise = precise_locals(doc, json);
     let nodes: Vec<gltf::Node> = doc.nodes().collect();
     let mut parent: Vec<Option<usize>> = vec![None; nodes.len()];
     for n in &nodes {
@@ -60,7 +66,7 @@ pub fn flatten_default_scene(doc: &gltf::Document, warnings: &mut Vec<String>) -
         lights: Vec::new(),
     };
     let mut seen = vec![false; nodes.len()];
-    let mut stack: Vec<(usize, Mat4)> = Vec::new();
+    let mut stack: Vec<(usize, DMat4)> = Vec::new();
     for (k, &r) in roots.iter().enumerate().rev() {
         if let Some(p) = parent[r] {
             return Err(GltfError::new(
@@ -68,7 +74,7 @@ pub fn flatten_default_scene(doc: &gltf::Document, warnings: &mut Vec<String>) -
                 format!("node {r} is a child of node {p}, not a root"),
             ));
         }
-        stack.push((r, Mat4::IDENTITY));
+        stack.push((r, DMat4::IDENTITY));
     }
     while let Some((i, parent_world)) = stack.pop() {
         if std::mem::replace(&mut seen[i], true) {
@@ -78,7 +84,10 @@ pub fn flatten_default_scene(doc: &gltf::Document, warnings: &mut Vec<String>) -
             ));
         }
         let node = &nodes[i];
-        let local = Mat4::from_cols_array_2d(&node.transform().matrix());
+        let local = match precise.get(i).copied().flatten() {
+            Some(m) => m,
+            None => glam::Mat4::from_cols_array_2d(&node.transform().matrix()).as_dmat4(),
+        };
         if !local.is_finite() {
             return Err(GltfError::new(
                 &format!("nodes[{i}]"),
@@ -87,7 +96,7 @@ pub fn flatten_default_scene(doc: &gltf::Document, warnings: &mut Vec<String>) -
         }
         let world = parent_world * local;
         if let Some(mesh) = node.mesh() {
-            let det = Mat3::from_mat4(world).determinant();
+            let det = DMat3::from_mat4(world).as_mat3().determinant();
             if !world.is_finite() || !det.is_finite() || det == 0.0 {
                 warnings.push(format!(
                     "nodes[{i}]: its transform is singular or overflows (a zero scale?); its mesh is not placed"
@@ -120,7 +129,7 @@ pub fn flatten_default_scene(doc: &gltf::Document, warnings: &mut Vec<String>) -
 fn convert_camera(
     doc: &gltf::Document,
     cam: &gltf::Camera,
-    world: Mat4,
+    world: DMat4,
     node: usize,
     warnings: &mut Vec<String>,
 ) -> Option<GltfCamera> {
@@ -137,9 +146,9 @@ fn convert_camera(
         return None;
     };
     // A glTF camera looks down its local -z with +y up.
-    let position = world.transform_point3(Vec3::ZERO);
-    let forward = world.transform_vector3(Vec3::NEG_Z).normalize_or_zero();
-    let up = world.transform_vector3(Vec3::Y).normalize_or_zero();
+    let position = world.transform_point3(DVec3::ZERO);
+    let forward = world.transform_vector3(DVec3::NEG_Z).normalize_or_zero().as_vec3();
+    let up = world.transform_vector3(DVec3::Y).normalize_or_zero().as_vec3();
     let vfov_deg = p.yfov.to_degrees();
     if !position.is_finite() || forward == Vec3::ZERO || up == Vec3::ZERO || forward.cross(up).length() < 1e-4 {
         warnings.push(format!(
@@ -150,7 +159,7 @@ fn convert_camera(
     }
     Some(GltfCamera {
         position,
-        look_at: position + forward,
+        look_at: position + forward.as_dvec3(),
         up,
         vfov_deg: if vfov_deg.is_finite() {
             vfov_deg.clamp(0.01, 179.0)
@@ -162,7 +171,7 @@ fn convert_camera(
 
 fn convert_light(
     light: &gltf::khr_lights_punctual::Light,
-    world: Mat4,
+    world: DMat4,
     node: usize,
     warnings: &mut Vec<String>,
 ) -> Option<LightDesc> {
@@ -177,8 +186,8 @@ fn convert_light(
     } else {
         0.0
     };
-    let position = world.transform_point3(Vec3::ZERO);
-    let direction = world.transform_vector3(Vec3::NEG_Z).normalize_or_zero();
+    let position = world.transform_point3(DVec3::ZERO);
+    let direction = world.transform_vector3(DVec3::NEG_Z).normalize_or_zero().as_vec3();
     let mut desc = LightDesc {
         kind: LightKind::Point,
         name: light.name().map(str::to_string),
@@ -209,8 +218,65 @@ fn convert_light(
                 warnings.push(format!("{label}: its position is not finite; not used"));
                 return None;
             }
-            desc.position = Some(position.as_dvec3().to_array());
+            desc.position = Some(position.to_array());
         }
     }
     Some(desc)
+}
+
+/// Each node's local transform in f64 where the JSON text spells its translation or matrix
+/// (None: use the crate's f32 values). A value is taken only when it rounds to the crate's own
+/// and is finite there (so the two readings agree on everything but the precision, and a
+/// value beyond f32's range is refused as the crate's reading is); rotation and scale are the
+/// crate's, widened (their f32 rounding is relative, not absolute).
+fn precise_locals(doc: &gltf::Document, json: &[u8]) -> Vec<Option<DMat4>> {
+    let Ok(value) = serde_json::from_slice::<serde_json::Value>(json) else {
+        return Vec::new();
+    };
+    let Some(nodes) = value.get("nodes").and_then(|n| n.as_array()) else {
+        return Vec::new();
+    };
+    let numbers = |v: Option<&serde_json::Value>, n: usize| -> Option<Vec<f64>> {
+        let a = v?.as_array()?;
+        (a.len() == n).then_some(())?;
+        a.iter().map(serde_json::Value::as_f64).collect()
+    };
+    doc.nodes()
+        .map(|node| {
+            let j = nodes.get(node.index())?;
+            match node.transform() {
+                gltf::scene::Transform::Matrix { matrix } => {
+                    let m = numbers(j.get("matrix"), 16)?;
+                    let flat: Vec<f32> = matrix.iter().flatten().copied().collect();
+                    m.iter()
+                        .zip(&flat)
+                        .all(|(a, b)| *a as f32 == *b && b.is_finite())
+                        .then(|| DMat4::from_cols_slice(&m))
+                }
+                gltf::scene::Transform::Decomposed {
+                    translation,
+                    rotation,
+                    scale,
+                } => {
+                    let t = numbers(j.get("translation"), 3)?;
+                    t.iter()
+                        .zip(&translation)
+                        .all(|(a, b)| *a as f32 == *b && b.is_finite())
+                        .then(|| {
+                            let r = glam::Quat::from_array(rotation).as_dquat();
+                            let r = if r.is_finite() && r.length_squared() > 0.0 {
+                                r.normalize()
+                            } else {
+                                DQuat::IDENTITY
+                            };
+                            DMat4::from_scale_rotation_translation(
+                                Vec3::from(scale).as_dvec3(),
+                                r,
+                                DVec3::new(t[0], t[1], t[2]),
+                            )
+                        })
+                }
+            }
+        })
+        .collect()
 }
