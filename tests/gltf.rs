@@ -79,6 +79,25 @@ impl Doc {
         )
     }
 
+    /// A box's position and u16 index accessors from its eight corners (corner `i` at bit
+    /// 0 = +x, bit 1 = +y, bit 2 = +z), its faces wound outward.
+    fn box_mesh(&mut self, corners: &[Vec3]) -> (usize, usize) {
+        let p = self.positions(corners);
+        let quads = [
+            [0, 2, 3, 1],
+            [4, 5, 7, 6],
+            [0, 1, 5, 4],
+            [2, 6, 7, 3],
+            [0, 4, 6, 2],
+            [1, 3, 7, 5],
+        ];
+        let tris: Vec<u32> = quads
+            .iter()
+            .flat_map(|q| [q[0], q[1], q[2], q[0], q[2], q[3]])
+            .collect();
+        (p, self.indices(&tris, 5123))
+    }
+
     fn positions(&mut self, p: &[Vec3]) -> usize {
         let flat: Vec<f32> = p.iter().flat_map(|v| v.to_array()).collect();
         self.floats(&flat, 3)
@@ -677,20 +696,7 @@ fn a_model_opens_without_a_scene_file_framed_lit_and_grounded() {
             )
         })
         .collect();
-    let p = d.positions(&c);
-    let quads = [
-        [0, 2, 3, 1],
-        [4, 5, 7, 6],
-        [0, 1, 5, 4],
-        [2, 6, 7, 3],
-        [0, 4, 6, 2],
-        [1, 3, 7, 5],
-    ];
-    let idx: Vec<u32> = quads
-        .iter()
-        .flat_map(|q| [q[0], q[1], q[2], q[0], q[2], q[3]])
-        .collect();
-    let i = d.indices(&idx, 5123);
+    let (p, i) = d.box_mesh(&c);
     let rest = json!({
         "nodes": [{"mesh": 0}],
         "meshes": [{"primitives": [{"attributes": {"POSITION": p}, "indices": i, "material": 0}]}],
@@ -1261,20 +1267,7 @@ fn a_gltf_model_placed_far_away_by_its_nodes_opens_like_the_one_at_the_origin() 
         let corners: Vec<Vec3> = (0..8)
             .map(|i| Vec3::new(2.0 * (i & 1) as f32, ((i >> 1) & 1) as f32, (i >> 2) as f32))
             .collect();
-        let p = d.positions(&corners);
-        let quads = [
-            [0, 2, 3, 1],
-            [4, 5, 7, 6],
-            [0, 1, 5, 4],
-            [2, 6, 7, 3],
-            [0, 4, 6, 2],
-            [1, 3, 7, 5],
-        ];
-        let tris: Vec<u32> = quads
-            .iter()
-            .flat_map(|q| [q[0], q[1], q[2], q[0], q[2], q[3]])
-            .collect();
-        let i = d.indices(&tris, 5123);
+        let (p, i) = d.box_mesh(&corners);
         let rest = json!({
             // Two boxes under their own far-away roots: f32 translations would move them
             // apart or together by up to half a unit at 5e6.
