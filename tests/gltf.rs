@@ -1303,3 +1303,55 @@ fn a_gltf_model_placed_far_away_by_its_nodes_opens_like_the_one_at_the_origin() 
         assert!(differ <= 3, "{name}: {differ} pixels differ from the box at the origin");
     }
 }
+
+/// The shipped material test model (`scripts/make_gltf_materials.py`): the metallic-roughness
+/// grid, the textured sphere, the cut-out screen, the emissive panel and the single-sided
+/// cards all import as what they stand for, and its scene loads without a warning.
+#[test]
+fn the_shipped_gltf_material_model_imports_every_feature() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let model = load(&root.join("assets/gltf_materials.glb"));
+    assert!(model.warnings.is_empty(), "{:?}", model.warnings);
+    let by_name = |n: &str| {
+        model
+            .materials
+            .iter()
+            .find(|m| m.desc.name == n)
+            .unwrap_or_else(|| panic!("material {n}"))
+    };
+    for row in 0..5 {
+        for col in 0..5 {
+            let (metallic, roughness) = (row as f32 / 4.0, col as f32 / 4.0);
+            let m = by_name(&format!("metallic {metallic:.2} roughness {roughness:.2}"));
+            let kind = if row == 0 {
+                MaterialKind::Plastic
+            } else {
+                MaterialKind::Metal
+            };
+            assert_eq!((m.desc.kind, m.desc.roughness), (kind, roughness));
+            assert_eq!(m.desc.metallic, (row > 0 && row < 4).then_some(metallic));
+            assert_eq!(m.desc.double_sided, Some(false));
+        }
+    }
+    assert!(by_name("banded metallic-roughness").surface_map.is_some());
+    let leaf = by_name("leaf screen").cutout.as_ref().expect("alpha mask");
+    assert!(leaf.map.is_some() && leaf.cutoff == 0.5);
+    let panel = by_name("emissive panel").material();
+    assert!(panel.emission_map.is_some() && panel.is_emissive());
+    let s = Scene::load(&root.join("scenes/gltf_materials.toml")).unwrap_or_else(|e| panic!("{e}"));
+    assert!(s.warnings.is_empty(), "{:?}", s.warnings);
+    assert!(s.hit_filter.is_some() && !s.emitters.is_empty());
+    // The card turned away from the camera shows its back: culled, the ray goes on to the sky.
+    let mut cost = Default::default();
+    let to_card = ray(Vec3::new(-3.4, 3.6, 11.5), -Vec3::Z);
+    assert!(s.intersect(&to_card, f32::INFINITY, &mut cost).is_none());
+    let to_facing = ray(Vec3::new(3.4, 3.2, 11.5), -Vec3::Z);
+    assert!(
+        (s.intersect(&to_facing, f32::INFINITY, &mut cost)
+            .expect("the facing card")
+            .t
+            - 10.9)
+            .abs()
+            < 1e-4
+    );
+}
