@@ -109,6 +109,22 @@ changed=$(compare -metric AE -fuzz 2% "$OUT_DIR/gizmo_before.png" "$OUT_DIR/gizm
 changed=${changed%% *}
 echo "pixels changed by the gizmo drag: $changed"
 [ "${changed%.*}" -gt 2000 ] || { echo "FAIL: the gizmo drag did not change the image"; exit 1; }
+# A bare X server has no desktop portal: Ctrl+O opens Glint's own file picker (logged), which
+# Escape closes again.
+xdotool windowfocus --sync "$WIN" 2>/dev/null || true
+xdotool key ctrl+o
+picker=""
+for _ in $(seq 25); do
+    picker=$(grep -o 'file picker .*' "$OUT_DIR/glint.log" | tail -n1 || true)
+    [ -n "$picker" ] && break
+    sleep 0.2
+done
+echo "${picker:-no file picker}"
+[ -n "$picker" ] || { echo "FAIL: Ctrl+O opened no file picker"; cat "$OUT_DIR/glint.log"; exit 1; }
+sleep 1
+import -window root "$OUT_DIR/picker.png"
+xdotool key Escape
+sleep 1
 # Resize: the render's resolution follows the viewport (the last logged size shrinks).
 last_size() { grep -o 'viewport render [0-9]*x[0-9]*' "$OUT_DIR/glint.log" | tail -n1 | grep -o '[0-9]*x[0-9]*'; }
 big=$(last_size)

@@ -7,7 +7,7 @@
 
 #[path = "common/viewer_harness.rs"]
 mod viewer_harness;
-use viewer_harness::{converged, harness, step_until, temp_dir};
+use viewer_harness::{converged, harness, pick, step_until, temp_dir};
 
 use egui_kittest::Harness;
 use egui_kittest::kittest::Queryable;
@@ -124,12 +124,8 @@ fn a_reference_of_the_shown_image_measures_zero() {
     glint::image_io::save_image(&exr, &linear, w, ht, ev).expect("exr");
     glint::image_io::save_image(&png, &linear, w, ht, ev).expect("png");
     for (path, tolerance) in [(&exr, 0.0), (&png, EIGHT_BIT_TOLERANCE)] {
-        h.get_by_label("reference path").focus();
-        h.step();
-        h.get_by_label("reference path")
-            .set_text_value_accesskit(&path.display().to_string());
-        h.step();
-        h.get_by_label("Load reference").click();
+        h.get_by_label("Choose reference…").click();
+        pick(&mut h, path);
         steps(&mut h, 2);
         assert_eq!(h.state().compare.mode, CompareMode::DiffReference);
         let m = settled_metrics(&mut h);
@@ -144,24 +140,34 @@ fn a_reference_of_the_shown_image_measures_zero() {
     // A reference of another size is a message, not a panic.
     let small = dir.join("small.png");
     glint::image_io::save_image(&small, &linear[..32 * 24], 32, 24, ev).expect("small");
-    h.get_by_label("reference path").focus();
-    h.step();
-    h.get_by_label("reference path")
-        .set_text_value_accesskit(&small.display().to_string());
-    h.step();
-    h.get_by_label("Load reference").click();
+    h.get_by_label("Choose reference…").click();
+    pick(&mut h, &small);
     steps(&mut h, 4);
     let problem = h.state().compare_problem().expect("a size message");
     assert!(problem.contains("32x24") && problem.contains("64x48"), "{problem}");
     assert!(h.query_by_label_contains("32x24, the image 64x48").is_some());
-    // A missing file is an error in the panel; the loaded reference stays.
+    // A missing file is refused in the picker, which stays open until cancelled; a file that
+    // is not an image is an error in the panel. Either way the loaded reference stays.
     let missing = dir.join("missing.exr");
-    h.get_by_label("reference path").focus();
+    h.get_by_label("Choose reference…").click();
     h.step();
-    h.get_by_label("reference path")
+    h.get_by_label("file name")
         .set_text_value_accesskit(&missing.display().to_string());
     h.step();
-    h.get_by_label("Load reference").click();
+    h.get_by_label("Open file").click();
+    steps(&mut h, 2);
+    assert!(h.state().dialogs.picker.is_some(), "the picker stays open");
+    assert!(h.query_by_label_contains("no file").is_some());
+    h.get_by_label("Cancel").click();
+    steps(&mut h, 2);
+    assert!(h.state().dialogs.picker.is_none());
+    let broken = dir.join("broken.png");
+    std::fs::write(&broken, b"not a png").expect("write");
+    h.get_by_label("Choose reference…").click();
+    pick(&mut h, &broken);
+    let shown = h.query_by_label_contains("cannot load the reference").is_some()
+        || matches!(&h.state().compare.metrics, Some(Err(e)) if e.contains("broken.png"));
+    assert!(shown, "the load error is shown: {:?}", h.state().compare.metrics);
     steps(&mut h, 2);
     let app = h.state();
     assert_eq!(app.compare.reference.as_ref().map(|(p, _)| p.clone()), Some(small));

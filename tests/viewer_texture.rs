@@ -60,24 +60,29 @@ fn textured(app: &GlintApp) -> bool {
 }
 
 #[test]
-fn typing_a_texture_path_and_enter_textures_the_material() {
-    let (mut h, dir) = setup("typed");
+fn choosing_a_texture_in_the_picker_textures_the_material() {
+    let (mut h, dir) = setup("picked");
     assert!(centre(h.state()).x > 2.0 * centre(h.state()).y, "the ball starts red");
     h.get_by_label("red").click();
     h.step();
-    let field = h.get_by_label("albedo texture");
-    field.focus();
-    field.type_text("green.png");
+    h.get_by_label("Choose texture…").click();
+    // The click opens the picker; a new window shows from its second frame.
+    for _ in 0..3 {
+        h.step();
+    }
+    // The picker lists the scene's folder: the image is there, the scene file is not (not an image).
+    assert!(h.query_by_label("green.png").is_some());
+    assert!(h.query_by_label("scene.toml").is_none());
+    h.get_by_label("green.png").click();
     h.step();
-    // Typing alone does not start a render: the path applies on Enter.
-    assert_eq!(h.state().desc.materials[0].albedo_texture, None);
-    h.key_press(egui::Key::Enter);
+    h.get_by_label("Open file").click();
     let old = h.state().generation;
     step_until(&mut h, "the textured render", |a| {
         a.generation > old && textured(a) && converged(a)
     });
     let app = h.state();
-    assert_eq!(app.desc.materials[0].albedo_texture.as_deref(), Some("green.png"));
+    let chosen = app.desc.materials[0].albedo_texture.clone().expect("a texture");
+    assert!(chosen.ends_with("green.png"), "{chosen}");
     let c = centre(app);
     assert!(c.y > 2.0 * c.x, "the ball is now green: {c}");
     // Wrap, scale and offset controls appear once there is a texture.

@@ -10,7 +10,7 @@
 
 #[path = "common/viewer_harness.rs"]
 mod viewer_harness;
-use viewer_harness::{Dropped, converged, harness, harness_with, step_until};
+use viewer_harness::{Dropped, converged, harness, harness_with, pick, step_until};
 
 use egui_kittest::Harness;
 use egui_kittest::kittest::Queryable;
@@ -108,13 +108,8 @@ fn flat_smooth_switch_changes_the_scene_and_the_image() {
 fn export_writes_a_valid_png_of_the_current_image() {
     let (mut h, dir) = open("export");
     let out = dir.join("current.png");
-    let field = h.get_by_label("export path");
-    field.focus();
-    h.step();
-    h.get_by_label("export path")
-        .set_text_value_accesskit(&out.display().to_string());
-    h.step();
-    h.get_by_label("Export image").click();
+    h.get_by_label("Export Image…").click();
+    pick(&mut h, &out);
     step_until(&mut h, "the export", |a| a.tasks_running() == 0 && out.exists());
     let bytes = std::fs::read(&out).expect("png written");
     assert_eq!(&bytes[..8], b"\x89PNG\r\n\x1a\n");
@@ -157,12 +152,8 @@ fn opening_a_bad_scene_shows_the_error_and_keeps_the_old_one() {
     std::fs::write(&bad, "[camera]\nposition = [0.0, 1.0]\nlook_at = \"here\"\n").expect("write");
     let desc = h.state().desc.clone();
     let scene = h.state().scene.clone().expect("scene");
-    h.get_by_label("scene path").focus();
-    h.step();
-    h.get_by_label("scene path")
-        .set_text_value_accesskit(&bad.display().to_string());
-    h.step();
-    h.get_by_label("Open").click();
+    h.get_by_label("Open…").click();
+    pick(&mut h, &bad);
     step_until(&mut h, "the error", |a| a.error.is_some());
     h.step();
     h.step();
@@ -207,15 +198,19 @@ fn render_thread_panic_shows_an_error_and_the_viewer_recovers() {
 fn final_render_png_is_byte_identical_to_glint_render() {
     let (mut h, dir) = open("final");
     let out = dir.join("final.png");
+    h.get_by_label("Render Final…").click();
+    // The dialog shows from its second frame.
+    for _ in 0..3 {
+        h.step();
+    }
     h.get_by_label("final width").set_value_accesskit(40.0);
     h.get_by_label("final height").set_value_accesskit(30.0);
     h.get_by_label("final spp").set_value_accesskit(3.0);
-    h.get_by_label("final path").focus();
     h.step();
-    h.get_by_label("final path")
-        .set_text_value_accesskit(&out.display().to_string());
-    h.step();
-    h.get_by_label("Render final").click();
+    h.get_by_label("Choose…").click();
+    pick(&mut h, &out);
+    assert_eq!(h.state().final_path, out, "the dialog shows where it will write");
+    h.get_by_label("Render to file").click();
     step_until(&mut h, "the final render", |a| a.tasks_running() == 0 && out.exists());
     assert!(h.state().error.is_none(), "{:?}", h.state().error);
     let cli_out = dir.join("cli.png");
@@ -365,7 +360,7 @@ fn path_tracing_controls_edit_the_scene_and_re_render() {
 fn menus_and_shortcuts_act_on_the_scene() {
     use glint::scene_desc::{Integrator, View};
     let (mut h, _dir) = open("menus");
-    h.get_by_label("Render").click();
+    h.get_by_label("Render to file").click();
     steps(&mut h, 3);
     h.get_by_label("Path tracing").click();
     steps(&mut h, 3);
@@ -744,4 +739,69 @@ fn open_recent_lists_opened_and_saved_files_and_panels_can_be_hidden() {
     h.state_mut().show_tools = true;
     steps(&mut h, 2);
     assert!(h.query_by_label("Compare").is_some());
+}
+
+/// Glint's own file picker (used where no native dialog can open): Ctrl+O lists the scene's
+/// folder, a folder entry opens it, a file entry fills the name, Open opens the model; Up goes
+/// back to the parent, Cancel closes with nothing chosen, and the main window has no path
+/// field to type into.
+#[test]
+fn the_in_app_file_picker_walks_folders_and_opens_a_model() {
+    let (mut h, dir) = open("picker");
+    assert!(
+        h.query_by_label("file name").is_none(),
+        "no path field in the main window"
+    );
+    let models = dir.join("models");
+    std::fs::create_dir_all(&models).expect("folder");
+    std::fs::write(models.join("box.obj"), "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n").expect("obj");
+    std::fs::write(models.join("notes.txt"), "not a model").expect("txt");
+    h.key_press_modifiers(egui::Modifiers::COMMAND, egui::Key::O);
+    h.step();
+    h.step();
+    let picker_dir = |h: &Harness<'static, GlintApp>| {
+        h.state()
+            .dialogs
+            .picker
+            .as_ref()
+            .expect("the picker is open")
+            .dir()
+            .to_path_buf()
+    };
+    assert_eq!(picker_dir(&h), std::path::absolute(&dir).expect("absolute"));
+    assert!(h.query_by_label("scene.toml").is_some(), "the scene's folder is listed");
+    h.get_by_label("models/").click();
+    h.step();
+    h.step();
+    assert!(picker_dir(&h).ends_with("models"));
+    assert!(
+        h.query_by_label("notes.txt").is_none(),
+        "only scenes and models are offered"
+    );
+    h.get_by_label("Up").click();
+    h.step();
+    h.step();
+    assert!(!picker_dir(&h).ends_with("models"), "{}", picker_dir(&h).display());
+    h.get_by_label("Cancel").click();
+    h.step();
+    h.step();
+    assert!(h.state().dialogs.picker.is_none());
+    assert!(h.state().messages.iter().any(|m| m == "no file chosen"));
+    // Again, through the menu: into the folder, the file picked from the list.
+    h.get_by_label("File").click();
+    h.step();
+    h.get_by_label_contains("Open…").click();
+    for _ in 0..3 {
+        h.step();
+    }
+    h.get_by_label("models/").click();
+    h.step();
+    h.step();
+    h.get_by_label("box.obj").click();
+    h.step();
+    h.get_by_label("Open file").click();
+    step_until(&mut h, "the model to open", |a| {
+        a.scene_path.as_ref().is_some_and(|p| p.ends_with("box.obj")) && converged(a)
+    });
+    assert!(h.state().error.is_none(), "{:?}", h.state().error);
 }

@@ -14,7 +14,6 @@ use crate::tracer::worker::{JobScope, RenderWorker, Wake, WorkerEvent, WorkerSta
 use glam::Vec3;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
-use std::sync::mpsc::Receiver;
 use std::time::{Duration, Instant};
 
 /// Time the UI spends draining worker events per frame; the rest waits for the next frame.
@@ -77,6 +76,8 @@ pub struct AppOptions {
     /// (`GLINT_LOG_UI`): each new viewport render size, where the gizmo's arrows are drawn,
     /// and what a gizmo drag moved.
     pub log_ui: bool,
+    /// Native file dialogs or Glint's picker (`GLINT_FILE_DIALOG`).
+    pub file_dialogs: super::dialogs::FileDialogs,
 }
 
 /// Progress of the current generation, from the worker's events. Counted in pixels, not
@@ -145,14 +146,14 @@ pub struct GlintApp {
     pub(super) coarse8_s: Option<f64>,
     /// Seconds the 1/16 preview pass of the current generation took (part of `coarse8_s`).
     coarse16_s: f64,
-    pub(super) open_path: String,
-    pub(super) save_path: String,
-    pub(super) mesh_path: String,
-    pub(super) export_path: String,
-    pub(super) final_path: String,
+    /// Where File > Export Image last wrote (the name the chooser proposes).
+    pub(super) export_path: PathBuf,
+    /// Where the Render Final dialog writes.
+    pub final_path: PathBuf,
     pub(super) final_settings: FinalSettings,
     pub(super) tasks: Vec<Task>,
-    pub(super) dialog: Option<(DialogPurpose, Receiver<Option<PathBuf>>)>,
+    /// The file choosers and the Render Final dialog.
+    pub dialogs: super::dialogs::DialogState,
     pub(super) confirm: Option<Guarded>,
     close_allowed: bool,
     recovery_dir: Option<PathBuf>,
@@ -197,22 +198,7 @@ pub struct GlintApp {
     pub gizmo_drag: Option<GizmoDrag>,
 }
 
-/// What a native file dialog was opened for.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum DialogPurpose {
-    Open,
-    /// File > Import Model: a mesh or glTF file added to the scene as an object.
-    ImportModel,
-    SaveAs,
-    /// The albedo texture of material `i`.
-    AlbedoTexture(usize),
-    /// The environment's latitude-longitude map.
-    EnvironmentMap,
-    /// Where File > Export Image writes.
-    ExportImage,
-    /// Where File > Render Final writes.
-    RenderFinal,
-}
+pub use super::dialogs::DialogPurpose;
 
 impl GlintApp {
     /// A viewer on `scene`, or on `scenes/default.toml` if it exists in the working folder,
@@ -267,14 +253,11 @@ impl GlintApp {
             camera_dragging: false,
             coarse8_s: None,
             coarse16_s: 0.0,
-            open_path: String::new(),
-            save_path: String::new(),
-            mesh_path: String::new(),
             export_path: "glint.png".into(),
             final_path: "final.png".into(),
             final_settings,
             tasks: Vec::new(),
-            dialog: None,
+            dialogs: super::dialogs::DialogState::new(options.file_dialogs),
             confirm: None,
             close_allowed: false,
             recovery_dir: options.recovery_dir,
@@ -499,7 +482,6 @@ impl GlintApp {
                         self.home_camera = self.desc.camera.clone();
                         self.source = source;
                         self.scene_path = Some(path.clone());
-                        self.open_path = path.display().to_string();
                         self.history.clear();
                         self.edit_before = None;
                         self.selection = Selection::None;
@@ -618,41 +600,7 @@ impl GlintApp {
                 None => i += 1,
             }
         }
-        if let Some((purpose, rx)) = &self.dialog
-            && let Ok(picked) = rx.try_recv()
-        {
-            let purpose = *purpose;
-            self.dialog = None;
-            match (picked, purpose) {
-                (Some(p), DialogPurpose::Open) => {
-                    self.open_path = p.display().to_string();
-                    self.open_dropped_or_picked(p);
-                }
-                (Some(p), DialogPurpose::ImportModel) => self.add_mesh(&p.display().to_string()),
-                (Some(p), DialogPurpose::SaveAs) => {
-                    self.save_path = p.display().to_string();
-                    self.save_as(p);
-                }
-                (Some(p), DialogPurpose::AlbedoTexture(i)) => self.set_albedo_texture(i, &p),
-                (Some(p), DialogPurpose::ExportImage) => {
-                    self.export_path = p.display().to_string();
-                    self.export_current(p);
-                }
-                (Some(p), DialogPurpose::RenderFinal) => {
-                    self.final_path = p.display().to_string();
-                    self.render_final(p);
-                }
-                (Some(p), DialogPurpose::EnvironmentMap) => {
-                    if let Some(e) = self.desc.environment.as_mut() {
-                        e.map = Some(absolute(&p).display().to_string());
-                        e.color = None;
-                    }
-                }
-                (None, _) => self
-                    .messages
-                    .push("no file chosen (no native dialog is available here: type a path)".into()),
-            }
-        }
+        self.poll_dialog();
     }
 
     /// Sets material `i`'s albedo texture to an image file (stored as an absolute path, like
@@ -1057,10 +1005,11 @@ impl GlintApp {
         self.shortcuts(&ctx);
         self.log.follow(&self.messages, self.error.as_ref(), Instant::now());
         self.panels_ui(ui);
+        self.dialogs_ui(&ctx);
         self.after_edits(&before, &ctx);
         self.autosave();
         self.window_ui(&ctx);
-        if !self.tasks.is_empty() || self.builder.busy_since.is_some() || self.dialog.is_some() {
+        if !self.tasks.is_empty() || self.builder.busy_since.is_some() || self.dialogs.is_busy() {
             ctx.request_repaint_after(Duration::from_millis(100));
         }
     }

@@ -9,7 +9,6 @@ use crate::compare::{self, Image, Metrics};
 use crate::math::color::to_srgb8;
 use egui::{Color32, ColorImage, Pos2, Rect, Sense, Stroke, TextureHandle, TextureOptions, Ui, Vec2};
 use std::path::PathBuf;
-use std::sync::mpsc::Receiver;
 use std::time::{Duration, Instant};
 
 /// The heat map and metrics are recomputed at most this often while tiles stream in.
@@ -46,7 +45,6 @@ pub struct CompareState {
     pub snapshot: Option<Image>,
     /// The loaded reference (as read: linear, and 8-bit for a PNG) and its file.
     pub reference: Option<(PathBuf, Image)>,
-    pub reference_path: String,
     /// The live image against the current target, or why it cannot be compared.
     pub metrics: Option<Result<Metrics, String>>,
     /// Difference luminance at the top of the heat map's ramp, as last drawn.
@@ -58,7 +56,6 @@ pub struct CompareState {
     pub heat_scale_manual: f32,
     /// Times the metrics were recomputed (for tests).
     pub updates: u64,
-    pub(super) dialog: Option<Receiver<Option<PathBuf>>>,
     snapshot_texture: Option<(f32, TextureHandle)>,
     diff_texture: Option<TextureHandle>,
     /// What the metrics were computed from: (mode, tiles uploaded, exposure), and when.
@@ -75,13 +72,11 @@ impl Default for CompareState {
             split: 0.5,
             snapshot: None,
             reference: None,
-            reference_path: String::new(),
             metrics: None,
             heat_scale: 0.0,
             heat_scale_auto: true,
             heat_scale_manual: 0.1,
             updates: 0,
-            dialog: None,
             snapshot_texture: None,
             diff_texture: None,
             computed: None,
@@ -157,7 +152,6 @@ impl GlintApp {
                     img.height,
                     if img.eight_bit { ", 8-bit" } else { "" }
                 ));
-                self.compare.reference_path = path.display().to_string();
                 self.compare.reference = Some((path, img));
                 self.compare.mode = CompareMode::DiffReference;
                 self.compare.inputs += 1;
@@ -257,27 +251,8 @@ impl GlintApp {
         (metrics, map)
     }
 
-    fn poll_reference_dialog(&mut self) {
-        let picked = match &self.compare.dialog {
-            Some(rx) => match rx.try_recv() {
-                Ok(p) => Some(p),
-                Err(std::sync::mpsc::TryRecvError::Empty) => return,
-                Err(std::sync::mpsc::TryRecvError::Disconnected) => Some(None),
-            },
-            None => return,
-        };
-        self.compare.dialog = None;
-        match picked.flatten() {
-            Some(p) => self.load_reference(p),
-            None => self
-                .messages
-                .push("no file chosen (no native dialog is available here: type a path)".into()),
-        }
-    }
-
     /// The Compare section: snapshot, mode, divider, reference file, metrics.
     pub(super) fn compare_ui(&mut self, ui: &mut Ui) {
-        self.poll_reference_dialog();
         ui.horizontal(|ui| {
             if ui.button("Snapshot A").clicked() {
                 self.snapshot_a();
@@ -322,25 +297,12 @@ impl GlintApp {
                 c.inputs += 1;
             }
         }
-        ui.horizontal(|ui| {
-            let l = ui.label("reference path");
-            ui.add(egui::TextEdit::singleline(&mut c.reference_path).desired_width(150.0))
-                .labelled_by(l.id);
-        });
-        let mut load = None;
-        ui.horizontal(|ui| {
-            if ui.button("Load reference").clicked() && !self.compare.reference_path.trim().is_empty() {
-                load = Some(PathBuf::from(self.compare.reference_path.trim()));
-            }
-            if ui
-                .add_enabled(self.compare.dialog.is_none(), egui::Button::new("Browse reference…"))
-                .clicked()
-            {
-                self.compare.dialog = Some(super::tasks::image_file_dialog(&["png", "exr"], self.wake.clone()));
-            }
-        });
-        if let Some(p) = load {
-            self.load_reference(p);
+        if ui
+            .add_enabled(!self.dialogs.is_busy(), egui::Button::new("Choose reference…"))
+            .on_hover_text("A PNG or EXR to compare the live image with")
+            .clicked()
+        {
+            self.ask_path(super::dialogs::DialogPurpose::CompareReference);
         }
         if let Some((p, r)) = &self.compare.reference {
             let name = p

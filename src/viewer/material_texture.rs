@@ -1,7 +1,6 @@
-//! The material inspector's texture controls: the `albedo_texture` path (typed, picked with
-//! the native dialog, or an image dropped on the window while the material is selected), its
-//! wrap mode, scale and offset. A typed path is applied when the field loses focus or Enter
-//! is pressed, so a half-typed name does not start a render (and a warning) per keystroke.
+//! The material inspector's texture controls: the `albedo_texture` (chosen in a file dialog,
+//! or an image dropped on the window while the material is selected), its wrap mode, scale and
+//! offset.
 
 use crate::scene_desc::{MaterialDesc, TextureWrap};
 use egui::{DragValue, Ui};
@@ -16,32 +15,27 @@ pub fn is_texture_file(path: &std::path::Path) -> bool {
         .is_some_and(|e| TEXTURE_EXTENSIONS.contains(&e.to_ascii_lowercase().as_str()))
 }
 
-/// Draws the controls for material `index`; returns true when "Browse" was clicked.
-pub fn albedo_texture_ui(ui: &mut Ui, index: usize, m: &mut MaterialDesc) -> bool {
-    let mut browse = false;
+/// Draws the texture controls of material `m`; returns true when "Choose…" was clicked.
+pub fn albedo_texture_ui(ui: &mut Ui, m: &mut MaterialDesc) -> bool {
+    let mut choose = false;
     ui.horizontal(|ui| {
-        let l = ui.label("albedo texture");
-        let id = egui::Id::unique(("albedo-texture-edit", index));
-        let current = m.albedo_texture.clone().unwrap_or_default();
-        let mut text = ui
-            .data_mut(|d| d.get_temp::<String>(id))
-            .unwrap_or_else(|| current.clone());
-        let r = ui
-            .add(
-                egui::TextEdit::singleline(&mut text)
-                    .desired_width(150.0)
-                    .hint_text("none (PNG, JPEG, EXR)"),
-            )
-            .labelled_by(l.id)
-            .on_hover_text("Relative to the scene file; applied on Enter");
-        if r.lost_focus() {
-            let t = text.trim();
-            m.albedo_texture = (!t.is_empty()).then(|| t.to_string());
-            ui.data_mut(|d| d.remove::<String>(id));
-        } else if r.has_focus() {
-            ui.data_mut(|d| d.insert_temp(id, text));
+        ui.label("albedo texture");
+        let shown = m.albedo_texture.as_deref().map_or_else(
+            || "none".to_string(),
+            |t| {
+                std::path::Path::new(t)
+                    .file_name()
+                    .map_or_else(|| t.to_string(), |n| n.to_string_lossy().into_owned())
+            },
+        );
+        let r = ui.monospace(shown);
+        if let Some(t) = &m.albedo_texture {
+            r.on_hover_text(t.as_str());
         }
-        browse = ui.button("Browse…").clicked();
+        choose = ui
+            .button("Choose texture…")
+            .on_hover_text("PNG, JPEG or EXR; or drop an image on the window")
+            .clicked();
         if m.albedo_texture.is_some() && ui.button("Remove").on_hover_text("Remove the texture").clicked() {
             m.albedo_texture = None;
         }
@@ -52,6 +46,7 @@ pub fn albedo_texture_ui(ui: &mut Ui, index: usize, m: &mut MaterialDesc) -> boo
             let mut wrap = m.texture_wrap.unwrap_or_default();
             ui.radio_value(&mut wrap, TextureWrap::Repeat, "repeat");
             ui.radio_value(&mut wrap, TextureWrap::Clamp, "clamp");
+            ui.radio_value(&mut wrap, TextureWrap::Mirror, "mirror");
             // Saved only when it differs from the default, to keep files as written.
             if wrap != m.texture_wrap.unwrap_or_default() {
                 m.texture_wrap = Some(wrap);
@@ -60,7 +55,7 @@ pub fn albedo_texture_ui(ui: &mut Ui, index: usize, m: &mut MaterialDesc) -> boo
         pair_ui(ui, "texture scale", &mut m.texture_scale, [1.0, 1.0]);
         pair_ui(ui, "texture offset", &mut m.texture_offset, [0.0, 0.0]);
     }
-    browse
+    choose
 }
 
 fn pair_ui(ui: &mut Ui, label: &str, value: &mut Option<[f32; 2]>, default: [f32; 2]) {

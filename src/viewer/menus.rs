@@ -97,7 +97,7 @@ impl GlintApp {
 
     fn file_menu(&mut self, ui: &mut Ui) {
         if item(ui, "Open…", Some(&OPEN)) {
-            self.ask_path(DialogPurpose::Open, false);
+            self.ask_path(DialogPurpose::Open);
         }
         ui.add_enabled_ui(!self.recent.is_empty(), |ui| {
             ui.menu_button("Open Recent", |ui| {
@@ -112,7 +112,7 @@ impl GlintApp {
             });
         });
         if item(ui, "Import Model…", None) {
-            self.ask_path(DialogPurpose::ImportModel, false);
+            self.ask_path(DialogPurpose::ImportModel);
         }
         if item(ui, "Reload", None) {
             self.guarded(Guarded::Reload);
@@ -122,14 +122,14 @@ impl GlintApp {
             self.save();
         }
         if item(ui, "Save As…", Some(&SAVE_AS)) {
-            self.ask_path(DialogPurpose::SaveAs, true);
+            self.ask_path(DialogPurpose::SaveAs);
         }
         ui.separator();
         if item(ui, "Export Image…", Some(&EXPORT)) {
-            self.ask_path(DialogPurpose::ExportImage, true);
+            self.ask_path(DialogPurpose::ExportImage);
         }
         if item(ui, "Render Final…", None) {
-            self.ask_path(DialogPurpose::RenderFinal, true);
+            self.dialogs.render_final_open = true;
         }
         ui.separator();
         if item(ui, "Quit", None) {
@@ -172,7 +172,7 @@ impl GlintApp {
         });
         ui.checkbox(&mut self.show_camera_frame, "Camera frame");
         ui.menu_button("Panels", |ui| {
-            ui.checkbox(&mut self.show_file_bar, "File bar");
+            ui.checkbox(&mut self.show_file_bar, "Toolbar");
             ui.checkbox(&mut self.show_inspector, "Inspector");
             ui.checkbox(&mut self.show_tools, "Tools");
         });
@@ -199,21 +199,13 @@ impl GlintApp {
         }
     }
 
-    /// Opens the native file dialog for `purpose` (one at a time).
-    fn ask_path(&mut self, purpose: DialogPurpose, save: bool) {
-        if self.dialog.is_none() {
-            let rx = super::tasks::file_dialog(save, self.wake.clone());
-            self.dialog = Some((purpose, rx));
-        }
-    }
-
     /// Every keyboard shortcut the menus list. The ones with Ctrl act even while a text
     /// field has the keyboard, the single keys only when none has.
     pub(super) fn shortcuts(&mut self, ctx: &Context) {
         let pressed = |s: &KeyboardShortcut| ctx.input_mut(|i| i.consume_shortcut(s));
         // Each Shift variant first: Ctrl+S and Ctrl+Z would also take Ctrl+Shift+S and Z.
         if pressed(&SAVE_AS) {
-            self.ask_path(DialogPurpose::SaveAs, true);
+            self.ask_path(DialogPurpose::SaveAs);
         }
         if pressed(&REDO) {
             self.redo();
@@ -225,10 +217,10 @@ impl GlintApp {
             self.save();
         }
         if pressed(&OPEN) {
-            self.ask_path(DialogPurpose::Open, false);
+            self.ask_path(DialogPurpose::Open);
         }
         if pressed(&EXPORT) {
-            self.ask_path(DialogPurpose::ExportImage, true);
+            self.ask_path(DialogPurpose::ExportImage);
         }
         if pressed(&DUPLICATE) {
             self.duplicate_selected();

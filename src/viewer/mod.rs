@@ -5,6 +5,8 @@
 mod app;
 mod camera_ctl;
 mod compare;
+pub mod dialogs;
+pub mod file_picker;
 mod gizmo;
 mod history;
 mod image_view;
@@ -48,6 +50,7 @@ pub fn run(scene: Option<PathBuf>) -> Result<(), String> {
         },
         pixel_size: PixelSize::default(),
         log_ui: std::env::var_os("GLINT_LOG_UI").is_some(),
+        file_dialogs: dialogs::FileDialogs::from_env(),
     };
     eframe::run_native(
         "Glint",

@@ -11,7 +11,7 @@ use crate::scene_desc::{
 };
 use egui::{Color32, DragValue, Pos2, Rect, Sense, Stroke, Ui, Vec2};
 use glam::{DVec3, Vec3};
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 const SELECT_COLOR: Color32 = Color32::from_rgb(255, 160, 40);
 
@@ -63,12 +63,6 @@ fn color(ui: &mut Ui, label: &str, rgb: &mut [f32; 3], max: f32) {
             name_widget(ui, &r, &name);
         }
     });
-}
-
-fn path_field(ui: &mut Ui, label: &str, text: &mut String) {
-    let l = ui.label(label);
-    ui.add(egui::TextEdit::singleline(text).desired_width(220.0))
-        .labelled_by(l.id);
 }
 
 impl GlintApp {
@@ -125,36 +119,22 @@ impl GlintApp {
             });
     }
 
+    /// The toolbar: what the File and Edit menus do most, as buttons (no path is typed here:
+    /// each file is chosen in a dialog), the shading switch, and the last error.
     fn files_ui(&mut self, ui: &mut Ui) {
         ui.horizontal_wrapped(|ui| {
-            path_field(ui, "scene path", &mut self.open_path);
-            if ui.button("Open").clicked() && !self.open_path.trim().is_empty() {
-                let p = PathBuf::from(self.open_path.trim());
-                self.guarded(Guarded::Open(p));
-            }
-            if ui
-                .add_enabled(self.dialog.is_none(), egui::Button::new("Browse…"))
-                .clicked()
-            {
-                self.dialog = Some((DialogPurpose::Open, super::tasks::file_dialog(false, self.wake.clone())));
+            let idle = !self.dialogs.is_busy();
+            if ui.add_enabled(idle, egui::Button::new("Open…")).clicked() {
+                self.ask_path(DialogPurpose::Open);
             }
             if ui.button("Reload").clicked() {
                 self.guarded(Guarded::Reload);
             }
-            ui.separator();
             if ui.button("Save").clicked() {
                 self.save();
             }
-            path_field(ui, "save path", &mut self.save_path);
-            if ui.button("Save as").clicked() {
-                if self.save_path.trim().is_empty() {
-                    self.dialog = Some((
-                        DialogPurpose::SaveAs,
-                        super::tasks::file_dialog(true, self.wake.clone()),
-                    ));
-                } else {
-                    self.save_as(PathBuf::from(self.save_path.trim()));
-                }
+            if ui.add_enabled(idle, egui::Button::new("Save As…")).clicked() {
+                self.ask_path(DialogPurpose::SaveAs);
             }
             ui.separator();
             if ui
@@ -175,19 +155,12 @@ impl GlintApp {
             ui.radio_value(s, ShadingOverride::Auto, "per mesh");
             ui.radio_value(s, ShadingOverride::Flat, "all flat");
             ui.radio_value(s, ShadingOverride::Smooth, "all smooth");
-        });
-        ui.horizontal_wrapped(|ui| {
-            path_field(ui, "export path", &mut self.export_path);
-            if ui.button("Export image").clicked() {
-                self.export_current(PathBuf::from(self.export_path.trim()));
-            }
             ui.separator();
-            num(ui, "final width", &mut self.final_settings.width, 1.0, 1..=16384);
-            num(ui, "final height", &mut self.final_settings.height, 1.0, 1..=16384);
-            num(ui, "final spp", &mut self.final_settings.spp, 1.0, 1..=1 << 20);
-            path_field(ui, "final path", &mut self.final_path);
-            if ui.button("Render final").clicked() {
-                self.render_final(PathBuf::from(self.final_path.trim()));
+            if ui.add_enabled(idle, egui::Button::new("Export Image…")).clicked() {
+                self.ask_path(DialogPurpose::ExportImage);
+            }
+            if ui.button("Render Final…").clicked() {
+                self.dialogs.render_final_open = true;
             }
         });
         if let Some(e) = self.error.clone() {
@@ -363,13 +336,13 @@ impl GlintApp {
                 }
             }
         });
-        ui.horizontal(|ui| {
-            path_field(ui, "mesh path", &mut self.mesh_path);
-            if ui.button("Add mesh").clicked() && !self.mesh_path.trim().is_empty() {
-                let p = self.mesh_path.trim().to_string();
-                self.add_mesh(&p);
-            }
-        });
+        if ui
+            .add_enabled(!self.dialogs.is_busy(), egui::Button::new("Import model…"))
+            .on_hover_text("Add an OBJ or glTF file to the scene as an object")
+            .clicked()
+        {
+            self.ask_path(DialogPurpose::ImportModel);
+        }
         if let Selection::Object(i) = self.selection
             && i < self.desc.objects.len()
         {
@@ -546,9 +519,8 @@ impl GlintApp {
             ui.radio_value(&mut m.kind, MaterialKind::Plastic, "plastic");
         });
         color(ui, "albedo", &mut m.albedo, 1.0);
-        if super::material_texture::albedo_texture_ui(ui, i, m) && self.dialog.is_none() {
-            let rx = super::tasks::image_file_dialog(&["png", "jpg", "jpeg", "exr"], self.wake.clone());
-            self.dialog = Some((DialogPurpose::AlbedoTexture(i), rx));
+        if super::material_texture::albedo_texture_ui(ui, m) {
+            self.ask_path(DialogPurpose::AlbedoTexture(i));
         }
         let m = &mut self.desc.materials[i];
         if m.kind == MaterialKind::BlinnPhong {
@@ -825,17 +797,20 @@ impl GlintApp {
         let mut browse = false;
         if let Some(c) = e.color.as_mut() {
             color(ui, "sky colour", c, 1e4);
-        } else if let Some(map) = e.map.as_mut() {
+        } else if let Some(map) = e.map.as_ref() {
             ui.horizontal(|ui| {
-                path_field(ui, "sky map", map);
-                browse = ui.button("Browse…").clicked();
+                ui.label("sky map");
+                let shown = Path::new(map)
+                    .file_name()
+                    .map_or_else(|| "none".to_string(), |n| n.to_string_lossy().into_owned());
+                ui.monospace(shown).on_hover_text(map.as_str());
+                browse = ui.button("Choose sky map…").clicked();
             });
         }
         num(ui, "sky intensity", &mut e.intensity, 0.01, 0.0..=1e6);
         ui.add(egui::Slider::new(&mut e.rotate_deg, -180.0..=180.0).text("sky rotation (deg)"));
-        if browse && self.dialog.is_none() {
-            let rx = super::tasks::image_file_dialog(&["hdr", "exr"], self.wake.clone());
-            self.dialog = Some((DialogPurpose::EnvironmentMap, rx));
+        if browse {
+            self.ask_path(DialogPurpose::EnvironmentMap);
         }
     }
 

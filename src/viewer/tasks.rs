@@ -265,34 +265,6 @@ pub fn render_final(
     })
 }
 
-/// Asks the native file dialog (xdg portal) for a path on a thread; `None` arrives when no
-/// portal is available or the user cancelled.
-pub fn file_dialog(save: bool, wake: Wake) -> Receiver<Option<PathBuf>> {
-    let (tx, rx) = channel();
-    let _ = std::thread::Builder::new().name("glint-dialog".into()).spawn(move || {
-        let dialog = rfd::FileDialog::new()
-            .add_filter("scene", &["toml"])
-            .add_filter("mesh", &["obj"])
-            .add_filter("glTF model", &["gltf", "glb"]);
-        let picked = if save { dialog.save_file() } else { dialog.pick_file() };
-        let _ = tx.send(picked);
-        wake();
-    });
-    rx
-}
-
-/// Like [`file_dialog`], for picking an image with one of `extensions` (a reference to compare
-/// with, an albedo texture, a sky map).
-pub fn image_file_dialog(extensions: &'static [&'static str], wake: Wake) -> Receiver<Option<PathBuf>> {
-    let (tx, rx) = channel();
-    let _ = std::thread::Builder::new().name("glint-dialog".into()).spawn(move || {
-        let picked = rfd::FileDialog::new().add_filter("image", extensions).pick_file();
-        let _ = tx.send(picked);
-        wake();
-    });
-    rx
-}
-
 /// Where autosaved edits go: `$GLINT_RECOVERY_DIR`, else `$XDG_STATE_HOME/glint`, else
 /// `~/.local/state/glint`.
 pub fn default_recovery_dir() -> Option<PathBuf> {

@@ -4,6 +4,8 @@
 #![allow(dead_code)] // each suite uses the part it needs
 
 use egui_kittest::Harness;
+use egui_kittest::kittest::Queryable;
+use glint::viewer::dialogs::FileDialogs;
 use glint::viewer::{AppOptions, GlintApp, PixelSize};
 use std::path::{Path, PathBuf};
 use std::time::Duration;
@@ -90,12 +92,36 @@ pub fn harness_with(scene: &Path, pixel_size: PixelSize) -> Harness<'static, Gli
     let ctx = egui::Context::default();
     let options = AppOptions {
         pixel_size,
+        file_dialogs: FileDialogs::Builtin,
         ..Default::default()
     };
     let app = GlintApp::new(&ctx, Some(scene.to_path_buf()), options);
     Harness::builder()
         .with_size(egui::vec2(1280.0, 900.0))
         .build_ui_state(|ui, app: &mut GlintApp| app.frame_ui(ui), app)
+}
+
+/// Chooses `path` in Glint's file picker, which must be open: types it into the picker's file
+/// name field and presses its Open or Save button.
+pub fn pick(h: &mut Harness<'static, GlintApp>, path: &Path) {
+    // The click opens the picker; a new window shows from its second frame.
+    for _ in 0..3 {
+        h.step();
+    }
+    h.get_by_label("file name").focus();
+    h.step();
+    h.get_by_label("file name")
+        .set_text_value_accesskit(&path.display().to_string());
+    h.step();
+    let button = if h.query_by_label("Open file").is_some() {
+        "Open file"
+    } else {
+        "Save file"
+    };
+    h.get_by_label(button).click();
+    h.step();
+    h.step();
+    assert!(h.state().dialogs.picker.is_none(), "the picker took {}", path.display());
 }
 
 /// Steps frames until `cond` holds; a generous frame limit turns a hang into a failure.
