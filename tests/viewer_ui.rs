@@ -360,7 +360,7 @@ fn path_tracing_controls_edit_the_scene_and_re_render() {
 fn menus_and_shortcuts_act_on_the_scene() {
     use glint::scene_desc::{Integrator, View};
     let (mut h, _dir) = open("menus");
-    h.get_by_label("Render to file").click();
+    h.get_by_label("Render").click();
     steps(&mut h, 3);
     h.get_by_label("Path tracing").click();
     steps(&mut h, 3);
@@ -804,4 +804,110 @@ fn the_in_app_file_picker_walks_folders_and_opens_a_model() {
         a.scene_path.as_ref().is_some_and(|p| p.ends_with("box.obj")) && converged(a)
     });
     assert!(h.state().error.is_none(), "{:?}", h.state().error);
+}
+
+/// The camera, the gizmo's centre and the map from the built scene's points to the screen.
+fn gizmo_view(
+    app: &GlintApp,
+) -> (
+    glint::scene::Camera,
+    glam::Vec3,
+    impl Fn(glam::Vec3) -> egui::Pos2 + use<>,
+) {
+    let (_, centre) = app.gizmo_target().expect("a gizmo");
+    let cam = app.scene.as_ref().expect("scene").camera;
+    let rect = app.image_rect().expect("drawn");
+    let scale = rect.width() / cam.width as f32;
+    let screen = move |p: glam::Vec3| {
+        let (x, y) = cam.project(p).expect("in view");
+        rect.min + egui::vec2(x, y) * scale
+    };
+    (cam, centre, screen)
+}
+
+/// Presses the primary button at screen position `from`, moves to `to` in ten steps and
+/// releases there.
+fn drag(h: &mut Harness<'static, GlintApp>, from: egui::Pos2, to: egui::Pos2) {
+    let button = |pos, pressed| egui::Event::PointerButton {
+        pos,
+        button: egui::PointerButton::Primary,
+        pressed,
+        modifiers: egui::Modifiers::NONE,
+    };
+    h.input_mut().events.push(egui::Event::PointerMoved(from));
+    h.step();
+    h.input_mut().events.push(button(from, true));
+    h.step();
+    for k in 1..=10 {
+        let t = k as f32 / 10.0;
+        h.input_mut()
+            .events
+            .push(egui::Event::PointerMoved(from + (to - from) * t));
+        h.step();
+    }
+    h.input_mut().events.push(button(to, false));
+    h.step();
+}
+
+/// E picks the rotate gizmo: dragging along the y ring from one of its points to the point
+/// 40 degrees on turns the teapot 40 degrees about y; undo takes it back. R picks scale:
+/// dragging the x box from the arrow's tip to 1.5 arrow lengths out makes the teapot 1.5
+/// times wider along x only. Where to drag comes from the camera's projection alone.
+#[test]
+fn rotate_and_scale_gizmos_turn_and_stretch_the_teapot_by_what_the_projection_says() {
+    let (mut h, _dir) = open("rotate_scale");
+    h.get_by_label("teapot").click();
+    step_until(&mut h, "the selection", |a| converged(a) && a.gizmo_target().is_some());
+    h.key_press(egui::Key::E);
+    h.step();
+    assert_eq!(h.state().gizmo_mode, glint::viewer::GizmoMode::Rotate);
+    let (cam, centre, screen) = gizmo_view(h.state());
+    let len = glint::viewer::gizmo_length(&cam, centre).expect("in front") as f32;
+    // The y ring's point at angle t: centre + (z cos t + x sin t) len; a right-handed turn
+    // about y carries it to t + the angle.
+    let on_y_ring = |deg: f32| {
+        let t = deg.to_radians();
+        screen(centre + (glam::Vec3::Z * t.cos() + glam::Vec3::X * t.sin()) * len)
+    };
+    drag(&mut h, on_y_ring(-20.0), on_y_ring(20.0));
+    let r = h.state().desc.objects[1].rotate_deg.expect("rotated");
+    assert!(
+        (glam::Vec3::from(r) - glam::Vec3::new(0.0, 40.0, 0.0)).length() < 0.5,
+        "{r:?}"
+    );
+    step_until(&mut h, "the turned teapot", converged);
+    h.key_press_modifiers(egui::Modifiers::COMMAND, egui::Key::Z);
+    h.step();
+    assert_eq!(
+        h.state().desc.objects[1].rotate_deg,
+        None,
+        "one undo takes the turn back"
+    );
+    step_until(&mut h, "the undone turn", converged);
+    h.key_press(egui::Key::R);
+    h.step();
+    let tip = screen(centre + glam::Vec3::X * len);
+    let out = screen(centre + glam::Vec3::X * 1.5 * len);
+    drag(&mut h, tip, out);
+    let s = h.state().desc.objects[1].scale.expect("scaled").as_vec();
+    assert!((s[0] - 0.6).abs() < 0.01 && s[1] == 0.4 && s[2] == 0.4, "{s:?}");
+
+    // A directional light's handle arrives at the camera's pivot along the light; dragging
+    // its tail to where the tail of another direction would be aims the light that way.
+    h.get_by_label("Add directional light").click();
+    step_until(&mut h, "the new light", |a| {
+        converged(a)
+            && matches!(
+                a.gizmo_target(),
+                Some((glint::viewer::GizmoTarget::LightDirection(_), _))
+            )
+    });
+    let (cam, pivot, screen) = gizmo_view(h.state());
+    let handle = 1.5 * glint::viewer::gizmo_length(&cam, pivot).expect("in front") as f32;
+    let old = glam::Vec3::from(h.state().desc.lights[1].direction.expect("a direction")).normalize();
+    // Light travelling away from the camera and to the left, down: its tail faces the camera.
+    let new = glam::Vec3::new(-0.35, -0.45, -0.82).normalize();
+    drag(&mut h, screen(pivot - old * handle), screen(pivot - new * handle));
+    let aimed = glam::Vec3::from(h.state().desc.lights[1].direction.expect("a direction"));
+    assert!((aimed.normalize() - new).length() < 0.02, "{aimed} vs {new}");
 }

@@ -43,23 +43,7 @@ pub enum Guarded {
     Close,
 }
 
-/// What the translate gizmo moves: an object's `translate`, an untransformed sphere's
-/// `center` (the field its inspector shows; the same move), or a light's `position`.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum GizmoTarget {
-    Object(usize),
-    SphereCentre(usize),
-    Light(usize),
-}
-
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct GizmoDrag {
-    pub target: GizmoTarget,
-    pub axis: usize,
-    pub start: (f32, f32),
-    pub centre: glam::DVec3,
-    pub original: crate::scene_desc::Point,
-}
+pub use super::gizmo_ui::GizmoDrag;
 
 /// Points the viewport may move, with the window unchanged, before its render follows (see
 /// `GlintApp::fit_viewport`).
@@ -196,6 +180,10 @@ pub struct GlintApp {
     /// The translate gizmo's drag in progress: the axis, where it began (film pixels), the
     /// gizmo's centre then (the built scene's frame) and the moved value as it was.
     pub gizmo_drag: Option<GizmoDrag>,
+    /// Translate, rotate or scale (W, E, R).
+    pub gizmo_mode: super::gizmo::Mode,
+    /// Whether the gizmo follows the object's own axes (View > Local axes).
+    pub gizmo_local: bool,
 }
 
 pub use super::dialogs::DialogPurpose;
@@ -280,6 +268,8 @@ impl GlintApp {
             log: Default::default(),
             outline: Default::default(),
             gizmo_drag: None,
+            gizmo_mode: Default::default(),
+            gizmo_local: false,
             recent,
             show_file_bar: true,
             show_inspector: true,
@@ -746,63 +736,6 @@ impl GlintApp {
     fn frame_box(&mut self, min: Vec3, max: Vec3) {
         if let Some(o) = self.scene.as_ref().map(|s| s.origin) {
             camera_ctl::frame(&mut self.desc.camera, o + min.as_dvec3(), o + max.as_dvec3());
-        }
-    }
-
-    /// What the gizmo would move for the current selection and its centre in the built
-    /// scene's frame: an object's box centre, a point, sphere or quad light's position
-    /// (directional lights have no position to move).
-    pub fn gizmo_target(&self) -> Option<(GizmoTarget, glam::Vec3)> {
-        let scene = self.scene.as_ref()?;
-        match self.selection {
-            Selection::Object(i) if self.desc.objects.get(i)?.visible != Some(false) => {
-                let (min, max) = self.object_bounds(i)?;
-                let o = &self.desc.objects[i];
-                let plain_sphere = o.kind == crate::scene_desc::ObjectKind::Sphere
-                    && o.rotate_deg.is_none()
-                    && o.scale.is_none()
-                    && o.center.is_some();
-                let target = if plain_sphere {
-                    GizmoTarget::SphereCentre(i)
-                } else {
-                    GizmoTarget::Object(i)
-                };
-                Some((target, (min + max) * 0.5))
-            }
-            Selection::Light(i) => {
-                let p = self.desc.lights.get(i)?.position?;
-                Some((GizmoTarget::Light(i), (glam::DVec3::from(p) - scene.origin).as_vec3()))
-            }
-            _ => None,
-        }
-    }
-
-    /// The value the gizmo edits (an object's translate, a light's position).
-    pub fn gizmo_value(&self, target: GizmoTarget) -> Option<crate::scene_desc::Point> {
-        match target {
-            GizmoTarget::Object(i) => Some(self.desc.objects.get(i)?.translate.unwrap_or([0.0; 3])),
-            GizmoTarget::SphereCentre(i) => self.desc.objects.get(i)?.center,
-            GizmoTarget::Light(i) => self.desc.lights.get(i)?.position,
-        }
-    }
-
-    pub fn set_gizmo_value(&mut self, target: GizmoTarget, v: crate::scene_desc::Point) {
-        match target {
-            GizmoTarget::Object(i) => {
-                if let Some(o) = self.desc.objects.get_mut(i) {
-                    o.translate = Some(v);
-                }
-            }
-            GizmoTarget::SphereCentre(i) => {
-                if let Some(o) = self.desc.objects.get_mut(i) {
-                    o.center = Some(v);
-                }
-            }
-            GizmoTarget::Light(i) => {
-                if let Some(l) = self.desc.lights.get_mut(i) {
-                    l.position = Some(v);
-                }
-            }
         }
     }
 

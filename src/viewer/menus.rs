@@ -3,6 +3,7 @@
 //! action as its button or key, so a menu and a shortcut cannot disagree.
 
 use super::app::{DialogPurpose, GlintApp, Guarded, Selection};
+use super::gizmo::Mode;
 use crate::scene_desc::{Integrator, ShadingOverride};
 use crate::tracer::views::View;
 use egui::{Context, Key, KeyboardShortcut, Modifiers, Ui};
@@ -17,11 +18,14 @@ const DUPLICATE: KeyboardShortcut = KeyboardShortcut::new(Modifiers::COMMAND, Ke
 const DELETE: KeyboardShortcut = KeyboardShortcut::new(Modifiers::NONE, Key::Delete);
 const HIDE: KeyboardShortcut = KeyboardShortcut::new(Modifiers::NONE, Key::H);
 const SELECT_NONE: KeyboardShortcut = KeyboardShortcut::new(Modifiers::NONE, Key::Escape);
+/// The gizmos by key (Maya's and Unity's W, E, R).
+const GIZMO_KEYS: [(Mode, Key); 3] = [(Mode::Translate, Key::W), (Mode::Rotate, Key::E), (Mode::Scale, Key::R)];
+
 /// The diagnostic views by number key, in `View::ALL`'s order.
 const VIEW_KEYS: [Key; 6] = [Key::Num1, Key::Num2, Key::Num3, Key::Num4, Key::Num5, Key::Num6];
 
 /// What the shortcut sheet lists: keys, then what they do.
-const SHORTCUTS: [(&str, &str); 18] = [
+const SHORTCUTS: [(&str, &str); 19] = [
     ("Ctrl+O", "open a scene or model"),
     ("Ctrl+S", "save"),
     ("Ctrl+Shift+S", "save as"),
@@ -33,6 +37,7 @@ const SHORTCUTS: [(&str, &str); 18] = [
     ("Escape", "select nothing"),
     ("F", "frame the scene"),
     ("S", "cycle shading: per mesh, all flat, all smooth"),
+    ("W / E / R", "gizmo: move, rotate, scale (Ctrl while dragging snaps)"),
     ("1-6", "shaded, normals, geometric normals, depth, albedo, cost view"),
     ("F1", "this sheet"),
     ("left drag", "orbit"),
@@ -171,6 +176,23 @@ impl GlintApp {
             }
         });
         ui.checkbox(&mut self.show_camera_frame, "Camera frame");
+        ui.menu_button("Gizmo", |ui| {
+            for (mode, key) in GIZMO_KEYS {
+                let text = match mode {
+                    Mode::Translate => "Move",
+                    Mode::Rotate => "Rotate",
+                    Mode::Scale => "Scale",
+                };
+                let shortcut = ui.ctx().format_shortcut(&KeyboardShortcut::new(Modifiers::NONE, key));
+                if ui
+                    .add(egui::Button::selectable(self.gizmo_mode == mode, text).shortcut_text(shortcut))
+                    .clicked()
+                {
+                    self.gizmo_mode = mode;
+                }
+            }
+            ui.checkbox(&mut self.gizmo_local, "Local axes");
+        });
         ui.menu_button("Panels", |ui| {
             ui.checkbox(&mut self.show_file_bar, "Toolbar");
             ui.checkbox(&mut self.show_inspector, "Inspector");
@@ -254,6 +276,11 @@ impl GlintApp {
         for (v, key) in View::ALL.into_iter().zip(VIEW_KEYS) {
             if unmodified(key) {
                 self.desc.render.view = v;
+            }
+        }
+        for (mode, key) in GIZMO_KEYS {
+            if unmodified(key) {
+                self.gizmo_mode = mode;
             }
         }
     }

@@ -8,6 +8,7 @@ mod compare;
 pub mod dialogs;
 pub mod file_picker;
 mod gizmo;
+mod gizmo_ui;
 mod history;
 mod image_view;
 mod log_panel;
@@ -23,7 +24,10 @@ mod viewport;
 pub use app::{AppOptions, GlintApp, Guarded, Selection};
 pub use camera_ctl::{dolly, frame, orbit, pan};
 pub use compare::{CompareMode, CompareState, Side};
-pub use gizmo::{Arrow, arrows, axis_parameter, drag_offset, grab};
+pub use gizmo::{
+    Arrow, Handle, Mode as GizmoMode, arrows, axis_parameter, drag_offset, grab, length_at as gizmo_length, rings,
+};
+pub use gizmo_ui::{GizmoTarget, GizmoValue};
 pub use log_panel::{Level, LogEntry, LogState};
 pub use outline::{NO_OBJECT, OutlineState, object_ids, outline_mask};
 pub use ray_tree::RayTreeState;

@@ -834,49 +834,21 @@ impl GlintApp {
         }
         self.compare_viewport_ui(ui, rect);
         self.camera_frame_ui(ui, rect);
-        // The translate gizmo takes a drag that starts on one of its arrows.
+        // A gizmo takes a drag that starts on one of its handles.
         let film = |p: Pos2| ((p.x - rect.min.x) / scale, (p.y - rect.min.y) / scale);
         if response.drag_started()
-            && let (Some((target, centre)), Some(scene), Some(origin)) = (
-                self.gizmo_target(),
-                self.scene.as_ref(),
-                ui.input(|i| i.pointer.press_origin()),
-            )
+            && let Some(origin) = ui.input(|i| i.pointer.press_origin())
         {
-            let start = film(origin);
-            if let (Some(axis), Some(original)) = (
-                super::gizmo::grab(&super::gizmo::arrows(&scene.camera, centre), start),
-                self.gizmo_value(target),
-            ) {
-                self.gizmo_drag = Some(super::app::GizmoDrag {
-                    target,
-                    axis,
-                    start,
-                    centre: centre.as_dvec3(),
-                    original,
-                });
-            }
+            self.begin_gizmo_drag(film(origin));
         }
-        if let (Some(g), Some(scene), Some(p)) = (self.gizmo_drag, self.scene.clone(), response.interact_pointer_pos())
+        if let Some(p) = response.interact_pointer_pos()
             && response.dragged()
         {
             let snap = ui.input(|i| i.modifiers.command);
-            let offset = super::gizmo::drag_offset(&scene.camera, g.centre, g.axis, g.start, film(p), snap);
-            let moved = (glam::DVec3::from(g.original) + offset).to_array();
-            if self.gizmo_value(g.target) != Some(moved) {
-                self.set_gizmo_value(g.target, moved);
-            }
+            self.update_gizmo_drag(film(p), snap);
         }
-        if response.drag_stopped()
-            && let Some(g) = self.gizmo_drag.take()
-            && self.log_ui
-        {
-            eprintln!(
-                "glint: gizmo moved {:?} from {:?} to {:?}",
-                g.target,
-                g.original,
-                self.gizmo_value(g.target)
-            );
+        if response.drag_stopped() {
+            self.end_gizmo_drag();
         }
         // Navigation.
         if response.dragged() && self.gizmo_drag.is_none() {
@@ -958,61 +930,6 @@ impl GlintApp {
             Stroke::new(1.0, Color32::from_white_alpha(160)),
             egui::StrokeKind::Inside,
         );
-    }
-
-    /// The translate gizmo's arrows (x red, y green, z blue; the grabbed or hovered one
-    /// brighter and thicker).
-    fn gizmo_ui(&self, ui: &Ui, rect: Rect, scale: f32, hover: Option<(f32, f32)>) {
-        let (Some((_, centre)), Some(scene)) = (self.gizmo_target(), self.scene.as_ref()) else {
-            return;
-        };
-        let arrows = super::gizmo::arrows(&scene.camera, centre);
-        let active = match self.gizmo_drag {
-            Some(g) => Some(g.axis),
-            None => hover.and_then(|p| super::gizmo::grab(&arrows, p)),
-        };
-        let painter = ui.painter_at(rect);
-        let screen = |(x, y): (f32, f32)| rect.min + Vec2::new(x, y) * scale;
-        for a in &arrows {
-            let base = [
-                Color32::from_rgb(230, 70, 70),
-                Color32::from_rgb(90, 210, 90),
-                Color32::from_rgb(80, 130, 255),
-            ][a.axis];
-            let hot = active == Some(a.axis);
-            let color = if hot { base.gamma_multiply(1.4) } else { base };
-            let (from, to) = (screen(a.from), screen(a.to));
-            painter.arrow(from, to - from, Stroke::new(if hot { 3.5 } else { 2.0 }, color));
-        }
-    }
-
-    /// With `log_ui`, where the gizmo's arrows are on screen (points), once per placement.
-    fn log_gizmo(&mut self, rect: Rect, scale: f32) {
-        if !self.log_ui {
-            return;
-        }
-        let screen = |(x, y): (f32, f32)| rect.min + Vec2::new(x, y) * scale;
-        let placed = match (self.gizmo_target(), self.scene.as_ref()) {
-            (Some((_, centre)), Some(scene)) => super::gizmo::arrows(&scene.camera, centre)
-                .iter()
-                .map(|a| {
-                    let (f, t) = (screen(a.from), screen(a.to));
-                    (
-                        f.x.round() as i32,
-                        f.y.round() as i32,
-                        t.x.round() as i32,
-                        t.y.round() as i32,
-                    )
-                })
-                .collect(),
-            _ => Vec::new(),
-        };
-        if self.logged_gizmo.as_ref() != Some(&placed) {
-            for (axis, a) in ["x", "y", "z"].iter().zip(&placed) {
-                eprintln!("glint: gizmo {axis} arrow {},{} -> {},{}", a.0, a.1, a.2, a.3);
-            }
-            self.logged_gizmo = Some(placed);
-        }
     }
 
     /// Marks a selected light with a glyph (objects get their outline, `outline.rs`).
