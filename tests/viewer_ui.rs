@@ -911,3 +911,52 @@ fn rotate_and_scale_gizmos_turn_and_stretch_the_teapot_by_what_the_projection_sa
     let aimed = glam::Vec3::from(h.state().desc.lights[1].direction.expect("a direction"));
     assert!((aimed.normalize() - new).length() < 0.02, "{aimed} vs {new}");
 }
+
+/// Ctrl+A selects every object (both outlined, the inspector says how many); the group's
+/// gizmo moves them together by the same amount; Shift + click in the outliner takes one out
+/// and puts it back; Delete removes both in one undo step.
+#[test]
+fn select_all_moves_and_deletes_the_objects_together() {
+    let (mut h, _dir) = open("select_all");
+    h.key_press_modifiers(egui::Modifiers::COMMAND, egui::Key::A);
+    step_until(&mut h, "the selection", |a| converged(a) && a.gizmo_target().is_some());
+    assert_eq!(h.state().selected_objects(), vec![0, 1]);
+    assert!(h.query_by_label_contains("2 objects selected").is_some());
+    assert!(matches!(
+        h.state().gizmo_target(),
+        Some((glint::viewer::GizmoTarget::Group, _))
+    ));
+    let (cam, centre, screen) = gizmo_view(h.state());
+    // The x arrow's middle, and its direction on screen.
+    let len = glint::viewer::gizmo_length(&cam, centre).expect("in front") as f32;
+    let mid = screen(centre + glam::Vec3::X * 0.5 * len);
+    let dir = (screen(centre + glam::Vec3::X * len) - screen(centre)).normalized();
+    let (ball0, pot0) = {
+        let d = &h.state().desc;
+        (
+            d.objects[0].center.expect("centre")[0],
+            d.objects[1].translate.expect("translate")[0],
+        )
+    };
+    drag(&mut h, mid, mid + dir * 60.0);
+    let d = &h.state().desc;
+    let (db, dp) = (
+        d.objects[0].center.expect("centre")[0] - ball0,
+        d.objects[1].translate.expect("t")[0] - pot0,
+    );
+    assert!(db > 0.05 && (db - dp).abs() < 1e-9, "ball moved {db}, teapot {dp}");
+    assert_eq!(d.objects[0].center.expect("c")[1], 0.5, "along x only");
+    // Shift + click in the outliner: the teapot leaves the selection, then comes back.
+    h.get_by_label("teapot").click_modifiers(egui::Modifiers::SHIFT);
+    h.step();
+    assert_eq!(h.state().selected_objects(), vec![0]);
+    h.get_by_label("teapot").click_modifiers(egui::Modifiers::SHIFT);
+    h.step();
+    assert_eq!(h.state().selected_objects().len(), 2);
+    h.key_press(egui::Key::Delete);
+    h.step();
+    assert!(h.state().desc.objects.is_empty(), "both deleted");
+    h.key_press_modifiers(egui::Modifiers::COMMAND, egui::Key::Z);
+    h.step();
+    assert_eq!(h.state().desc.objects.len(), 2, "one undo brings both back");
+}

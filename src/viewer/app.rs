@@ -180,6 +180,13 @@ pub struct GlintApp {
     /// The translate gizmo's drag in progress: the axis, where it began (film pixels), the
     /// gizmo's centre then (the built scene's frame) and the moved value as it was.
     pub gizmo_drag: Option<GizmoDrag>,
+    /// Objects selected besides `selection`'s (Shift + click, Edit > Select All); they count
+    /// only while `selection` is still `multi_primary`, so any other way of selecting ends a
+    /// multiple selection.
+    pub selected_also: Vec<usize>,
+    multi_primary: Selection,
+    /// A group move's starts (see [`super::gizmo_ui::GroupMove`]).
+    pub(super) gizmo_group: super::gizmo_ui::GroupMove,
     /// Translate, rotate or scale (W, E, R).
     pub gizmo_mode: super::gizmo::Mode,
     /// Whether the gizmo follows the object's own axes (View > Local axes).
@@ -268,6 +275,9 @@ impl GlintApp {
             log: Default::default(),
             outline: Default::default(),
             gizmo_drag: None,
+            selected_also: Vec::new(),
+            multi_primary: Selection::None,
+            gizmo_group: Default::default(),
             gizmo_mode: Default::default(),
             gizmo_local: false,
             recent,
@@ -690,38 +700,84 @@ impl GlintApp {
         }
     }
 
-    /// Edit > Duplicate: a copy of the selected object (named "... copy"), selected.
+    /// The selected objects, the primary (the inspector's) first.
+    pub fn selected_objects(&self) -> Vec<usize> {
+        let Selection::Object(i) = self.selection else {
+            return Vec::new();
+        };
+        let mut v = vec![i];
+        if self.multi_primary == self.selection {
+            v.extend(self.selected_also.iter().filter(|&&j| j != i));
+        }
+        v.retain(|&j| j < self.desc.objects.len());
+        v.dedup();
+        v
+    }
+
+    /// Selects `objects` (the first is the primary); none selects nothing.
+    pub fn select_objects(&mut self, objects: &[usize]) {
+        self.selection = objects.first().map_or(Selection::None, |&i| Selection::Object(i));
+        self.selected_also = objects.iter().skip(1).copied().collect();
+        self.multi_primary = self.selection;
+    }
+
+    /// Shift + click: adds object `i` to the selection, or takes it out.
+    pub fn toggle_selected(&mut self, i: usize) {
+        let mut v = self.selected_objects();
+        match v.iter().position(|&j| j == i) {
+            Some(k) => {
+                v.remove(k);
+            }
+            None => v.insert(0, i),
+        }
+        self.select_objects(&v);
+    }
+
+    /// Edit > Select All: every object.
+    pub fn select_all(&mut self) {
+        let all: Vec<usize> = (0..self.desc.objects.len()).collect();
+        self.select_objects(&all);
+    }
+
+    /// Edit > Duplicate: copies of the selected objects, selected in their place.
     pub fn duplicate_selected(&mut self) {
-        if let Selection::Object(i) = self.selection
-            && let Some(o) = self.desc.objects.get(i)
-        {
-            let mut o = o.clone();
+        let mut copies = Vec::new();
+        for i in self.selected_objects() {
+            let mut o = self.desc.objects[i].clone();
             o.name = o.name.map(|n| format!("{n} copy"));
             self.desc.objects.push(o);
-            self.selection = Selection::Object(self.desc.objects.len() - 1);
+            copies.push(self.desc.objects.len() - 1);
+        }
+        if !copies.is_empty() {
+            self.select_objects(&copies);
         }
     }
 
-    /// Edit > Delete: removes the selected object or light (one undo step).
+    /// Edit > Delete: removes the selected objects or light (one undo step).
     pub fn delete_selected(&mut self) {
+        let mut objects = self.selected_objects();
         match self.selection {
-            Selection::Object(i) if i < self.desc.objects.len() => {
-                self.desc.objects.remove(i);
+            Selection::Object(_) => {
+                objects.sort_unstable();
+                for &i in objects.iter().rev() {
+                    self.desc.objects.remove(i);
+                }
             }
             Selection::Light(i) if i < self.desc.lights.len() => {
                 self.desc.lights.remove(i);
             }
             _ => return,
         }
-        self.selection = Selection::None;
+        self.select_objects(&[]);
     }
 
-    /// Edit > Hide / Show: a hidden object is not rendered, hit or lit by.
+    /// Edit > Hide / Show: a hidden object is not rendered, hit or lit by. With several
+    /// selected, all are hidden unless all already are (then all are shown).
     pub fn toggle_selected_visible(&mut self) {
-        if let Selection::Object(i) = self.selection
-            && let Some(o) = self.desc.objects.get_mut(i)
-        {
-            o.visible = if o.visible == Some(false) { None } else { Some(false) };
+        let objects = self.selected_objects();
+        let all_hidden = objects.iter().all(|&i| self.desc.objects[i].visible == Some(false));
+        for i in objects {
+            self.desc.objects[i].visible = if all_hidden { None } else { Some(false) };
         }
     }
 
@@ -751,11 +807,17 @@ impl GlintApp {
 
     /// Points the camera at the selected object (View > Frame Selected).
     pub fn frame_selected(&mut self) {
-        if let Selection::Object(i) = self.selection
-            && let Some((min, max)) = self.object_bounds(i)
-        {
+        if let Some((min, max)) = self.selection_bounds() {
             self.frame_box(min, max);
         }
+    }
+
+    /// The box around every selected object (the built scene's frame).
+    pub fn selection_bounds(&self) -> Option<(Vec3, Vec3)> {
+        self.selected_objects()
+            .into_iter()
+            .filter_map(|i| self.object_bounds(i))
+            .reduce(|(a, b), (c, d)| (a.min(c), b.max(d)))
     }
 
     pub fn reset_camera(&mut self) {
@@ -766,10 +828,17 @@ impl GlintApp {
     /// tracer's geometry.
     pub fn pick(&mut self, fx: f32, fy: f32) {
         let Some(scene) = &self.scene else { return };
-        self.selection = match super::outline::object_at(scene, fx, fy) {
-            Some(object) => Selection::Object(object as usize),
-            None => Selection::None,
-        };
+        let hit = super::outline::object_at(scene, fx, fy).map(|o| o as usize);
+        self.select_objects(hit.as_slice());
+    }
+
+    /// Shift + click in the viewport: the object under film position (fx, fy) joins the
+    /// selection or leaves it.
+    pub fn pick_toggle(&mut self, fx: f32, fy: f32) {
+        let Some(scene) = &self.scene else { return };
+        if let Some(o) = super::outline::object_at(scene, fx, fy) {
+            self.toggle_selected(o as usize);
+        }
     }
 
     /// Thin-lens focus on the surface under film position (fx, fy): the focal plane moves to

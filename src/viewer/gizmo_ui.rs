@@ -8,6 +8,8 @@
 //!   (a rotation turns `center` about the origin).
 //! - Point, sphere and quad lights: translate.
 //! - A directional light: its direction handle, arriving at the camera's pivot.
+//! - Several objects (Shift + click, Ctrl+A): translate, at the centre of their joint box,
+//!   each object moving by the same amount.
 //!
 //! W, E and R pick translate, rotate and scale (Blender's G, R, S are taken by other keys).
 
@@ -28,6 +30,8 @@ pub enum GizmoTarget {
     Light(usize),
     /// A directional light's `direction`.
     LightDirection(usize),
+    /// Several selected objects, moved together (translate only).
+    Group,
 }
 
 /// The value a drag started from.
@@ -38,6 +42,13 @@ pub enum GizmoValue {
     Scale([f32; 3]),
     Radius(f32),
     Direction([f32; 3]),
+}
+
+/// Where each object of a group move started, and the move so far.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct GroupMove {
+    pub starts: Vec<(usize, Point, bool)>,
+    pub offset: Point,
 }
 
 /// A drag in progress: the handle, where it began (film pixels), the gizmo's centre and
@@ -65,6 +76,10 @@ impl GlintApp {
     /// the camera's pivot.
     pub fn gizmo_target(&self) -> Option<(GizmoTarget, Vec3)> {
         let scene = self.scene.as_ref()?;
+        if self.selected_objects().len() > 1 {
+            let (min, max) = self.selection_bounds()?;
+            return Some((GizmoTarget::Group, (min + max) * 0.5));
+        }
         match self.selection {
             Selection::Object(i) if self.desc.objects.get(i)?.visible != Some(false) => {
                 let (min, max) = self.object_bounds(i)?;
@@ -106,7 +121,7 @@ impl GlintApp {
                     m => m,
                 }
             }
-            GizmoTarget::Light(_) | GizmoTarget::LightDirection(_) => Mode::Translate,
+            GizmoTarget::Light(_) | GizmoTarget::LightDirection(_) | GizmoTarget::Group => Mode::Translate,
         }
     }
 
@@ -143,6 +158,8 @@ impl GlintApp {
             (GizmoTarget::SphereCentre(i), _) => GizmoValue::Position(self.desc.objects.get(i)?.center?),
             (GizmoTarget::Light(i), _) => GizmoValue::Position(self.desc.lights.get(i)?.position?),
             (GizmoTarget::LightDirection(i), _) => GizmoValue::Direction(self.desc.lights.get(i)?.direction?),
+            // The group's value is the move so far (each object keeps its own start).
+            (GizmoTarget::Group, _) => GizmoValue::Position(self.gizmo_group.offset),
         })
     }
 
@@ -188,6 +205,21 @@ impl GlintApp {
                     l.direction = Some(d);
                 }
             }
+            (GizmoTarget::Group, GizmoValue::Position(m)) => {
+                let m = DVec3::from(m);
+                for &(i, start, by_centre) in &self.gizmo_group.starts {
+                    let Some(o) = self.desc.objects.get_mut(i) else {
+                        continue;
+                    };
+                    let p = Some((DVec3::from(start) + m).to_array());
+                    if by_centre {
+                        o.center = p;
+                    } else {
+                        o.translate = p;
+                    }
+                }
+                self.gizmo_group.offset = m.to_array();
+            }
             _ => {}
         }
     }
@@ -209,6 +241,28 @@ impl GlintApp {
             }
             _ => gizmo::grab_handle(&cam, centre, &axes, mode, p),
         };
+        if target == GizmoTarget::Group {
+            // Each object's own start: a plain sphere moves by its centre, the rest by
+            // `translate` (as each one's gizmo would).
+            self.gizmo_group = GroupMove {
+                starts: self
+                    .selected_objects()
+                    .into_iter()
+                    .map(|i| {
+                        let o = &self.desc.objects[i];
+                        let plain_sphere = o.kind == ObjectKind::Sphere
+                            && o.rotate_deg.is_none()
+                            && o.scale.is_none()
+                            && o.center.is_some();
+                        match (plain_sphere, o.center) {
+                            (true, Some(c)) => (i, c, true),
+                            _ => (i, o.translate.unwrap_or([0.0; 3]), false),
+                        }
+                    })
+                    .collect(),
+                offset: [0.0; 3],
+            };
+        }
         if let (Some(handle), Some(original)) = (handle, self.gizmo_value(target, mode)) {
             self.gizmo_drag = Some(GizmoDrag {
                 target,

@@ -2,7 +2,7 @@
 //! viewer's, handled here), and the shortcut sheet. Every item calls the same `GlintApp`
 //! action as its button or key, so a menu and a shortcut cannot disagree.
 
-use super::app::{DialogPurpose, GlintApp, Guarded, Selection};
+use super::app::{DialogPurpose, GlintApp, Guarded};
 use super::gizmo::Mode;
 use crate::scene_desc::{Integrator, ShadingOverride};
 use crate::tracer::views::View;
@@ -18,6 +18,7 @@ const DUPLICATE: KeyboardShortcut = KeyboardShortcut::new(Modifiers::COMMAND, Ke
 const DELETE: KeyboardShortcut = KeyboardShortcut::new(Modifiers::NONE, Key::Delete);
 const HIDE: KeyboardShortcut = KeyboardShortcut::new(Modifiers::NONE, Key::H);
 const SELECT_NONE: KeyboardShortcut = KeyboardShortcut::new(Modifiers::NONE, Key::Escape);
+const SELECT_ALL: KeyboardShortcut = KeyboardShortcut::new(Modifiers::COMMAND, Key::A);
 /// The gizmos by key (Maya's and Unity's W, E, R).
 const GIZMO_KEYS: [(Mode, Key); 3] = [(Mode::Translate, Key::W), (Mode::Rotate, Key::E), (Mode::Scale, Key::R)];
 
@@ -25,7 +26,7 @@ const GIZMO_KEYS: [(Mode, Key); 3] = [(Mode::Translate, Key::W), (Mode::Rotate, 
 const VIEW_KEYS: [Key; 6] = [Key::Num1, Key::Num2, Key::Num3, Key::Num4, Key::Num5, Key::Num6];
 
 /// What the shortcut sheet lists: keys, then what they do.
-const SHORTCUTS: [(&str, &str); 19] = [
+const SHORTCUTS: [(&str, &str); 21] = [
     ("Ctrl+O", "open a scene or model"),
     ("Ctrl+S", "save"),
     ("Ctrl+Shift+S", "save as"),
@@ -35,6 +36,8 @@ const SHORTCUTS: [(&str, &str); 19] = [
     ("Delete", "delete the selected object or light"),
     ("H", "hide / show the selected object"),
     ("Escape", "select nothing"),
+    ("Ctrl+A", "select every object"),
+    ("Shift + click", "add an object to the selection, or take it out"),
     ("F", "frame the scene"),
     ("S", "cycle shading: per mesh, all flat, all smooth"),
     ("W / E / R", "gizmo: move, rotate, scale (Ctrl while dragging snaps)"),
@@ -81,8 +84,11 @@ impl GlintApp {
                 if item(ui, "Hide / Show", Some(&HIDE)) {
                     self.toggle_selected_visible();
                 }
+                if item(ui, "Select All", Some(&SELECT_ALL)) {
+                    self.select_all();
+                }
                 if item(ui, "Select None", Some(&SELECT_NONE)) {
-                    self.selection = Selection::None;
+                    self.select_objects(&[]);
                 }
             });
             ui.menu_button("View", |ui| self.view_menu(ui));
@@ -247,6 +253,9 @@ impl GlintApp {
         if pressed(&DUPLICATE) {
             self.duplicate_selected();
         }
+        if !ctx.egui_wants_keyboard_input() && pressed(&SELECT_ALL) {
+            self.select_all();
+        }
         if ctx.egui_wants_keyboard_input() {
             return;
         }
@@ -271,7 +280,7 @@ impl GlintApp {
             self.toggle_selected_visible();
         }
         if pressed(&SELECT_NONE) {
-            self.selection = Selection::None;
+            self.select_objects(&[]);
         }
         for (v, key) in View::ALL.into_iter().zip(VIEW_KEYS) {
             if unmodified(key) {

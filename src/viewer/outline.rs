@@ -64,7 +64,7 @@ pub struct OutlineState {
     ids: Option<(Arc<Scene>, Arc<Vec<u32>>, usize)>,
     pending: Option<(Arc<Scene>, Receiver<Vec<u32>>)>,
     /// The outline texture and what it shows (scene, object).
-    texture: Option<(egui::TextureHandle, usize, u32)>,
+    texture: Option<(egui::TextureHandle, usize, Vec<u32>)>,
 }
 
 impl OutlineState {
@@ -104,12 +104,27 @@ impl OutlineState {
             .map(|(_, ids, w)| (ids.as_slice(), *w))
     }
 
-    /// Paints the outline of `object` over the image drawn in `rect`.
-    pub fn paint(&mut self, ui: &egui::Ui, scene: &Arc<Scene>, object: usize, rect: egui::Rect, color: egui::Color32) {
+    /// Paints the outlines of `objects` over the image drawn in `rect`.
+    pub fn paint(
+        &mut self,
+        ui: &egui::Ui,
+        scene: &Arc<Scene>,
+        objects: &[usize],
+        rect: egui::Rect,
+        color: egui::Color32,
+    ) {
         let Some((ids, width)) = self.ids(scene) else { return };
-        let key = (Arc::as_ptr(scene) as usize, object as u32);
-        if self.texture.as_ref().is_none_or(|(_, s, o)| (*s, *o) != key) {
-            let mask = outline_mask(ids, width, object as u32);
+        let key = (
+            Arc::as_ptr(scene) as usize,
+            objects.iter().map(|&o| o as u32).collect::<Vec<_>>(),
+        );
+        if self.texture.as_ref().is_none_or(|(_, s, o)| (*s, o) != (key.0, &key.1)) {
+            let mut mask = vec![false; ids.len()];
+            for &o in &key.1 {
+                for (m, b) in mask.iter_mut().zip(outline_mask(ids, width, o)) {
+                    *m |= b;
+                }
+            }
             let height = ids.len() / width.max(1);
             let pixels = mask
                 .iter()

@@ -306,11 +306,14 @@ impl GlintApp {
                 } else {
                     egui::RichText::new(name).weak().italics()
                 };
-                if ui
-                    .selectable_label(self.selection == Selection::Object(i), text)
-                    .clicked()
-                {
-                    self.selection = Selection::Object(i);
+                let selected = self.selected_objects().contains(&i);
+                let r = ui.selectable_label(selected, text);
+                if r.clicked() {
+                    if ui.input(|inp| inp.modifiers.shift) {
+                        self.toggle_selected(i);
+                    } else {
+                        self.select_objects(&[i]);
+                    }
                 }
             });
         }
@@ -343,9 +346,14 @@ impl GlintApp {
         {
             self.ask_path(DialogPurpose::ImportModel);
         }
-        if let Selection::Object(i) = self.selection
-            && i < self.desc.objects.len()
-        {
+        let selected = self.selected_objects();
+        if selected.len() > 1 {
+            ui.separator();
+            ui.label(format!(
+                "{} objects selected: the gizmo moves them together; Duplicate, Delete and Hide act on all",
+                selected.len()
+            ));
+        } else if let Some(&i) = selected.first() {
             ui.separator();
             self.object_inspector_ui(ui, i);
         }
@@ -888,13 +896,16 @@ impl GlintApp {
                 self.inspect_at(fx, fy);
             } else if ui.input(|i| i.modifiers.command) {
                 self.focus_at(fx, fy);
+            } else if ui.input(|i| i.modifiers.shift) {
+                self.pick_toggle(fx, fy);
             } else {
                 self.pick(fx, fy);
             }
         }
-        if let (Selection::Object(i), Some(scene)) = (self.selection, self.scene.clone()) {
+        let selected = self.selected_objects();
+        if let (false, Some(scene)) = (selected.is_empty(), self.scene.clone()) {
             self.outline.follow(&scene, &self.wake);
-            self.outline.paint(ui, &scene, i, rect, SELECT_COLOR);
+            self.outline.paint(ui, &scene, &selected, rect, SELECT_COLOR);
         }
         self.overlay_ui(ui, rect, scale);
         self.gizmo_ui(ui, rect, scale, response.hover_pos().map(film));
