@@ -35,6 +35,14 @@ fn open(name: &str) -> (Harness<'static, GlintApp>, PathBuf) {
     (h, dir)
 }
 
+/// Whether the file picker is open to choose where something is saved.
+fn asks_where_to_save(app: &GlintApp) -> bool {
+    app.dialogs
+        .picker
+        .as_ref()
+        .is_some_and(|p| p.mode == glint::viewer::file_picker::PickMode::Save)
+}
+
 /// The linear colour shown at the projection of world point `p`.
 fn shown_at(app: &GlintApp, p: glam::Vec3) -> glam::Vec3 {
     let cam = app.scene.as_ref().expect("scene").camera;
@@ -418,8 +426,7 @@ fn a_gltf_model_opens_as_a_scene_and_save_does_not_overwrite_it() {
     assert_eq!(app.desc.objects.len(), 2, "the model and its ground");
     assert!(app.scene.as_ref().expect("scene").triangle_count() == 1);
     h.state_mut().save();
-    let last = h.state().messages.last().cloned().unwrap_or_default();
-    assert!(last.contains("Save as"), "{last}");
+    assert!(asks_where_to_save(h.state()), "Save asks where the scene file goes");
     assert_eq!(std::fs::read(&model).expect("read"), before, "the model is untouched");
 }
 
@@ -451,8 +458,7 @@ fn a_dropped_obj_model_opens_as_a_scene_and_save_does_not_overwrite_it() {
     let centre = ((lo + hi) * 0.5).as_dvec3();
     assert!((glam::DVec3::from(app.desc.camera.look_at) - centre).length() < 1e-6);
     h.state_mut().save();
-    let last = h.state().messages.last().cloned().unwrap_or_default();
-    assert!(last.contains("Save as"), "{last}");
+    assert!(asks_where_to_save(h.state()), "Save asks where the scene file goes");
     assert_eq!(std::fs::read(&model).expect("read"), before, "the model is untouched");
 }
 
@@ -789,8 +795,18 @@ fn the_in_app_file_picker_walks_folders_and_opens_a_model() {
     assert!(h.state().messages.iter().any(|m| m == "no file chosen"));
     // Again, through the menu: into the folder, the file picked from the list.
     h.get_by_label("File").click();
-    h.step();
-    h.get_by_label_contains("Open…").click();
+    for _ in 0..3 {
+        h.step();
+    }
+    // The menu's item (as wide as the menu), not the toolbar's button of the same name that
+    // the open menu covers; clicked through accesskit, which needs no free spot on screen.
+    let items: Vec<_> = h.query_all_by_label_contains("Open…").collect();
+    assert_eq!(items.len(), 2, "the toolbar's button and the menu's item");
+    let menu_item = items
+        .iter()
+        .max_by(|a, b| a.rect().width().total_cmp(&b.rect().width()))
+        .expect("File > Open…");
+    menu_item.click_accesskit();
     for _ in 0..3 {
         h.step();
     }
@@ -806,46 +822,48 @@ fn the_in_app_file_picker_walks_folders_and_opens_a_model() {
     assert!(h.state().error.is_none(), "{:?}", h.state().error);
 }
 
-/// The camera, the gizmo's centre and the map from the built scene's points to the screen.
+/// The camera, the gizmo's centre and the projection of the built scene's points to the film.
 fn gizmo_view(
     app: &GlintApp,
 ) -> (
     glint::scene::Camera,
     glam::Vec3,
-    impl Fn(glam::Vec3) -> egui::Pos2 + use<>,
+    impl Fn(glam::Vec3) -> (f32, f32) + use<>,
 ) {
     let (_, centre) = app.gizmo_target().expect("a gizmo");
     let cam = app.scene.as_ref().expect("scene").camera;
-    let rect = app.image_rect().expect("drawn");
-    let scale = rect.width() / cam.width as f32;
-    let screen = move |p: glam::Vec3| {
-        let (x, y) = cam.project(p).expect("in view");
-        rect.min + egui::vec2(x, y) * scale
-    };
-    (cam, centre, screen)
+    (cam, centre, move |p: glam::Vec3| cam.project(p).expect("in view"))
 }
 
-/// Presses the primary button at screen position `from`, moves to `to` in ten steps and
-/// releases there.
-fn drag(h: &mut Harness<'static, GlintApp>, from: egui::Pos2, to: egui::Pos2) {
+/// Presses the primary button at film position `from`, moves to `to` in ten steps and
+/// releases there. Each position goes to the screen through the image as last drawn: a side
+/// panel whose numbers grow as the drag edits them can move the viewport a few points, and a
+/// hand follows the image, not the screen.
+fn drag(h: &mut Harness<'static, GlintApp>, from: (f32, f32), to: (f32, f32)) {
+    let screen = |h: &Harness<'static, GlintApp>, (x, y): (f32, f32)| {
+        let app = h.state();
+        let rect = app.image_rect().expect("drawn");
+        rect.min + egui::vec2(x, y) * (rect.width() / app.image.width as f32)
+    };
     let button = |pos, pressed| egui::Event::PointerButton {
         pos,
         button: egui::PointerButton::Primary,
         pressed,
         modifiers: egui::Modifiers::NONE,
     };
-    h.input_mut().events.push(egui::Event::PointerMoved(from));
+    let p = screen(h, from);
+    h.input_mut().events.push(egui::Event::PointerMoved(p));
     h.step();
-    h.input_mut().events.push(button(from, true));
+    h.input_mut().events.push(button(p, true));
     h.step();
     for k in 1..=10 {
         let t = k as f32 / 10.0;
-        h.input_mut()
-            .events
-            .push(egui::Event::PointerMoved(from + (to - from) * t));
+        let p = screen(h, (from.0 + (to.0 - from.0) * t, from.1 + (to.1 - from.1) * t));
+        h.input_mut().events.push(egui::Event::PointerMoved(p));
         h.step();
     }
-    h.input_mut().events.push(button(to, false));
+    let p = screen(h, to);
+    h.input_mut().events.push(button(p, false));
     h.step();
 }
 
@@ -930,7 +948,9 @@ fn select_all_moves_and_deletes_the_objects_together() {
     // The x arrow's middle, and its direction on screen.
     let len = glint::viewer::gizmo_length(&cam, centre).expect("in front") as f32;
     let mid = screen(centre + glam::Vec3::X * 0.5 * len);
-    let dir = (screen(centre + glam::Vec3::X * len) - screen(centre)).normalized();
+    let (tip, base) = (screen(centre + glam::Vec3::X * len), screen(centre));
+    let n = ((tip.0 - base.0).powi(2) + (tip.1 - base.1).powi(2)).sqrt();
+    let along = |d: f32| (mid.0 + (tip.0 - base.0) / n * d, mid.1 + (tip.1 - base.1) / n * d);
     let (ball0, pot0) = {
         let d = &h.state().desc;
         (
@@ -938,7 +958,7 @@ fn select_all_moves_and_deletes_the_objects_together() {
             d.objects[1].translate.expect("translate")[0],
         )
     };
-    drag(&mut h, mid, mid + dir * 60.0);
+    drag(&mut h, mid, along(30.0));
     let d = &h.state().desc;
     let (db, dp) = (
         d.objects[0].center.expect("centre")[0] - ball0,
@@ -959,4 +979,35 @@ fn select_all_moves_and_deletes_the_objects_together() {
     h.key_press_modifiers(egui::Modifiers::COMMAND, egui::Key::Z);
     h.step();
     assert_eq!(h.state().desc.objects.len(), 2, "one undo brings both back");
+}
+
+/// File > New (Ctrl+N) starts an empty scene (sky, key light, ground) with no file: Save asks
+/// where it goes, through the picker, and writes a scene that opens again as it was. With
+/// unsaved edits it asks first.
+#[test]
+fn a_new_scene_has_no_file_until_saved_where_the_picker_says() {
+    let (mut h, dir) = open("new");
+    h.key_press_modifiers(egui::Modifiers::COMMAND, egui::Key::N);
+    step_until(&mut h, "the new scene", |a| a.desc.objects.len() == 1 && converged(a));
+    let app = h.state();
+    assert_eq!(app.scene_path, None);
+    assert_eq!(app.desc.objects[0].name.as_deref(), Some("ground"));
+    assert!(app.desc.environment.is_some() && !app.desc.lights.is_empty());
+    // An edit, then New again: the unsaved-changes question comes first.
+    h.get_by_label("Add sphere").click();
+    h.step();
+    h.key_press_modifiers(egui::Modifiers::COMMAND, egui::Key::N);
+    h.step();
+    h.step();
+    assert!(h.query_by_label_contains("start a new scene").is_some(), "asks first");
+    h.get_by_label("Cancel").click();
+    h.step();
+    assert_eq!(h.state().desc.objects.len(), 2, "the edit stays");
+    h.key_press_modifiers(egui::Modifiers::COMMAND, egui::Key::S);
+    let out = dir.join("new.toml");
+    pick(&mut h, &out);
+    step_until(&mut h, "the save", |a| !a.is_dirty());
+    let (saved, _) = glint::scene::SceneSource::read(&out).expect("the saved scene opens");
+    assert_eq!(saved.objects.len(), 2, "the ground and the added sphere");
+    assert_eq!(h.state().scene_path.as_deref(), Some(out.as_path()));
 }

@@ -118,6 +118,28 @@ pub fn scene_for_model(path: &Path) -> Result<SceneDesc, String> {
     })
 }
 
+/// The scene File > New starts from: the same sky, key light and ground as a model opened
+/// alone, a default material, and nothing else, seen as a model of radius 1 at the origin
+/// would be.
+pub fn empty_scene() -> SceneDesc {
+    let ground_radius = f64::from(GROUND_RADIUS_SCALE);
+    let ground = ObjectDesc {
+        name: Some("ground".into()),
+        ..ObjectDesc::sphere([0.0, -ground_radius, 0.0], ground_radius as f32, "ground")
+    };
+    SceneDesc {
+        camera: framing_camera(DVec3::new(0.0, 0.5, 0.0), 1.0),
+        render: RenderDesc::default(),
+        materials: vec![
+            MaterialDesc::lambert("ground", [0.5, 0.5, 0.5]),
+            MaterialDesc::lambert("default", [0.8, 0.8, 0.8]),
+        ],
+        lights: vec![key_light()],
+        objects: vec![ground],
+        environment: Some(EnvironmentDesc::constant(SKY)),
+    }
+}
+
 /// A camera looking at the bounding sphere (`center`, `radius`) from a three-quarter view
 /// (35 degrees round from +z toward +x, 25 degrees up), far enough that it fits the frame.
 fn framing_camera(center: DVec3, radius: f64) -> CameraDesc {

@@ -38,6 +38,8 @@ pub enum Selection {
 /// An action that would lose unsaved edits, waiting for the user's answer.
 #[derive(Clone, Debug, PartialEq)]
 pub enum Guarded {
+    /// File > New: an empty scene (sky, light, ground), not yet saved anywhere.
+    New,
     Open(PathBuf),
     Reload,
     Close,
@@ -415,6 +417,7 @@ impl GlintApp {
 
     pub(super) fn perform(&mut self, action: Guarded) {
         match action {
+            Guarded::New => self.new_scene(),
             Guarded::Open(path) => self.open_now(path),
             Guarded::Reload => match self.scene_path.clone() {
                 Some(p) => self.open_now(p),
@@ -427,6 +430,29 @@ impl GlintApp {
                 self.forget_recovery();
             }
         }
+    }
+
+    /// Replaces the document with an empty scene that has no file yet (Save asks where).
+    fn new_scene(&mut self) {
+        let desc = crate::scene::model_scene::empty_scene();
+        let dir = self
+            .scene_path
+            .as_deref()
+            .and_then(Path::parent)
+            .map(Path::to_path_buf)
+            .or_else(|| std::env::current_dir().ok())
+            .unwrap_or_default();
+        self.source = SceneSource::for_file(&dir.join("untitled.toml"), None);
+        self.desc = desc.clone();
+        self.saved_desc = desc;
+        self.home_camera = self.desc.camera.clone();
+        self.scene_path = None;
+        self.replaced = true;
+        self.history.clear();
+        self.edit_before = None;
+        self.select_objects(&[]);
+        self.messages.push("new scene".into());
+        self.request_build();
     }
 
     /// Abandons the current render and starts one of the current scene.
@@ -876,13 +902,17 @@ impl GlintApp {
 
     pub fn save(&mut self) {
         match self.scene_path.clone() {
-            // A model opens as a scene made for it; saving must not write TOML over it.
-            Some(p) if crate::scene::model_scene::is_model_path(&p) => self.messages.push(format!(
-                "{} is a model file: use Save as to write a scene file",
-                p.display()
-            )),
+            // A model opens as a scene made for it; saving must not write TOML over it: ask
+            // where the scene file goes, as for a scene that has no file yet.
+            Some(p) if crate::scene::model_scene::is_model_path(&p) => {
+                self.messages.push(format!(
+                    "{} is a model file: choose where to save the scene",
+                    p.display()
+                ));
+                self.ask_path(DialogPurpose::SaveAs);
+            }
             Some(p) => self.save_as(p),
-            None => self.messages.push("the embedded scene has no file: use Save as".into()),
+            None => self.ask_path(DialogPurpose::SaveAs),
         }
     }
 
@@ -1038,6 +1068,7 @@ impl GlintApp {
     fn confirm_ui(&mut self, ctx: &egui::Context) {
         if let Some(action) = self.confirm.clone() {
             let what = match &action {
+                Guarded::New => "start a new scene".into(),
                 Guarded::Open(p) => format!("open {}", p.display()),
                 Guarded::Reload => "reload from disk".into(),
                 Guarded::Close => "quit".into(),

@@ -18,6 +18,7 @@ const DUPLICATE: KeyboardShortcut = KeyboardShortcut::new(Modifiers::COMMAND, Ke
 const DELETE: KeyboardShortcut = KeyboardShortcut::new(Modifiers::NONE, Key::Delete);
 const HIDE: KeyboardShortcut = KeyboardShortcut::new(Modifiers::NONE, Key::H);
 const SELECT_NONE: KeyboardShortcut = KeyboardShortcut::new(Modifiers::NONE, Key::Escape);
+const NEW: KeyboardShortcut = KeyboardShortcut::new(Modifiers::COMMAND, Key::N);
 const SELECT_ALL: KeyboardShortcut = KeyboardShortcut::new(Modifiers::COMMAND, Key::A);
 /// The gizmos by key (Maya's and Unity's W, E, R).
 const GIZMO_KEYS: [(Mode, Key); 3] = [(Mode::Translate, Key::W), (Mode::Rotate, Key::E), (Mode::Scale, Key::R)];
@@ -26,7 +27,8 @@ const GIZMO_KEYS: [(Mode, Key); 3] = [(Mode::Translate, Key::W), (Mode::Rotate, 
 const VIEW_KEYS: [Key; 6] = [Key::Num1, Key::Num2, Key::Num3, Key::Num4, Key::Num5, Key::Num6];
 
 /// What the shortcut sheet lists: keys, then what they do.
-const SHORTCUTS: [(&str, &str); 21] = [
+const SHORTCUTS: [(&str, &str); 22] = [
+    ("Ctrl+N", "new scene"),
     ("Ctrl+O", "open a scene or model"),
     ("Ctrl+S", "save"),
     ("Ctrl+Shift+S", "save as"),
@@ -107,6 +109,9 @@ impl GlintApp {
     }
 
     fn file_menu(&mut self, ui: &mut Ui) {
+        if item(ui, "New", Some(&NEW)) {
+            self.guarded(Guarded::New);
+        }
         if item(ui, "Open…", Some(&OPEN)) {
             self.ask_path(DialogPurpose::Open);
         }
@@ -220,6 +225,11 @@ impl GlintApp {
             }
         }
         ui.separator();
+        ui.horizontal(|ui| {
+            let l = ui.label("Samples per pixel");
+            ui.add(egui::DragValue::new(&mut r.spp).range(1..=1u32 << 20))
+                .labelled_by(l.id);
+        });
         let mut adaptive = r.adaptive_threshold > 0.0;
         if ui.checkbox(&mut adaptive, "Adaptive sampling").changed() {
             // The threshold the shipped path scenes use; the inspector's field refines it.
@@ -246,6 +256,9 @@ impl GlintApp {
         }
         if pressed(&OPEN) {
             self.ask_path(DialogPurpose::Open);
+        }
+        if pressed(&NEW) {
+            self.guarded(Guarded::New);
         }
         if pressed(&EXPORT) {
             self.ask_path(DialogPurpose::ExportImage);
