@@ -4,6 +4,7 @@
 
 #[path = "common/worker_events.rs"]
 mod worker_events;
+
 use worker_events::{collect_until, converged};
 
 use glint::scene::{Scene, SceneBuilder, SceneSource};

@@ -5,7 +5,7 @@
 //! native dialog's thread does, so the app handles both alike.
 //!
 //! The listing and the resolution of what was typed are plain functions, unit-tested below;
-//! the window is kittest-tested in `tests/viewer_ui.rs`.
+//! the window is kittest-tested in `tests/viewer/ui.rs`.
 
 use egui::{Color32, Ui};
 use std::path::{Path, PathBuf};

@@ -2,7 +2,6 @@
 //! CI). With `GLINT_REQUIRE_ADAPTER=1` (set by CI) a missing adapter fails the test; without
 //! it the test prints a note and passes, so machines without Vulkan can still run the suite.
 //! Regenerate the reference with `UPDATE_SNAPSHOTS=1`.
-#![cfg(feature = "gui")]
 
 use egui_kittest::Harness;
 use egui_kittest::kittest::Queryable;

@@ -2,11 +2,8 @@
 //! pressing Enter re-renders the ball with the texture's colour; dropping an image on the
 //! window while a material is selected does the same (and is refused with a message when no
 //! material is selected).
-#![cfg(feature = "gui")]
 
-#[path = "common/viewer_harness.rs"]
-mod viewer_harness;
-use viewer_harness::{Dropped, converged, harness, step_until, temp_dir};
+use crate::viewer_harness::{Dropped, converged, harness, step_until, temp_dir};
 
 use egui_kittest::Harness;
 use egui_kittest::kittest::Queryable;

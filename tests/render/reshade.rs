@@ -5,9 +5,7 @@
 //! the rest, after a light move all but the moved light's shadow rays, after a camera move
 //! nothing), and switching it off (`RenderOptions::reshade = false`) must give the same image.
 
-#[path = "common/worker_events.rs"]
-mod worker_events;
-use worker_events::{collect_until, converged, paint_tile};
+use crate::worker_events::{collect_until, converged, paint_tile};
 
 use glam::Vec3;
 use glint::scene::{Scene, SceneBuilder, SceneSource};

@@ -3,11 +3,8 @@
 //! changes; dragging the divider moves it, not the camera), a reference of the image on screen
 //! measures RMSE 0 (EXR) or within the 8-bit tolerance (PNG), a reference of another size is
 //! a message, and the statistics show nonzero rays per second after a pass.
-#![cfg(feature = "gui")]
 
-#[path = "common/viewer_harness.rs"]
-mod viewer_harness;
-use viewer_harness::{converged, harness, pick, step_until, temp_dir};
+use crate::viewer_harness::{converged, harness, pick, step_until, temp_dir};
 
 use egui_kittest::Harness;
 use egui_kittest::kittest::Queryable;
@@ -18,7 +15,7 @@ use std::time::Duration;
 
 fn open(name: &str, extra_render: &str) -> (Harness<'static, GlintApp>, PathBuf) {
     let dir = temp_dir("compare", name);
-    let scene = viewer_harness::write_ball_and_teapot(&dir, extra_render);
+    let scene = crate::viewer_harness::write_ball_and_teapot(&dir, extra_render);
     let mut h = harness(&scene);
     step_until(&mut h, "the scene to render", converged);
     (h, dir)

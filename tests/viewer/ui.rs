@@ -6,11 +6,8 @@
 //! or OBJ model (opened, or dropped on the window) opens as a scene made for it, and Save
 //! leaves the model untouched; the render's resolution follows the viewport's size and the
 //! pixel size, and the final render's frame fits in it.
-#![cfg(feature = "gui")]
 
-#[path = "common/viewer_harness.rs"]
-mod viewer_harness;
-use viewer_harness::{Dropped, converged, harness, harness_with, pick, step_until};
+use crate::viewer_harness::{Dropped, converged, harness, harness_with, pick, step_until};
 
 use egui_kittest::Harness;
 use egui_kittest::kittest::Queryable;
@@ -20,11 +17,11 @@ use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
 fn temp_dir(name: &str) -> PathBuf {
-    viewer_harness::temp_dir("viewer", name)
+    crate::viewer_harness::temp_dir("viewer", name)
 }
 
 fn write_scene(dir: &Path) -> PathBuf {
-    viewer_harness::write_ball_and_teapot(dir, "")
+    crate::viewer_harness::write_ball_and_teapot(dir, "")
 }
 
 fn open(name: &str) -> (Harness<'static, GlintApp>, PathBuf) {

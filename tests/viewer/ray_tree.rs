@@ -1,11 +1,8 @@
 //! The viewer's ray-tree inspector through the UI (egui_kittest): inspect mode, a click on the
 //! image shows the panel with the pixel's tree, the ray count the tracer's own inspector gives,
 //! Alt+click inspects without the mode, and a plain click outside the mode still selects.
-#![cfg(feature = "gui")]
 
-#[path = "common/viewer_harness.rs"]
-mod viewer_harness;
-use viewer_harness::{converged, harness, step_until, temp_dir};
+use crate::viewer_harness::{converged, harness, step_until, temp_dir};
 
 use egui_kittest::Harness;
 use egui_kittest::kittest::Queryable;

@@ -4,9 +4,6 @@
 //! reaches an RMSE of 0.5/255 on glass edges with far fewer samples than uniform sampling.
 //! Passes that read no neighbour write straight into the film, with the same bits.
 
-#[path = "common/worker_events.rs"]
-mod worker_events;
-
 use glam::Vec3;
 use glint::scene::{RenderSettings, Scene, SceneBuilder, SceneSource};
 use glint::tracer::Tracer;
@@ -297,10 +294,10 @@ fn the_viewer_worker_streams_the_headless_adaptive_image() {
         ..Default::default()
     };
     worker.submit(scene.clone(), options, JobScope::Full);
-    let events = worker_events::collect_until(&mut worker, worker_events::converged);
+    let events = crate::worker_events::collect_until(&mut worker, crate::worker_events::converged);
     let mut image = vec![Vec3::splat(-1.0); (w * h) as usize];
     for e in &events {
-        worker_events::paint_tile(&mut image, w, e);
+        crate::worker_events::paint_tile(&mut image, w, e);
     }
     let expected: Vec<Vec3> = (0..h)
         .flat_map(|y| (0..w).map(move |x| (x, y)))
