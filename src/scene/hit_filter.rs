@@ -94,8 +94,11 @@ impl InstanceRules {
         match &rule.cutout {
             None => true,
             Some(c) => {
+                // The weights shading uses (`Geometry::surface_with`), so the test and the
+                // texture lookup read the same coordinates.
+                let b0 = 1.0 - h.b1 - h.b2;
                 let uv = blas.tri_uv.get(local).and_then(|t| {
-                    let uv = h.b0 * t[0] + h.b1 * t[1] + h.b2 * t[2];
+                    let uv = b0 * t[0] + h.b1 * t[1] + h.b2 * t[2];
                     uv.is_finite().then_some(uv)
                 });
                 c.keeps(uv)
