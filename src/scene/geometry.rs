@@ -13,7 +13,7 @@ use super::transform::Transform;
 use crate::accel::aabb::{RayBoxPrecomp, slab_entry};
 use crate::accel::sphere::{SphereLanes, intersect_sphere, sphere_hit_point};
 use crate::accel::triangle::{
-    TriRay, hit_point, intersect_block, intersect_block_where, occludes_block, occludes_block_where,
+    TriHit, TriRay, hit_point, intersect_block, intersect_block_where, occludes_block, occludes_block_where,
 };
 use crate::accel::{Aabb, Bvh, set_bits};
 use crate::math::Ray;
@@ -458,30 +458,40 @@ impl Geometry {
         let tr = TriRay::new(o, d);
         let mut best = None;
         let mut prims = 0;
-        cost.nodes += blas.bvh.traverse_closest_leaves(o, d, t_max, |leaf, tm| {
-            let slots = blas.bvh.leaf(leaf);
-            prims += slots.len() as u32;
-            let (local, h) = match rules {
-                None => {
+        // Two loops rather than one with a branch per leaf: the unfiltered one, every
+        // instance of most scenes, compiles exactly as it did before there were rules.
+        match rules {
+            None => {
+                cost.nodes += blas.bvh.traverse_closest_leaves(o, d, t_max, |leaf, tm| {
+                    let slots = blas.bvh.leaf(leaf);
+                    prims += slots.len() as u32;
                     let (lane, h) = intersect_block(&tr, &blas.blocks[leaf as usize], slots.len() as u32, tm)?;
-                    (slots.start + lane, h)
-                }
-                Some(r) => {
+                    best = Some(Hit {
+                        t: h.t,
+                        prim: PrimRef::Triangle(inst.first_tri + slots.start + lane),
+                        b1: h.b1,
+                        b2: h.b2,
+                    });
+                    Some(h.t)
+                });
+            }
+            Some(r) => {
+                cost.nodes += blas.bvh.traverse_closest_leaves(o, d, t_max, |leaf, tm| {
+                    let slots = blas.bvh.leaf(leaf);
+                    prims += slots.len() as u32;
+                    let keep = |lane: u32, h: &TriHit| r.keeps(blas, (slots.start + lane) as usize, d, h);
                     let (lane, h) =
-                        intersect_block_where(&tr, &blas.blocks[leaf as usize], slots.len() as u32, tm, |lane, h| {
-                            r.keeps(blas, (slots.start + lane) as usize, d, h)
-                        })?;
-                    (slots.start + lane, h)
-                }
-            };
-            best = Some(Hit {
-                t: h.t,
-                prim: PrimRef::Triangle(inst.first_tri + local),
-                b1: h.b1,
-                b2: h.b2,
-            });
-            Some(h.t)
-        });
+                        intersect_block_where(&tr, &blas.blocks[leaf as usize], slots.len() as u32, tm, keep)?;
+                    best = Some(Hit {
+                        t: h.t,
+                        prim: PrimRef::Triangle(inst.first_tri + slots.start + lane),
+                        b1: h.b1,
+                        b2: h.b2,
+                    });
+                    Some(h.t)
+                });
+            }
+        }
         cost.prims += prims;
         best
     }
@@ -654,14 +664,16 @@ fn occluded_instance(inst: &Instance, rules: Option<&InstanceRules>, ray: &Ray, 
     };
     let blas = &inst.blas;
     let tr = TriRay::new(o, d);
-    blas.bvh.traverse_any_leaves(o, d, t_max, |leaf| match rules {
-        None => occludes_block(
-            &tr,
-            &blas.blocks[leaf as usize],
-            blas.bvh.leaf(leaf).len() as u32,
-            t_max,
-        ),
-        Some(r) => {
+    match rules {
+        None => blas.bvh.traverse_any_leaves(o, d, t_max, |leaf| {
+            occludes_block(
+                &tr,
+                &blas.blocks[leaf as usize],
+                blas.bvh.leaf(leaf).len() as u32,
+                t_max,
+            )
+        }),
+        Some(r) => blas.bvh.traverse_any_leaves(o, d, t_max, |leaf| {
             let first = blas.bvh.leaf(leaf).start;
             occludes_block_where(
                 &tr,
@@ -670,8 +682,8 @@ fn occluded_instance(inst: &Instance, rules: Option<&InstanceRules>, ray: &Ray, 
                 t_max,
                 |lane, h| r.keeps(blas, (first + lane) as usize, d, h),
             )
-        }
-    })
+        }),
+    }
 }
 
 /// Latitude-longitude texture coordinates of a unit direction from a sphere's centre (in the
