@@ -11,7 +11,7 @@ use super::hit_filter::HitFilter;
 use super::instance::BlasCache;
 use super::material::Cutout;
 use super::obj::{ObjLimits, ObjMesh, load_obj_bytes, load_obj_file_with};
-use super::texture::{Encoding, Texture, TextureMap, load_radiance_image};
+use super::texture::{Texture, TextureMap, TextureRead, load_radiance_image};
 use super::transform::{Transform, local_origin};
 use super::{Camera, Light, Material, RenderSettings, Scene};
 use crate::scene_desc::{
@@ -133,7 +133,7 @@ pub struct SceneBuilder {
     gltf_models: HashMap<PathBuf, (Option<SystemTime>, Arc<GltfModel>)>,
     /// Decoded textures (or why they could not be read) by path and modification time, so
     /// a material edit does not decode its image again.
-    textures: HashMap<(PathBuf, TextureKind), (Option<SystemTime>, TextureLoad)>,
+    textures: HashMap<(PathBuf, TextureRead), (Option<SystemTime>, TextureLoad)>,
     last_geometry: Option<(Vec<String>, Arc<Geometry>)>,
     /// Mesh BVHs kept across builds: a transform edit rebuilds only the top level.
     blas: BlasCache,
@@ -171,14 +171,6 @@ impl MeshSource {
 
 /// A decoded texture (None: an alpha channel the image lacks), or why it could not be read.
 type TextureLoad = Result<Option<Arc<Texture>>, String>;
-
-/// How a texture file is read: sRGB colour, linear data, or its alpha channel alone.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
-enum TextureKind {
-    Colour,
-    Data,
-    Alpha,
-}
 
 /// A mesh-loading progress callback: the file and the fraction of it read.
 pub type LoadProgress = Arc<dyn Fn(&Path, f64) + Send + Sync>;
@@ -529,7 +521,7 @@ impl SceneBuilder {
             scale: Vec2::from(d.texture_scale.unwrap_or([1.0, 1.0])),
             offset: Vec2::from(d.texture_offset.unwrap_or([0.0, 0.0])),
         };
-        let mut load = |key: &str, rel: &Option<String>, kind: TextureKind, instead: &str| {
+        let mut load = |key: &str, rel: &Option<String>, kind: TextureRead, instead: &str| {
             let path = dir.join(rel.as_deref()?);
             match self.texture(&path, kind) {
                 Ok(t) => t,
@@ -542,7 +534,7 @@ impl SceneBuilder {
         m.albedo_map = load(
             "albedo_texture",
             &d.albedo_texture,
-            TextureKind::Colour,
+            TextureRead::Colour,
             "the albedo colour is used instead",
         )
         .map(lookup);
@@ -552,7 +544,7 @@ impl SceneBuilder {
                 load(
                     "albedo_texture",
                     &d.albedo_texture,
-                    TextureKind::Alpha,
+                    TextureRead::Alpha,
                     "the surface is opaque",
                 )
             } else {
@@ -567,7 +559,7 @@ impl SceneBuilder {
         if let Some(t) = load(
             "metallic_roughness_texture",
             &d.metallic_roughness_texture,
-            TextureKind::Data,
+            TextureRead::Data,
             "the material's roughness and metallic are used",
         ) {
             // Green scales roughness and blue metallic, as in glTF.
@@ -577,7 +569,7 @@ impl SceneBuilder {
         if let Some(t) = load(
             "emission_texture",
             &d.emission_texture,
-            TextureKind::Colour,
+            TextureRead::Colour,
             "the emission colour is used",
         ) {
             let e = m.emission;
@@ -587,7 +579,7 @@ impl SceneBuilder {
 
     /// A decoded texture file of the given kind, cached by path and modification time; Ok(None)
     /// for an alpha channel the image does not have.
-    fn texture(&mut self, path: &Path, kind: TextureKind) -> Result<Option<Arc<Texture>>, String> {
+    fn texture(&mut self, path: &Path, kind: TextureRead) -> Result<Option<Arc<Texture>>, String> {
         let mtime = std::fs::metadata(path).and_then(|m| m.modified()).ok();
         let key = (path.to_path_buf(), kind);
         if let Some((t, r)) = self.textures.get(&key)
@@ -596,11 +588,7 @@ impl SceneBuilder {
         {
             return r.clone();
         }
-        let r = match kind {
-            TextureKind::Colour => Texture::load(path).map(|t| Some(Arc::new(t))),
-            TextureKind::Data => Texture::load_as(path, Encoding::Linear).map(|t| Some(Arc::new(t))),
-            TextureKind::Alpha => Texture::load_alpha(path).map(|t| t.map(Arc::new)),
-        };
+        let r = Texture::load_for(path, kind);
         self.textures.insert(key, (mtime, r.clone()));
         r
     }

@@ -8,8 +8,8 @@
 //! Conventions: `(u, v) = (0, 0)` is the image's bottom-left corner and `v` grows upward (OBJ's
 //! convention); texel centres sit at `(i + 0.5) / width`. 8- and 16-bit images are sRGB-encoded
 //! and decoded to linear here (the crate's colour convention); floating-point images (EXR) are
-//! already linear. Data textures ([`Encoding::Linear`]) read integer texels as value / 255,
-//! and an image's alpha channel is read only for cut-outs ([`Texture::load_alpha`]).
+//! already linear. Data textures ([`TextureRead::Data`]) read integer texels as value / 255,
+//! and an image's alpha channel is read only for cut-outs ([`TextureRead::Alpha`]).
 
 use crate::math::color::{srgb_decode, srgb8_table};
 use crate::scene_desc::TextureWrap;
@@ -32,10 +32,19 @@ enum Texels {
     Linear(Vec<Vec3>),
 }
 
+/// What a material takes from an image file: its colour (sRGB), its data (linear: roughness
+/// and metallic), or its alpha channel (a cut-out's).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum TextureRead {
+    Colour = 0,
+    Data = 1,
+    Alpha = 2,
+}
+
 /// How an image's integer texels are to be read: as sRGB-encoded colour (albedo, emission) or
 /// as linear data (roughness, metallic, alpha). Float images are linear either way.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
-pub enum Encoding {
+enum Encoding {
     Srgb,
     Linear,
 }
@@ -209,35 +218,33 @@ impl Texture {
     /// Reads a PNG, JPEG, EXR or Radiance HDR file as sRGB colour. The error says why, for a
     /// warning that names the file.
     pub fn load(path: &Path) -> Result<Self, String> {
-        Self::load_as(path, Encoding::Srgb)
-    }
-
-    /// [`Texture::load`] with the integer texels read as `encoding` says.
-    pub fn load_as(path: &Path, encoding: Encoding) -> Result<Self, String> {
-        Self::from_image(decode_image(path)?, &path.display().to_string(), encoding)
+        Self::from_image(decode_image(path)?, &path.display().to_string(), Encoding::Srgb)
     }
 
     /// Decodes an image held in memory (PNG, JPEG, EXR or HDR, told apart by their first
     /// bytes) as sRGB colour, with the same limits as [`Texture::load`]; `label` names it in
     /// messages.
     pub fn from_encoded(bytes: &[u8], label: &str) -> Result<Self, String> {
-        Self::from_encoded_as(bytes, label, Encoding::Srgb)
+        Self::from_image(decode_image_bytes(bytes)?, label, Encoding::Srgb)
     }
 
-    /// [`Texture::from_encoded`] with the integer texels read as `encoding` says.
-    pub fn from_encoded_as(bytes: &[u8], label: &str, encoding: Encoding) -> Result<Self, String> {
-        Self::from_image(decode_image_bytes(bytes)?, label, encoding)
+    /// Image file `path` read as `how` says; Ok(None) for an alpha channel it lacks.
+    pub fn load_for(path: &Path, how: TextureRead) -> Result<Option<Arc<Self>>, String> {
+        let label = path.display().to_string();
+        Self::read_image(decode_image(path)?, &label, how)
     }
 
-    /// The alpha channel of an image file as a linear texture (grey), or None when the image
-    /// has no alpha channel.
-    pub fn load_alpha(path: &Path) -> Result<Option<Self>, String> {
-        Self::alpha_of(decode_image(path)?, &path.display().to_string())
+    /// [`Texture::load_for`] for an image held in memory.
+    pub fn from_encoded_for(bytes: &[u8], label: &str, how: TextureRead) -> Result<Option<Arc<Self>>, String> {
+        Self::read_image(decode_image_bytes(bytes)?, label, how)
     }
 
-    /// [`Texture::load_alpha`] for an image held in memory.
-    pub fn alpha_from_encoded(bytes: &[u8], label: &str) -> Result<Option<Self>, String> {
-        Self::alpha_of(decode_image_bytes(bytes)?, label)
+    fn read_image(img: image::DynamicImage, label: &str, how: TextureRead) -> Result<Option<Arc<Self>>, String> {
+        match how {
+            TextureRead::Colour => Self::from_image(img, label, Encoding::Srgb).map(|t| Some(Arc::new(t))),
+            TextureRead::Data => Self::from_image(img, label, Encoding::Linear).map(|t| Some(Arc::new(t))),
+            TextureRead::Alpha => Self::alpha_of(img, label).map(|t| t.map(Arc::new)),
+        }
     }
 
     fn alpha_of(img: image::DynamicImage, label: &str) -> Result<Option<Self>, String> {
@@ -472,7 +479,9 @@ mod tests {
         image::DynamicImage::ImageRgba8(img)
             .write_to(&mut std::io::Cursor::new(&mut png), image::ImageFormat::Png)
             .expect("encode");
-        let lin = Texture::from_encoded_as(&png, "l", Encoding::Linear).expect("decodes");
+        let lin = Texture::from_encoded_for(&png, "l", TextureRead::Data)
+            .expect("decodes")
+            .expect("colour");
         assert!(
             (lin.texel(0, 0) - Vec3::new(1.0, 128.0 / 255.0, 0.0))
                 .abs()
@@ -481,7 +490,7 @@ mod tests {
         );
         let srgb = Texture::from_encoded(&png, "s").expect("decodes");
         assert!(srgb.texel(0, 0).y < 0.25, "sRGB 128 is about 0.216 linear");
-        let alpha = Texture::alpha_from_encoded(&png, "a")
+        let alpha = Texture::from_encoded_for(&png, "a", TextureRead::Alpha)
             .expect("decodes")
             .expect("has alpha");
         assert!((alpha.texel(0, 0).x - 64.0 / 255.0).abs() < 1e-6);
@@ -490,7 +499,11 @@ mod tests {
         image::DynamicImage::ImageRgb8(image::RgbImage::new(1, 1))
             .write_to(&mut std::io::Cursor::new(&mut rgb), image::ImageFormat::Png)
             .expect("encode");
-        assert!(Texture::alpha_from_encoded(&rgb, "n").expect("decodes").is_none());
+        assert!(
+            Texture::from_encoded_for(&rgb, "n", TextureRead::Alpha)
+                .expect("decodes")
+                .is_none()
+        );
     }
 
     #[test]

@@ -13,7 +13,7 @@
 use super::data::{read_uri, view_bytes};
 use crate::scene::Material;
 use crate::scene::material::Cutout;
-use crate::scene::texture::{Encoding, Texture, TextureMap};
+use crate::scene::texture::{Texture, TextureMap, TextureRead};
 use crate::scene_desc::{MaterialDesc, MaterialKind, TextureWrap};
 use glam::{Vec2, Vec3};
 use std::collections::BTreeSet;
@@ -69,14 +69,6 @@ pub struct Images<'a> {
 /// A decoded image (None: an alpha channel the image lacks), or why it cannot be used.
 type Decoded = Result<Option<Arc<Texture>>, String>;
 
-/// How an image is read (the index into [`Images`]' per-image slots).
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-enum Read {
-    Colour = 0,
-    Data = 1,
-    Alpha = 2,
-}
-
 impl<'a> Images<'a> {
     pub fn new(doc: &'a gltf::Document, buffers: &'a [Vec<u8>], dir: &'a Path, label: &'a str) -> Self {
         Self {
@@ -90,16 +82,12 @@ impl<'a> Images<'a> {
 
     /// Image `i` read as `how` says (Ok(None): an alpha channel it lacks), or why it cannot
     /// be used.
-    fn get(&mut self, i: usize, how: Read) -> Decoded {
+    fn get(&mut self, i: usize, how: TextureRead) -> Decoded {
         if let Some(Some(r)) = self.decoded.get(i).map(|d| &d[how as usize]) {
             return r.clone();
         }
         let label = format!("{} images[{i}]", self.label);
-        let decode = |b: &[u8]| match how {
-            Read::Colour => Texture::from_encoded(b, &label).map(|t| Some(Arc::new(t))),
-            Read::Data => Texture::from_encoded_as(b, &label, Encoding::Linear).map(|t| Some(Arc::new(t))),
-            Read::Alpha => Texture::alpha_from_encoded(b, &label).map(|t| t.map(Arc::new)),
-        };
+        let decode = |b: &[u8]| Texture::from_encoded_for(b, &label, how);
         // Read from the JSON, not `Image::source`, which panics on an image with a buffer
         // view but no mimeType, or with neither a buffer view nor a URI.
         let json = self.doc.as_json().images.get(i);
@@ -180,7 +168,7 @@ fn convert(
     desc.emission = emission.iter().any(|&e| e > 0.0).then_some(emission);
     desc.double_sided = (!m.double_sided()).then_some(false);
 
-    let mut texture = |info: Option<gltf::texture::Info>, key: &str, how: Read, scale: Vec3| {
+    let mut texture = |info: Option<gltf::texture::Info>, key: &str, how: TextureRead, scale: Vec3| {
         let info = info?;
         let tex = info.texture();
         let image = tex.source().index();
@@ -203,7 +191,7 @@ fn convert(
     let albedo_map = texture(
         pbr.base_color_texture(),
         "pbrMetallicRoughness.baseColorTexture",
-        Read::Colour,
+        TextureRead::Colour,
         Vec3::from(albedo),
     );
     let cutout = match m.alpha_mode() {
@@ -215,7 +203,7 @@ fn convert(
                 texture(
                     pbr.base_color_texture(),
                     "pbrMetallicRoughness.baseColorTexture",
-                    Read::Alpha,
+                    TextureRead::Alpha,
                     Vec3::ONE,
                 )
             } else {
@@ -228,14 +216,19 @@ fn convert(
         texture(
             pbr.metallic_roughness_texture(),
             "pbrMetallicRoughness.metallicRoughnessTexture",
-            Read::Data,
+            TextureRead::Data,
             Vec3::new(1.0, roughness, metallic),
         )
     } else {
         None
     };
     let emission_map = match desc.emission {
-        Some(e) => texture(m.emissive_texture(), "emissiveTexture", Read::Colour, Vec3::from(e)),
+        Some(e) => texture(
+            m.emissive_texture(),
+            "emissiveTexture",
+            TextureRead::Colour,
+            Vec3::from(e),
+        ),
         None => None,
     };
     if m.alpha_mode() == gltf::material::AlphaMode::Blend {
