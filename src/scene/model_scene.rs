@@ -100,14 +100,7 @@ pub fn scene_for_model(path: &Path) -> Result<SceneDesc, String> {
     let ground_radius = f64::from(GROUND_RADIUS_SCALE) * radius;
     // The sphere's top touches the model's lowest point, less a sliver so they do not overlap.
     let ground_top = lo.y - 1e-3 * radius;
-    let ground = ObjectDesc {
-        name: Some("ground".into()),
-        ..ObjectDesc::sphere(
-            [center.x, ground_top - ground_radius, center.z],
-            ground_radius as f32,
-            "ground",
-        )
-    };
+    let ground = ground(center.x, ground_top, center.z, ground_radius);
     Ok(SceneDesc {
         camera,
         render: RenderDesc::default(),
@@ -122,11 +115,7 @@ pub fn scene_for_model(path: &Path) -> Result<SceneDesc, String> {
 /// alone, a default material, and nothing else, seen as a model of radius 1 at the origin
 /// would be.
 pub fn empty_scene() -> SceneDesc {
-    let ground_radius = f64::from(GROUND_RADIUS_SCALE);
-    let ground = ObjectDesc {
-        name: Some("ground".into()),
-        ..ObjectDesc::sphere([0.0, -ground_radius, 0.0], ground_radius as f32, "ground")
-    };
+    let ground = ground(0.0, 0.0, 0.0, f64::from(GROUND_RADIUS_SCALE));
     SceneDesc {
         camera: framing_camera(DVec3::new(0.0, 0.5, 0.0), 1.0),
         render: RenderDesc::default(),
@@ -137,6 +126,14 @@ pub fn empty_scene() -> SceneDesc {
         lights: vec![key_light()],
         objects: vec![ground],
         environment: Some(EnvironmentDesc::constant(SKY)),
+    }
+}
+
+/// The ground: a sphere of `radius` (material "ground") whose top is at (x, top, z).
+fn ground(x: f64, top: f64, z: f64, radius: f64) -> ObjectDesc {
+    ObjectDesc {
+        name: Some("ground".into()),
+        ..ObjectDesc::sphere([x, top - radius, z], radius as f32, "ground")
     }
 }
 

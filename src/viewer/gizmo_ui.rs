@@ -64,6 +64,13 @@ pub struct GizmoDrag {
     pub original: GizmoValue,
 }
 
+/// An untransformed sphere's `center`: what a move edits for it (the field its inspector
+/// shows; the same move as `translate`). None for every other object.
+fn moves_by_centre(o: &crate::scene_desc::ObjectDesc) -> Option<Point> {
+    let plain = o.kind == ObjectKind::Sphere && o.rotate_deg.is_none() && o.scale.is_none();
+    o.center.filter(|_| plain)
+}
+
 const AXIS_COLORS: [Color32; 3] = [
     Color32::from_rgb(230, 70, 70),
     Color32::from_rgb(90, 210, 90),
@@ -83,10 +90,7 @@ impl GlintApp {
         match self.selection {
             Selection::Object(i) if self.desc.objects.get(i)?.visible != Some(false) => {
                 let (min, max) = self.object_bounds(i)?;
-                let o = &self.desc.objects[i];
-                let plain_sphere =
-                    o.kind == ObjectKind::Sphere && o.rotate_deg.is_none() && o.scale.is_none() && o.center.is_some();
-                let target = if plain_sphere && self.gizmo_mode == Mode::Translate {
+                let target = if moves_by_centre(&self.desc.objects[i]).is_some() && self.gizmo_mode == Mode::Translate {
                     GizmoTarget::SphereCentre(i)
                 } else {
                     GizmoTarget::Object(i)
@@ -250,13 +254,9 @@ impl GlintApp {
                     .into_iter()
                     .map(|i| {
                         let o = &self.desc.objects[i];
-                        let plain_sphere = o.kind == ObjectKind::Sphere
-                            && o.rotate_deg.is_none()
-                            && o.scale.is_none()
-                            && o.center.is_some();
-                        match (plain_sphere, o.center) {
-                            (true, Some(c)) => (i, c, true),
-                            _ => (i, o.translate.unwrap_or([0.0; 3]), false),
+                        match moves_by_centre(o) {
+                            Some(c) => (i, c, true),
+                            None => (i, o.translate.unwrap_or([0.0; 3]), false),
                         }
                     })
                     .collect(),
