@@ -23,12 +23,11 @@ use glint::scene::{SceneBuilder, SceneSource};
 use glint::scene_desc::SceneDesc;
 use glint::tracer::film::Film;
 use glint::tracer::integrator::Tracer;
-use glint::tracer::render::{
-    PassEnd, RenderOptions, record_pass, render_image, run_pass, thread_pool, tiles_centre_first,
-};
+use glint::tracer::render::{PassEnd, RenderOptions, record_pass, render_image, run_pass, thread_pool};
 use glint::tracer::reshade::{PrimaryCache, Reuse};
 use glint::tracer::schedule::{COARSE_BLOCKS, Pass, finer_previews_pay, schedule};
-use glint::tracer::worker::{JobScope, RenderWorker, WorkerEvent, tile_blocks};
+use glint::tracer::tiles::{tile_blocks, tiles_centre_first};
+use glint::tracer::worker::{JobScope, RenderWorker, WorkerEvent};
 use serde_json::json;
 use std::path::Path;
 use std::sync::Arc;

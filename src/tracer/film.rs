@@ -2,7 +2,7 @@
 //! bit-identical whatever the thread count), per-pixel error estimates for adaptive sampling,
 //! and the resolve to display values.
 
-use super::render::Tile;
+use super::tiles::{Tile, anchor_fallback};
 use glam::{DVec3, Vec3};
 use rayon::prelude::*;
 
@@ -144,15 +144,9 @@ impl Film {
     }
 
     /// The pixel's mean, or during coarse passes the mean of the nearest already-sampled
-    /// anchor pixel of its 2x2, 4x4 or 8x8 block (black if none yet).
+    /// anchor ([`anchor_fallback`]).
     pub fn display_value(&self, x: u32, y: u32) -> Vec3 {
-        for block in [1u32, 2, 4, 8] {
-            let (ax, ay) = (x & !(block - 1), y & !(block - 1));
-            if let Some(m) = self.pixel(ax, ay).mean() {
-                return m;
-            }
-        }
-        Vec3::ZERO
+        anchor_fallback(x, y, |ax, ay| self.pixel(ax, ay).mean())
     }
 
     /// Linear display values of every pixel (row-major).
@@ -168,7 +162,7 @@ impl Film {
 
     /// Mutable views of `tiles`' pixels, in the order of `tiles`, for a pass that writes its
     /// tiles straight into the film in parallel ([`super::render::run_pass`]). The tiles must
-    /// lie inside the film and must not overlap (as [`super::render::tiles_centre_first`]'s).
+    /// lie inside the film and must not overlap (as [`super::tiles::tiles_centre_first`]'s).
     pub fn split_tiles(&mut self, tiles: &[Tile]) -> Vec<FilmTile<'_>> {
         let width = self.width;
         let mut views: Vec<FilmTile<'_>> = tiles

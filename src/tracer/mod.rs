@@ -13,6 +13,7 @@ pub mod reshade;
 pub mod schedule;
 pub mod shading;
 pub mod stats;
+pub mod tiles;
 pub mod views;
 pub mod worker;
 

@@ -11,6 +11,7 @@ use super::integrator::{NoRecorder, RayRecorder, SampleKey, Skips, Tracer};
 use super::reshade::{CachedTree, PrimaryCache};
 use super::schedule::{Pass, schedule};
 use super::stats::RayCounters;
+use super::tiles::{Tile, TileGrid, tile_size_for, tiles_centre_first};
 use super::views::{depth_far, view_value};
 use crate::math::Ray;
 use crate::math::sampling::PixelSampler;
@@ -21,52 +22,6 @@ use rayon::prelude::*;
 use std::panic::{AssertUnwindSafe, catch_unwind};
 use std::sync::Mutex;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
-
-/// A rectangle of pixels `[x0, x1) x [y0, y1)`.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub struct Tile {
-    pub x0: u32,
-    pub y0: u32,
-    pub x1: u32,
-    pub y1: u32,
-}
-
-impl Tile {
-    pub fn width(&self) -> u32 {
-        self.x1 - self.x0
-    }
-    pub fn height(&self) -> u32 {
-        self.y1 - self.y0
-    }
-    pub fn pixel_count(&self) -> u64 {
-        self.width() as u64 * self.height() as u64
-    }
-}
-
-/// Tiles covering the image, sorted centre-first (what a viewer wants to see first), ties
-/// broken by position so the order is fixed.
-pub fn tiles_centre_first(width: u32, height: u32, size: u32) -> Vec<Tile> {
-    let size = size.max(1);
-    let mut tiles = Vec::new();
-    for y0 in (0..height).step_by(size as usize) {
-        for x0 in (0..width).step_by(size as usize) {
-            tiles.push(Tile {
-                x0,
-                y0,
-                x1: (x0 + size).min(width),
-                y1: (y0 + size).min(height),
-            });
-        }
-    }
-    let (cx, cy) = (width as f32 * 0.5, height as f32 * 0.5);
-    let dist = |t: &Tile| {
-        let dx = (t.x0 + t.x1) as f32 * 0.5 - cx;
-        let dy = (t.y0 + t.y1) as f32 * 0.5 - cy;
-        dx * dx + dy * dy
-    };
-    tiles.sort_by(|a, b| dist(a).total_cmp(&dist(b)).then((a.y0, a.x0).cmp(&(b.y0, b.x0))));
-    tiles
-}
 
 /// Options that do not change the image.
 #[derive(Clone, Copy, Debug)]
@@ -108,47 +63,6 @@ pub struct TileResult {
     pub samples: u64,
     /// Spacing of the pixel grid `pixels` covers.
     pub stride: u32,
-}
-
-/// The grid of a tile's pixels whose coordinates are multiples of `stride`: the first column
-/// and row, and the number of columns and rows.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub struct TileGrid {
-    pub x0: u32,
-    pub y0: u32,
-    pub columns: u32,
-    pub rows: u32,
-    pub stride: u32,
-}
-
-impl TileGrid {
-    pub fn new(tile: Tile, stride: u32) -> Self {
-        let stride = stride.max(1);
-        let x0 = tile.x0.next_multiple_of(stride);
-        let y0 = tile.y0.next_multiple_of(stride);
-        let count = |first: u32, end: u32| if first < end { (end - first).div_ceil(stride) } else { 0 };
-        Self {
-            x0,
-            y0,
-            columns: count(x0, tile.x1),
-            rows: count(y0, tile.y1),
-            stride,
-        }
-    }
-
-    /// Index into a [`TileResult`]'s `pixels` of pixel `(x, y)`, if it lies on the grid.
-    #[inline]
-    pub fn index(&self, x: u32, y: u32) -> Option<usize> {
-        if x < self.x0
-            || y < self.y0
-            || !(x - self.x0).is_multiple_of(self.stride)
-            || !(y - self.y0).is_multiple_of(self.stride)
-        {
-            return None;
-        }
-        let (i, j) = ((x - self.x0) / self.stride, (y - self.y0) / self.stride);
-        (i < self.columns && j < self.rows).then_some(j as usize * self.columns as usize + i as usize)
-    }
 }
 
 impl TileResult {
@@ -749,18 +663,6 @@ pub fn thread_pool(threads: usize) -> rayon::ThreadPool {
         })
 }
 
-/// `tile_size`, halved (down to 8) until a `width x height` image has at least four tiles per
-/// thread: a small image in one tile would keep every thread but one idle. Tiles only
-/// schedule work; the image is the same for any tile size.
-pub fn tile_size_for(width: u32, height: u32, tile_size: u32, threads: usize) -> u32 {
-    let mut size = tile_size.max(1);
-    let tiles = |s: u32| width.div_ceil(s) as usize * height.div_ceil(s) as usize;
-    while size > 8 && tiles(size) < 4 * threads {
-        size /= 2;
-    }
-    size
-}
-
 /// Renders the whole image to `scene.settings.spp` samples per pixel. `progress` receives the
 /// fraction of sample work done, from render threads.
 pub fn render_image(scene: &Scene, opts: &RenderOptions, progress: &(dyn Fn(f64) + Sync)) -> RenderOutput {
@@ -796,19 +698,5 @@ pub fn render_image(scene: &Scene, opts: &RenderOptions, progress: &(dyn Fn(f64)
         counters,
         seconds: start.elapsed().as_secs_f64(),
         threads: pool.current_num_threads(),
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::tile_size_for;
-
-    #[test]
-    fn small_images_get_enough_tiles_for_every_thread() {
-        // 64x64 on 2 threads: one 64-pixel tile would idle a thread; 16 gives 16 tiles.
-        assert_eq!(tile_size_for(64, 64, 64, 2), 16);
-        assert_eq!(tile_size_for(1280, 720, 64, 2), 64);
-        assert_eq!(tile_size_for(4, 4, 64, 16), 8, "never below 8");
-        assert_eq!(tile_size_for(640, 480, 32, 0), 32);
     }
 }

@@ -7,11 +7,8 @@
 //! pixel, index) sequence in the same order whichever passes ran, so coarse work is reused
 //! and a headless render (which skips the coarse passes) has the same bits.
 
-/// The coarse previews' blocks, coarsest first. [`Film::display_value`] fills blocks of up to 8
-/// pixels from their anchors; the 1/16 preview is shown from its anchors alone (the worker
-/// streams one value per anchor), and every 16-anchor is also an 8-anchor.
-///
-/// [`Film::display_value`]: super::film::Film::display_value
+/// The coarse previews' blocks, coarsest first (anchors and their fallback:
+/// [`super::tiles`]).
 pub const COARSE_BLOCKS: [u32; 4] = [16, 8, 4, 2];
 
 /// One pass over the image.

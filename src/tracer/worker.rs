@@ -17,12 +17,11 @@
 
 use super::film::Film;
 use super::integrator::Tracer;
-use super::render::{
-    FinishedTile, PassEnd, RenderOptions, Tile, TileGrid, record_pass, run_pass, thread_pool, tiles_centre_first,
-};
+use super::render::{FinishedTile, PassEnd, RenderOptions, record_pass, run_pass, thread_pool};
 use super::reshade::PrimaryCache;
 use super::schedule::{Pass, finer_previews_pay, schedule};
 use super::stats::RayCounters;
+use super::tiles::{COARSE_TILE_FACTOR, Tile, TileGrid, aligned_tile_size, anchor_fallback, tiles_centre_first};
 use crate::scene::Scene;
 use glam::Vec3;
 use rayon::prelude::*;
@@ -37,9 +36,6 @@ const JOB_CHANNEL: usize = 4;
 /// Capacity of the event channel. Render threads block when it is full, which bounds the
 /// worker's memory whatever the client does; stale generations are never queued.
 const EVENT_CHANNEL: usize = 512;
-
-/// Coarse passes use tiles this many times the job's tile size on a side.
-const COARSE_TILE_FACTOR: u32 = 4;
 
 /// How much of the schedule a job runs.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -111,8 +107,8 @@ pub enum WorkerEvent {
         /// full-resolution and sample passes. `tile.x0` and `tile.y0` are multiples of it;
         /// blocks at the tile's right and bottom edges are clipped to it.
         stride: u32,
-        /// One value per block of [`tile_blocks`]`(tile, stride)`, in its order (row-major);
-        /// for `stride` 1 one per pixel, row-major within `tile`. [`expand_tile`] gives one
+        /// One value per block of [`tile_blocks`](super::tiles::tile_blocks)`(tile, stride)`, in its order (row-major);
+        /// for `stride` 1 one per pixel, row-major within `tile`. [`expand_tile`](super::tiles::expand_tile) gives one
         /// value per pixel whatever the stride.
         pixels: Vec<Vec3>,
     },
@@ -436,14 +432,8 @@ impl WorkerLoop {
         let generation = job.generation;
         let shared = self.generation.clone();
         let current = || shared.load(Ordering::Acquire) == generation;
-        // Display values fall back to anchors inside the same tile only if tiles are aligned
-        // to the largest block `Film::display_value` fills (8x8).
-        let tile_size = job.options.tile_size.max(8).next_multiple_of(8);
+        let tile_size = aligned_tile_size(job.options.tile_size);
         let tiles = tiles_centre_first(w, h, tile_size);
-        // Coarse passes trace few pixels per tile; larger tiles mean 16x fewer tile events
-        // (15 instead of 240 at 1280x720 with the default 64-pixel tiles) for the same image. They are multiples of 32 pixels,
-        // so each starts on an anchor of every preview block (16 at most) and a coarse tile
-        // event is exactly its anchors' values.
         let coarse_tiles = tiles_centre_first(w, h, tile_size * COARSE_TILE_FACTOR);
         let passes: Vec<Pass> = match job.scope {
             JobScope::Full => schedule(scene.settings.spp, true),
@@ -589,53 +579,11 @@ impl WorkerLoop {
 /// whole tile.
 fn tile_display_values(t: &FinishedTile) -> Vec<Vec3> {
     let g = TileGrid::new(t.tile, t.stride);
-    let value = |x: u32, y: u32| {
-        for block in [1u32, 2, 4, 8] {
-            if let Some(m) = t.pixel(x & !(block - 1), y & !(block - 1)).mean() {
-                return m;
-            }
-        }
-        Vec3::ZERO
-    };
+    let value = |x: u32, y: u32| anchor_fallback(x, y, |ax, ay| t.pixel(ax, ay).mean());
     let mut out = Vec::with_capacity(g.columns as usize * g.rows as usize);
     for j in 0..g.rows {
         let y = g.y0 + j * g.stride;
         out.extend((0..g.columns).map(|i| value(g.x0 + i * g.stride, y)));
-    }
-    out
-}
-
-/// The blocks of a tile event with this `stride`, in the order of its values: `stride`-pixel
-/// squares from the tile's corner, row-major, clipped at the tile's right and bottom edges.
-pub fn tile_blocks(tile: Tile, stride: u32) -> impl Iterator<Item = Tile> {
-    let b = stride.max(1);
-    let g = TileGrid::new(tile, b);
-    (0..g.rows).flat_map(move |j| {
-        (0..g.columns).map(move |i| {
-            let (x0, y0) = (g.x0 + i * b, g.y0 + j * b);
-            Tile {
-                x0,
-                y0,
-                x1: (x0 + b).min(tile.x1),
-                y1: (y0 + b).min(tile.y1),
-            }
-        })
-    })
-}
-
-/// A tile event's values expanded to one per pixel, row-major within `tile`: what the viewer
-/// shows. Values missing from a malformed event are black.
-pub fn expand_tile(tile: Tile, stride: u32, values: &[Vec3]) -> Vec<Vec3> {
-    if stride <= 1 {
-        return values.to_vec();
-    }
-    let tw = tile.width() as usize;
-    let mut out = vec![Vec3::ZERO; tw * tile.height() as usize];
-    for (block, &v) in tile_blocks(tile, stride).zip(values) {
-        for y in block.y0..block.y1 {
-            let row = (y - tile.y0) as usize * tw;
-            out[row + (block.x0 - tile.x0) as usize..row + (block.x1 - tile.x0) as usize].fill(v);
-        }
     }
     out
 }
@@ -655,6 +603,7 @@ mod tests {
     use super::*;
     use crate::tracer::film::PixelAccum;
     use crate::tracer::render::{TileResult, apply_tile};
+    use crate::tracer::tiles::{anchor_of, expand_tile};
 
     /// The streamed display values, expanded from one per anchor, equal the film's own resolve
     /// pixel by pixel after every pass, including pixels whose sample was not finite (they fall
@@ -705,7 +654,7 @@ mod tests {
                     for x in t.x0..t.x1 {
                         // The film fills blocks of up to 8 pixels; the 1/16 preview shows its
                         // anchors (`schedule::COARSE_BLOCKS`).
-                        let (ax, ay) = if stride == 16 { (x & !15, y & !15) } else { (x, y) };
+                        let (ax, ay) = if stride == 16 { anchor_of(x, y, 16) } else { (x, y) };
                         assert_eq!(shown[i], film.display_value(ax, ay), "pass {stride} pixel ({x}, {y})");
                         i += 1;
                     }

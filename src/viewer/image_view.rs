@@ -4,8 +4,7 @@
 //! linear image; they never re-trace.
 
 use crate::math::color::to_srgb8;
-use crate::tracer::render::{Tile, TileGrid};
-use crate::tracer::worker::tile_blocks;
+use crate::tracer::tiles::{Tile, TileGrid, tile_blocks};
 use egui::{Color32, ColorImage, TextureHandle, TextureOptions};
 use glam::Vec3;
 
@@ -139,8 +138,7 @@ impl Default for ImageView {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::tracer::render::tiles_centre_first;
-    use crate::tracer::worker::expand_tile;
+    use crate::tracer::tiles::{anchor_of, expand_tile, tiles_centre_first};
 
     fn view(ctx: &egui::Context, w: u32, h: u32) -> ImageView {
         let mut v = ImageView::new();
@@ -172,8 +170,11 @@ mod tests {
             assert!(coarse.linear.iter().all(|c| c.z > 0.0), "every pixel written");
             for (x, y) in [(0, 0), (17, 9), (71, 39), (40, 31)] {
                 assert_eq!(coarse.shown_color(x, y), full.shown_color(x, y));
-                let anchor = (y & !(stride - 1)) * w + (x & !(stride - 1));
-                assert_eq!(coarse.linear[(y * w + x) as usize], coarse.linear[anchor as usize]);
+                let (ax, ay) = anchor_of(x, y, stride);
+                assert_eq!(
+                    coarse.linear[(y * w + x) as usize],
+                    coarse.linear[(ay * w + ax) as usize]
+                );
             }
             assert_eq!(coarse.tiles_uploaded, full.tiles_uploaded);
         }

@@ -2,7 +2,8 @@
 #![allow(dead_code)] // each suite uses the part it needs
 
 use glam::Vec3;
-use glint::tracer::worker::{RenderWorker, WorkerEvent, expand_tile};
+use glint::tracer::tiles::expand_tile;
+use glint::tracer::worker::{RenderWorker, WorkerEvent};
 use std::time::Duration;
 
 /// Receives events until `stop` says so (panics after a very long silence: a hung worker).

@@ -9,10 +9,11 @@ use glint::scene::{RenderSettings, Scene, SceneBuilder, SceneSource};
 use glint::tracer::Tracer;
 use glint::tracer::film::{Film, PixelAccum, srgb_encode};
 use glint::tracer::render::{
-    FinishedTile, PassEnd, RenderOptions, Tile, apply_tile, converged, pass_in_place, render_image, run_pass,
-    thread_pool, tiles_centre_first, trace_tile,
+    FinishedTile, PassEnd, RenderOptions, apply_tile, converged, pass_in_place, render_image, run_pass, thread_pool,
+    trace_tile,
 };
 use glint::tracer::schedule::{Pass, schedule};
+use glint::tracer::tiles::{Tile, tiles_centre_first};
 use glint::tracer::worker::{JobScope, RenderWorker, WorkerEvent};
 use std::path::Path;
 use std::sync::Arc;

@@ -13,12 +13,11 @@ use glint::scene_desc::{SceneDesc, parse_scene_str};
 use glint::tracer::film::Film;
 use glint::tracer::integrator::Skips;
 use glint::tracer::integrator::Tracer;
-use glint::tracer::render::{
-    RenderOptions, apply_tile, record_pass, record_tile, render_image, tiles_centre_first, trace_tile_cached,
-};
+use glint::tracer::render::{RenderOptions, apply_tile, record_pass, record_tile, render_image, trace_tile_cached};
 use glint::tracer::reshade::{PrimaryCache, Reuse};
 use glint::tracer::schedule::{Pass, schedule};
 use glint::tracer::stats::RayCounters;
+use glint::tracer::tiles::tiles_centre_first;
 use glint::tracer::worker::{JobScope, RenderWorker, WorkerEvent};
 use std::path::Path;
 use std::sync::Arc;

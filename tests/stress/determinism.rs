@@ -7,8 +7,9 @@ use glam::Vec3;
 use glint::math::Ray;
 use glint::scene::Scene;
 use glint::scene::geometry::TraversalCost;
-use glint::tracer::render::{apply_tile, tiles_centre_first, trace_tile};
+use glint::tracer::render::{apply_tile, trace_tile};
 use glint::tracer::schedule::schedule;
+use glint::tracer::tiles::tiles_centre_first;
 use glint::tracer::{Film, RenderOptions, Tracer};
 use serde_json::json;
 
