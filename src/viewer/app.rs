@@ -3,14 +3,15 @@
 //! worker's tile events into the viewport texture. It never waits for the tracer.
 
 use super::camera_ctl;
-use super::history::History;
-use super::image_view::ImageView;
-use super::tasks::{self, BuildRequest, BuildThread, FinalSettings, Task};
+use super::document::Document;
+use super::renderer::{Progress, Renderer};
+
+use super::tasks::{self, BuildRequest, FinalSettings, Task};
 use crate::scene::assets::{DEFAULT_SCENE, DEFAULT_SCENE_NAME};
 use crate::scene::{Scene, SceneSource};
 use crate::scene_desc::{SceneDesc, parse_scene_str, save_scene_file};
 use crate::tracer::render::RenderOptions;
-use crate::tracer::worker::{JobScope, RenderWorker, Wake, WorkerEvent, WorkerStatus};
+use crate::tracer::worker::{JobScope, Wake, WorkerEvent};
 use glam::Vec3;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
@@ -18,8 +19,6 @@ use std::time::{Duration, Instant};
 
 /// Time the UI spends draining worker events per frame; the rest waits for the next frame.
 const EVENT_BUDGET: Duration = Duration::from_millis(6);
-/// Frame-time budget for a preview while the camera is dragged.
-const PREVIEW_BUDGET_S: f64 = 0.035;
 /// Edits are autosaved to the recovery file this long after the last change.
 const AUTOSAVE_DELAY: Duration = Duration::from_secs(2);
 /// While dragging, a new camera waits at most this long for the running preview's first pass,
@@ -66,72 +65,16 @@ pub struct AppOptions {
     pub file_dialogs: super::dialogs::FileDialogs,
 }
 
-/// Progress of the current generation, from the worker's events. Counted in pixels, not
-/// tiles: coarse passes stream fewer, larger tiles than sample passes.
-#[derive(Clone, Debug, Default)]
-pub struct Progress {
-    pub pass_index: usize,
-    pub passes: usize,
-    pub pixels_per_pass: u64,
-    pub pixels_this_pass: u64,
-}
-
-impl Progress {
-    pub fn fraction(&self) -> f32 {
-        if self.passes == 0 || self.pixels_per_pass == 0 {
-            return 0.0;
-        }
-        let pass = self.pixels_this_pass.min(self.pixels_per_pass) as f32 / self.pixels_per_pass as f32;
-        ((self.pass_index as f32 + pass) / self.passes as f32).min(1.0)
-    }
-}
-
 pub struct GlintApp {
-    /// The editable truth.
-    pub desc: SceneDesc,
-    pub(super) source: SceneSource,
-    /// The file the scene is saved to (`None` for the embedded default).
-    pub scene_path: Option<PathBuf>,
-    /// The description as last saved or loaded, for the unsaved-edits marker.
-    pub(super) saved_desc: SceneDesc,
-    /// The camera as loaded, for "reset camera".
-    pub(super) home_camera: crate::scene_desc::CameraDesc,
-    /// The last scene that built; stays on screen when a later edit or file is broken.
-    pub scene: Option<Arc<Scene>>,
+    /// The document: the description being edited, its file, history and selection.
+    pub doc: Document,
+    /// The render side: build thread, worker, the current generation and its image.
+    pub render: Renderer,
     /// The last build, open or render error, shown until the next success.
     pub error: Option<String>,
     /// Informational messages (warnings, export results), newest last.
     pub messages: Vec<String>,
-    pub(super) builder: BuildThread,
-    build_id: u64,
-    /// The newest build whose result was applied; older results are dropped. Results newer
-    /// than this but older than `build_id` still apply (a drag shows intermediate cameras).
-    applied_build_id: u64,
-    pub(super) worker: RenderWorker,
-    /// The generation whose events are shown; older ones are ignored.
-    pub generation: u64,
-    pub(super) job_scope: JobScope,
-    render_started: Instant,
-    /// A built scene waiting for the running preview to show its first pass.
-    deferred: bool,
-    pub image: ImageView,
-    pub status: Option<WorkerStatus>,
-    pub progress: Progress,
-    pub(super) history: History,
-    /// The state before the edit in progress (a drag), committed to history on release.
-    edit_before: Option<SceneDesc>,
-    /// Set when undo/redo/recovery replaced the description this frame: not a new edit.
-    replaced: bool,
-    last_edit: Option<Instant>,
-    pub selection: Selection,
-    /// Render threads (0 = all cores); a viewer setting, not saved in the scene.
-    pub threads: usize,
     pub(super) camera_dragging: bool,
-    /// Seconds the 1/16 and 1/8 preview passes last took together (every 8-anchor traced):
-    /// the measured cost that picks the drag preview.
-    pub(super) coarse8_s: Option<f64>,
-    /// Seconds the 1/16 preview pass of the current generation took (part of `coarse8_s`).
-    coarse16_s: f64,
     /// Where File > Export Image last wrote (the name the chooser proposes).
     pub(super) export_path: PathBuf,
     /// Where the Render Final dialog writes.
@@ -142,9 +85,6 @@ pub struct GlintApp {
     pub dialogs: super::dialogs::DialogState,
     pub(super) confirm: Option<Guarded>,
     close_allowed: bool,
-    recovery_dir: Option<PathBuf>,
-    pub(super) recovery_offer: Option<(SceneDesc, PathBuf)>,
-    autosaved: Option<SceneDesc>,
     title: String,
     pub(super) wake: Wake,
     /// The viewport rectangle the image was drawn in last frame (screen points).
@@ -165,16 +105,12 @@ pub struct GlintApp {
     viewport_avail: Option<egui::Rect>,
     /// Snapshot A, the loaded reference and the comparison shown (display only).
     pub compare: super::compare::CompareState,
-    /// Figures of the current generation for the statistics panel.
-    pub render_stats: super::stats_panel::RenderStats,
     /// The ray-tree inspector: mode, inspected pixel and its tree (display only).
     pub ray_tree: super::ray_tree::RayTreeState,
     /// Every message and error with its time: the *Log* panel and the toasts.
     pub log: super::log_panel::LogState,
     /// The selected object's outline (object ids under the pixels, cast off the UI thread).
     pub outline: super::outline::OutlineState,
-    /// File > Open Recent, newest first (kept beside the recovery file; empty without one).
-    pub recent: Vec<PathBuf>,
     /// Which panels show (View > Panels).
     pub show_file_bar: bool,
     pub show_inspector: bool,
@@ -182,11 +118,6 @@ pub struct GlintApp {
     /// The translate gizmo's drag in progress: the axis, where it began (film pixels), the
     /// gizmo's centre then (the built scene's frame) and the moved value as it was.
     pub gizmo_drag: Option<GizmoDrag>,
-    /// Objects selected besides `selection`'s (Shift + click, Edit > Select All); they count
-    /// only while `selection` is still `multi_primary`, so any other way of selecting ends a
-    /// multiple selection.
-    pub selected_also: Vec<usize>,
-    multi_primary: Selection,
     /// A group move's starts (see [`super::gizmo_ui::GroupMove`]).
     pub(super) gizmo_group: super::gizmo_ui::GroupMove,
     /// Translate, rotate or scale (W, E, R).
@@ -209,7 +140,6 @@ impl GlintApp {
             panic!("embedded default scene: {e}")
         });
         let source = SceneSource::for_file(default_path, Some(DEFAULT_SCENE.to_string()));
-        let recovery_offer = options.recovery_dir.as_deref().and_then(tasks::read_recovery);
         let recent = options
             .recovery_dir
             .as_deref()
@@ -222,34 +152,11 @@ impl GlintApp {
             threads: 0,
         };
         let mut app = Self {
-            saved_desc: desc.clone(),
-            home_camera: desc.camera.clone(),
-            desc,
-            source,
-            scene_path: None,
-            scene: None,
+            doc: Document::new(desc, source, options.recovery_dir, recent),
+            render: Renderer::new(wake.clone()),
             error: None,
             messages: Vec::new(),
-            builder: BuildThread::spawn(wake.clone()),
-            build_id: 0,
-            applied_build_id: 0,
-            worker: RenderWorker::spawn(wake.clone()),
-            generation: 0,
-            job_scope: JobScope::Full,
-            render_started: Instant::now(),
-            deferred: false,
-            image: ImageView::new(),
-            status: None,
-            progress: Progress::default(),
-            history: History::default(),
-            edit_before: None,
-            replaced: false,
-            last_edit: None,
-            selection: Selection::None,
-            threads: 0,
             camera_dragging: false,
-            coarse8_s: None,
-            coarse16_s: 0.0,
             export_path: "glint.png".into(),
             final_path: "final.png".into(),
             final_settings,
@@ -257,9 +164,6 @@ impl GlintApp {
             dialogs: super::dialogs::DialogState::new(options.file_dialogs),
             confirm: None,
             close_allowed: false,
-            recovery_dir: options.recovery_dir,
-            recovery_offer,
-            autosaved: None,
             title: String::new(),
             wake,
             viewport_rect: None,
@@ -272,17 +176,13 @@ impl GlintApp {
             window_rect: egui::Rect::NOTHING,
             viewport_avail: None,
             compare: Default::default(),
-            render_stats: Default::default(),
             ray_tree: super::ray_tree::RayTreeState::new(),
             log: Default::default(),
             outline: Default::default(),
             gizmo_drag: None,
-            selected_also: Vec::new(),
-            multi_primary: Selection::None,
             gizmo_group: Default::default(),
             gizmo_mode: Default::default(),
             gizmo_local: false,
-            recent,
             show_file_bar: true,
             show_inspector: true,
             show_tools: true,
@@ -295,59 +195,50 @@ impl GlintApp {
         app
     }
 
-    /// Whether the description differs from the file.
-    pub fn is_dirty(&self) -> bool {
-        self.desc != self.saved_desc
-    }
-
     /// The window title: scene name, with `*` for unsaved edits.
     pub fn title(&self) -> String {
         let name = self
+            .doc
             .scene_path
             .as_deref()
             .and_then(Path::file_name)
             .map(|n| n.to_string_lossy().into_owned())
             .unwrap_or_else(|| "default scene (embedded)".into());
-        format!("{}{} — Glint", if self.is_dirty() { "* " } else { "" }, name)
-    }
-
-    /// Whether a build or render is in flight.
-    pub fn is_busy(&self) -> bool {
-        self.builder.busy_since.is_some() || self.status.as_ref().is_none_or(|s| !s.converged)
+        format!("{}{} — Glint", if self.doc.is_dirty() { "* " } else { "" }, name)
     }
 
     /// Sends the current description to the build thread, at the viewport's size.
     pub(super) fn request_build(&mut self) {
-        self.build_id += 1;
+        self.render.build_id += 1;
         let fit = self.current_fit();
         if fit != self.viewport_fit && self.log_ui {
             match fit {
                 Some(f) => eprintln!("glint: viewport render {}x{}", f.width, f.height),
                 None => eprintln!(
                     "glint: viewport render {}x{} (scene resolution)",
-                    self.desc.render.width, self.desc.render.height
+                    self.doc.desc.render.width, self.doc.desc.render.height
                 ),
             }
         }
         self.viewport_fit = fit;
-        self.builder.send(BuildRequest::Edit {
-            id: self.build_id,
-            desc: super::viewport::apply(&self.desc, fit.as_ref()),
-            source: self.source.clone(),
+        self.render.builder.send(BuildRequest::Edit {
+            id: self.render.build_id,
+            desc: super::viewport::apply(&self.doc.desc, fit.as_ref()),
+            source: self.doc.source.clone(),
         });
     }
 
     /// The fit of the current description to the viewport as of the last frame (None at the
     /// scene's resolution, or before the first frame).
     fn current_fit(&self) -> Option<super::viewport::ViewportFit> {
-        super::viewport::fit_desc(&self.desc, self.pixel_rule()?)
+        super::viewport::fit_desc(&self.doc.desc, self.pixel_rule()?)
     }
 
     /// Opens `path` (off the UI thread); the current scene stays until it has built.
     pub(super) fn open_now(&mut self, path: PathBuf) {
-        self.build_id += 1;
-        self.builder.send(BuildRequest::Open {
-            id: self.build_id,
+        self.render.build_id += 1;
+        self.render.builder.send(BuildRequest::Open {
+            id: self.render.build_id,
             path,
             pixel_rule: self.pixel_rule(),
         });
@@ -401,14 +292,14 @@ impl GlintApp {
             self.pixels_per_point = pixels_per_point;
             self.viewport_avail = Some(avail);
         }
-        if self.current_fit() != self.viewport_fit && self.scene.is_some() {
+        if self.current_fit() != self.viewport_fit && self.render.scene.is_some() {
             self.request_build();
         }
     }
 
     /// Runs `action`, first asking when it would drop unsaved edits.
     pub fn guarded(&mut self, action: Guarded) {
-        if self.is_dirty() {
+        if self.doc.is_dirty() {
             self.confirm = Some(action);
         } else {
             self.perform(action);
@@ -419,7 +310,7 @@ impl GlintApp {
         match action {
             Guarded::New => self.new_scene(),
             Guarded::Open(path) => self.open_now(path),
-            Guarded::Reload => match self.scene_path.clone() {
+            Guarded::Reload => match self.doc.scene_path.clone() {
                 Some(p) => self.open_now(p),
                 None => self
                     .messages
@@ -436,99 +327,89 @@ impl GlintApp {
     fn new_scene(&mut self) {
         let desc = crate::scene::model_scene::empty_scene();
         let dir = self
+            .doc
             .scene_path
             .as_deref()
             .and_then(Path::parent)
             .map(Path::to_path_buf)
             .or_else(|| std::env::current_dir().ok())
             .unwrap_or_default();
-        self.source = SceneSource::for_file(&dir.join("untitled.toml"), None);
-        self.desc = desc.clone();
-        self.saved_desc = desc;
-        self.home_camera = self.desc.camera.clone();
-        self.scene_path = None;
-        self.replaced = true;
-        self.history.clear();
-        self.edit_before = None;
-        self.select_objects(&[]);
+        self.doc.source = SceneSource::for_file(&dir.join("untitled.toml"), None);
+        self.doc.desc = desc.clone();
+        self.doc.saved_desc = desc;
+        self.doc.home_camera = self.doc.desc.camera.clone();
+        self.doc.scene_path = None;
+        self.doc.replaced = true;
+        self.doc.history.clear();
+        self.doc.edit_before = None;
+        self.doc.select_objects(&[]);
         self.messages.push("new scene".into());
         self.request_build();
     }
 
     /// Abandons the current render and starts one of the current scene.
     pub(super) fn start_render(&mut self) {
-        let Some(scene) = self.scene.clone() else { return };
-        self.job_scope = if self.camera_dragging {
+        let Some(scene) = self.render.scene.clone() else { return };
+        self.render.job_scope = if self.camera_dragging {
             JobScope::PreviewOnly {
-                finest_block: self.preview_block(),
+                finest_block: self.render.preview_block(),
             }
         } else {
             JobScope::Full
         };
         let options = RenderOptions {
-            threads: self.threads,
+            threads: self.render.threads,
             ..Default::default()
         };
-        self.deferred = false;
-        self.render_started = Instant::now();
-        self.generation = self.worker.submit(scene, options, self.job_scope);
-        self.status = None;
-        self.progress = Progress::default();
-    }
-
-    /// The finest preview block whose cumulative cost fits the frame budget: a 1/b grid costs
-    /// about 64/b^2 times the measured 1/8 grid (the 1/16 and 1/8 passes; adding 4 and 2 gives
-    /// 4x and 16x).
-    pub fn preview_block(&self) -> u32 {
-        match self.coarse8_s {
-            Some(c) if c * 16.0 <= PREVIEW_BUDGET_S => 2,
-            Some(c) if c * 4.0 <= PREVIEW_BUDGET_S => 4,
-            Some(_) => 8,
-            None => 4,
-        }
+        self.render.deferred = false;
+        self.render.render_started = Instant::now();
+        self.render.generation = self.render.worker.submit(scene, options, self.render.job_scope);
+        self.render.status = None;
+        self.render.progress = Progress::default();
     }
 
     fn poll_builds(&mut self, ctx: &egui::Context) {
-        while let Some(built) = self.builder.try_recv() {
-            let latest = built.id == self.build_id;
+        while let Some(built) = self.render.builder.try_recv() {
+            let latest = built.id == self.render.build_id;
             if latest {
-                self.builder.busy_since = None;
+                self.render.builder.busy_since = None;
             }
-            if built.id <= self.applied_build_id {
+            if built.id <= self.render.applied_build_id {
                 continue;
             }
             match built.result {
                 Ok((desc, source, scene)) => {
                     if let Some(path) = built.opened {
                         // Edits queued before this file arrived belong to the old scene.
-                        self.applied_build_id = self.build_id;
-                        self.desc = desc.clone();
-                        self.saved_desc = desc;
-                        self.replaced = true;
-                        self.home_camera = self.desc.camera.clone();
-                        self.source = source;
-                        self.scene_path = Some(path.clone());
-                        self.history.clear();
-                        self.edit_before = None;
-                        self.selection = Selection::None;
-                        self.final_settings.width = self.desc.render.width;
-                        self.final_settings.height = self.desc.render.height;
-                        self.final_settings.spp = self.desc.render.spp;
-                        self.image.set_exposure(self.desc.render.exposure_ev);
+                        self.render.applied_build_id = self.render.build_id;
+                        self.doc.desc = desc.clone();
+                        self.doc.saved_desc = desc;
+                        self.doc.replaced = true;
+                        self.doc.home_camera = self.doc.desc.camera.clone();
+                        self.doc.source = source;
+                        self.doc.scene_path = Some(path.clone());
+                        self.doc.history.clear();
+                        self.doc.edit_before = None;
+                        self.doc.selection = Selection::None;
+                        self.final_settings.width = self.doc.desc.render.width;
+                        self.final_settings.height = self.doc.desc.render.height;
+                        self.final_settings.spp = self.doc.desc.render.spp;
+                        self.render.image.set_exposure(self.doc.desc.render.exposure_ev);
                         self.viewport_fit = built.fit;
                         self.messages
                             .push(format!("opened {} in {:.2} s", path.display(), built.seconds));
                         self.remember(&path);
                     } else {
-                        self.applied_build_id = built.id;
+                        self.render.applied_build_id = built.id;
                     }
                     self.messages
                         .extend(scene.warnings.iter().map(|w| format!("warning: {w}")));
-                    self.scene = Some(Arc::new(scene));
+                    self.render.scene = Some(Arc::new(scene));
                     self.error = None;
-                    let preview_showing = self.status.is_some() || self.render_started.elapsed() >= PREVIEW_MIN_SHOW;
+                    let preview_showing =
+                        self.render.status.is_some() || self.render.render_started.elapsed() >= PREVIEW_MIN_SHOW;
                     if self.camera_dragging && !preview_showing {
-                        self.deferred = true;
+                        self.render.deferred = true;
                     } else {
                         self.start_render();
                     }
@@ -539,7 +420,7 @@ impl GlintApp {
                             "could not open {}: {e}\n(the previous scene is kept)",
                             path.display()
                         ));
-                        if self.scene.is_none() {
+                        if self.render.scene.is_none() {
                             // Nothing good yet (a bad file on the command line): show the default.
                             self.request_build();
                         }
@@ -553,19 +434,19 @@ impl GlintApp {
     }
 
     fn poll_worker(&mut self, ctx: &egui::Context) {
-        self.worker.flush();
+        self.render.worker.flush();
         let start = Instant::now();
         while start.elapsed() < EVENT_BUDGET {
-            let Some(e) = self.worker.try_recv() else { return };
-            if e.generation() != self.generation {
+            let Some(e) = self.render.worker.try_recv() else { return };
+            if e.generation() != self.render.generation {
                 continue;
             }
             match e {
                 WorkerEvent::Started {
                     width, height, passes, ..
                 } => {
-                    self.image.ensure_size(ctx, width, height);
-                    self.progress = Progress {
+                    self.render.image.ensure_size(ctx, width, height);
+                    self.render.progress = Progress {
                         pass_index: 0,
                         passes,
                         pixels_per_pass: width as u64 * height as u64,
@@ -579,26 +460,26 @@ impl GlintApp {
                     pass_index,
                     ..
                 } => {
-                    if pass_index != self.progress.pass_index {
-                        self.progress.pass_index = pass_index;
-                        self.progress.pixels_this_pass = 0;
+                    if pass_index != self.render.progress.pass_index {
+                        self.render.progress.pass_index = pass_index;
+                        self.render.progress.pixels_this_pass = 0;
                     }
-                    self.progress.pixels_this_pass += tile.width() as u64 * tile.height() as u64;
-                    self.image.write_tile(tile, stride, &pixels);
+                    self.render.progress.pixels_this_pass += tile.width() as u64 * tile.height() as u64;
+                    self.render.image.write_tile(tile, stride, &pixels);
                 }
                 WorkerEvent::Status(s) => {
                     // The 1/16 and 1/8 passes together trace every 8-anchor once.
                     match s.pass {
-                        crate::tracer::Pass::Coarse { block: 16 } => self.coarse16_s = s.last_pass_s,
+                        crate::tracer::Pass::Coarse { block: 16 } => self.render.coarse16_s = s.last_pass_s,
                         crate::tracer::Pass::Coarse { block: 8 } => {
-                            self.coarse8_s = Some(self.coarse16_s + s.last_pass_s);
+                            self.render.coarse8_s = Some(self.render.coarse16_s + s.last_pass_s);
                         }
                         _ => {}
                     }
-                    self.progress.pass_index = s.pass_index + 1;
-                    self.progress.pixels_this_pass = 0;
-                    self.render_stats.observe(&s);
-                    self.status = Some(s);
+                    self.render.progress.pass_index = s.pass_index + 1;
+                    self.render.progress.pixels_this_pass = 0;
+                    self.render.render_stats.observe(&s);
+                    self.render.status = Some(s);
                 }
                 WorkerEvent::Error { message, .. } => {
                     self.error = Some(format!("{message}\n(edit the scene to try again)"));
@@ -632,7 +513,7 @@ impl GlintApp {
     /// Sets material `i`'s albedo texture to an image file (stored as an absolute path, like
     /// added meshes, so the scene still finds it when saved elsewhere).
     pub(super) fn set_albedo_texture(&mut self, i: usize, path: &Path) {
-        if let Some(m) = self.desc.materials.get_mut(i) {
+        if let Some(m) = self.doc.desc.materials.get_mut(i) {
             m.albedo_texture = Some(absolute(path).display().to_string());
         }
     }
@@ -642,7 +523,7 @@ impl GlintApp {
     /// image becomes the selected material's texture.
     pub(super) fn open_dropped_or_picked(&mut self, path: PathBuf) {
         if super::material_texture::is_texture_file(&path) {
-            match self.selection {
+            match self.doc.selection {
                 Selection::Material(i) => self.set_albedo_texture(i, &path),
                 _ => self
                     .messages
@@ -662,169 +543,118 @@ impl GlintApp {
 
     /// Commits an edit in progress to the history.
     fn commit_edit(&mut self) {
-        if let Some(before) = self.edit_before.take() {
-            self.history.push(before);
+        if let Some(before) = self.doc.edit_before.take() {
+            self.doc.history.push(before);
         }
     }
 
     pub fn undo(&mut self) {
         self.commit_edit();
-        if let Some(prev) = self.history.undo(&self.desc) {
-            self.desc = prev;
+        if let Some(prev) = self.doc.history.undo(&self.doc.desc) {
+            self.doc.desc = prev;
             self.after_replace();
         }
     }
 
     pub fn redo(&mut self) {
         self.commit_edit();
-        if let Some(next) = self.history.redo(&self.desc) {
-            self.desc = next;
+        if let Some(next) = self.doc.history.redo(&self.doc.desc) {
+            self.doc.desc = next;
             self.after_replace();
         }
     }
 
     fn after_replace(&mut self) {
-        self.replaced = true;
-        self.image.set_exposure(self.desc.render.exposure_ev);
-        self.clamp_selection();
+        self.doc.replaced = true;
+        self.render.image.set_exposure(self.doc.desc.render.exposure_ev);
+        self.doc.clamp_selection();
         self.request_build();
-        self.last_edit = Some(Instant::now());
-    }
-
-    pub(super) fn clamp_selection(&mut self) {
-        let ok = match self.selection {
-            Selection::None => true,
-            Selection::Object(i) => i < self.desc.objects.len(),
-            Selection::Material(i) => i < self.desc.materials.len(),
-            Selection::Light(i) => i < self.desc.lights.len(),
-        };
-        if !ok {
-            self.selection = Selection::None;
-        }
+        self.doc.last_edit = Some(Instant::now());
     }
 
     /// Reacts to this frame's edits: display-only ones (exposure) re-resolve the image, every
     /// other one rebuilds the scene and starts a new generation.
     fn after_edits(&mut self, before: &SceneDesc, ctx: &egui::Context) {
-        if std::mem::take(&mut self.replaced) {
+        if std::mem::take(&mut self.doc.replaced) {
             return;
         }
-        if self.desc != *before {
-            if self.edit_before.is_none() {
-                self.edit_before = Some(before.clone());
+        if self.doc.desc != *before {
+            if self.doc.edit_before.is_none() {
+                self.doc.edit_before = Some(before.clone());
             }
             let mut display_only = before.clone();
-            display_only.render.exposure_ev = self.desc.render.exposure_ev;
-            self.image.set_exposure(self.desc.render.exposure_ev);
-            if display_only != self.desc {
+            display_only.render.exposure_ev = self.doc.desc.render.exposure_ev;
+            self.render.image.set_exposure(self.doc.desc.render.exposure_ev);
+            if display_only != self.doc.desc {
                 self.request_build();
             }
-            self.last_edit = Some(Instant::now());
+            self.doc.last_edit = Some(Instant::now());
         }
-        if self.edit_before.is_some() && !ctx.input(|i| i.pointer.any_down()) {
+        if self.doc.edit_before.is_some() && !ctx.input(|i| i.pointer.any_down()) {
             self.commit_edit();
         }
-    }
-
-    /// The selected objects, the primary (the inspector's) first.
-    pub fn selected_objects(&self) -> Vec<usize> {
-        let Selection::Object(i) = self.selection else {
-            return Vec::new();
-        };
-        let mut v = vec![i];
-        if self.multi_primary == self.selection {
-            v.extend(self.selected_also.iter().filter(|&&j| j != i));
-        }
-        v.retain(|&j| j < self.desc.objects.len());
-        v.dedup();
-        v
-    }
-
-    /// Selects `objects` (the first is the primary); none selects nothing.
-    pub fn select_objects(&mut self, objects: &[usize]) {
-        self.selection = objects.first().map_or(Selection::None, |&i| Selection::Object(i));
-        self.selected_also = objects.iter().skip(1).copied().collect();
-        self.multi_primary = self.selection;
-    }
-
-    /// Shift + click: adds object `i` to the selection, or takes it out.
-    pub fn toggle_selected(&mut self, i: usize) {
-        let mut v = self.selected_objects();
-        match v.iter().position(|&j| j == i) {
-            Some(k) => {
-                v.remove(k);
-            }
-            None => v.insert(0, i),
-        }
-        self.select_objects(&v);
-    }
-
-    /// Edit > Select All: every object.
-    pub fn select_all(&mut self) {
-        let all: Vec<usize> = (0..self.desc.objects.len()).collect();
-        self.select_objects(&all);
     }
 
     /// Edit > Duplicate: copies of the selected objects, selected in their place.
     pub fn duplicate_selected(&mut self) {
         let mut copies = Vec::new();
-        for i in self.selected_objects() {
-            let mut o = self.desc.objects[i].clone();
+        for i in self.doc.selected_objects() {
+            let mut o = self.doc.desc.objects[i].clone();
             o.name = o.name.map(|n| format!("{n} copy"));
-            self.desc.objects.push(o);
-            copies.push(self.desc.objects.len() - 1);
+            self.doc.desc.objects.push(o);
+            copies.push(self.doc.desc.objects.len() - 1);
         }
         if !copies.is_empty() {
-            self.select_objects(&copies);
+            self.doc.select_objects(&copies);
         }
     }
 
     /// Edit > Delete: removes the selected objects or light (one undo step).
     pub fn delete_selected(&mut self) {
-        let mut objects = self.selected_objects();
-        match self.selection {
+        let mut objects = self.doc.selected_objects();
+        match self.doc.selection {
             Selection::Object(_) => {
                 objects.sort_unstable();
                 for &i in objects.iter().rev() {
-                    self.desc.objects.remove(i);
+                    self.doc.desc.objects.remove(i);
                 }
             }
-            Selection::Light(i) if i < self.desc.lights.len() => {
-                self.desc.lights.remove(i);
+            Selection::Light(i) if i < self.doc.desc.lights.len() => {
+                self.doc.desc.lights.remove(i);
             }
             _ => return,
         }
-        self.select_objects(&[]);
+        self.doc.select_objects(&[]);
     }
 
     /// Edit > Hide / Show: a hidden object is not rendered, hit or lit by. With several
     /// selected, all are hidden unless all already are (then all are shown).
     pub fn toggle_selected_visible(&mut self) {
-        let objects = self.selected_objects();
-        let all_hidden = objects.iter().all(|&i| self.desc.objects[i].visible == Some(false));
+        let objects = self.doc.selected_objects();
+        let all_hidden = objects.iter().all(|&i| self.doc.desc.objects[i].visible == Some(false));
         for i in objects {
-            self.desc.objects[i].visible = if all_hidden { None } else { Some(false) };
+            self.doc.desc.objects[i].visible = if all_hidden { None } else { Some(false) };
         }
     }
 
     /// Points the camera at the whole scene.
     pub fn frame_scene(&mut self) {
-        if let Some(b) = self.scene.as_ref().map(|s| s.geometry.bounds) {
+        if let Some(b) = self.render.scene.as_ref().map(|s| s.geometry.bounds) {
             self.frame_box(b.min, b.max);
         }
     }
 
     /// Points the camera at a box of the built scene (relative to its local origin).
     fn frame_box(&mut self, min: Vec3, max: Vec3) {
-        if let Some(o) = self.scene.as_ref().map(|s| s.origin) {
-            camera_ctl::frame(&mut self.desc.camera, o + min.as_dvec3(), o + max.as_dvec3());
+        if let Some(o) = self.render.scene.as_ref().map(|s| s.origin) {
+            camera_ctl::frame(&mut self.doc.desc.camera, o + min.as_dvec3(), o + max.as_dvec3());
         }
     }
 
     /// Puts `path` first in File > Open Recent (kept only where a recovery folder is).
     fn remember(&mut self, path: &Path) {
-        if let Some(dir) = self.recovery_dir.clone()
-            && let Err(e) = tasks::remember_recent(&dir, &mut self.recent, path)
+        if let Some(dir) = self.doc.recovery_dir.clone()
+            && let Err(e) = tasks::remember_recent(&dir, &mut self.doc.recent, path)
         {
             self.messages
                 .push(format!("warning: cannot keep the recent files list: {e}"));
@@ -840,51 +670,52 @@ impl GlintApp {
 
     /// The box around every selected object (the built scene's frame).
     pub fn selection_bounds(&self) -> Option<(Vec3, Vec3)> {
-        self.selected_objects()
+        self.doc
+            .selected_objects()
             .into_iter()
             .filter_map(|i| self.object_bounds(i))
             .reduce(|(a, b), (c, d)| (a.min(c), b.max(d)))
     }
 
     pub fn reset_camera(&mut self) {
-        self.desc.camera = self.home_camera.clone();
+        self.doc.desc.camera = self.doc.home_camera.clone();
     }
 
     /// Selects the object under film position (`fx`, `fy`) pixels, by a ray cast through the
     /// tracer's geometry.
     pub fn pick(&mut self, fx: f32, fy: f32) {
-        let Some(scene) = &self.scene else { return };
+        let Some(scene) = &self.render.scene else { return };
         let hit = super::outline::object_at(scene, fx, fy).map(|o| o as usize);
-        self.select_objects(hit.as_slice());
+        self.doc.select_objects(hit.as_slice());
     }
 
     /// Shift + click in the viewport: the object under film position (fx, fy) joins the
     /// selection or leaves it.
     pub fn pick_toggle(&mut self, fx: f32, fy: f32) {
-        let Some(scene) = &self.scene else { return };
+        let Some(scene) = &self.render.scene else { return };
         if let Some(o) = super::outline::object_at(scene, fx, fy) {
-            self.toggle_selected(o as usize);
+            self.doc.toggle_selected(o as usize);
         }
     }
 
     /// Thin-lens focus on the surface under film position (fx, fy): the focal plane moves to
     /// that hit's distance along the optical axis. Misses change nothing.
     pub fn focus_at(&mut self, fx: f32, fy: f32) {
-        let Some(scene) = &self.scene else { return };
+        let Some(scene) = &self.render.scene else { return };
         let cam = scene.camera;
         let ray = crate::math::Ray::new(cam.position, cam.direction_through(fx, fy));
         let mut cost = crate::scene::geometry::TraversalCost::default();
         if let Some(hit) = scene.intersect(&ray, f32::INFINITY, &mut cost) {
             let along_axis = hit.t * ray.d.dot(cam.forward);
             if along_axis.is_finite() && along_axis > 0.0 {
-                self.desc.camera.focus_distance = Some(along_axis);
+                self.doc.desc.camera.focus_distance = Some(along_axis);
             }
         }
     }
 
     /// World-space bounds of object `index` in the current scene.
     pub fn object_bounds(&self, index: usize) -> Option<(Vec3, Vec3)> {
-        let g = &self.scene.as_ref()?.geometry;
+        let g = &self.render.scene.as_ref()?.geometry;
         let mut min = Vec3::splat(f32::INFINITY);
         let mut max = Vec3::splat(f32::NEG_INFINITY);
         for s in g.spheres.iter().filter(|s| s.object as usize == index) {
@@ -901,7 +732,7 @@ impl GlintApp {
     }
 
     pub fn save(&mut self) {
-        match self.scene_path.clone() {
+        match self.doc.scene_path.clone() {
             // A model opens as a scene made for it; saving must not write TOML over it: ask
             // where the scene file goes, as for a scene that has no file yet.
             Some(p) if crate::scene::model_scene::is_model_path(&p) => {
@@ -919,12 +750,12 @@ impl GlintApp {
     pub fn save_as(&mut self, path: PathBuf) {
         // Relative mesh paths are relative to the scene file: saving elsewhere would break
         // them, so rewrite them against the new folder.
-        let mut desc = self.desc.clone();
+        let mut desc = self.doc.desc.clone();
         let new_dir = path.parent().map(Path::to_path_buf).unwrap_or_default();
-        if new_dir != self.source.base_dir {
+        if new_dir != self.doc.source.base_dir {
             for o in &mut desc.objects {
                 if let Some(p) = &o.path {
-                    let old = self.source.base_dir.join(p);
+                    let old = self.doc.source.base_dir.join(p);
                     if Path::new(p).is_relative()
                         && (old.exists() || crate::scene::assets::embedded_asset(&old).is_none())
                     {
@@ -935,10 +766,10 @@ impl GlintApp {
         }
         match save_scene_file(&desc, &path) {
             Ok(()) => {
-                self.desc = desc;
-                self.saved_desc = self.desc.clone();
-                self.source = SceneSource::for_file(&path, std::fs::read_to_string(&path).ok());
-                self.scene_path = Some(path.clone());
+                self.doc.desc = desc;
+                self.doc.saved_desc = self.doc.desc.clone();
+                self.doc.source = SceneSource::for_file(&path, std::fs::read_to_string(&path).ok());
+                self.doc.scene_path = Some(path.clone());
                 self.messages.push(format!("saved {}", path.display()));
                 self.remember(&path);
                 self.forget_recovery();
@@ -949,16 +780,16 @@ impl GlintApp {
 
     /// Exports the image as accumulated now (PNG sRGB 8-bit or EXR linear, by extension).
     pub fn export_current(&mut self, path: PathBuf) {
-        if self.image.linear.is_empty() {
+        if self.render.image.linear.is_empty() {
             self.error = Some("nothing rendered yet to export".into());
             return;
         }
         let task = tasks::export_current(
             path,
-            self.image.linear.clone(),
-            self.image.width,
-            self.image.height,
-            self.image.exposure_ev(),
+            self.render.image.linear.clone(),
+            self.render.image.width,
+            self.render.image.height,
+            self.render.image.exposure_ev(),
             self.wake.clone(),
         );
         self.tasks.push(task);
@@ -967,8 +798,8 @@ impl GlintApp {
     /// Renders the scene at the final settings in the background, then saves it.
     pub fn render_final(&mut self, path: PathBuf) {
         let mut settings = self.final_settings;
-        settings.threads = self.threads;
-        let task = tasks::render_final(&self.desc, &self.source, settings, path, self.wake.clone());
+        settings.threads = self.render.threads;
+        let task = tasks::render_final(&self.doc.desc, &self.doc.source, settings, path, self.wake.clone());
         self.tasks.push(task);
     }
 
@@ -980,40 +811,40 @@ impl GlintApp {
     /// Renders `scene` directly, bypassing the builder (diagnostics and tests of the error
     /// path, e.g. a scene made inconsistent on purpose).
     pub fn render_snapshot(&mut self, scene: Scene) {
-        self.scene = Some(Arc::new(scene));
+        self.render.scene = Some(Arc::new(scene));
         self.start_render();
     }
 
     fn autosave(&mut self) {
-        let Some(dir) = &self.recovery_dir else { return };
-        let quiet = self.last_edit.is_some_and(|t| t.elapsed() >= AUTOSAVE_DELAY);
-        if self.is_dirty() && quiet && self.autosaved.as_ref() != Some(&self.desc) {
-            match tasks::write_recovery(dir, &self.desc, &self.source) {
-                Ok(()) => self.autosaved = Some(self.desc.clone()),
+        let Some(dir) = &self.doc.recovery_dir else { return };
+        let quiet = self.doc.last_edit.is_some_and(|t| t.elapsed() >= AUTOSAVE_DELAY);
+        if self.doc.is_dirty() && quiet && self.doc.autosaved.as_ref() != Some(&self.doc.desc) {
+            match tasks::write_recovery(dir, &self.doc.desc, &self.doc.source) {
+                Ok(()) => self.doc.autosaved = Some(self.doc.desc.clone()),
                 Err(e) => {
                     self.messages.push(format!("autosave failed: {e}"));
-                    self.autosaved = Some(self.desc.clone());
+                    self.doc.autosaved = Some(self.doc.desc.clone());
                 }
             }
         }
     }
 
     pub(super) fn forget_recovery(&mut self) {
-        if let Some(dir) = &self.recovery_dir {
+        if let Some(dir) = &self.doc.recovery_dir {
             tasks::remove_recovery(dir);
         }
-        self.autosaved = None;
+        self.doc.autosaved = None;
     }
 
     /// Replaces the description with a recovered one (unsaved, so marked dirty).
     pub(super) fn recover(&mut self, desc: SceneDesc, original: PathBuf) {
         self.commit_edit();
-        self.history.push(self.desc.clone());
-        if original.is_file() && self.scene_path.as_deref() != Some(original.as_path()) {
-            self.source = SceneSource::for_file(&original, None);
-            self.scene_path = Some(original);
+        self.doc.history.push(self.doc.desc.clone());
+        if original.is_file() && self.doc.scene_path.as_deref() != Some(original.as_path()) {
+            self.doc.source = SceneSource::for_file(&original, None);
+            self.doc.scene_path = Some(original);
         }
-        self.desc = desc;
+        self.doc.desc = desc;
         self.after_replace();
     }
 
@@ -1023,13 +854,15 @@ impl GlintApp {
         let ctx = ui.ctx().clone();
         // Everything below may edit the description (drops, dialogs, keys, widgets); an
         // opened file or an undo replaces it instead (`replaced`), which is not an edit.
-        let before = self.desc.clone();
+        let before = self.doc.desc.clone();
         self.poll_builds(&ctx);
         self.poll_worker(&ctx);
-        if self.deferred && (self.status.is_some() || self.render_started.elapsed() >= PREVIEW_MIN_SHOW) {
+        if self.render.deferred
+            && (self.render.status.is_some() || self.render.render_started.elapsed() >= PREVIEW_MIN_SHOW)
+        {
             self.start_render();
         }
-        if self.deferred {
+        if self.render.deferred {
             ctx.request_repaint_after(PREVIEW_MIN_SHOW);
         }
         self.poll_tasks();
@@ -1041,7 +874,7 @@ impl GlintApp {
         self.after_edits(&before, &ctx);
         self.autosave();
         self.window_ui(&ctx);
-        if !self.tasks.is_empty() || self.builder.busy_since.is_some() || self.dialogs.is_busy() {
+        if !self.tasks.is_empty() || self.render.builder.busy_since.is_some() || self.dialogs.is_busy() {
             ctx.request_repaint_after(Duration::from_millis(100));
         }
     }
@@ -1054,7 +887,7 @@ impl GlintApp {
             self.title = title;
         }
         if ctx.input(|i| i.viewport().close_requested()) && !self.close_allowed {
-            if self.is_dirty() {
+            if self.doc.is_dirty() {
                 ctx.send_viewport_cmd(egui::ViewportCommand::CancelClose);
                 self.confirm = Some(Guarded::Close);
             } else {
@@ -1093,7 +926,7 @@ impl GlintApp {
                 Some(1) => {
                     self.confirm = None;
                     self.save();
-                    if !self.is_dirty() {
+                    if !self.doc.is_dirty() {
                         self.run_confirmed(ctx, action);
                     }
                 }
@@ -1104,8 +937,8 @@ impl GlintApp {
                 Some(_) => self.confirm = None,
                 None => {}
             }
-        } else if self.scene.is_some()
-            && let Some((desc, original)) = self.recovery_offer.clone()
+        } else if self.render.scene.is_some()
+            && let Some((desc, original)) = self.doc.recovery_offer.clone()
         {
             let mut answer = None;
             egui::Modal::new(egui::Id::unique("glint-recover")).show(ctx, |ui| {
@@ -1125,11 +958,11 @@ impl GlintApp {
             });
             match answer {
                 Some(true) => {
-                    self.recovery_offer = None;
+                    self.doc.recovery_offer = None;
                     self.recover(desc, original);
                 }
                 Some(false) => {
-                    self.recovery_offer = None;
+                    self.doc.recovery_offer = None;
                     self.forget_recovery();
                 }
                 None => {}
@@ -1147,8 +980,8 @@ impl GlintApp {
 
     /// Stops the worker (bounded wait) and removes the recovery file on a clean exit.
     pub fn shutdown(&mut self) {
-        self.worker.shutdown(Duration::from_millis(500));
-        if !self.is_dirty() || self.close_allowed {
+        self.render.worker.shutdown(Duration::from_millis(500));
+        if !self.doc.is_dirty() || self.close_allowed {
             self.forget_recovery();
         }
     }

@@ -122,15 +122,15 @@ fn srgb_image(img: &Image, exposure_ev: f32) -> ColorImage {
 impl GlintApp {
     /// Stores the image on screen as A.
     pub fn snapshot_a(&mut self) {
-        if self.image.linear.is_empty() {
+        if self.render.image.linear.is_empty() {
             self.compare.metrics = Some(Err("nothing rendered yet to snapshot".into()));
             return;
         }
         let c = &mut self.compare;
         c.snapshot = Some(Image {
-            width: self.image.width,
-            height: self.image.height,
-            pixels: self.image.linear.clone(),
+            width: self.render.image.width,
+            height: self.render.image.height,
+            pixels: self.render.image.linear.clone(),
             eight_bit: false,
         });
         c.snapshot_texture = None;
@@ -164,11 +164,11 @@ impl GlintApp {
     /// The live image as exported at the current exposure (what A and the reference are
     /// compared with).
     fn live_image(&self) -> Image {
-        let scale = self.image.exposure_ev().exp2();
+        let scale = self.render.image.exposure_ev().exp2();
         Image {
-            width: self.image.width,
-            height: self.image.height,
-            pixels: self.image.linear.iter().map(|c| *c * scale).collect(),
+            width: self.render.image.width,
+            height: self.render.image.height,
+            pixels: self.render.image.linear.iter().map(|c| *c * scale).collect(),
             eight_bit: false,
         }
     }
@@ -178,8 +178,8 @@ impl GlintApp {
     fn refresh_compare(&mut self, ctx: &egui::Context) {
         let key = (
             self.compare.mode,
-            self.image.tiles_uploaded,
-            self.image.exposure_ev(),
+            self.render.image.tiles_uploaded,
+            self.render.image.exposure_ev(),
             self.compare.inputs,
         );
         if self.compare.computed == Some(key) {
@@ -198,7 +198,7 @@ impl GlintApp {
             self.compare.metrics = None;
             return;
         }
-        if self.image.linear.is_empty() {
+        if self.render.image.linear.is_empty() {
             return;
         }
         let (metrics, map) = self.compare_now();
@@ -226,7 +226,7 @@ impl GlintApp {
         let Some(target) = self.compare.target() else {
             return (Err("nothing to compare with".into()), None);
         };
-        let scale = self.image.exposure_ev().exp2();
+        let scale = self.render.image.exposure_ev().exp2();
         // A was captured without exposure; compare it as shown, like the live image.
         let scaled;
         let target = if self.compare.mode == CompareMode::DiffReference {
@@ -375,7 +375,7 @@ impl GlintApp {
     pub(super) fn compare_viewport_ui(&mut self, ui: &mut Ui, rect: Rect) {
         let ctx = ui.ctx().clone();
         self.refresh_compare(&ctx);
-        let same_size = |img: &Image| (img.width, img.height) == (self.image.width, self.image.height);
+        let same_size = |img: &Image| (img.width, img.height) == (self.render.image.width, self.render.image.height);
         match self.compare.mode {
             CompareMode::Off => {}
             CompareMode::Split => {
@@ -383,7 +383,7 @@ impl GlintApp {
                 if !same_size(a) {
                     return;
                 }
-                let ev = self.image.exposure_ev();
+                let ev = self.render.image.exposure_ev();
                 if self.compare.snapshot_texture.as_ref().is_none_or(|(e, _)| *e != ev) {
                     let t = ctx.load_texture("glint-snapshot-a", srgb_image(a, ev), TextureOptions::LINEAR);
                     self.compare.snapshot_texture = Some((ev, t));
@@ -451,7 +451,7 @@ impl GlintApp {
 
     /// Why the current comparison cannot be shown (a size mismatch), if so.
     pub fn compare_problem(&self) -> Option<String> {
-        let size = (self.image.width, self.image.height);
+        let size = (self.render.image.width, self.render.image.height);
         let target = match self.compare.mode {
             CompareMode::Off => return None,
             CompareMode::Split | CompareMode::DiffSnapshot => ("A", self.compare.snapshot.as_ref()?),

@@ -160,14 +160,19 @@ impl GlintApp {
     /// Where the picker starts (the scene's folder, else the working folder) and the name it
     /// proposes when saving.
     fn picker_start(&self, purpose: DialogPurpose) -> (PathBuf, String) {
-        let scene_dir = self.scene_path.as_deref().and_then(Path::parent).map(Path::to_path_buf);
+        let scene_dir = self
+            .doc
+            .scene_path
+            .as_deref()
+            .and_then(Path::parent)
+            .map(Path::to_path_buf);
         let dir = scene_dir
             .filter(|d| !d.as_os_str().is_empty())
             .or_else(|| std::env::current_dir().ok())
             .unwrap_or_default();
         let file_name = |p: &Path| p.file_name().map(|n| n.to_string_lossy().into_owned());
         let name = match purpose {
-            DialogPurpose::SaveAs => self.scene_path.as_deref().and_then(file_name),
+            DialogPurpose::SaveAs => self.doc.scene_path.as_deref().and_then(file_name),
             DialogPurpose::ExportImage => file_name(&self.export_path),
             DialogPurpose::RenderFinal => file_name(&self.final_path),
             _ => None,
@@ -214,7 +219,7 @@ impl GlintApp {
             }
             DialogPurpose::RenderFinal => self.final_path = p,
             DialogPurpose::EnvironmentMap => {
-                if let Some(e) = self.desc.environment.as_mut() {
+                if let Some(e) = self.doc.desc.environment.as_mut() {
                     e.map = Some(std::path::absolute(&p).unwrap_or(p).display().to_string());
                     e.color = None;
                 }

@@ -82,25 +82,26 @@ impl GlintApp {
     /// scene's frame: an object's box centre, a light's position, or for a directional light
     /// the camera's pivot.
     pub fn gizmo_target(&self) -> Option<(GizmoTarget, Vec3)> {
-        let scene = self.scene.as_ref()?;
-        if self.selected_objects().len() > 1 {
+        let scene = self.render.scene.as_ref()?;
+        if self.doc.selected_objects().len() > 1 {
             let (min, max) = self.selection_bounds()?;
             return Some((GizmoTarget::Group, (min + max) * 0.5));
         }
-        match self.selection {
-            Selection::Object(i) if self.desc.objects.get(i)?.visible != Some(false) => {
+        match self.doc.selection {
+            Selection::Object(i) if self.doc.desc.objects.get(i)?.visible != Some(false) => {
                 let (min, max) = self.object_bounds(i)?;
-                let target = if moves_by_centre(&self.desc.objects[i]).is_some() && self.gizmo_mode == Mode::Translate {
-                    GizmoTarget::SphereCentre(i)
-                } else {
-                    GizmoTarget::Object(i)
-                };
+                let target =
+                    if moves_by_centre(&self.doc.desc.objects[i]).is_some() && self.gizmo_mode == Mode::Translate {
+                        GizmoTarget::SphereCentre(i)
+                    } else {
+                        GizmoTarget::Object(i)
+                    };
                 Some((target, (min + max) * 0.5))
             }
             Selection::Light(i) => {
-                let l = self.desc.lights.get(i)?;
+                let l = self.doc.desc.lights.get(i)?;
                 if l.kind == LightKind::Directional {
-                    let pivot = DVec3::from(self.desc.camera.look_at) - scene.origin;
+                    let pivot = DVec3::from(self.doc.desc.camera.look_at) - scene.origin;
                     return Some((GizmoTarget::LightDirection(i), pivot.as_vec3()));
                 }
                 let p = l.position?;
@@ -116,6 +117,7 @@ impl GlintApp {
         match target {
             GizmoTarget::Object(i) | GizmoTarget::SphereCentre(i) => {
                 let off_centre = self
+                    .doc
                     .desc
                     .objects
                     .get(i)
@@ -130,7 +132,11 @@ impl GlintApp {
     }
 
     fn is_sphere(&self, i: usize) -> bool {
-        self.desc.objects.get(i).is_some_and(|o| o.kind == ObjectKind::Sphere)
+        self.doc
+            .desc
+            .objects
+            .get(i)
+            .is_some_and(|o| o.kind == ObjectKind::Sphere)
     }
 
     /// The gizmo's axes for `target` in `mode`: the object's own when local axes are on, and
@@ -140,7 +146,7 @@ impl GlintApp {
             return gizmo::AXES;
         };
         let local = self.gizmo_local || mode == Mode::Scale;
-        let r = self.desc.objects.get(i).and_then(|o| o.rotate_deg);
+        let r = self.doc.desc.objects.get(i).and_then(|o| o.rotate_deg);
         gizmo::frame(local.then(|| Vec3::from(r.unwrap_or([0.0; 3]))))
     }
 
@@ -148,20 +154,20 @@ impl GlintApp {
     pub fn gizmo_value(&self, target: GizmoTarget, mode: Mode) -> Option<GizmoValue> {
         Some(match (target, mode) {
             (GizmoTarget::Object(i), Mode::Translate) => {
-                GizmoValue::Position(self.desc.objects.get(i)?.translate.unwrap_or([0.0; 3]))
+                GizmoValue::Position(self.doc.desc.objects.get(i)?.translate.unwrap_or([0.0; 3]))
             }
             (GizmoTarget::Object(i), Mode::Rotate) => {
-                GizmoValue::Rotation(self.desc.objects.get(i)?.rotate_deg.unwrap_or([0.0; 3]))
+                GizmoValue::Rotation(self.doc.desc.objects.get(i)?.rotate_deg.unwrap_or([0.0; 3]))
             }
             (GizmoTarget::Object(i), Mode::Scale) if self.is_sphere(i) => {
-                GizmoValue::Radius(self.desc.objects.get(i)?.radius?)
+                GizmoValue::Radius(self.doc.desc.objects.get(i)?.radius?)
             }
             (GizmoTarget::Object(i), Mode::Scale) => {
-                GizmoValue::Scale(self.desc.objects.get(i)?.scale.map_or([1.0; 3], |s| s.as_vec()))
+                GizmoValue::Scale(self.doc.desc.objects.get(i)?.scale.map_or([1.0; 3], |s| s.as_vec()))
             }
-            (GizmoTarget::SphereCentre(i), _) => GizmoValue::Position(self.desc.objects.get(i)?.center?),
-            (GizmoTarget::Light(i), _) => GizmoValue::Position(self.desc.lights.get(i)?.position?),
-            (GizmoTarget::LightDirection(i), _) => GizmoValue::Direction(self.desc.lights.get(i)?.direction?),
+            (GizmoTarget::SphereCentre(i), _) => GizmoValue::Position(self.doc.desc.objects.get(i)?.center?),
+            (GizmoTarget::Light(i), _) => GizmoValue::Position(self.doc.desc.lights.get(i)?.position?),
+            (GizmoTarget::LightDirection(i), _) => GizmoValue::Direction(self.doc.desc.lights.get(i)?.direction?),
             // The group's value is the move so far (each object keeps its own start).
             (GizmoTarget::Group, _) => GizmoValue::Position(self.gizmo_group.offset),
         })
@@ -171,17 +177,17 @@ impl GlintApp {
     pub fn set_gizmo_value(&mut self, target: GizmoTarget, v: GizmoValue) {
         match (target, v) {
             (GizmoTarget::Object(i), GizmoValue::Position(p)) => {
-                if let Some(o) = self.desc.objects.get_mut(i) {
+                if let Some(o) = self.doc.desc.objects.get_mut(i) {
                     o.translate = Some(p);
                 }
             }
             (GizmoTarget::Object(i), GizmoValue::Rotation(r)) => {
-                if let Some(o) = self.desc.objects.get_mut(i) {
+                if let Some(o) = self.doc.desc.objects.get_mut(i) {
                     o.rotate_deg = Some(r);
                 }
             }
             (GizmoTarget::Object(i), GizmoValue::Scale(s)) => {
-                if let Some(o) = self.desc.objects.get_mut(i) {
+                if let Some(o) = self.doc.desc.objects.get_mut(i) {
                     o.scale = Some(if s[0] == s[1] && s[1] == s[2] {
                         Scale::Uniform(s[0])
                     } else {
@@ -190,29 +196,29 @@ impl GlintApp {
                 }
             }
             (GizmoTarget::Object(i), GizmoValue::Radius(r)) => {
-                if let Some(o) = self.desc.objects.get_mut(i) {
+                if let Some(o) = self.doc.desc.objects.get_mut(i) {
                     o.radius = Some(r);
                 }
             }
             (GizmoTarget::SphereCentre(i), GizmoValue::Position(p)) => {
-                if let Some(o) = self.desc.objects.get_mut(i) {
+                if let Some(o) = self.doc.desc.objects.get_mut(i) {
                     o.center = Some(p);
                 }
             }
             (GizmoTarget::Light(i), GizmoValue::Position(p)) => {
-                if let Some(l) = self.desc.lights.get_mut(i) {
+                if let Some(l) = self.doc.desc.lights.get_mut(i) {
                     l.position = Some(p);
                 }
             }
             (GizmoTarget::LightDirection(i), GizmoValue::Direction(d)) => {
-                if let Some(l) = self.desc.lights.get_mut(i) {
+                if let Some(l) = self.doc.desc.lights.get_mut(i) {
                     l.direction = Some(d);
                 }
             }
             (GizmoTarget::Group, GizmoValue::Position(m)) => {
                 let m = DVec3::from(m);
                 for &(i, start, by_centre) in &self.gizmo_group.starts {
-                    let Some(o) = self.desc.objects.get_mut(i) else {
+                    let Some(o) = self.doc.desc.objects.get_mut(i) else {
                         continue;
                     };
                     let p = Some((DVec3::from(start) + m).to_array());
@@ -230,7 +236,7 @@ impl GlintApp {
 
     /// Starts a drag if film position `p` is on a handle of the selection's gizmo.
     pub(super) fn begin_gizmo_drag(&mut self, p: (f32, f32)) {
-        let (Some((target, centre)), Some(scene)) = (self.gizmo_target(), self.scene.clone()) else {
+        let (Some((target, centre)), Some(scene)) = (self.gizmo_target(), self.render.scene.clone()) else {
             return;
         };
         let cam = scene.camera;
@@ -238,7 +244,7 @@ impl GlintApp {
         let axes = self.gizmo_axes(target, mode);
         let handle = match target {
             GizmoTarget::LightDirection(i) => {
-                let d = self.desc.lights.get(i).and_then(|l| l.direction);
+                let d = self.doc.desc.lights.get(i).and_then(|l| l.direction);
                 let tail = d.and_then(|d| gizmo::direction_arrow(&cam, centre, Vec3::from(d)));
                 tail.filter(|(from, _)| (from.0 - p.0).hypot(from.1 - p.1) <= gizmo::GRAB_PIXELS + 3.0)
                     .map(|_| Handle::Centre)
@@ -250,10 +256,11 @@ impl GlintApp {
             // `translate` (as each one's gizmo would).
             self.gizmo_group = GroupMove {
                 starts: self
+                    .doc
                     .selected_objects()
                     .into_iter()
                     .map(|i| {
-                        let o = &self.desc.objects[i];
+                        let o = &self.doc.desc.objects[i];
                         match moves_by_centre(o) {
                             Some(c) => (i, c, true),
                             None => (i, o.translate.unwrap_or([0.0; 3]), false),
@@ -278,7 +285,7 @@ impl GlintApp {
 
     /// Applies the drag in progress for the mouse at film position `p`.
     pub(super) fn update_gizmo_drag(&mut self, p: (f32, f32), snap: bool) {
-        let (Some(g), Some(scene)) = (self.gizmo_drag, self.scene.clone()) else {
+        let (Some(g), Some(scene)) = (self.gizmo_drag, self.render.scene.clone()) else {
             return;
         };
         let cam = scene.camera;
@@ -352,7 +359,7 @@ impl GlintApp {
     /// Draws the selection's gizmo (x red, y green, z blue; the grabbed or hovered handle
     /// brighter and thicker).
     pub(super) fn gizmo_ui(&self, ui: &Ui, rect: Rect, scale: f32, hover: Option<(f32, f32)>) {
-        let (Some((target, centre)), Some(scene)) = (self.gizmo_target(), self.scene.as_ref()) else {
+        let (Some((target, centre)), Some(scene)) = (self.gizmo_target(), self.render.scene.as_ref()) else {
             return;
         };
         let cam = scene.camera;
@@ -375,7 +382,7 @@ impl GlintApp {
             }
         };
         if let GizmoTarget::LightDirection(i) = target {
-            let d = self.desc.lights.get(i).and_then(|l| l.direction);
+            let d = self.doc.desc.lights.get(i).and_then(|l| l.direction);
             if let Some((from, to)) = d.and_then(|d| gizmo::direction_arrow(&cam, centre, Vec3::from(d))) {
                 let (a, b) = (screen(from), screen(to));
                 let c = Color32::from_rgb(255, 220, 90);
@@ -435,7 +442,7 @@ impl GlintApp {
             return;
         }
         let screen = |(x, y): (f32, f32)| rect.min + Vec2::new(x, y) * scale;
-        let placed = match (self.gizmo_target(), self.scene.as_ref()) {
+        let placed = match (self.gizmo_target(), self.render.scene.as_ref()) {
             (Some((target, centre)), Some(scene)) if self.gizmo_mode_for(target) == Mode::Translate => {
                 let axes = self.gizmo_axes(target, Mode::Translate);
                 gizmo::arrows_on(&scene.camera, centre, &axes)

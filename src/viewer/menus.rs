@@ -87,10 +87,10 @@ impl GlintApp {
                     self.toggle_selected_visible();
                 }
                 if item(ui, "Select All", Some(&SELECT_ALL)) {
-                    self.select_all();
+                    self.doc.select_all();
                 }
                 if item(ui, "Select None", Some(&SELECT_NONE)) {
-                    self.select_objects(&[]);
+                    self.doc.select_objects(&[]);
                 }
             });
             ui.menu_button("View", |ui| self.view_menu(ui));
@@ -115,9 +115,9 @@ impl GlintApp {
         if item(ui, "Open…", Some(&OPEN)) {
             self.ask_path(DialogPurpose::Open);
         }
-        ui.add_enabled_ui(!self.recent.is_empty(), |ui| {
+        ui.add_enabled_ui(!self.doc.recent.is_empty(), |ui| {
             ui.menu_button("Open Recent", |ui| {
-                for p in self.recent.clone() {
+                for p in self.doc.recent.clone() {
                     let name = p
                         .file_name()
                         .map_or_else(|| p.display().to_string(), |n| n.to_string_lossy().into_owned());
@@ -169,10 +169,10 @@ impl GlintApp {
             let shortcut = ui.ctx().format_shortcut(&KeyboardShortcut::new(Modifiers::NONE, key));
             let text = view_title(v);
             if ui
-                .add(egui::Button::selectable(self.desc.render.view == v, text).shortcut_text(shortcut))
+                .add(egui::Button::selectable(self.doc.desc.render.view == v, text).shortcut_text(shortcut))
                 .clicked()
             {
-                self.desc.render.view = v;
+                self.doc.desc.render.view = v;
             }
         }
         ui.separator();
@@ -212,7 +212,7 @@ impl GlintApp {
     }
 
     fn render_menu(&mut self, ui: &mut Ui) {
-        let r = &mut self.desc.render;
+        let r = &mut self.doc.desc.render;
         for (integrator, text) in [
             (Integrator::Whitted, "Whitted ray tracing"),
             (Integrator::Path, "Path tracing"),
@@ -267,7 +267,7 @@ impl GlintApp {
             self.duplicate_selected();
         }
         if !ctx.egui_wants_keyboard_input() && pressed(&SELECT_ALL) {
-            self.select_all();
+            self.doc.select_all();
         }
         if ctx.egui_wants_keyboard_input() {
             return;
@@ -277,7 +277,7 @@ impl GlintApp {
             self.frame_scene();
         }
         if unmodified(Key::S) {
-            self.desc.render.shading = match self.desc.render.shading {
+            self.doc.desc.render.shading = match self.doc.desc.render.shading {
                 ShadingOverride::Auto => ShadingOverride::Flat,
                 ShadingOverride::Flat => ShadingOverride::Smooth,
                 ShadingOverride::Smooth => ShadingOverride::Auto,
@@ -293,11 +293,11 @@ impl GlintApp {
             self.toggle_selected_visible();
         }
         if pressed(&SELECT_NONE) {
-            self.select_objects(&[]);
+            self.doc.select_objects(&[]);
         }
         for (v, key) in View::ALL.into_iter().zip(VIEW_KEYS) {
             if unmodified(key) {
-                self.desc.render.view = v;
+                self.doc.desc.render.view = v;
             }
         }
         for (mode, key) in GIZMO_KEYS {

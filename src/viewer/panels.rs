@@ -138,20 +138,20 @@ impl GlintApp {
             }
             ui.separator();
             if ui
-                .add_enabled(self.history.can_undo(), egui::Button::new("Undo"))
+                .add_enabled(self.doc.history.can_undo(), egui::Button::new("Undo"))
                 .clicked()
             {
                 self.undo();
             }
             if ui
-                .add_enabled(self.history.can_redo(), egui::Button::new("Redo"))
+                .add_enabled(self.doc.history.can_redo(), egui::Button::new("Redo"))
                 .clicked()
             {
                 self.redo();
             }
             ui.separator();
             ui.label("shading (S):");
-            let s = &mut self.desc.render.shading;
+            let s = &mut self.doc.desc.render.shading;
             ui.radio_value(s, ShadingOverride::Auto, "per mesh");
             ui.radio_value(s, ShadingOverride::Flat, "all flat");
             ui.radio_value(s, ShadingOverride::Smooth, "all smooth");
@@ -175,7 +175,7 @@ impl GlintApp {
 
     fn status_ui(&mut self, ui: &mut Ui) {
         ui.horizontal(|ui| {
-            match &self.status {
+            match &self.render.status {
                 Some(s) => {
                     let state = if s.converged {
                         "converged".to_string()
@@ -192,7 +192,7 @@ impl GlintApp {
                         s.mrays_per_s
                     ));
                 }
-                None if self.scene.is_some() => {
+                None if self.render.scene.is_some() => {
                     ui.label("rendering preview");
                 }
                 None => {
@@ -200,7 +200,7 @@ impl GlintApp {
                 }
             }
             ui.add(
-                egui::ProgressBar::new(self.progress.fraction())
+                egui::ProgressBar::new(self.render.progress.fraction())
                     .desired_width(160.0)
                     .show_percentage(),
             );
@@ -208,10 +208,13 @@ impl GlintApp {
                 super::viewport::PixelSize::Scene => "scene resolution".to_string(),
                 p => format!("pixel size {}", p.label()),
             };
-            ui.label(format!("{}x{} ({size})", self.image.width, self.image.height));
-            if let Some(t) = self.builder.busy_since {
+            ui.label(format!(
+                "{}x{} ({size})",
+                self.render.image.width, self.render.image.height
+            ));
+            if let Some(t) = self.render.builder.busy_since {
                 ui.spinner();
-                let loading = self.builder.loading.lock().ok().and_then(|l| l.clone());
+                let loading = self.render.builder.loading.lock().ok().and_then(|l| l.clone());
                 match loading {
                     Some((file, fraction)) => {
                         ui.label(format!("reading {file}"));
@@ -242,7 +245,7 @@ impl GlintApp {
 
     fn inspector_ui(&mut self, ui: &mut Ui) {
         egui::CollapsingHeader::new("Camera").default_open(true).show(ui, |ui| {
-            let c = &mut self.desc.camera;
+            let c = &mut self.doc.desc.camera;
             xyz(ui, "position", &mut c.position, 0.02);
             xyz(ui, "look at", &mut c.look_at, 0.02);
             xyz(ui, "up", &mut c.up, 0.01);
@@ -289,48 +292,48 @@ impl GlintApp {
     /// The outliner: every object with its visibility (hidden objects are not rendered) and
     /// its name, selected by a click here or in the viewport.
     fn objects_ui(&mut self, ui: &mut Ui) {
-        for i in 0..self.desc.objects.len() {
-            let name = self.desc.objects[i].display_name(i);
+        for i in 0..self.doc.desc.objects.len() {
+            let name = self.doc.desc.objects[i].display_name(i);
             ui.horizontal(|ui| {
-                let mut visible = self.desc.objects[i].visible != Some(false);
+                let mut visible = self.doc.desc.objects[i].visible != Some(false);
                 let r = ui
                     .checkbox(&mut visible, "")
                     .on_hover_text("shown in the render (uncheck to hide)");
                 name_widget(ui, &r, &format!("visible {name}"));
                 if r.changed() {
                     // Shown is the default: a shown object writes no key.
-                    self.desc.objects[i].visible = (!visible).then_some(false);
+                    self.doc.desc.objects[i].visible = (!visible).then_some(false);
                 }
                 let text = if visible {
                     egui::RichText::new(name)
                 } else {
                     egui::RichText::new(name).weak().italics()
                 };
-                let selected = self.selected_objects().contains(&i);
+                let selected = self.doc.selected_objects().contains(&i);
                 let r = ui.selectable_label(selected, text);
                 if r.clicked() {
                     if ui.input(|inp| inp.modifiers.shift) {
-                        self.toggle_selected(i);
+                        self.doc.toggle_selected(i);
                     } else {
-                        self.select_objects(&[i]);
+                        self.doc.select_objects(&[i]);
                     }
                 }
             });
         }
         ui.horizontal(|ui| {
             if ui.button("Add sphere").clicked() {
-                let material = match self.desc.materials.first() {
+                let material = match self.doc.desc.materials.first() {
                     Some(m) => m.name.clone(),
                     None => {
-                        self.desc.materials.push(MaterialDesc::lambert("default", [0.8; 3]));
+                        self.doc.desc.materials.push(MaterialDesc::lambert("default", [0.8; 3]));
                         "default".to_string()
                     }
                 };
-                let at = self.desc.camera.look_at;
-                self.desc.objects.push(ObjectDesc::sphere(at, 0.5, &material));
-                self.selection = Selection::Object(self.desc.objects.len() - 1);
+                let at = self.doc.desc.camera.look_at;
+                self.doc.desc.objects.push(ObjectDesc::sphere(at, 0.5, &material));
+                self.doc.selection = Selection::Object(self.doc.desc.objects.len() - 1);
             }
-            if let Selection::Object(_) = self.selection {
+            if let Selection::Object(_) = self.doc.selection {
                 if ui.button("Duplicate object").clicked() {
                     self.duplicate_selected();
                 }
@@ -346,7 +349,7 @@ impl GlintApp {
         {
             self.ask_path(DialogPurpose::ImportModel);
         }
-        let selected = self.selected_objects();
+        let selected = self.doc.selected_objects();
         if selected.len() > 1 {
             ui.separator();
             ui.label(format!(
@@ -362,15 +365,16 @@ impl GlintApp {
     /// Adds an OBJ file as a mesh object (built off the UI thread like every edit).
     pub(super) fn add_mesh(&mut self, path: &str) {
         let abs = std::path::absolute(path).unwrap_or_else(|_| PathBuf::from(path));
-        self.desc
+        self.doc
+            .desc
             .objects
             .push(ObjectDesc::mesh(&abs.display().to_string(), None, Shading::Smooth));
-        self.selection = Selection::Object(self.desc.objects.len() - 1);
+        self.doc.selection = Selection::Object(self.doc.desc.objects.len() - 1);
     }
 
     fn object_inspector_ui(&mut self, ui: &mut Ui, i: usize) {
-        let names: Vec<String> = self.desc.materials.iter().map(|m| m.name.clone()).collect();
-        let o = &mut self.desc.objects[i];
+        let names: Vec<String> = self.doc.desc.materials.iter().map(|m| m.name.clone()).collect();
+        let o = &mut self.doc.desc.objects[i];
         let mut name = o.name.clone().unwrap_or_default();
         ui.horizontal(|ui| {
             let l = ui.label("object name");
@@ -440,31 +444,32 @@ impl GlintApp {
     }
 
     fn materials_ui(&mut self, ui: &mut Ui) {
-        for i in 0..self.desc.materials.len() {
-            let name = self.desc.materials[i].name.clone();
+        for i in 0..self.doc.desc.materials.len() {
+            let name = self.doc.desc.materials[i].name.clone();
             if ui
-                .selectable_label(self.selection == Selection::Material(i), name)
+                .selectable_label(self.doc.selection == Selection::Material(i), name)
                 .clicked()
             {
-                self.selection = Selection::Material(i);
+                self.doc.selection = Selection::Material(i);
             }
         }
         ui.horizontal(|ui| {
             if ui.button("Add material").clicked() {
                 let name = self.unique_material_name("material");
-                self.desc.materials.push(MaterialDesc::lambert(&name, [0.8; 3]));
-                self.selection = Selection::Material(self.desc.materials.len() - 1);
+                self.doc.desc.materials.push(MaterialDesc::lambert(&name, [0.8; 3]));
+                self.doc.selection = Selection::Material(self.doc.desc.materials.len() - 1);
             }
-            if let Selection::Material(i) = self.selection {
+            if let Selection::Material(i) = self.doc.selection {
                 if ui.button("Duplicate material").clicked() {
-                    let mut m = self.desc.materials[i].clone();
+                    let mut m = self.doc.desc.materials[i].clone();
                     m.name = self.unique_material_name(&m.name);
-                    self.desc.materials.push(m);
-                    self.selection = Selection::Material(self.desc.materials.len() - 1);
+                    self.doc.desc.materials.push(m);
+                    self.doc.selection = Selection::Material(self.doc.desc.materials.len() - 1);
                 }
                 if ui.button("Remove material").clicked() {
-                    let name = self.desc.materials[i].name.clone();
+                    let name = self.doc.desc.materials[i].name.clone();
                     let users = self
+                        .doc
                         .desc
                         .objects
                         .iter()
@@ -475,14 +480,14 @@ impl GlintApp {
                             "material \"{name}\" is used by {users} object(s); reassign them first"
                         ));
                     } else {
-                        self.desc.materials.remove(i);
-                        self.selection = Selection::None;
+                        self.doc.desc.materials.remove(i);
+                        self.doc.selection = Selection::None;
                     }
                 }
             }
         });
-        if let Selection::Material(i) = self.selection
-            && i < self.desc.materials.len()
+        if let Selection::Material(i) = self.doc.selection
+            && i < self.doc.desc.materials.len()
         {
             ui.separator();
             self.material_inspector_ui(ui, i);
@@ -492,18 +497,19 @@ impl GlintApp {
     fn unique_material_name(&self, base: &str) -> String {
         (1..)
             .map(|k| format!("{base} {k}"))
-            .find(|n| self.desc.materials.iter().all(|m| &m.name != n))
+            .find(|n| self.doc.desc.materials.iter().all(|m| &m.name != n))
             .unwrap_or_else(|| base.to_string())
     }
 
     fn material_inspector_ui(&mut self, ui: &mut Ui, i: usize) {
-        let old_name = self.desc.materials[i].name.clone();
+        let old_name = self.doc.desc.materials[i].name.clone();
         let mut name = old_name.clone();
         ui.horizontal(|ui| {
             let l = ui.label("material name");
             ui.text_edit_singleline(&mut name).labelled_by(l.id);
         });
         let taken = self
+            .doc
             .desc
             .materials
             .iter()
@@ -511,14 +517,14 @@ impl GlintApp {
             .any(|(j, m)| j != i && m.name == name);
         if name != old_name && !name.is_empty() && !taken {
             // Renaming keeps the objects that use the material pointing at it.
-            for o in &mut self.desc.objects {
+            for o in &mut self.doc.desc.objects {
                 if o.material.as_deref() == Some(&old_name) {
                     o.material = Some(name.clone());
                 }
             }
-            self.desc.materials[i].name = name;
+            self.doc.desc.materials[i].name = name;
         }
-        let m = &mut self.desc.materials[i];
+        let m = &mut self.doc.desc.materials[i];
         ui.horizontal(|ui| {
             ui.label("kind");
             ui.radio_value(&mut m.kind, MaterialKind::Lambert, "Lambert");
@@ -530,7 +536,7 @@ impl GlintApp {
         if super::material_texture::albedo_texture_ui(ui, m) {
             self.ask_path(DialogPurpose::AlbedoTexture(i));
         }
-        let m = &mut self.desc.materials[i];
+        let m = &mut self.doc.desc.materials[i];
         if m.kind == MaterialKind::BlinnPhong {
             color(ui, "specular", &mut m.specular, 1.0);
             num(ui, "shininess", &mut m.shininess, 0.5, 0.0..=1e6);
@@ -588,23 +594,23 @@ impl GlintApp {
     }
 
     fn lights_ui(&mut self, ui: &mut Ui) {
-        for i in 0..self.desc.lights.len() {
-            let l = &self.desc.lights[i];
+        for i in 0..self.doc.desc.lights.len() {
+            let l = &self.doc.desc.lights[i];
             let name = l
                 .name
                 .clone()
                 .unwrap_or_else(|| format!("{:?} light {i}", l.kind).to_lowercase());
             if ui
-                .selectable_label(self.selection == Selection::Light(i), name)
+                .selectable_label(self.doc.selection == Selection::Light(i), name)
                 .clicked()
             {
-                self.selection = Selection::Light(i);
+                self.doc.selection = Selection::Light(i);
             }
         }
         ui.horizontal(|ui| {
             if ui.button("Add point light").clicked() {
-                let at = DVec3::from(self.desc.camera.look_at) + DVec3::new(0.0, 3.0, 0.0);
-                self.desc.lights.push(LightDesc {
+                let at = DVec3::from(self.doc.desc.camera.look_at) + DVec3::new(0.0, 3.0, 0.0);
+                self.doc.desc.lights.push(LightDesc {
                     kind: LightKind::Point,
                     name: None,
                     position: Some(at.to_array()),
@@ -615,10 +621,10 @@ impl GlintApp {
                     color: [1.0; 3],
                     intensity: 20.0,
                 });
-                self.selection = Selection::Light(self.desc.lights.len() - 1);
+                self.doc.selection = Selection::Light(self.doc.desc.lights.len() - 1);
             }
             if ui.button("Add directional light").clicked() {
-                self.desc.lights.push(LightDesc {
+                self.doc.desc.lights.push(LightDesc {
                     kind: LightKind::Directional,
                     name: None,
                     position: None,
@@ -629,11 +635,11 @@ impl GlintApp {
                     color: [1.0; 3],
                     intensity: 1.0,
                 });
-                self.selection = Selection::Light(self.desc.lights.len() - 1);
+                self.doc.selection = Selection::Light(self.doc.desc.lights.len() - 1);
             }
             if ui.button("Add sphere light").clicked() {
-                let at = DVec3::from(self.desc.camera.look_at) + DVec3::new(0.0, 3.0, 0.0);
-                self.desc.lights.push(LightDesc {
+                let at = DVec3::from(self.doc.desc.camera.look_at) + DVec3::new(0.0, 3.0, 0.0);
+                self.doc.desc.lights.push(LightDesc {
                     kind: LightKind::Sphere,
                     name: None,
                     position: Some(at.to_array()),
@@ -644,19 +650,19 @@ impl GlintApp {
                     color: [1.0; 3],
                     intensity: 20.0,
                 });
-                self.selection = Selection::Light(self.desc.lights.len() - 1);
+                self.doc.selection = Selection::Light(self.doc.desc.lights.len() - 1);
             }
-            if let Selection::Light(_) = self.selection
+            if let Selection::Light(_) = self.doc.selection
                 && ui.button("Remove light").clicked()
             {
                 self.delete_selected();
             }
         });
-        if let Selection::Light(i) = self.selection
-            && i < self.desc.lights.len()
+        if let Selection::Light(i) = self.doc.selection
+            && i < self.doc.desc.lights.len()
         {
             ui.separator();
-            let l = &mut self.desc.lights[i];
+            let l = &mut self.doc.desc.lights[i];
             let mut kind = l.kind;
             ui.horizontal(|ui| {
                 ui.label("kind");
@@ -718,7 +724,7 @@ impl GlintApp {
 
     fn render_ui(&mut self, ui: &mut Ui) {
         let viewport = self.viewport_avail();
-        let r = &mut self.desc.render;
+        let r = &mut self.doc.desc.render;
         ui.horizontal(|ui| {
             ui.label("integrator");
             ui.radio_value(&mut r.integrator, Integrator::Whitted, "Whitted");
@@ -745,7 +751,7 @@ impl GlintApp {
             num(ui, "adaptive radius", &mut r.adaptive_radius, 0.1, 0..=8);
         }
         ui.add(egui::Slider::new(&mut r.exposure_ev, -8.0..=8.0).text("exposure (EV)"));
-        if self.desc.environment.is_none() {
+        if self.doc.desc.environment.is_none() {
             color(ui, "background", &mut r.background, 100.0);
         }
         ui.horizontal_wrapped(|ui| {
@@ -763,10 +769,10 @@ impl GlintApp {
             r.width = ((rect.width() * ppp) as u32).clamp(16, 4096);
             r.height = ((rect.height() * ppp) as u32).clamp(16, 4096);
         }
-        let mut threads = self.threads;
+        let mut threads = self.render.threads;
         num(ui, "threads (0 = all)", &mut threads, 0.1, 0..=256);
-        if threads != self.threads {
-            self.threads = threads;
+        if threads != self.render.threads {
+            self.render.threads = threads;
             self.start_render();
         }
     }
@@ -774,7 +780,7 @@ impl GlintApp {
     /// The `[environment]`: none (the background is seen and lights nothing), a constant sky
     /// or a latitude-longitude map, with its intensity and rotation.
     fn environment_ui(&mut self, ui: &mut Ui) {
-        let env = &mut self.desc.environment;
+        let env = &mut self.doc.desc.environment;
         let mut mode = match env {
             None => 0,
             Some(e) if e.map.is_some() => 2,
@@ -789,7 +795,7 @@ impl GlintApp {
         });
         if mode != before {
             let (intensity, rotate_deg) = env.as_ref().map_or((1.0, 0.0), |e| (e.intensity, e.rotate_deg));
-            let background = self.desc.render.background;
+            let background = self.doc.desc.render.background;
             *env = match mode {
                 0 => None,
                 1 => Some(EnvironmentDesc::constant(background)),
@@ -827,12 +833,15 @@ impl GlintApp {
         self.fit_viewport(ui.ctx().content_rect(), avail, ui.ctx().pixels_per_point());
         // The image scaled to fit: it fills the viewport when its size follows the viewport's,
         // and is letterboxed at the scene's resolution.
-        let (w, h) = (self.image.width.max(1) as f32, self.image.height.max(1) as f32);
+        let (w, h) = (
+            self.render.image.width.max(1) as f32,
+            self.render.image.height.max(1) as f32,
+        );
         let scale = (avail.width() / w).min(avail.height() / h).max(0.01);
         let rect = Rect::from_center_size(avail.center(), Vec2::new(w * scale, h * scale));
         self.viewport_rect = Some(rect);
         let response = ui.allocate_rect(rect, Sense::click_and_drag());
-        if let Some(t) = self.image.texture() {
+        if let Some(t) = self.render.image.texture() {
             ui.painter().image(
                 t.id(),
                 rect,
@@ -864,27 +873,27 @@ impl GlintApp {
             let shift = ui.input(|i| i.modifiers.shift);
             let was = self.camera_dragging;
             self.camera_dragging = true;
-            if !was && self.scene.is_some() {
+            if !was && self.render.scene.is_some() {
                 // Switch the running job to previews right away.
                 self.start_render();
             }
             if response.dragged_by(egui::PointerButton::Middle) || shift {
-                camera_ctl::pan(&mut self.desc.camera, d.x, d.y, rect.height());
+                camera_ctl::pan(&mut self.doc.desc.camera, d.x, d.y, rect.height());
             } else if response.dragged_by(egui::PointerButton::Primary) {
-                camera_ctl::orbit(&mut self.desc.camera, d.x, d.y);
+                camera_ctl::orbit(&mut self.doc.desc.camera, d.x, d.y);
             }
         }
         if response.drag_stopped() {
             self.camera_dragging = false;
             // Refine the final position (unless its build is still on the way).
-            if self.builder.busy_since.is_none() {
+            if self.render.builder.busy_since.is_none() {
                 self.start_render();
             }
         }
         if response.hovered() {
             let scroll = ui.input(|i| i.smooth_scroll_delta().y);
             if scroll != 0.0 {
-                camera_ctl::dolly(&mut self.desc.camera, scroll * 0.002);
+                camera_ctl::dolly(&mut self.doc.desc.camera, scroll * 0.002);
             }
         }
         if response.clicked()
@@ -902,8 +911,8 @@ impl GlintApp {
                 self.pick(fx, fy);
             }
         }
-        let selected = self.selected_objects();
-        if let (false, Some(scene)) = (selected.is_empty(), self.scene.clone()) {
+        let selected = self.doc.selected_objects();
+        if let (false, Some(scene)) = (selected.is_empty(), self.render.scene.clone()) {
             self.outline.follow(&scene, &self.wake);
             self.outline.paint(ui, &scene, &selected, rect, SELECT_COLOR);
         }
@@ -920,8 +929,8 @@ impl GlintApp {
         let Some(fit) = self.viewport_fit.filter(|_| self.show_camera_frame) else {
             return;
         };
-        let r = &self.desc.render;
-        let (fw, fh) = super::viewport::camera_frame(&fit, (r.width, r.height), self.desc.camera.vfov_deg);
+        let r = &self.doc.desc.render;
+        let (fw, fh) = super::viewport::camera_frame(&fit, (r.width, r.height), self.doc.desc.camera.vfov_deg);
         let frame = Rect::from_center_size(rect.center(), Vec2::new(rect.width() * fw, rect.height() * fh));
         let painter = ui.painter_at(rect);
         let dim = Color32::from_black_alpha(110);
@@ -945,15 +954,15 @@ impl GlintApp {
 
     /// Marks a selected light with a glyph (objects get their outline, `outline.rs`).
     fn overlay_ui(&self, ui: &Ui, rect: Rect, scale: f32) {
-        let Some(scene) = &self.scene else { return };
+        let Some(scene) = &self.render.scene else { return };
         let cam: Camera = scene.camera;
         let to_screen = |p: Vec3| cam.project(p).map(|(x, y)| rect.min + Vec2::new(x, y) * scale);
         // The description's positions in the built scene's frame (see `Scene::origin`).
         let local = |p: [f64; 3]| (DVec3::from(p) - scene.origin).as_vec3();
         let painter = ui.painter_at(rect);
         let stroke = Stroke::new(2.0, SELECT_COLOR);
-        if let Selection::Light(i) = self.selection {
-            let Some(l) = self.desc.lights.get(i) else { return };
+        if let Selection::Light(i) = self.doc.selection {
+            let Some(l) = self.doc.desc.lights.get(i) else { return };
             match (l.kind, l.position, l.direction) {
                 (LightKind::Quad, Some(p), _) => {
                     let (u, v) = (
@@ -984,7 +993,7 @@ impl GlintApp {
                     }
                 }
                 (LightKind::Directional, _, Some(d)) => {
-                    let target = local(self.desc.camera.look_at);
+                    let target = local(self.doc.desc.camera.look_at);
                     let dir = Vec3::from(d).normalize_or_zero();
                     let reach = (target - cam.position).length() * 0.3;
                     if let (Some(a), Some(b)) = (to_screen(target - dir * reach), to_screen(target)) {

@@ -90,10 +90,10 @@ impl GlintApp {
 
     /// (Re)traces the inspected pixel in the current scene.
     pub fn trace_ray_tree(&mut self) {
-        let (Some(scene), Some((x, y))) = (self.scene.clone(), self.ray_tree.pixel) else {
+        let (Some(scene), Some((x, y))) = (self.render.scene.clone(), self.ray_tree.pixel) else {
             return;
         };
-        let names = SceneNames::from_desc(&self.desc);
+        let names = SceneNames::from_desc(&self.doc.desc);
         let st = &mut self.ray_tree;
         match inspect_pixel(&scene, &names, x, y, st.sample, Skips::default()) {
             Ok(t) => {
@@ -110,7 +110,7 @@ impl GlintApp {
 
     /// The panel: the mode switch, the pixel and sample, and the tree.
     pub(super) fn ray_tree_ui(&mut self, ui: &mut Ui) {
-        let stale = match (&self.ray_tree.traced_in, &self.scene) {
+        let stale = match (&self.ray_tree.traced_in, &self.render.scene) {
             (Some(a), Some(b)) => !Arc::ptr_eq(a, b),
             _ => false,
         };
@@ -166,7 +166,7 @@ impl GlintApp {
             r.refraction
         ));
         ui.label(format!("radiance {}", rgb(tree.radiance)));
-        if let Some(s) = &self.scene
+        if let Some(s) = &self.render.scene
             && s.settings.view != crate::scene_desc::View::Shaded
         {
             ui.weak(format!(
@@ -186,7 +186,7 @@ impl GlintApp {
         if self.ray_tree.inspect_mode && ui.rect_contains_pointer(rect) {
             ui.ctx().set_cursor_icon(egui::CursorIcon::Crosshair);
         }
-        let (Some(tree), Some(scene)) = (&self.ray_tree.tree, &self.scene) else {
+        let (Some(tree), Some(scene)) = (&self.ray_tree.tree, &self.render.scene) else {
             return;
         };
         if !self.ray_tree.show_rays {

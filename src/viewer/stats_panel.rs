@@ -78,7 +78,7 @@ pub fn bytes(b: usize) -> String {
 impl GlintApp {
     /// The Statistics section.
     pub(super) fn stats_ui(&mut self, ui: &mut Ui) {
-        let st = &self.render_stats;
+        let st = &self.render.render_stats;
         egui::Grid::new("glint-stats")
             .num_columns(2)
             .striped(true)
@@ -102,12 +102,12 @@ impl GlintApp {
                         .map_or("—".into(), |(name, ms)| format!("{ms:.1} ms ({name})")),
                 );
                 ui.end_row();
-                if let Some(s) = &self.status {
+                if let Some(s) = &self.render.status {
                     ui.label("pixels stopped early");
-                    ui.label(converged_text(s, self.scene.as_deref()));
+                    ui.label(converged_text(s, self.render.scene.as_deref()));
                     ui.end_row();
                 }
-                if let Some(scene) = &self.scene {
+                if let Some(scene) = &self.render.scene {
                     let g = &scene.geometry;
                     ui.label("triangles");
                     ui.label(g.triangle_count().to_string());
@@ -124,7 +124,7 @@ impl GlintApp {
                 }
                 ui.label("image buffers");
                 // The linear copy (12 bytes a pixel) and the RGBA8 texture (4).
-                ui.label(bytes(self.image.linear.len() * 16));
+                ui.label(bytes(self.render.image.linear.len() * 16));
                 ui.end_row();
             });
         if st.passes.len() > 1 {

@@ -138,5 +138,5 @@ pub fn step_until(h: &mut Harness<'static, GlintApp>, what: &str, cond: impl Fn(
 
 /// The render reached its target and nothing is building or running.
 pub fn converged(app: &GlintApp) -> bool {
-    app.status.as_ref().is_some_and(|s| s.converged) && !app.is_busy()
+    app.render.status.as_ref().is_some_and(|s| s.converged) && !app.render.is_busy()
 }

@@ -45,10 +45,10 @@ fn settled_metrics(h: &mut Harness<'static, GlintApp>) -> glint::compare::Metric
 #[test]
 fn snapshot_and_split_are_display_only_and_a_stays_unchanged() {
     let (mut h, _dir) = open("split", "");
-    let smooth = h.state().image.linear.clone();
+    let smooth = h.state().render.image.linear.clone();
     h.get_by_label("Snapshot A").click();
     steps(&mut h, 2);
-    let g = h.state().generation;
+    let g = h.state().render.generation;
     {
         let app = h.state();
         assert_eq!(app.compare.mode, CompareMode::Split);
@@ -62,11 +62,11 @@ fn snapshot_and_split_are_display_only_and_a_stays_unchanged() {
     steps(&mut h, 3);
     let app = h.state();
     assert!((app.compare.split - 0.25).abs() < 1e-6, "{}", app.compare.split);
-    assert_eq!(app.generation, g, "the split restarted a render");
+    assert_eq!(app.render.generation, g, "the split restarted a render");
     assert_eq!(app.compare.side_at(10.0, 64.0), Side::A);
     assert_eq!(app.compare.side_at(20.0, 64.0), Side::Live);
     // Dragging the divider moves it, not the camera.
-    let camera = app.desc.camera.clone();
+    let camera = app.doc.desc.camera.clone();
     let divider = h.get_by_label("split divider").rect().center();
     h.hover_at(divider);
     h.step();
@@ -84,15 +84,19 @@ fn snapshot_and_split_are_display_only_and_a_stays_unchanged() {
         "the divider did not move: {}",
         app.compare.split
     );
-    assert_eq!(app.desc.camera, camera, "dragging the divider orbited the camera");
-    assert_eq!(app.generation, g, "dragging the divider restarted a render");
+    assert_eq!(app.doc.desc.camera, camera, "dragging the divider orbited the camera");
+    assert_eq!(app.render.generation, g, "dragging the divider restarted a render");
     // A flat render changes the live image; A is the smooth one still.
     h.get_by_label("all flat").click();
-    let g = h.state().generation;
-    step_until(&mut h, "the flat render", |a| a.generation > g && converged(a));
+    let g = h.state().render.generation;
+    step_until(&mut h, "the flat render", |a| a.render.generation > g && converged(a));
     let app = h.state();
     assert_eq!(app.compare.snapshot.as_ref().expect("A").pixels, smooth, "A changed");
-    let changed = smooth.iter().zip(&app.image.linear).filter(|(a, b)| a != b).count();
+    let changed = smooth
+        .iter()
+        .zip(&app.render.image.linear)
+        .filter(|(a, b)| a != b)
+        .count();
     assert!(changed > 20, "only {changed} pixels differ between A and live");
     assert_eq!(app.compare.mode, CompareMode::Split);
     let m = settled_metrics(&mut h);
@@ -100,8 +104,8 @@ fn snapshot_and_split_are_display_only_and_a_stays_unchanged() {
     assert!(h.query_by_label_contains("RMSE vs A").is_some());
     // After a resolution change A no longer fits: a message, not a panic or a stretched A.
     h.get_by_label("width").set_value_accesskit(80.0);
-    let g = h.state().generation;
-    step_until(&mut h, "the wider render", |a| a.generation > g && converged(a));
+    let g = h.state().render.generation;
+    step_until(&mut h, "the wider render", |a| a.render.generation > g && converged(a));
     steps(&mut h, 2);
     let problem = h.state().compare_problem().expect("a size message");
     assert!(problem.contains("A is 64x48, the image 80x48"), "{problem}");
@@ -113,9 +117,13 @@ fn a_reference_of_the_shown_image_measures_zero() {
     let (mut h, dir) = open("reference", "");
     let (w, ht, ev) = {
         let a = h.state();
-        (a.image.width, a.image.height, a.image.exposure_ev())
+        (
+            a.render.image.width,
+            a.render.image.height,
+            a.render.image.exposure_ev(),
+        )
     };
-    let linear = h.state().image.linear.clone();
+    let linear = h.state().render.image.linear.clone();
     let exr = dir.join("ref.exr");
     let png = dir.join("ref.png");
     glint::image_io::save_image(&exr, &linear, w, ht, ev).expect("exr");
@@ -175,10 +183,10 @@ fn statistics_show_rays_per_second_after_a_pass() {
     let (mut h, _dir) = open("stats", "");
     steps(&mut h, 2);
     let app = h.state();
-    let st = &app.render_stats;
-    assert_eq!(st.generation, app.generation);
+    let st = &app.render.render_stats;
+    assert_eq!(st.generation, app.render.generation);
     assert!(st.first_image_s.is_some_and(|t| t > 0.0), "{st:?}");
-    let passes = app.status.as_ref().expect("status").pass_count;
+    let passes = app.render.status.as_ref().expect("status").pass_count;
     assert_eq!(st.passes.len(), passes, "one entry per pass");
     let [(_, primary), (_, shadow), ..] = st.rays_per_s();
     assert!(primary > 0.0 && shadow > 0.0, "{:?}", st.rays_per_s());
@@ -188,7 +196,7 @@ fn statistics_show_rays_per_second_after_a_pass() {
     assert!(h.query_by_label(&shown).is_some(), "no label '{shown}'");
     let label = format!("BVH nodes ({}-wide)", glint::accel::bvh::WIDTH);
     assert!(h.query_by_label(&label).is_some());
-    let nodes = app.scene.as_ref().expect("scene").geometry.bvh_node_count();
+    let nodes = app.render.scene.as_ref().expect("scene").geometry.bvh_node_count();
     assert!(nodes > 0 && h.query_by_label(&nodes.to_string()).is_some());
 }
 
@@ -197,9 +205,9 @@ fn statistics_count_pixels_adaptive_sampling_stopped() {
     let (mut h, _dir) = open("adaptive", "adaptive_threshold = 0.2\nadaptive_min_spp = 2\n");
     // Raise the target so adaptive sampling has passes in which to stop pixels.
     h.get_by_label("target spp").set_value_accesskit(16.0);
-    let g = h.state().generation;
-    step_until(&mut h, "the 16 spp render", |a| a.generation > g && converged(a));
-    let s = h.state().status.clone().expect("status");
+    let g = h.state().render.generation;
+    step_until(&mut h, "the 16 spp render", |a| a.render.generation > g && converged(a));
+    let s = h.state().render.status.clone().expect("status");
     let (stopped, total) = s.pixels_stopped.expect("counted with adaptive sampling");
     assert_eq!(total, 64 * 48);
     // The flat background converges at once: many pixels stop, the edges do not.
@@ -208,12 +216,14 @@ fn statistics_count_pixels_adaptive_sampling_stopped() {
     // The render panel's neighbourhood radius reaches the render: a pixel now stops only with
     // every pixel within 3 of it, so fewer stop.
     h.get_by_label("adaptive radius").set_value_accesskit(3.0);
-    let g = h.state().generation;
-    step_until(&mut h, "the radius-3 render", |a| a.generation > g && converged(a));
-    assert_eq!(h.state().desc.render.adaptive_radius, 3);
+    let g = h.state().render.generation;
+    step_until(&mut h, "the radius-3 render", |a| {
+        a.render.generation > g && converged(a)
+    });
+    assert_eq!(h.state().doc.desc.render.adaptive_radius, 3);
     let (wide, _) = h
         .state()
-        .status
+        .render.status
         .clone()
         .expect("status")
         .pixels_stopped

@@ -70,10 +70,10 @@ fn open(name: &str) -> (Harness<'static, GlintApp>, PathBuf) {
 
 /// The screen point of world point `p`, and its pixel.
 fn screen_of(app: &GlintApp, p: Vec3) -> (egui::Pos2, (u32, u32)) {
-    let cam = app.scene.as_ref().expect("scene").camera;
+    let cam = app.render.scene.as_ref().expect("scene").camera;
     let (x, y) = cam.project(p).expect("in view");
     let rect = app.viewport_rect().expect("viewport drawn");
-    let scale = rect.width() / app.image.width as f32;
+    let scale = rect.width() / app.render.image.width as f32;
     let (px, py) = (x.floor(), y.floor());
     (
         rect.min + egui::vec2(px + 0.5, py + 0.5) * scale,
@@ -101,8 +101,8 @@ fn click(h: &mut Harness<'static, GlintApp>, pos: egui::Pos2, modifiers: egui::M
 
 /// The ray count the library's inspector gives for `pixel` in the app's scene.
 fn expected_rays(app: &GlintApp, pixel: (u32, u32)) -> u32 {
-    let scene = app.scene.as_ref().expect("scene");
-    let names = SceneNames::from_desc(&app.desc);
+    let scene = app.render.scene.as_ref().expect("scene");
+    let names = SceneNames::from_desc(&app.doc.desc);
     inspect_pixel(scene, &names, pixel.0, pixel.1, 0, Skips::default())
         .expect("inside")
         .rays
@@ -128,7 +128,7 @@ fn inspect_mode_click_shows_the_pixels_ray_tree() {
     assert!(tree.rays.refraction >= 1 && tree.rays.shadow >= 1);
     assert_eq!(tree.root.hit.as_ref().expect("hit").object_name, "glass ball");
     // At 1 spp the pixel shown is that one sample: the tree's total is what the viewer shows.
-    let shown = app.image.linear[pixel.1 as usize * app.image.width as usize + pixel.0 as usize];
+    let shown = app.render.image.linear[pixel.1 as usize * app.render.image.width as usize + pixel.0 as usize];
     assert_eq!(shown.to_array(), tree.radiance);
     // The panel: the summary line with the count and one header per ray kind.
     let summary = format!("pixel ({}, {}) sample 0: {want} rays", pixel.0, pixel.1);
@@ -147,7 +147,7 @@ fn inspect_mode_click_shows_the_pixels_ray_tree() {
             .is_some()
     );
     // Inspect mode does not select.
-    assert_eq!(h.state().selection, Selection::None);
+    assert_eq!(h.state().doc.selection, Selection::None);
 }
 
 #[test]
@@ -169,7 +169,7 @@ fn alt_click_inspects_and_a_plain_click_still_selects() {
     let (pos, _) = screen_of(h.state(), Vec3::new(-0.9, 0.5, 0.5));
     click(&mut h, pos, egui::Modifiers::NONE);
     assert_eq!(
-        h.state().selection,
+        h.state().doc.selection,
         Selection::Object(0),
         "a plain click selects the mirror ball"
     );

@@ -47,7 +47,7 @@ fn whole_ui_snapshot_through_wgpu() {
     for _ in 0..30_000 {
         h.step();
         let a = h.state();
-        if a.scene_path.is_some() && a.status.as_ref().is_some_and(|s| s.converged) && !a.is_busy() {
+        if a.doc.scene_path.is_some() && a.render.status.as_ref().is_some_and(|s| s.converged) && !a.render.is_busy() {
             done = true;
             break;
         }

@@ -48,12 +48,15 @@ fn setup(name: &str) -> (Harness<'static, GlintApp>, PathBuf) {
 
 /// The linear colour at the image centre (the ball's middle).
 fn centre(app: &GlintApp) -> glam::Vec3 {
-    let (w, h) = (app.image.width as usize, app.image.height as usize);
-    app.image.linear[(h / 2) * w + w / 2]
+    let (w, h) = (app.render.image.width as usize, app.render.image.height as usize);
+    app.render.image.linear[(h / 2) * w + w / 2]
 }
 
 fn textured(app: &GlintApp) -> bool {
-    app.scene.as_ref().is_some_and(|s| s.materials[0].albedo_map.is_some())
+    app.render
+        .scene
+        .as_ref()
+        .is_some_and(|s| s.materials[0].albedo_map.is_some())
 }
 
 #[test]
@@ -73,12 +76,12 @@ fn choosing_a_texture_in_the_picker_textures_the_material() {
     h.get_by_label("green.png").click();
     h.step();
     h.get_by_label("Open file").click();
-    let old = h.state().generation;
+    let old = h.state().render.generation;
     step_until(&mut h, "the textured render", |a| {
-        a.generation > old && textured(a) && converged(a)
+        a.render.generation > old && textured(a) && converged(a)
     });
     let app = h.state();
-    let chosen = app.desc.materials[0].albedo_texture.clone().expect("a texture");
+    let chosen = app.doc.desc.materials[0].albedo_texture.clone().expect("a texture");
     assert!(chosen.ends_with("green.png"), "{chosen}");
     let c = centre(app);
     assert!(c.y > 2.0 * c.x, "the ball is now green: {c}");
@@ -97,20 +100,20 @@ fn dropping_an_image_on_a_selected_material_textures_it() {
         .dropped_files
         .push(std::sync::Arc::new(Dropped(dir.join("green.png"))));
     h.step();
-    assert_eq!(h.state().desc.materials[0].albedo_texture, None);
+    assert_eq!(h.state().doc.desc.materials[0].albedo_texture, None);
     assert!(h.state().messages.iter().any(|m| m.contains("select a material")));
     h.get_by_label("red").click();
     h.step();
     h.input_mut()
         .dropped_files
         .push(std::sync::Arc::new(Dropped(dir.join("green.png"))));
-    let old = h.state().generation;
+    let old = h.state().render.generation;
     step_until(&mut h, "the textured render", |a| {
-        a.generation > old && textured(a) && converged(a)
+        a.render.generation > old && textured(a) && converged(a)
     });
     let want = std::path::absolute(dir.join("green.png")).expect("absolute");
     assert_eq!(
-        h.state().desc.materials[0].albedo_texture.as_deref().map(Path::new),
+        h.state().doc.desc.materials[0].albedo_texture.as_deref().map(Path::new),
         Some(want.as_path())
     );
     let c = centre(h.state());

@@ -42,9 +42,9 @@ fn asks_where_to_save(app: &GlintApp) -> bool {
 
 /// The linear colour shown at the projection of world point `p`.
 fn shown_at(app: &GlintApp, p: glam::Vec3) -> glam::Vec3 {
-    let cam = app.scene.as_ref().expect("scene").camera;
+    let cam = app.render.scene.as_ref().expect("scene").camera;
     let (x, y) = cam.project(p).expect("in view");
-    app.image.linear[y as usize * app.image.width as usize + x as usize]
+    app.render.image.linear[y as usize * app.render.image.width as usize + x as usize]
 }
 
 #[test]
@@ -55,22 +55,24 @@ fn changing_a_material_colour_renders_the_new_colour() {
     assert!(before.x > 2.0 * before.y, "the ball starts red: {before}");
     h.get_by_label("red").click();
     h.step();
-    let old_gen = h.state().generation;
+    let old_gen = h.state().render.generation;
     h.get_by_label("albedo green").set_value_accesskit(0.9);
     h.get_by_label("albedo red").set_value_accesskit(0.05);
-    step_until(&mut h, "the edit to render", |a| a.generation > old_gen && converged(a));
+    step_until(&mut h, "the edit to render", |a| {
+        a.render.generation > old_gen && converged(a)
+    });
     let app = h.state();
     let want = glam::Vec3::new(0.05, 0.9, 0.1);
     assert!(
-        (glam::Vec3::from(app.desc.materials[0].albedo) - want)
+        (glam::Vec3::from(app.doc.desc.materials[0].albedo) - want)
             .abs()
             .max_element()
             < 1e-4
     );
-    let scene = app.scene.as_ref().expect("scene");
+    let scene = app.render.scene.as_ref().expect("scene");
     assert_eq!(
         scene.materials[0].albedo,
-        glam::Vec3::from(app.desc.materials[0].albedo)
+        glam::Vec3::from(app.doc.desc.materials[0].albedo)
     );
     let after = shown_at(app, ball);
     assert!(after.y > 2.0 * after.x, "the ball is now green: {after}");
@@ -84,29 +86,35 @@ fn changing_a_material_colour_renders_the_new_colour() {
 #[test]
 fn flat_smooth_switch_changes_the_scene_and_the_image() {
     let (mut h, _dir) = open("shading");
-    let smooth_image = h.state().image.linear.clone();
+    let smooth_image = h.state().render.image.linear.clone();
     assert_eq!(
-        h.state().scene.as_ref().expect("scene").object_smooth,
+        h.state().render.scene.as_ref().expect("scene").object_smooth,
         vec![false, true]
     );
     h.get_by_label("all flat").click();
-    let g = h.state().generation;
-    step_until(&mut h, "the flat render", |a| a.generation > g && converged(a));
+    let g = h.state().render.generation;
+    step_until(&mut h, "the flat render", |a| a.render.generation > g && converged(a));
     let app = h.state();
-    assert_eq!(app.desc.render.shading, ShadingOverride::Flat);
-    assert_eq!(app.scene.as_ref().expect("scene").object_smooth, vec![false, false]);
-    let flat_image = app.image.linear.clone();
+    assert_eq!(app.doc.desc.render.shading, ShadingOverride::Flat);
+    assert_eq!(
+        app.render.scene.as_ref().expect("scene").object_smooth,
+        vec![false, false]
+    );
+    let flat_image = app.render.image.linear.clone();
     let changed = smooth_image.iter().zip(&flat_image).filter(|(a, b)| a != b).count();
     assert!(changed > 20, "only {changed} pixels changed between smooth and flat");
     // The keyboard shortcut cycles to "all smooth".
     h.key_press(egui::Key::S);
-    let g = h.state().generation;
-    step_until(&mut h, "the smooth render", |a| a.generation > g && converged(a));
+    let g = h.state().render.generation;
+    step_until(&mut h, "the smooth render", |a| a.render.generation > g && converged(a));
     let app = h.state();
-    assert_eq!(app.desc.render.shading, ShadingOverride::Smooth);
-    assert_eq!(app.scene.as_ref().expect("scene").object_smooth, vec![true, true]);
+    assert_eq!(app.doc.desc.render.shading, ShadingOverride::Smooth);
+    assert_eq!(
+        app.render.scene.as_ref().expect("scene").object_smooth,
+        vec![true, true]
+    );
     // The sphere is unaffected by shading, and the teapot smooth again: the image returns.
-    assert_eq!(app.image.linear, smooth_image);
+    assert_eq!(app.render.image.linear, smooth_image);
 }
 
 #[test]
@@ -122,7 +130,7 @@ fn export_writes_a_valid_png_of_the_current_image() {
     assert_eq!((w, hgt), (64, 48));
     let app = h.state();
     // 8-bit sRGB round trip of what is on screen.
-    for (a, b) in px.iter().zip(&app.image.linear) {
+    for (a, b) in px.iter().zip(&app.render.image.linear) {
         assert!((*a - b.clamp(glam::Vec3::ZERO, glam::Vec3::ONE)).abs().max_element() < 0.01);
     }
 }
@@ -133,21 +141,27 @@ fn undo_restores_the_previous_value_and_redo_reapplies() {
     h.get_by_label("ball").click();
     h.step();
     h.get_by_label("radius").set_value_accesskit(0.8);
-    let g = h.state().generation;
-    step_until(&mut h, "the bigger ball", |a| a.generation > g && converged(a));
-    let big = h.state().image.linear.clone();
-    assert_eq!(h.state().desc.objects[0].radius, Some(0.8));
+    let g = h.state().render.generation;
+    step_until(&mut h, "the bigger ball", |a| a.render.generation > g && converged(a));
+    let big = h.state().render.image.linear.clone();
+    assert_eq!(h.state().doc.desc.objects[0].radius, Some(0.8));
     h.get_by_label("Undo").click();
-    let g = h.state().generation;
-    step_until(&mut h, "the undone render", |a| a.generation > g && converged(a));
-    assert_eq!(h.state().desc.objects[0].radius, Some(0.5));
-    assert_eq!(h.state().scene.as_ref().expect("scene").geometry.spheres[0].radius, 0.5);
-    assert!(!h.state().is_dirty(), "undo back to the saved state clears the marker");
+    let g = h.state().render.generation;
+    step_until(&mut h, "the undone render", |a| a.render.generation > g && converged(a));
+    assert_eq!(h.state().doc.desc.objects[0].radius, Some(0.5));
+    assert_eq!(
+        h.state().render.scene.as_ref().expect("scene").geometry.spheres[0].radius,
+        0.5
+    );
+    assert!(
+        !h.state().doc.is_dirty(),
+        "undo back to the saved state clears the marker"
+    );
     h.key_press_modifiers(egui::Modifiers::COMMAND | egui::Modifiers::SHIFT, egui::Key::Z);
-    let g = h.state().generation;
-    step_until(&mut h, "the redone render", |a| a.generation > g && converged(a));
-    assert_eq!(h.state().desc.objects[0].radius, Some(0.8));
-    assert_eq!(h.state().image.linear, big);
+    let g = h.state().render.generation;
+    step_until(&mut h, "the redone render", |a| a.render.generation > g && converged(a));
+    assert_eq!(h.state().doc.desc.objects[0].radius, Some(0.8));
+    assert_eq!(h.state().render.image.linear, big);
 }
 
 #[test]
@@ -155,8 +169,8 @@ fn opening_a_bad_scene_shows_the_error_and_keeps_the_old_one() {
     let (mut h, dir) = open("bad");
     let bad = dir.join("bad.toml");
     std::fs::write(&bad, "[camera]\nposition = [0.0, 1.0]\nlook_at = \"here\"\n").expect("write");
-    let desc = h.state().desc.clone();
-    let scene = h.state().scene.clone().expect("scene");
+    let desc = h.state().doc.desc.clone();
+    let scene = h.state().render.scene.clone().expect("scene");
     h.get_by_label("Open…").click();
     pick(&mut h, &bad);
     step_until(&mut h, "the error", |a| a.error.is_some());
@@ -172,20 +186,20 @@ fn opening_a_bad_scene_shows_the_error_and_keeps_the_old_one() {
     assert_eq!(logged.level, glint::viewer::Level::Error);
     assert_eq!(logged.text, err);
     let app = h.state();
-    assert_eq!(app.desc, desc);
-    assert!(Arc::ptr_eq(app.scene.as_ref().expect("scene"), &scene));
+    assert_eq!(app.doc.desc, desc);
+    assert!(Arc::ptr_eq(app.render.scene.as_ref().expect("scene"), &scene));
     // An invalid edit (a zero-length up vector) also keeps the last good scene.
     h.get_by_label("up y").set_value_accesskit(0.0);
     step_until(&mut h, "the validation error", |a| {
         a.error.as_deref().is_some_and(|e| e.contains("camera.up"))
     });
-    assert!(Arc::ptr_eq(h.state().scene.as_ref().expect("scene"), &scene));
+    assert!(Arc::ptr_eq(h.state().render.scene.as_ref().expect("scene"), &scene));
 }
 
 #[test]
 fn render_thread_panic_shows_an_error_and_the_viewer_recovers() {
     let (mut h, _dir) = open("panic");
-    let mut broken = (**h.state().scene.as_ref().expect("scene")).clone();
+    let mut broken = (**h.state().render.scene.as_ref().expect("scene")).clone();
     broken.slot_material.clear();
     h.state_mut().render_snapshot(broken);
     step_until(&mut h, "the render error", |a| {
@@ -194,8 +208,8 @@ fn render_thread_panic_shows_an_error_and_the_viewer_recovers() {
     h.get_by_label("ball").click();
     h.step();
     h.get_by_label("radius").set_value_accesskit(0.6);
-    let g = h.state().generation;
-    step_until(&mut h, "a good render", |a| a.generation > g && converged(a));
+    let g = h.state().render.generation;
+    step_until(&mut h, "a good render", |a| a.render.generation > g && converged(a));
     assert!(h.state().error.is_none());
 }
 
@@ -265,18 +279,18 @@ fn recovery_file_is_offered_and_restores_the_edits() {
     let mut h = Harness::builder()
         .with_size(egui::vec2(1280.0, 900.0))
         .build_ui_state(|ui, app: &mut GlintApp| app.frame_ui(ui), app);
-    step_until(&mut h, "the scene", |a| a.scene.is_some());
+    step_until(&mut h, "the scene", |a| a.render.scene.is_some());
     h.step();
     h.get_by_label("Recover").click();
     step_until(&mut h, "the recovered render", |a| {
-        a.desc.materials[0].albedo == [0.1, 0.2, 0.9] && converged(a)
+        a.doc.desc.materials[0].albedo == [0.1, 0.2, 0.9] && converged(a)
     });
-    assert!(h.state().is_dirty());
+    assert!(h.state().doc.is_dirty());
     assert!(h.state().title().starts_with("* "));
     // Saving clears the recovery file.
     h.get_by_label("Save").click();
     h.step();
-    assert!(!h.state().is_dirty());
+    assert!(!h.state().doc.is_dirty());
     assert!(!glint::viewer::recovery_file(&rec).exists());
 }
 
@@ -286,12 +300,12 @@ fn focusing_on_a_surface_and_switching_the_view_re_render() {
     // Focus on the ball: the focal plane moves to the hit's distance along the optical axis.
     let ball = glam::Vec3::new(-0.9, 0.5, 0.0);
     let (fx, fy, cam) = {
-        let cam = h.state().scene.as_ref().expect("scene").camera;
+        let cam = h.state().render.scene.as_ref().expect("scene").camera;
         let (x, y) = cam.project(ball).expect("in view");
         (x, y, cam)
     };
     h.state_mut().focus_at(fx, fy);
-    let focus = h.state().desc.camera.focus_distance.expect("focus set");
+    let focus = h.state().doc.desc.camera.focus_distance.expect("focus set");
     // The ball's front surface is 0.5 nearer than its centre along the view ray.
     let centre_depth = (ball - cam.position).dot(cam.forward);
     assert!(
@@ -299,11 +313,13 @@ fn focusing_on_a_surface_and_switching_the_view_re_render() {
         "focus {focus} vs centre {centre_depth}"
     );
     // Switching to the normals view renders normals: the ball's centre faces the camera.
-    let old_gen = h.state().generation;
+    let old_gen = h.state().render.generation;
     h.get_by_label("normals").click();
     h.step();
-    assert_eq!(h.state().desc.render.view, glint::scene_desc::View::Normals);
-    step_until(&mut h, "the normals view", |a| a.generation > old_gen && converged(a));
+    assert_eq!(h.state().doc.desc.render.view, glint::scene_desc::View::Normals);
+    step_until(&mut h, "the normals view", |a| {
+        a.render.generation > old_gen && converged(a)
+    });
     let shown = shown_at(h.state(), ball);
     let n = (shown * 2.0 - glam::Vec3::ONE).normalize();
     assert!(n.dot(-cam.forward) > 0.8, "normal shown {n}");
@@ -318,12 +334,14 @@ fn path_tracing_controls_edit_the_scene_and_re_render() {
     let (mut h, _dir) = open("path");
     // Tall enough for a metal's inspector and the environment section below it unscrolled.
     h.set_size(egui::vec2(1280.0, 1200.0));
-    let old_gen = h.state().generation;
+    let old_gen = h.state().render.generation;
     h.get_by_label("path").click();
-    step_until(&mut h, "the path render", |a| a.generation > old_gen && converged(a));
-    assert_eq!(h.state().desc.render.integrator, Integrator::Path);
+    step_until(&mut h, "the path render", |a| {
+        a.render.generation > old_gen && converged(a)
+    });
+    assert_eq!(h.state().doc.desc.render.integrator, Integrator::Path);
     assert_eq!(
-        h.state().scene.as_ref().expect("scene").settings.integrator,
+        h.state().render.scene.as_ref().expect("scene").settings.integrator,
         Integrator::Path
     );
     h.get_by_label("red").click();
@@ -339,23 +357,23 @@ fn path_tracing_controls_edit_the_scene_and_re_render() {
     h.get_by_label("colour").click();
     h.step();
     h.get_by_label("sky intensity").set_value_accesskit(2.0);
-    let old_gen = h.state().generation;
+    let old_gen = h.state().render.generation;
     step_until(&mut h, "the edits to render", |a| {
-        a.generation > old_gen && converged(a)
+        a.render.generation > old_gen && converged(a)
     });
     let app = h.state();
-    let m = &app.desc.materials[0];
+    let m = &app.doc.desc.materials[0];
     assert_eq!(m.kind, MaterialKind::Metal);
     assert!((m.roughness - 0.4).abs() < 1e-6, "{}", m.roughness);
     assert_eq!((m.metallic, m.double_sided), (Some(0.5), Some(false)));
     assert_eq!(m.emission.map(|e| e[1]), Some(3.0));
-    let env = app.desc.environment.as_ref().expect("an environment");
+    let env = app.doc.desc.environment.as_ref().expect("an environment");
     assert!(env.color.is_some() && env.intensity == 2.0);
-    let scene = app.scene.as_ref().expect("scene");
+    let scene = app.render.scene.as_ref().expect("scene");
     assert!(scene.materials[0].is_emissive() && scene.environment.is_some());
     assert_eq!(scene.materials[0].metallic, 0.5, "a metal blended with its coat");
     assert!(!scene.emitters.is_empty(), "the emissive ball is a light");
-    assert!(app.image.linear.iter().all(|c| c.is_finite()));
+    assert!(app.render.image.linear.iter().all(|c| c.is_finite()));
 }
 
 /// The menu bar drives the same actions as the panels and keys: Render > Path tracing switches
@@ -369,16 +387,16 @@ fn menus_and_shortcuts_act_on_the_scene() {
     steps(&mut h, 3);
     h.get_by_label("Path tracing").click();
     steps(&mut h, 3);
-    assert_eq!(h.state().desc.render.integrator, Integrator::Path);
+    assert_eq!(h.state().doc.desc.render.integrator, Integrator::Path);
     h.get_by_label("View").click();
     steps(&mut h, 3);
     // An item's label ends with its shortcut ("Normals" then "2").
     h.get_by_label_contains("Normals").click();
     steps(&mut h, 3);
-    assert_eq!(h.state().desc.render.view, View::Normals);
+    assert_eq!(h.state().doc.desc.render.view, View::Normals);
     h.key_press(egui::Key::Num5);
     steps(&mut h, 3);
-    assert_eq!(h.state().desc.render.view, View::ALL[4]);
+    assert_eq!(h.state().doc.desc.render.view, View::ALL[4]);
     // Let the edits settle into the history, then undo the last one.
     h.step();
     h.get_by_label("Edit").click();
@@ -390,7 +408,7 @@ fn menus_and_shortcuts_act_on_the_scene() {
         .click();
     steps(&mut h, 3);
     assert_eq!(
-        h.state().desc.render.view,
+        h.state().doc.desc.render.view,
         View::Normals,
         "undo takes the key's edit back"
     );
@@ -420,8 +438,8 @@ fn a_gltf_model_opens_as_a_scene_and_save_does_not_overwrite_it() {
     step_until(&mut h, "the model to render", converged);
     let app = h.state();
     assert!(app.title().contains("triangle.glb"), "{}", app.title());
-    assert_eq!(app.desc.objects.len(), 2, "the model and its ground");
-    assert!(app.scene.as_ref().expect("scene").triangle_count() == 1);
+    assert_eq!(app.doc.desc.objects.len(), 2, "the model and its ground");
+    assert!(app.render.scene.as_ref().expect("scene").triangle_count() == 1);
     h.state_mut().save();
     assert!(asks_where_to_save(h.state()), "Save asks where the scene file goes");
     assert_eq!(std::fs::read(&model).expect("read"), before, "the model is untouched");
@@ -439,10 +457,10 @@ fn a_dropped_obj_model_opens_as_a_scene_and_save_does_not_overwrite_it() {
         a.title().contains("model.obj") && converged(a)
     });
     let app = h.state();
-    assert_eq!(app.desc.objects.len(), 2, "the model and its ground");
+    assert_eq!(app.doc.desc.objects.len(), 2, "the model and its ground");
     let teapot = glint::scene::obj::load_obj_file(&model).expect("teapot");
     assert_eq!(
-        app.scene.as_ref().expect("scene").triangle_count(),
+        app.render.scene.as_ref().expect("scene").triangle_count(),
         teapot.triangles.len()
     );
     // Framed: the camera looks at the centre of the model's box.
@@ -453,7 +471,7 @@ fn a_dropped_obj_model_opens_as_a_scene_and_save_does_not_overwrite_it() {
             (lo.min(p), hi.max(p))
         });
     let centre = ((lo + hi) * 0.5).as_dvec3();
-    assert!((glam::DVec3::from(app.desc.camera.look_at) - centre).length() < 1e-6);
+    assert!((glam::DVec3::from(app.doc.desc.camera.look_at) - centre).length() < 1e-6);
     h.state_mut().save();
     assert!(asks_where_to_save(h.state()), "Save asks where the scene file goes");
     assert_eq!(std::fs::read(&model).expect("read"), before, "the model is untouched");
@@ -468,32 +486,39 @@ fn the_render_follows_the_viewport_size_and_the_pixel_size() {
     let fitted = |a: &GlintApp| {
         converged(a)
             && a.viewport_fit
-                .is_some_and(|f| (f.width, f.height) == (a.image.width, a.image.height))
+                .is_some_and(|f| (f.width, f.height) == (a.render.image.width, a.render.image.height))
     };
     step_until(&mut h, "the viewport-sized render", fitted);
     // The kittest screen is 1 point per pixel: at 4x the image is a quarter of the viewport.
     let (avail, w4, h4) = {
         let a = h.state();
         let avail = a.viewport_avail().expect("a viewport");
-        (avail, a.image.width, a.image.height)
+        (avail, a.render.image.width, a.render.image.height)
     };
     assert_eq!((w4, h4), ((avail.width() / 4.0) as u32, (avail.height() / 4.0) as u32));
-    let built = h.state().scene.as_ref().expect("scene").settings.clone();
+    let built = h.state().render.scene.as_ref().expect("scene").settings.clone();
     assert_eq!(
         (built.width, built.height),
         (w4, h4),
         "the tracer renders the viewport's size"
     );
     // The document keeps the scene's own size (Render Final and Save use it).
-    assert_eq!((h.state().desc.render.width, h.state().desc.render.height), (64, 48));
-    assert!(!h.state().is_dirty(), "fitting the viewport is not an edit");
+    assert_eq!(
+        (h.state().doc.desc.render.width, h.state().doc.desc.render.height),
+        (64, 48)
+    );
+    assert!(!h.state().doc.is_dirty(), "fitting the viewport is not an edit");
 
     // A smaller window re-renders at the new size at once.
     h.set_size(egui::vec2(1000.0, 700.0));
-    step_until(&mut h, "the resized render", |a| fitted(a) && a.image.width < w4);
+    step_until(&mut h, "the resized render", |a| fitted(a) && a.render.image.width < w4);
     let (avail2, w, hgt) = {
         let a = h.state();
-        (a.viewport_avail().expect("viewport"), a.image.width, a.image.height)
+        (
+            a.viewport_avail().expect("viewport"),
+            a.render.image.width,
+            a.render.image.height,
+        )
     };
     assert!(avail2.width() < avail.width() && avail2.height() < avail.height());
     assert_eq!(
@@ -503,12 +528,12 @@ fn the_render_follows_the_viewport_size_and_the_pixel_size() {
 
     // 2x: twice as fine on each axis; the scene's resolution: the [render] size again.
     h.state_mut().pixel_size = PixelSize::X2;
-    step_until(&mut h, "the 2x render", |a| fitted(a) && a.image.width > w);
+    step_until(&mut h, "the 2x render", |a| fitted(a) && a.render.image.width > w);
     let now = h.state().viewport_avail().expect("viewport");
-    assert_eq!(h.state().image.width, (now.width() / 2.0) as u32);
+    assert_eq!(h.state().render.image.width, (now.width() / 2.0) as u32);
     h.state_mut().pixel_size = PixelSize::Scene;
     step_until(&mut h, "the scene-resolution render", |a| {
-        converged(a) && a.viewport_fit.is_none() && (a.image.width, a.image.height) == (64, 48)
+        converged(a) && a.viewport_fit.is_none() && (a.render.image.width, a.render.image.height) == (64, 48)
     });
 
     // The final render's frame fits: in this narrower-than-4:3 viewport the view widens its
@@ -521,24 +546,26 @@ fn the_render_follows_the_viewport_size_and_the_pixel_size() {
     let half = |deg: f32| (f64::from(deg).to_radians() * 0.5).tan();
     let aspect = fit.width as f64 / fit.height as f64;
     assert!(aspect < 4.0 / 3.0, "{aspect}");
-    let widened = half(a.desc.camera.vfov_deg) * (4.0 / 3.0) / aspect;
+    let widened = half(a.doc.desc.camera.vfov_deg) * (4.0 / 3.0) / aspect;
     assert!(
         (half(fit.vfov_deg) - widened).abs() < 1e-5,
         "{} vs {widened}",
         half(fit.vfov_deg)
     );
     h.set_size(egui::vec2(1800.0, 700.0));
-    step_until(&mut h, "the wide render", |a| fitted(a) && a.image.width > fit.width);
+    step_until(&mut h, "the wide render", |a| {
+        fitted(a) && a.render.image.width > fit.width
+    });
     let a = h.state();
     let wide = a.viewport_fit.expect("fit");
     assert!(wide.width as f64 / wide.height as f64 > 4.0 / 3.0);
-    assert_eq!(wide.vfov_deg, a.desc.camera.vfov_deg);
+    assert_eq!(wide.vfov_deg, a.doc.desc.camera.vfov_deg);
 }
 
 #[test]
 fn hiding_deleting_and_duplicating_objects_from_the_outliner_and_the_keyboard() {
     let (mut h, dir) = open("outliner");
-    let triangles = |a: &GlintApp| a.scene.as_ref().map_or(0, |s| s.triangle_count());
+    let triangles = |a: &GlintApp| a.render.scene.as_ref().map_or(0, |s| s.triangle_count());
     let with_teapot = triangles(h.state());
     assert!(with_teapot > 0);
     // Unchecking the teapot's box in the outliner hides it: no triangles are rendered.
@@ -546,7 +573,7 @@ fn hiding_deleting_and_duplicating_objects_from_the_outliner_and_the_keyboard() 
     step_until(&mut h, "the render without the teapot", |a| {
         converged(a) && triangles(a) == 0
     });
-    assert_eq!(h.state().desc.objects[1].visible, Some(false));
+    assert_eq!(h.state().doc.desc.objects[1].visible, Some(false));
     // Saved, the key is written; loaded again, the teapot stays hidden.
     let saved = dir.join("hidden.toml");
     h.state_mut().save_as(saved.clone());
@@ -559,17 +586,21 @@ fn hiding_deleting_and_duplicating_objects_from_the_outliner_and_the_keyboard() 
     step_until(&mut h, "the teapot again", |a| {
         converged(a) && triangles(a) == with_teapot
     });
-    assert_eq!(h.state().desc.objects[1].visible, None, "shown is the default, no key");
+    assert_eq!(
+        h.state().doc.desc.objects[1].visible,
+        None,
+        "shown is the default, no key"
+    );
     // Ctrl+D duplicates it (twice the triangles), Delete removes the copy, undo brings it back.
     h.key_press_modifiers(egui::Modifiers::COMMAND, egui::Key::D);
     step_until(&mut h, "two teapots", |a| {
         converged(a) && triangles(a) == 2 * with_teapot
     });
-    assert_eq!(h.state().desc.objects.len(), 3);
-    assert_eq!(h.state().desc.objects[2].name.as_deref(), Some("teapot copy"));
+    assert_eq!(h.state().doc.desc.objects.len(), 3);
+    assert_eq!(h.state().doc.desc.objects[2].name.as_deref(), Some("teapot copy"));
     steps(&mut h, 2);
     h.key_press(egui::Key::Delete);
-    step_until(&mut h, "one teapot", |a| converged(a) && a.desc.objects.len() == 2);
+    step_until(&mut h, "one teapot", |a| converged(a) && a.doc.desc.objects.len() == 2);
     assert_eq!(triangles(h.state()), with_teapot);
     steps(&mut h, 2);
     h.state_mut().undo();
@@ -579,18 +610,18 @@ fn hiding_deleting_and_duplicating_objects_from_the_outliner_and_the_keyboard() 
     // Escape selects nothing.
     h.key_press(egui::Key::Escape);
     steps(&mut h, 2);
-    assert_eq!(h.state().selection, glint::viewer::Selection::None);
+    assert_eq!(h.state().doc.selection, glint::viewer::Selection::None);
 }
 
 #[test]
 fn a_selected_object_is_outlined_along_its_silhouette_and_can_be_framed() {
     let (mut h, _dir) = open("outline");
     h.get_by_label("ball").click();
-    let outlined = |a: &GlintApp| a.scene.as_ref().is_some_and(|s| a.outline.ids(s).is_some());
+    let outlined = |a: &GlintApp| a.render.scene.as_ref().is_some_and(|s| a.outline.ids(s).is_some());
     step_until(&mut h, "the object ids", outlined);
     h.step();
     let app = h.state();
-    let scene = app.scene.clone().expect("scene");
+    let scene = app.render.scene.clone().expect("scene");
     let (ids, width) = app.outline.ids(&scene).expect("ids");
     // The ids are the picking rays': the same as casting them again.
     assert_eq!(ids, glint::viewer::object_ids(&scene).as_slice());
@@ -602,14 +633,14 @@ fn a_selected_object_is_outlined_along_its_silhouette_and_can_be_framed() {
     assert!(drawn.iter().all(|&i| ids[i] == 0));
     let red = drawn
         .iter()
-        .filter(|&&i| app.image.linear[i].x > 1.5 * app.image.linear[i].y)
+        .filter(|&&i| app.render.image.linear[i].x > 1.5 * app.render.image.linear[i].y)
         .count();
     assert!(2 * red > drawn.len(), "{red} of {} outline pixels are red", drawn.len());
     let inside = ids.iter().filter(|&&id| id == 0).count();
     assert!(drawn.len() < inside, "an outline, not the whole ball");
     // View > Frame Selected aims at the ball's centre.
     h.state_mut().frame_selected();
-    let look = h.state().desc.camera.look_at;
+    let look = h.state().doc.desc.camera.look_at;
     assert!(
         (glam::DVec3::from(look) - glam::DVec3::new(-0.9, 0.5, 0.0)).length() < 1e-4,
         "{look:?}"
@@ -622,14 +653,14 @@ fn dragging_the_gizmos_x_arrow_moves_the_object_along_x_as_the_projection_says()
     h.get_by_label("ball").click();
     step_until(&mut h, "the selection", |a| converged(a) && a.gizmo_target().is_some());
     let app = h.state();
-    let scene = app.scene.clone().expect("scene");
+    let scene = app.render.scene.clone().expect("scene");
     let cam = scene.camera;
     let (_, centre) = app.gizmo_target().expect("a gizmo");
     let arrows = glint::viewer::arrows(&cam, centre);
     let x = arrows.iter().find(|a| a.axis == 0).expect("the x arrow");
     let rect = app.image_rect().expect("image drawn");
-    let scale = rect.width() / app.image.width as f32;
-    let before = app.desc.objects[0].clone();
+    let scale = rect.width() / app.render.image.width as f32;
+    let before = app.doc.desc.objects[0].clone();
     // From the arrow's middle, 100 screen pixels along its direction on screen.
     let (dx, dy) = (x.to.0 - x.from.0, x.to.1 - x.from.1);
     let len = (dx * dx + dy * dy).sqrt();
@@ -682,7 +713,7 @@ fn dragging_the_gizmos_x_arrow_moves_the_object_along_x_as_the_projection_says()
     };
     let expected = along(film_in(last_rect, end)) - along(film_in(rect, start));
     // The ball has no other transform: its centre (the field the inspector shows) moves.
-    let after = h.state().desc.objects[0].clone();
+    let after = h.state().doc.desc.objects[0].clone();
     assert_eq!(after.translate, None);
     let moved = glam::DVec3::from(after.center.expect("centre")) - glam::DVec3::from(before.center.expect("centre"));
     assert!(moved.y == 0.0 && moved.z == 0.0, "only x moves: {moved}");
@@ -695,7 +726,7 @@ fn dragging_the_gizmos_x_arrow_moves_the_object_along_x_as_the_projection_says()
     // One undo step takes the whole drag back.
     step_until(&mut h, "the moved render", converged);
     h.state_mut().undo();
-    assert_eq!(h.state().desc.objects[0], before);
+    assert_eq!(h.state().doc.desc.objects[0], before);
 }
 
 #[test]
@@ -718,15 +749,15 @@ fn open_recent_lists_opened_and_saved_files_and_panels_can_be_hidden() {
     let abs = |p: &Path| std::path::absolute(p).expect("absolute");
     let mut h = make();
     step_until(&mut h, "the scene", converged);
-    assert_eq!(h.state().recent, vec![abs(&scene)]);
+    assert_eq!(h.state().doc.recent, vec![abs(&scene)]);
     let copy = dir.join("copy.toml");
     h.state_mut().save_as(copy.clone());
-    assert_eq!(h.state().recent, vec![abs(&copy), abs(&scene)]);
+    assert_eq!(h.state().doc.recent, vec![abs(&copy), abs(&scene)]);
     drop(h);
     // A new viewer reads the list (and puts the scene it opens first again).
     let mut h = make();
     step_until(&mut h, "the scene again", converged);
-    assert_eq!(h.state().recent, vec![abs(&scene), abs(&copy)]);
+    assert_eq!(h.state().doc.recent, vec![abs(&scene), abs(&copy)]);
     // File > Open Recent > copy.toml opens it.
     h.get_by_label("File").click();
     steps(&mut h, 3);
@@ -814,7 +845,7 @@ fn the_in_app_file_picker_walks_folders_and_opens_a_model() {
     h.step();
     h.get_by_label("Open file").click();
     step_until(&mut h, "the model to open", |a| {
-        a.scene_path.as_ref().is_some_and(|p| p.ends_with("box.obj")) && converged(a)
+        a.doc.scene_path.as_ref().is_some_and(|p| p.ends_with("box.obj")) && converged(a)
     });
     assert!(h.state().error.is_none(), "{:?}", h.state().error);
 }
@@ -828,7 +859,7 @@ fn gizmo_view(
     impl Fn(glam::Vec3) -> (f32, f32) + use<>,
 ) {
     let (_, centre) = app.gizmo_target().expect("a gizmo");
-    let cam = app.scene.as_ref().expect("scene").camera;
+    let cam = app.render.scene.as_ref().expect("scene").camera;
     (cam, centre, move |p: glam::Vec3| cam.project(p).expect("in view"))
 }
 
@@ -840,7 +871,7 @@ fn drag(h: &mut Harness<'static, GlintApp>, from: (f32, f32), to: (f32, f32)) {
     let screen = |h: &Harness<'static, GlintApp>, (x, y): (f32, f32)| {
         let app = h.state();
         let rect = app.image_rect().expect("drawn");
-        rect.min + egui::vec2(x, y) * (rect.width() / app.image.width as f32)
+        rect.min + egui::vec2(x, y) * (rect.width() / app.render.image.width as f32)
     };
     let button = |pos, pressed| egui::Event::PointerButton {
         pos,
@@ -885,7 +916,7 @@ fn rotate_and_scale_gizmos_turn_and_stretch_the_teapot_by_what_the_projection_sa
         screen(centre + (glam::Vec3::Z * t.cos() + glam::Vec3::X * t.sin()) * len)
     };
     drag(&mut h, on_y_ring(-20.0), on_y_ring(20.0));
-    let r = h.state().desc.objects[1].rotate_deg.expect("rotated");
+    let r = h.state().doc.desc.objects[1].rotate_deg.expect("rotated");
     assert!(
         (glam::Vec3::from(r) - glam::Vec3::new(0.0, 40.0, 0.0)).length() < 0.5,
         "{r:?}"
@@ -894,7 +925,7 @@ fn rotate_and_scale_gizmos_turn_and_stretch_the_teapot_by_what_the_projection_sa
     h.key_press_modifiers(egui::Modifiers::COMMAND, egui::Key::Z);
     h.step();
     assert_eq!(
-        h.state().desc.objects[1].rotate_deg,
+        h.state().doc.desc.objects[1].rotate_deg,
         None,
         "one undo takes the turn back"
     );
@@ -904,7 +935,7 @@ fn rotate_and_scale_gizmos_turn_and_stretch_the_teapot_by_what_the_projection_sa
     let tip = screen(centre + glam::Vec3::X * len);
     let out = screen(centre + glam::Vec3::X * 1.5 * len);
     drag(&mut h, tip, out);
-    let s = h.state().desc.objects[1].scale.expect("scaled").as_vec();
+    let s = h.state().doc.desc.objects[1].scale.expect("scaled").as_vec();
     assert!((s[0] - 0.6).abs() < 0.01 && s[1] == 0.4 && s[2] == 0.4, "{s:?}");
 
     // A directional light's handle arrives at the camera's pivot along the light; dragging
@@ -919,11 +950,11 @@ fn rotate_and_scale_gizmos_turn_and_stretch_the_teapot_by_what_the_projection_sa
     });
     let (cam, pivot, screen) = gizmo_view(h.state());
     let handle = 1.5 * glint::viewer::gizmo_length(&cam, pivot).expect("in front") as f32;
-    let old = glam::Vec3::from(h.state().desc.lights[1].direction.expect("a direction")).normalize();
+    let old = glam::Vec3::from(h.state().doc.desc.lights[1].direction.expect("a direction")).normalize();
     // Light travelling away from the camera and to the left, down: its tail faces the camera.
     let new = glam::Vec3::new(-0.35, -0.45, -0.82).normalize();
     drag(&mut h, screen(pivot - old * handle), screen(pivot - new * handle));
-    let aimed = glam::Vec3::from(h.state().desc.lights[1].direction.expect("a direction"));
+    let aimed = glam::Vec3::from(h.state().doc.desc.lights[1].direction.expect("a direction"));
     assert!((aimed.normalize() - new).length() < 0.02, "{aimed} vs {new}");
 }
 
@@ -935,7 +966,7 @@ fn select_all_moves_and_deletes_the_objects_together() {
     let (mut h, _dir) = open("select_all");
     h.key_press_modifiers(egui::Modifiers::COMMAND, egui::Key::A);
     step_until(&mut h, "the selection", |a| converged(a) && a.gizmo_target().is_some());
-    assert_eq!(h.state().selected_objects(), vec![0, 1]);
+    assert_eq!(h.state().doc.selected_objects(), vec![0, 1]);
     assert!(h.query_by_label_contains("2 objects selected").is_some());
     assert!(matches!(
         h.state().gizmo_target(),
@@ -949,14 +980,14 @@ fn select_all_moves_and_deletes_the_objects_together() {
     let n = ((tip.0 - base.0).powi(2) + (tip.1 - base.1).powi(2)).sqrt();
     let along = |d: f32| (mid.0 + (tip.0 - base.0) / n * d, mid.1 + (tip.1 - base.1) / n * d);
     let (ball0, pot0) = {
-        let d = &h.state().desc;
+        let d = &h.state().doc.desc;
         (
             d.objects[0].center.expect("centre")[0],
             d.objects[1].translate.expect("translate")[0],
         )
     };
     drag(&mut h, mid, along(30.0));
-    let d = &h.state().desc;
+    let d = &h.state().doc.desc;
     let (db, dp) = (
         d.objects[0].center.expect("centre")[0] - ball0,
         d.objects[1].translate.expect("t")[0] - pot0,
@@ -966,16 +997,16 @@ fn select_all_moves_and_deletes_the_objects_together() {
     // Shift + click in the outliner: the teapot leaves the selection, then comes back.
     h.get_by_label("teapot").click_modifiers(egui::Modifiers::SHIFT);
     h.step();
-    assert_eq!(h.state().selected_objects(), vec![0]);
+    assert_eq!(h.state().doc.selected_objects(), vec![0]);
     h.get_by_label("teapot").click_modifiers(egui::Modifiers::SHIFT);
     h.step();
-    assert_eq!(h.state().selected_objects().len(), 2);
+    assert_eq!(h.state().doc.selected_objects().len(), 2);
     h.key_press(egui::Key::Delete);
     h.step();
-    assert!(h.state().desc.objects.is_empty(), "both deleted");
+    assert!(h.state().doc.desc.objects.is_empty(), "both deleted");
     h.key_press_modifiers(egui::Modifiers::COMMAND, egui::Key::Z);
     h.step();
-    assert_eq!(h.state().desc.objects.len(), 2, "one undo brings both back");
+    assert_eq!(h.state().doc.desc.objects.len(), 2, "one undo brings both back");
 }
 
 /// File > New (Ctrl+N) starts an empty scene (sky, key light, ground) with no file: Save asks
@@ -985,11 +1016,13 @@ fn select_all_moves_and_deletes_the_objects_together() {
 fn a_new_scene_has_no_file_until_saved_where_the_picker_says() {
     let (mut h, dir) = open("new");
     h.key_press_modifiers(egui::Modifiers::COMMAND, egui::Key::N);
-    step_until(&mut h, "the new scene", |a| a.desc.objects.len() == 1 && converged(a));
+    step_until(&mut h, "the new scene", |a| {
+        a.doc.desc.objects.len() == 1 && converged(a)
+    });
     let app = h.state();
-    assert_eq!(app.scene_path, None);
-    assert_eq!(app.desc.objects[0].name.as_deref(), Some("ground"));
-    assert!(app.desc.environment.is_some() && !app.desc.lights.is_empty());
+    assert_eq!(app.doc.scene_path, None);
+    assert_eq!(app.doc.desc.objects[0].name.as_deref(), Some("ground"));
+    assert!(app.doc.desc.environment.is_some() && !app.doc.desc.lights.is_empty());
     // An edit, then New again: the unsaved-changes question comes first.
     h.get_by_label("Add sphere").click();
     h.step();
@@ -999,12 +1032,12 @@ fn a_new_scene_has_no_file_until_saved_where_the_picker_says() {
     assert!(h.query_by_label_contains("start a new scene").is_some(), "asks first");
     h.get_by_label("Cancel").click();
     h.step();
-    assert_eq!(h.state().desc.objects.len(), 2, "the edit stays");
+    assert_eq!(h.state().doc.desc.objects.len(), 2, "the edit stays");
     h.key_press_modifiers(egui::Modifiers::COMMAND, egui::Key::S);
     let out = dir.join("new.toml");
     pick(&mut h, &out);
-    step_until(&mut h, "the save", |a| !a.is_dirty());
+    step_until(&mut h, "the save", |a| !a.doc.is_dirty());
     let (saved, _) = glint::scene::SceneSource::read(&out).expect("the saved scene opens");
     assert_eq!(saved.objects.len(), 2, "the ground and the added sphere");
-    assert_eq!(h.state().scene_path.as_deref(), Some(out.as_path()));
+    assert_eq!(h.state().doc.scene_path.as_deref(), Some(out.as_path()));
 }
