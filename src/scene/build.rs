@@ -176,6 +176,25 @@ type TextureLoad = Result<Option<Arc<Texture>>, String>;
 pub type LoadProgress = Arc<dyn Fn(&Path, f64) + Send + Sync>;
 
 impl SceneBuilder {
+    /// `prev` with `desc`'s camera, when `desc` differs from the description `prev` was built
+    /// from in its camera alone: the scene [`Self::build`] would give, without validating or
+    /// placing anything else (the camera reaches a scene only through its validation and the
+    /// local origin). None when the camera moved to another local origin, where every
+    /// position of the scene moves with it: build anew then.
+    pub fn with_camera(&self, prev: &Scene, desc: &SceneDesc, src: &SceneSource) -> Option<Result<Scene, SceneError>> {
+        let (w, h) = (prev.settings.width, prev.settings.height);
+        match validate_camera(desc, src, w, h, !self.disable_local_origin) {
+            Err(e) => Some(Err(e)),
+            Ok((camera, origin)) => (origin == prev.origin).then(|| {
+                Ok(Scene {
+                    camera,
+                    load_seconds: 0.0,
+                    ..prev.clone()
+                })
+            }),
+        }
+    }
+
     /// Validates `desc` and builds the scene, reusing cached meshes and geometry.
     pub fn build(&mut self, desc: &SceneDesc, src: &SceneSource) -> Result<Scene, SceneError> {
         let settings = validate_render(desc, src)?;

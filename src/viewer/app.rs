@@ -3,7 +3,7 @@
 //! worker's tile events into the viewport texture. It never waits for the tracer.
 
 use super::camera_ctl;
-use super::document::Document;
+use super::document::{Document, Edit};
 use super::renderer::{Progress, Renderer};
 
 use super::tasks::{self, BuildRequest, FinalSettings, Task};
@@ -208,7 +208,13 @@ impl GlintApp {
     }
 
     /// Sends the current description to the build thread, at the viewport's size.
+    /// Rebuilds everything (a file opened, an undo, the viewport's size changed).
     pub(super) fn request_build(&mut self) {
+        self.request_build_for(&[Edit::Structure]);
+    }
+
+    /// Sends the description to the build thread with the edits that made it.
+    pub(super) fn request_build_for(&mut self, edits: &[Edit]) {
         self.render.build_id += 1;
         let fit = self.current_fit();
         if fit != self.viewport_fit && self.log_ui {
@@ -216,22 +222,24 @@ impl GlintApp {
                 Some(f) => eprintln!("glint: viewport render {}x{}", f.width, f.height),
                 None => eprintln!(
                     "glint: viewport render {}x{} (scene resolution)",
-                    self.doc.desc.render.width, self.doc.desc.render.height
+                    self.doc.desc().render.width,
+                    self.doc.desc().render.height
                 ),
             }
         }
         self.viewport_fit = fit;
         self.render.builder.send(BuildRequest::Edit {
             id: self.render.build_id,
-            desc: super::viewport::apply(&self.doc.desc, fit.as_ref()),
+            desc: super::viewport::apply(self.doc.desc(), fit.as_ref()),
             source: self.doc.source.clone(),
+            edits: edits.to_vec(),
         });
     }
 
     /// The fit of the current description to the viewport as of the last frame (None at the
     /// scene's resolution, or before the first frame).
     fn current_fit(&self) -> Option<super::viewport::ViewportFit> {
-        super::viewport::fit_desc(&self.doc.desc, self.pixel_rule()?)
+        super::viewport::fit_desc(self.doc.desc(), self.pixel_rule()?)
     }
 
     /// Opens `path` (off the UI thread); the current scene stays until it has built.
@@ -335,11 +343,10 @@ impl GlintApp {
             .or_else(|| std::env::current_dir().ok())
             .unwrap_or_default();
         self.doc.source = SceneSource::for_file(&dir.join("untitled.toml"), None);
-        self.doc.desc = desc.clone();
+        self.doc.replace(desc.clone());
         self.doc.saved_desc = desc;
-        self.doc.home_camera = self.doc.desc.camera.clone();
+        self.doc.home_camera = self.doc.desc().camera.clone();
         self.doc.scene_path = None;
-        self.doc.replaced = true;
         self.doc.history.clear();
         self.doc.edit_before = None;
         self.doc.select_objects(&[]);
@@ -382,19 +389,18 @@ impl GlintApp {
                     if let Some(path) = built.opened {
                         // Edits queued before this file arrived belong to the old scene.
                         self.render.applied_build_id = self.render.build_id;
-                        self.doc.desc = desc.clone();
+                        self.doc.replace(desc.clone());
                         self.doc.saved_desc = desc;
-                        self.doc.replaced = true;
-                        self.doc.home_camera = self.doc.desc.camera.clone();
+                        self.doc.home_camera = self.doc.desc().camera.clone();
                         self.doc.source = source;
                         self.doc.scene_path = Some(path.clone());
                         self.doc.history.clear();
                         self.doc.edit_before = None;
                         self.doc.selection = Selection::None;
-                        self.final_settings.width = self.doc.desc.render.width;
-                        self.final_settings.height = self.doc.desc.render.height;
-                        self.final_settings.spp = self.doc.desc.render.spp;
-                        self.render.image.set_exposure(self.doc.desc.render.exposure_ev);
+                        self.final_settings.width = self.doc.desc().render.width;
+                        self.final_settings.height = self.doc.desc().render.height;
+                        self.final_settings.spp = self.doc.desc().render.spp;
+                        self.render.image.set_exposure(self.doc.desc().render.exposure_ev);
                         self.viewport_fit = built.fit;
                         self.messages
                             .push(format!("opened {} in {:.2} s", path.display(), built.seconds));
@@ -513,9 +519,12 @@ impl GlintApp {
     /// Sets material `i`'s albedo texture to an image file (stored as an absolute path, like
     /// added meshes, so the scene still finds it when saved elsewhere).
     pub(super) fn set_albedo_texture(&mut self, i: usize, path: &Path) {
-        if let Some(m) = self.doc.desc.materials.get_mut(i) {
-            m.albedo_texture = Some(absolute(path).display().to_string());
-        }
+        let texture = absolute(path).display().to_string();
+        self.doc.edit(Edit::Material(i), |d| {
+            if let Some(m) = d.materials.get_mut(i) {
+                m.albedo_texture = Some(texture);
+            }
+        });
     }
 
     /// A `.toml` opens as the scene, and so does a model (`.obj`, `.gltf`, `.glb`: a scene
@@ -550,45 +559,39 @@ impl GlintApp {
 
     pub fn undo(&mut self) {
         self.commit_edit();
-        if let Some(prev) = self.doc.history.undo(&self.doc.desc) {
-            self.doc.desc = prev;
+        if self.doc.undo() {
             self.after_replace();
         }
     }
 
     pub fn redo(&mut self) {
         self.commit_edit();
-        if let Some(next) = self.doc.history.redo(&self.doc.desc) {
-            self.doc.desc = next;
+        if self.doc.redo() {
             self.after_replace();
         }
     }
 
     fn after_replace(&mut self) {
-        self.doc.replaced = true;
-        self.render.image.set_exposure(self.doc.desc.render.exposure_ev);
+        self.render.image.set_exposure(self.doc.desc().render.exposure_ev);
         self.doc.clamp_selection();
         self.request_build();
         self.doc.last_edit = Some(Instant::now());
     }
 
-    /// Reacts to this frame's edits: display-only ones (exposure) re-resolve the image, every
-    /// other one rebuilds the scene and starts a new generation.
-    fn after_edits(&mut self, before: &SceneDesc, ctx: &egui::Context) {
+    /// Reacts to this frame's edits, as the document recorded them: the exposure alone
+    /// re-resolves the image; every other edit goes to the build thread (which rebuilds what
+    /// it names) and starts a new generation.
+    fn after_edits(&mut self, ctx: &egui::Context) {
+        let edits = self.doc.take_edits();
         if std::mem::take(&mut self.doc.replaced) {
             return;
         }
-        if self.doc.desc != *before {
-            if self.doc.edit_before.is_none() {
-                self.doc.edit_before = Some(before.clone());
+        if !edits.is_empty() {
+            self.render.image.set_exposure(self.doc.desc().render.exposure_ev);
+            let rebuild: Vec<Edit> = edits.into_iter().filter(|e| *e != Edit::Exposure).collect();
+            if !rebuild.is_empty() {
+                self.request_build_for(&rebuild);
             }
-            let mut display_only = before.clone();
-            display_only.render.exposure_ev = self.doc.desc.render.exposure_ev;
-            self.render.image.set_exposure(self.doc.desc.render.exposure_ev);
-            if display_only != self.doc.desc {
-                self.request_build();
-            }
-            self.doc.last_edit = Some(Instant::now());
         }
         if self.doc.edit_before.is_some() && !ctx.input(|i| i.pointer.any_down()) {
             self.commit_edit();
@@ -599,10 +602,12 @@ impl GlintApp {
     pub fn duplicate_selected(&mut self) {
         let mut copies = Vec::new();
         for i in self.doc.selected_objects() {
-            let mut o = self.doc.desc.objects[i].clone();
-            o.name = o.name.map(|n| format!("{n} copy"));
-            self.doc.desc.objects.push(o);
-            copies.push(self.doc.desc.objects.len() - 1);
+            self.doc.edit(Edit::Structure, |d| {
+                let mut o = d.objects[i].clone();
+                o.name = o.name.map(|n| format!("{n} copy"));
+                d.objects.push(o);
+                copies.push(d.objects.len() - 1);
+            });
         }
         if !copies.is_empty() {
             self.doc.select_objects(&copies);
@@ -615,12 +620,14 @@ impl GlintApp {
         match self.doc.selection {
             Selection::Object(_) => {
                 objects.sort_unstable();
-                for &i in objects.iter().rev() {
-                    self.doc.desc.objects.remove(i);
-                }
+                self.doc.edit(Edit::Structure, |d| {
+                    for &i in objects.iter().rev() {
+                        d.objects.remove(i);
+                    }
+                });
             }
-            Selection::Light(i) if i < self.doc.desc.lights.len() => {
-                self.doc.desc.lights.remove(i);
+            Selection::Light(i) if i < self.doc.desc().lights.len() => {
+                self.doc.edit(Edit::Structure, |d| d.lights.remove(i));
             }
             _ => return,
         }
@@ -631,9 +638,13 @@ impl GlintApp {
     /// selected, all are hidden unless all already are (then all are shown).
     pub fn toggle_selected_visible(&mut self) {
         let objects = self.doc.selected_objects();
-        let all_hidden = objects.iter().all(|&i| self.doc.desc.objects[i].visible == Some(false));
+        let all_hidden = objects
+            .iter()
+            .all(|&i| self.doc.desc().objects[i].visible == Some(false));
         for i in objects {
-            self.doc.desc.objects[i].visible = if all_hidden { None } else { Some(false) };
+            self.doc.edit(Edit::Object(i), |d| {
+                d.objects[i].visible = if all_hidden { None } else { Some(false) };
+            });
         }
     }
 
@@ -647,7 +658,9 @@ impl GlintApp {
     /// Points the camera at a box of the built scene (relative to its local origin).
     fn frame_box(&mut self, min: Vec3, max: Vec3) {
         if let Some(o) = self.render.scene.as_ref().map(|s| s.origin) {
-            camera_ctl::frame(&mut self.doc.desc.camera, o + min.as_dvec3(), o + max.as_dvec3());
+            self.doc.edit(Edit::Camera, |d| {
+                camera_ctl::frame(&mut d.camera, o + min.as_dvec3(), o + max.as_dvec3())
+            });
         }
     }
 
@@ -678,7 +691,8 @@ impl GlintApp {
     }
 
     pub fn reset_camera(&mut self) {
-        self.doc.desc.camera = self.doc.home_camera.clone();
+        let home = self.doc.home_camera.clone();
+        self.doc.edit(Edit::Camera, |d| d.camera = home);
     }
 
     /// Selects the object under film position (`fx`, `fy`) pixels, by a ray cast through the
@@ -708,7 +722,8 @@ impl GlintApp {
         if let Some(hit) = scene.intersect(&ray, f32::INFINITY, &mut cost) {
             let along_axis = hit.t * ray.d.dot(cam.forward);
             if along_axis.is_finite() && along_axis > 0.0 {
-                self.doc.desc.camera.focus_distance = Some(along_axis);
+                self.doc
+                    .edit(Edit::Camera, |d| d.camera.focus_distance = Some(along_axis));
             }
         }
     }
@@ -750,7 +765,7 @@ impl GlintApp {
     pub fn save_as(&mut self, path: PathBuf) {
         // Relative mesh paths are relative to the scene file: saving elsewhere would break
         // them, so rewrite them against the new folder.
-        let mut desc = self.doc.desc.clone();
+        let mut desc = self.doc.desc().clone();
         let new_dir = path.parent().map(Path::to_path_buf).unwrap_or_default();
         if new_dir != self.doc.source.base_dir {
             for o in &mut desc.objects {
@@ -766,8 +781,9 @@ impl GlintApp {
         }
         match save_scene_file(&desc, &path) {
             Ok(()) => {
-                self.doc.desc = desc;
-                self.doc.saved_desc = self.doc.desc.clone();
+                // Paths made absolute for the new folder: the same files, nothing to rebuild.
+                self.doc.replace(desc);
+                self.doc.saved_desc = self.doc.desc().clone();
                 self.doc.source = SceneSource::for_file(&path, std::fs::read_to_string(&path).ok());
                 self.doc.scene_path = Some(path.clone());
                 self.messages.push(format!("saved {}", path.display()));
@@ -799,7 +815,7 @@ impl GlintApp {
     pub fn render_final(&mut self, path: PathBuf) {
         let mut settings = self.final_settings;
         settings.threads = self.render.threads;
-        let task = tasks::render_final(&self.doc.desc, &self.doc.source, settings, path, self.wake.clone());
+        let task = tasks::render_final(self.doc.desc(), &self.doc.source, settings, path, self.wake.clone());
         self.tasks.push(task);
     }
 
@@ -818,12 +834,12 @@ impl GlintApp {
     fn autosave(&mut self) {
         let Some(dir) = &self.doc.recovery_dir else { return };
         let quiet = self.doc.last_edit.is_some_and(|t| t.elapsed() >= AUTOSAVE_DELAY);
-        if self.doc.is_dirty() && quiet && self.doc.autosaved.as_ref() != Some(&self.doc.desc) {
-            match tasks::write_recovery(dir, &self.doc.desc, &self.doc.source) {
-                Ok(()) => self.doc.autosaved = Some(self.doc.desc.clone()),
+        if self.doc.is_dirty() && quiet && self.doc.autosaved.as_ref() != Some(self.doc.desc()) {
+            match tasks::write_recovery(dir, self.doc.desc(), &self.doc.source) {
+                Ok(()) => self.doc.autosaved = Some(self.doc.desc().clone()),
                 Err(e) => {
                     self.messages.push(format!("autosave failed: {e}"));
-                    self.doc.autosaved = Some(self.doc.desc.clone());
+                    self.doc.autosaved = Some(self.doc.desc().clone());
                 }
             }
         }
@@ -839,12 +855,12 @@ impl GlintApp {
     /// Replaces the description with a recovered one (unsaved, so marked dirty).
     pub(super) fn recover(&mut self, desc: SceneDesc, original: PathBuf) {
         self.commit_edit();
-        self.doc.history.push(self.doc.desc.clone());
+        self.doc.history.push(self.doc.desc().clone());
         if original.is_file() && self.doc.scene_path.as_deref() != Some(original.as_path()) {
             self.doc.source = SceneSource::for_file(&original, None);
             self.doc.scene_path = Some(original);
         }
-        self.doc.desc = desc;
+        self.doc.replace(desc);
         self.after_replace();
     }
 
@@ -852,9 +868,9 @@ impl GlintApp {
     /// without the frame, so tests drive it directly.
     pub fn frame_ui(&mut self, ui: &mut egui::Ui) {
         let ctx = ui.ctx().clone();
-        // Everything below may edit the description (drops, dialogs, keys, widgets); an
-        // opened file or an undo replaces it instead (`replaced`), which is not an edit.
-        let before = self.doc.desc.clone();
+        // Everything below may edit the description (drops, dialogs, keys, widgets), each
+        // edit through `Document::edit`; an opened file or an undo replaces it instead
+        // (`Document::replace`), which is not an edit.
         self.poll_builds(&ctx);
         self.poll_worker(&ctx);
         if self.render.deferred
@@ -871,7 +887,7 @@ impl GlintApp {
         self.log.follow(&self.messages, self.error.as_ref(), Instant::now());
         self.panels_ui(ui);
         self.dialogs_ui(&ctx);
-        self.after_edits(&before, &ctx);
+        self.after_edits(&ctx);
         self.autosave();
         self.window_ui(&ctx);
         if !self.tasks.is_empty() || self.render.builder.busy_since.is_some() || self.dialogs.is_busy() {

@@ -10,6 +10,7 @@
 //! (under [`NATIVE_FAILURE_S`]) did not open: the picker takes over, now and from then on.
 
 use super::app::GlintApp;
+use super::document::Edit;
 use super::file_picker::{FilePicker, PickMode};
 use super::tasks::FinalSettings;
 use egui::{Context, DragValue};
@@ -219,10 +220,13 @@ impl GlintApp {
             }
             DialogPurpose::RenderFinal => self.final_path = p,
             DialogPurpose::EnvironmentMap => {
-                if let Some(e) = self.doc.desc.environment.as_mut() {
-                    e.map = Some(std::path::absolute(&p).unwrap_or(p).display().to_string());
-                    e.color = None;
-                }
+                let map = std::path::absolute(&p).unwrap_or(p).display().to_string();
+                self.doc.edit(Edit::Environment, |d| {
+                    if let Some(e) = d.environment.as_mut() {
+                        e.map = Some(map);
+                        e.color = None;
+                    }
+                });
             }
             DialogPurpose::CompareReference => self.load_reference(p),
         }

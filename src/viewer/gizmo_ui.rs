@@ -88,10 +88,10 @@ impl GlintApp {
             return Some((GizmoTarget::Group, (min + max) * 0.5));
         }
         match self.doc.selection {
-            Selection::Object(i) if self.doc.desc.objects.get(i)?.visible != Some(false) => {
+            Selection::Object(i) if self.doc.desc().objects.get(i)?.visible != Some(false) => {
                 let (min, max) = self.object_bounds(i)?;
                 let target =
-                    if moves_by_centre(&self.doc.desc.objects[i]).is_some() && self.gizmo_mode == Mode::Translate {
+                    if moves_by_centre(&self.doc.desc().objects[i]).is_some() && self.gizmo_mode == Mode::Translate {
                         GizmoTarget::SphereCentre(i)
                     } else {
                         GizmoTarget::Object(i)
@@ -99,9 +99,9 @@ impl GlintApp {
                 Some((target, (min + max) * 0.5))
             }
             Selection::Light(i) => {
-                let l = self.doc.desc.lights.get(i)?;
+                let l = self.doc.desc().lights.get(i)?;
                 if l.kind == LightKind::Directional {
-                    let pivot = DVec3::from(self.doc.desc.camera.look_at) - scene.origin;
+                    let pivot = DVec3::from(self.doc.desc().camera.look_at) - scene.origin;
                     return Some((GizmoTarget::LightDirection(i), pivot.as_vec3()));
                 }
                 let p = l.position?;
@@ -118,7 +118,7 @@ impl GlintApp {
             GizmoTarget::Object(i) | GizmoTarget::SphereCentre(i) => {
                 let off_centre = self
                     .doc
-                    .desc
+                    .desc()
                     .objects
                     .get(i)
                     .is_some_and(|o| o.kind == ObjectKind::Sphere && o.center.is_some_and(|c| c != [0.0; 3]));
@@ -133,7 +133,7 @@ impl GlintApp {
 
     fn is_sphere(&self, i: usize) -> bool {
         self.doc
-            .desc
+            .desc()
             .objects
             .get(i)
             .is_some_and(|o| o.kind == ObjectKind::Sphere)
@@ -146,7 +146,7 @@ impl GlintApp {
             return gizmo::AXES;
         };
         let local = self.gizmo_local || mode == Mode::Scale;
-        let r = self.doc.desc.objects.get(i).and_then(|o| o.rotate_deg);
+        let r = self.doc.desc().objects.get(i).and_then(|o| o.rotate_deg);
         gizmo::frame(local.then(|| Vec3::from(r.unwrap_or([0.0; 3]))))
     }
 
@@ -154,20 +154,20 @@ impl GlintApp {
     pub fn gizmo_value(&self, target: GizmoTarget, mode: Mode) -> Option<GizmoValue> {
         Some(match (target, mode) {
             (GizmoTarget::Object(i), Mode::Translate) => {
-                GizmoValue::Position(self.doc.desc.objects.get(i)?.translate.unwrap_or([0.0; 3]))
+                GizmoValue::Position(self.doc.desc().objects.get(i)?.translate.unwrap_or([0.0; 3]))
             }
             (GizmoTarget::Object(i), Mode::Rotate) => {
-                GizmoValue::Rotation(self.doc.desc.objects.get(i)?.rotate_deg.unwrap_or([0.0; 3]))
+                GizmoValue::Rotation(self.doc.desc().objects.get(i)?.rotate_deg.unwrap_or([0.0; 3]))
             }
             (GizmoTarget::Object(i), Mode::Scale) if self.is_sphere(i) => {
-                GizmoValue::Radius(self.doc.desc.objects.get(i)?.radius?)
+                GizmoValue::Radius(self.doc.desc().objects.get(i)?.radius?)
             }
             (GizmoTarget::Object(i), Mode::Scale) => {
-                GizmoValue::Scale(self.doc.desc.objects.get(i)?.scale.map_or([1.0; 3], |s| s.as_vec()))
+                GizmoValue::Scale(self.doc.desc().objects.get(i)?.scale.map_or([1.0; 3], |s| s.as_vec()))
             }
-            (GizmoTarget::SphereCentre(i), _) => GizmoValue::Position(self.doc.desc.objects.get(i)?.center?),
-            (GizmoTarget::Light(i), _) => GizmoValue::Position(self.doc.desc.lights.get(i)?.position?),
-            (GizmoTarget::LightDirection(i), _) => GizmoValue::Direction(self.doc.desc.lights.get(i)?.direction?),
+            (GizmoTarget::SphereCentre(i), _) => GizmoValue::Position(self.doc.desc().objects.get(i)?.center?),
+            (GizmoTarget::Light(i), _) => GizmoValue::Position(self.doc.desc().lights.get(i)?.position?),
+            (GizmoTarget::LightDirection(i), _) => GizmoValue::Direction(self.doc.desc().lights.get(i)?.direction?),
             // The group's value is the move so far (each object keeps its own start).
             (GizmoTarget::Group, _) => GizmoValue::Position(self.gizmo_group.offset),
         })
@@ -177,56 +177,42 @@ impl GlintApp {
     pub fn set_gizmo_value(&mut self, target: GizmoTarget, v: GizmoValue) {
         match (target, v) {
             (GizmoTarget::Object(i), GizmoValue::Position(p)) => {
-                if let Some(o) = self.doc.desc.objects.get_mut(i) {
-                    o.translate = Some(p);
-                }
+                self.doc.edit_object(i, |o| o.translate = Some(p));
             }
             (GizmoTarget::Object(i), GizmoValue::Rotation(r)) => {
-                if let Some(o) = self.doc.desc.objects.get_mut(i) {
-                    o.rotate_deg = Some(r);
-                }
+                self.doc.edit_object(i, |o| o.rotate_deg = Some(r));
             }
             (GizmoTarget::Object(i), GizmoValue::Scale(s)) => {
-                if let Some(o) = self.doc.desc.objects.get_mut(i) {
-                    o.scale = Some(if s[0] == s[1] && s[1] == s[2] {
-                        Scale::Uniform(s[0])
-                    } else {
-                        Scale::PerAxis(s)
-                    });
-                }
+                let scale = if s[0] == s[1] && s[1] == s[2] {
+                    Scale::Uniform(s[0])
+                } else {
+                    Scale::PerAxis(s)
+                };
+                self.doc.edit_object(i, |o| o.scale = Some(scale));
             }
             (GizmoTarget::Object(i), GizmoValue::Radius(r)) => {
-                if let Some(o) = self.doc.desc.objects.get_mut(i) {
-                    o.radius = Some(r);
-                }
+                self.doc.edit_object(i, |o| o.radius = Some(r));
             }
             (GizmoTarget::SphereCentre(i), GizmoValue::Position(p)) => {
-                if let Some(o) = self.doc.desc.objects.get_mut(i) {
-                    o.center = Some(p);
-                }
+                self.doc.edit_object(i, |o| o.center = Some(p));
             }
             (GizmoTarget::Light(i), GizmoValue::Position(p)) => {
-                if let Some(l) = self.doc.desc.lights.get_mut(i) {
-                    l.position = Some(p);
-                }
+                self.doc.edit_light(i, |l| l.position = Some(p));
             }
             (GizmoTarget::LightDirection(i), GizmoValue::Direction(d)) => {
-                if let Some(l) = self.doc.desc.lights.get_mut(i) {
-                    l.direction = Some(d);
-                }
+                self.doc.edit_light(i, |l| l.direction = Some(d));
             }
             (GizmoTarget::Group, GizmoValue::Position(m)) => {
                 let m = DVec3::from(m);
                 for &(i, start, by_centre) in &self.gizmo_group.starts {
-                    let Some(o) = self.doc.desc.objects.get_mut(i) else {
-                        continue;
-                    };
                     let p = Some((DVec3::from(start) + m).to_array());
-                    if by_centre {
-                        o.center = p;
-                    } else {
-                        o.translate = p;
-                    }
+                    self.doc.edit_object(i, |o| {
+                        if by_centre {
+                            o.center = p;
+                        } else {
+                            o.translate = p;
+                        }
+                    });
                 }
                 self.gizmo_group.offset = m.to_array();
             }
@@ -244,7 +230,7 @@ impl GlintApp {
         let axes = self.gizmo_axes(target, mode);
         let handle = match target {
             GizmoTarget::LightDirection(i) => {
-                let d = self.doc.desc.lights.get(i).and_then(|l| l.direction);
+                let d = self.doc.desc().lights.get(i).and_then(|l| l.direction);
                 let tail = d.and_then(|d| gizmo::direction_arrow(&cam, centre, Vec3::from(d)));
                 tail.filter(|(from, _)| (from.0 - p.0).hypot(from.1 - p.1) <= gizmo::GRAB_PIXELS + 3.0)
                     .map(|_| Handle::Centre)
@@ -260,7 +246,7 @@ impl GlintApp {
                     .selected_objects()
                     .into_iter()
                     .map(|i| {
-                        let o = &self.doc.desc.objects[i];
+                        let o = &self.doc.desc().objects[i];
                         match moves_by_centre(o) {
                             Some(c) => (i, c, true),
                             None => (i, o.translate.unwrap_or([0.0; 3]), false),
@@ -382,7 +368,7 @@ impl GlintApp {
             }
         };
         if let GizmoTarget::LightDirection(i) = target {
-            let d = self.doc.desc.lights.get(i).and_then(|l| l.direction);
+            let d = self.doc.desc().lights.get(i).and_then(|l| l.direction);
             if let Some((from, to)) = d.and_then(|d| gizmo::direction_arrow(&cam, centre, Vec3::from(d))) {
                 let (a, b) = (screen(from), screen(to));
                 let c = Color32::from_rgb(255, 220, 90);

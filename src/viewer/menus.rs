@@ -3,8 +3,9 @@
 //! action as its button or key, so a menu and a shortcut cannot disagree.
 
 use super::app::{DialogPurpose, GlintApp, Guarded};
+use super::document::Edit;
 use super::gizmo::Mode;
-use crate::scene_desc::{Integrator, ShadingOverride};
+use crate::scene_desc::{Integrator, RenderDesc, ShadingOverride};
 use crate::tracer::views::View;
 use egui::{Context, Key, KeyboardShortcut, Modifiers, Ui};
 
@@ -169,10 +170,10 @@ impl GlintApp {
             let shortcut = ui.ctx().format_shortcut(&KeyboardShortcut::new(Modifiers::NONE, key));
             let text = view_title(v);
             if ui
-                .add(egui::Button::selectable(self.doc.desc.render.view == v, text).shortcut_text(shortcut))
+                .add(egui::Button::selectable(self.doc.desc().render.view == v, text).shortcut_text(shortcut))
                 .clicked()
             {
-                self.doc.desc.render.view = v;
+                self.doc.edit(Edit::Render, |d| d.render.view = v);
             }
         }
         ui.separator();
@@ -212,29 +213,7 @@ impl GlintApp {
     }
 
     fn render_menu(&mut self, ui: &mut Ui) {
-        let r = &mut self.doc.desc.render;
-        for (integrator, text) in [
-            (Integrator::Whitted, "Whitted ray tracing"),
-            (Integrator::Path, "Path tracing"),
-        ] {
-            if ui
-                .add(egui::Button::selectable(r.integrator == integrator, text))
-                .clicked()
-            {
-                r.integrator = integrator;
-            }
-        }
-        ui.separator();
-        ui.horizontal(|ui| {
-            let l = ui.label("Samples per pixel");
-            ui.add(egui::DragValue::new(&mut r.spp).range(1..=1u32 << 20))
-                .labelled_by(l.id);
-        });
-        let mut adaptive = r.adaptive_threshold > 0.0;
-        if ui.checkbox(&mut adaptive, "Adaptive sampling").changed() {
-            // The threshold the shipped path scenes use; the inspector's field refines it.
-            r.adaptive_threshold = if adaptive { 0.01 } else { 0.0 };
-        }
+        self.doc.edit(Edit::Render, |d| render_menu_ui(ui, &mut d.render));
     }
 
     /// Every keyboard shortcut the menus list. The ones with Ctrl act even while a text
@@ -277,11 +256,13 @@ impl GlintApp {
             self.frame_scene();
         }
         if unmodified(Key::S) {
-            self.doc.desc.render.shading = match self.doc.desc.render.shading {
-                ShadingOverride::Auto => ShadingOverride::Flat,
-                ShadingOverride::Flat => ShadingOverride::Smooth,
-                ShadingOverride::Smooth => ShadingOverride::Auto,
-            };
+            self.doc.edit(Edit::Render, |d| {
+                d.render.shading = match d.render.shading {
+                    ShadingOverride::Auto => ShadingOverride::Flat,
+                    ShadingOverride::Flat => ShadingOverride::Smooth,
+                    ShadingOverride::Smooth => ShadingOverride::Auto,
+                }
+            });
         }
         if ctx.input(|i| i.key_pressed(Key::F1)) {
             toggle_sheet(ctx);
@@ -297,7 +278,7 @@ impl GlintApp {
         }
         for (v, key) in View::ALL.into_iter().zip(VIEW_KEYS) {
             if unmodified(key) {
-                self.doc.desc.render.view = v;
+                self.doc.edit(Edit::Render, |d| d.render.view = v);
             }
         }
         for (mode, key) in GIZMO_KEYS {
@@ -344,5 +325,31 @@ fn view_title(v: View) -> &'static str {
         View::Depth => "Depth",
         View::Albedo => "Albedo",
         View::Cost => "Traversal cost",
+    }
+}
+
+/// Render > integrator, samples per pixel and adaptive sampling.
+fn render_menu_ui(ui: &mut Ui, r: &mut RenderDesc) {
+    for (integrator, text) in [
+        (Integrator::Whitted, "Whitted ray tracing"),
+        (Integrator::Path, "Path tracing"),
+    ] {
+        if ui
+            .add(egui::Button::selectable(r.integrator == integrator, text))
+            .clicked()
+        {
+            r.integrator = integrator;
+        }
+    }
+    ui.separator();
+    ui.horizontal(|ui| {
+        let l = ui.label("Samples per pixel");
+        ui.add(egui::DragValue::new(&mut r.spp).range(1..=1u32 << 20))
+            .labelled_by(l.id);
+    });
+    let mut adaptive = r.adaptive_threshold > 0.0;
+    if ui.checkbox(&mut adaptive, "Adaptive sampling").changed() {
+        // The threshold the shipped path scenes use; the inspector's field refines it.
+        r.adaptive_threshold = if adaptive { 0.01 } else { 0.0 };
     }
 }

@@ -1,13 +1,15 @@
 //! The viewer's panels: file bar, inspector (camera, objects, materials, lights, render
 //! settings), status bar and the viewport with its mouse navigation and selection overlay.
-//! Widgets edit `GlintApp::desc` in place; the frame loop notices the change and re-renders.
+//! Each section edits its part of the description through `Document::edit`, naming the part
+//! (the camera, one material, one light, ...); the frame loop sends the recorded edits on.
 
 use super::app::{DialogPurpose, GlintApp, Guarded, Selection};
 use super::camera_ctl;
+use super::document::Edit;
 use crate::scene::camera::Camera;
 use crate::scene_desc::{
-    EnvironmentDesc, Integrator, LightDesc, LightKind, MaterialDesc, MaterialKind, ObjectDesc, ObjectKind, Scale,
-    Shading, ShadingOverride,
+    CameraDesc, EnvironmentDesc, Integrator, LightDesc, LightKind, MaterialDesc, MaterialKind, ObjectDesc, ObjectKind,
+    RenderDesc, Scale, Shading, ShadingOverride,
 };
 use egui::{Color32, DragValue, Pos2, Rect, Sense, Stroke, Ui, Vec2};
 use glam::{DVec3, Vec3};
@@ -151,10 +153,12 @@ impl GlintApp {
             }
             ui.separator();
             ui.label("shading (S):");
-            let s = &mut self.doc.desc.render.shading;
-            ui.radio_value(s, ShadingOverride::Auto, "per mesh");
-            ui.radio_value(s, ShadingOverride::Flat, "all flat");
-            ui.radio_value(s, ShadingOverride::Smooth, "all smooth");
+            self.doc.edit(Edit::Render, |d| {
+                let s = &mut d.render.shading;
+                ui.radio_value(s, ShadingOverride::Auto, "per mesh");
+                ui.radio_value(s, ShadingOverride::Flat, "all flat");
+                ui.radio_value(s, ShadingOverride::Smooth, "all smooth");
+            });
             ui.separator();
             if ui.add_enabled(idle, egui::Button::new("Export Image…")).clicked() {
                 self.ask_path(DialogPurpose::ExportImage);
@@ -245,24 +249,7 @@ impl GlintApp {
 
     fn inspector_ui(&mut self, ui: &mut Ui) {
         egui::CollapsingHeader::new("Camera").default_open(true).show(ui, |ui| {
-            let c = &mut self.doc.desc.camera;
-            xyz(ui, "position", &mut c.position, 0.02);
-            xyz(ui, "look at", &mut c.look_at, 0.02);
-            xyz(ui, "up", &mut c.up, 0.01);
-            num(ui, "vertical fov", &mut c.vfov_deg, 0.2, 1.0..=179.0);
-            num(ui, "aperture radius", &mut c.aperture_radius, 0.001, 0.0..=1e3);
-            let mut focus = c
-                .focus_distance
-                .unwrap_or_else(|| (DVec3::from(c.look_at) - DVec3::from(c.position)).length() as f32);
-            num(ui, "focus distance", &mut focus, 0.01, 1e-3..=1e6);
-            if c.focus_distance.is_some()
-                || (focus - (DVec3::from(c.look_at) - DVec3::from(c.position)).length() as f32).abs() > 1e-6
-            {
-                c.focus_distance = Some(focus);
-            }
-            if c.aperture_radius > 0.0 {
-                ui.label("Ctrl + click in the image focuses on that surface");
-            }
+            self.doc.edit(Edit::Camera, |d| camera_ui(ui, &mut d.camera));
             ui.horizontal(|ui| {
                 if ui.button("Frame (F)").clicked() {
                     self.frame_scene();
@@ -292,17 +279,17 @@ impl GlintApp {
     /// The outliner: every object with its visibility (hidden objects are not rendered) and
     /// its name, selected by a click here or in the viewport.
     fn objects_ui(&mut self, ui: &mut Ui) {
-        for i in 0..self.doc.desc.objects.len() {
-            let name = self.doc.desc.objects[i].display_name(i);
+        for i in 0..self.doc.desc().objects.len() {
+            let name = self.doc.desc().objects[i].display_name(i);
             ui.horizontal(|ui| {
-                let mut visible = self.doc.desc.objects[i].visible != Some(false);
+                let mut visible = self.doc.desc().objects[i].visible != Some(false);
                 let r = ui
                     .checkbox(&mut visible, "")
                     .on_hover_text("shown in the render (uncheck to hide)");
                 name_widget(ui, &r, &format!("visible {name}"));
                 if r.changed() {
                     // Shown is the default: a shown object writes no key.
-                    self.doc.desc.objects[i].visible = (!visible).then_some(false);
+                    self.doc.edit_object(i, |o| o.visible = (!visible).then_some(false));
                 }
                 let text = if visible {
                     egui::RichText::new(name)
@@ -322,16 +309,18 @@ impl GlintApp {
         }
         ui.horizontal(|ui| {
             if ui.button("Add sphere").clicked() {
-                let material = match self.doc.desc.materials.first() {
-                    Some(m) => m.name.clone(),
-                    None => {
-                        self.doc.desc.materials.push(MaterialDesc::lambert("default", [0.8; 3]));
-                        "default".to_string()
-                    }
-                };
-                let at = self.doc.desc.camera.look_at;
-                self.doc.desc.objects.push(ObjectDesc::sphere(at, 0.5, &material));
-                self.doc.selection = Selection::Object(self.doc.desc.objects.len() - 1);
+                let added = self.doc.edit(Edit::Structure, |d| {
+                    let material = match d.materials.first() {
+                        Some(m) => m.name.clone(),
+                        None => {
+                            d.materials.push(MaterialDesc::lambert("default", [0.8; 3]));
+                            "default".to_string()
+                        }
+                    };
+                    d.objects.push(ObjectDesc::sphere(d.camera.look_at, 0.5, &material));
+                    d.objects.len() - 1
+                });
+                self.doc.selection = Selection::Object(added);
             }
             if let Selection::Object(_) = self.doc.selection {
                 if ui.button("Duplicate object").clicked() {
@@ -365,87 +354,22 @@ impl GlintApp {
     /// Adds an OBJ file as a mesh object (built off the UI thread like every edit).
     pub(super) fn add_mesh(&mut self, path: &str) {
         let abs = std::path::absolute(path).unwrap_or_else(|_| PathBuf::from(path));
-        self.doc
-            .desc
-            .objects
-            .push(ObjectDesc::mesh(&abs.display().to_string(), None, Shading::Smooth));
-        self.doc.selection = Selection::Object(self.doc.desc.objects.len() - 1);
+        let object = ObjectDesc::mesh(&abs.display().to_string(), None, Shading::Smooth);
+        let added = self.doc.edit(Edit::Structure, |d| {
+            d.objects.push(object);
+            d.objects.len() - 1
+        });
+        self.doc.selection = Selection::Object(added);
     }
 
     fn object_inspector_ui(&mut self, ui: &mut Ui, i: usize) {
-        let names: Vec<String> = self.doc.desc.materials.iter().map(|m| m.name.clone()).collect();
-        let o = &mut self.doc.desc.objects[i];
-        let mut name = o.name.clone().unwrap_or_default();
-        ui.horizontal(|ui| {
-            let l = ui.label("object name");
-            if ui.text_edit_singleline(&mut name).labelled_by(l.id).changed() {
-                o.name = (!name.is_empty()).then_some(name);
-            }
-        });
-        let is_mesh = o.kind == ObjectKind::Mesh;
-        egui::ComboBox::new(("material", i), "material")
-            .selected_text(o.material.clone().unwrap_or_else(|| "(from MTL)".into()))
-            .show_ui(ui, |ui| {
-                if is_mesh {
-                    ui.selectable_value(&mut o.material, None, "(from MTL)");
-                }
-                for n in &names {
-                    ui.selectable_value(&mut o.material, Some(n.clone()), n.as_str());
-                }
-            });
-        match o.kind {
-            ObjectKind::Sphere => {
-                let mut c = o.center.unwrap_or([0.0; 3]);
-                xyz(ui, "centre", &mut c, 0.02);
-                o.center = Some(c);
-                let mut r = o.radius.unwrap_or(1.0);
-                num(ui, "radius", &mut r, 0.01, 1e-4..=1e6);
-                o.radius = Some(r);
-            }
-            ObjectKind::Mesh => {
-                ui.label(o.path.clone().unwrap_or_default());
-                let mut t = o.translate.unwrap_or([0.0; 3]);
-                xyz(ui, "translate", &mut t, 0.02);
-                if t != o.translate.unwrap_or([0.0; 3]) {
-                    o.translate = Some(t);
-                }
-                let mut r = o.rotate_deg.unwrap_or([0.0; 3]);
-                xyz(ui, "rotate", &mut r, 0.5);
-                if r != o.rotate_deg.unwrap_or([0.0; 3]) {
-                    o.rotate_deg = Some(r);
-                }
-                let old = o.scale.unwrap_or(Scale::Uniform(1.0));
-                let mut s = old.as_vec();
-                xyz(ui, "scale", &mut s, 0.01);
-                for v in &mut s {
-                    // Zero scale is refused by the builder; keep the field usable instead.
-                    if v.abs() < 1e-4 {
-                        *v = 1e-4f32.copysign(*v);
-                    }
-                }
-                if s != old.as_vec() {
-                    o.scale = Some(if s[0] == s[1] && s[1] == s[2] {
-                        Scale::Uniform(s[0])
-                    } else {
-                        Scale::PerAxis(s)
-                    });
-                }
-                let mut sh = o.shading.unwrap_or_default();
-                ui.horizontal(|ui| {
-                    ui.label("shading");
-                    ui.radio_value(&mut sh, Shading::Flat, "flat");
-                    ui.radio_value(&mut sh, Shading::Smooth, "smooth");
-                });
-                if sh != o.shading.unwrap_or_default() {
-                    o.shading = Some(sh);
-                }
-            }
-        }
+        let names: Vec<String> = self.doc.desc().materials.iter().map(|m| m.name.clone()).collect();
+        self.doc.edit_object(i, |o| object_ui(ui, i, o, &names));
     }
 
     fn materials_ui(&mut self, ui: &mut Ui) {
-        for i in 0..self.doc.desc.materials.len() {
-            let name = self.doc.desc.materials[i].name.clone();
+        for i in 0..self.doc.desc().materials.len() {
+            let name = self.doc.desc().materials[i].name.clone();
             if ui
                 .selectable_label(self.doc.selection == Selection::Material(i), name)
                 .clicked()
@@ -455,22 +379,20 @@ impl GlintApp {
         }
         ui.horizontal(|ui| {
             if ui.button("Add material").clicked() {
-                let name = self.unique_material_name("material");
-                self.doc.desc.materials.push(MaterialDesc::lambert(&name, [0.8; 3]));
-                self.doc.selection = Selection::Material(self.doc.desc.materials.len() - 1);
+                let m = MaterialDesc::lambert(&self.unique_material_name("material"), [0.8; 3]);
+                self.add_material(m);
             }
             if let Selection::Material(i) = self.doc.selection {
                 if ui.button("Duplicate material").clicked() {
-                    let mut m = self.doc.desc.materials[i].clone();
+                    let mut m = self.doc.desc().materials[i].clone();
                     m.name = self.unique_material_name(&m.name);
-                    self.doc.desc.materials.push(m);
-                    self.doc.selection = Selection::Material(self.doc.desc.materials.len() - 1);
+                    self.add_material(m);
                 }
                 if ui.button("Remove material").clicked() {
-                    let name = self.doc.desc.materials[i].name.clone();
+                    let name = self.doc.desc().materials[i].name.clone();
                     let users = self
                         .doc
-                        .desc
+                        .desc()
                         .objects
                         .iter()
                         .filter(|o| o.material.as_deref() == Some(&name))
@@ -480,29 +402,47 @@ impl GlintApp {
                             "material \"{name}\" is used by {users} object(s); reassign them first"
                         ));
                     } else {
-                        self.doc.desc.materials.remove(i);
+                        self.doc.edit(Edit::Structure, |d| d.materials.remove(i));
                         self.doc.selection = Selection::None;
                     }
                 }
             }
         });
         if let Selection::Material(i) = self.doc.selection
-            && i < self.doc.desc.materials.len()
+            && i < self.doc.desc().materials.len()
         {
             ui.separator();
             self.material_inspector_ui(ui, i);
         }
     }
 
+    /// Adds material `m` and selects it.
+    fn add_material(&mut self, m: MaterialDesc) {
+        let added = self.doc.edit(Edit::Structure, |d| {
+            d.materials.push(m);
+            d.materials.len() - 1
+        });
+        self.doc.selection = Selection::Material(added);
+    }
+
+    /// Adds light `l` and selects it.
+    fn add_light(&mut self, l: LightDesc) {
+        let added = self.doc.edit(Edit::Structure, |d| {
+            d.lights.push(l);
+            d.lights.len() - 1
+        });
+        self.doc.selection = Selection::Light(added);
+    }
+
     fn unique_material_name(&self, base: &str) -> String {
         (1..)
             .map(|k| format!("{base} {k}"))
-            .find(|n| self.doc.desc.materials.iter().all(|m| &m.name != n))
+            .find(|n| self.doc.desc().materials.iter().all(|m| &m.name != n))
             .unwrap_or_else(|| base.to_string())
     }
 
     fn material_inspector_ui(&mut self, ui: &mut Ui, i: usize) {
-        let old_name = self.doc.desc.materials[i].name.clone();
+        let old_name = self.doc.desc().materials[i].name.clone();
         let mut name = old_name.clone();
         ui.horizontal(|ui| {
             let l = ui.label("material name");
@@ -510,92 +450,31 @@ impl GlintApp {
         });
         let taken = self
             .doc
-            .desc
+            .desc()
             .materials
             .iter()
             .enumerate()
             .any(|(j, m)| j != i && m.name == name);
         if name != old_name && !name.is_empty() && !taken {
             // Renaming keeps the objects that use the material pointing at it.
-            for o in &mut self.doc.desc.objects {
-                if o.material.as_deref() == Some(&old_name) {
-                    o.material = Some(name.clone());
+            self.doc.edit(Edit::Structure, |d| {
+                for o in &mut d.objects {
+                    if o.material.as_deref() == Some(&old_name) {
+                        o.material = Some(name.clone());
+                    }
                 }
-            }
-            self.doc.desc.materials[i].name = name;
+                d.materials[i].name = name;
+            });
         }
-        let m = &mut self.doc.desc.materials[i];
-        ui.horizontal(|ui| {
-            ui.label("kind");
-            ui.radio_value(&mut m.kind, MaterialKind::Lambert, "Lambert");
-            ui.radio_value(&mut m.kind, MaterialKind::BlinnPhong, "Blinn-Phong");
-            ui.radio_value(&mut m.kind, MaterialKind::Metal, "metal");
-            ui.radio_value(&mut m.kind, MaterialKind::Plastic, "plastic");
-        });
-        color(ui, "albedo", &mut m.albedo, 1.0);
-        if super::material_texture::albedo_texture_ui(ui, m) {
+        let browse = self.doc.edit_material(i, |m| material_ui(ui, m)) == Some(true);
+        if browse {
             self.ask_path(DialogPurpose::AlbedoTexture(i));
         }
-        let m = &mut self.doc.desc.materials[i];
-        if m.kind == MaterialKind::BlinnPhong {
-            color(ui, "specular", &mut m.specular, 1.0);
-            num(ui, "shininess", &mut m.shininess, 0.5, 0.0..=1e6);
-        }
-        if matches!(m.kind, MaterialKind::Metal | MaterialKind::Plastic) {
-            // GGX with alpha = roughness^2; 0 is the perfect mirror (metal) or smooth coat.
-            num(ui, "roughness", &mut m.roughness, 0.005, 0.0..=1.0);
-        } else {
-            // A roughness texture has nothing to vary on the other kinds (the builder refuses it).
-            m.metallic_roughness_texture = None;
-        }
-        if m.kind == MaterialKind::Metal {
-            // The metal's weight; the rest is a plastic coat of the same values (glTF's mix).
-            let mut k = m.metallic.unwrap_or(1.0);
-            num(ui, "metallic", &mut k, 0.005, 0.0..=1.0);
-            m.metallic = (k < 1.0).then_some(k);
-        } else {
-            m.metallic = None;
-        }
-        if m.albedo_texture.is_some() {
-            let mut cut = m.alpha_cutoff.is_some();
-            ui.checkbox(&mut cut, "alpha cut-out")
-                .on_hover_text("Where the albedo texture's alpha is below the cutoff, the surface is not there");
-            match (cut, m.alpha_cutoff) {
-                (true, None) => m.alpha_cutoff = Some(0.5),
-                (false, Some(_)) => m.alpha_cutoff = None,
-                _ => {}
-            }
-            if let Some(c) = m.alpha_cutoff.as_mut() {
-                num(ui, "alpha cutoff", c, 0.005, 0.0..=1.0);
-            }
-        }
-        // Emission makes every object with this material a light (front side only).
-        let mut emissive = m.emission.is_some();
-        if ui.checkbox(&mut emissive, "emissive").changed() {
-            m.emission = emissive.then_some([1.0, 1.0, 1.0]);
-        }
-        if let Some(e) = m.emission.as_mut() {
-            color(ui, "emission", e, 1e4);
-        }
-        num(ui, "reflectivity", &mut m.reflectivity, 0.005, 0.0..=1.0);
-        num(ui, "transparency", &mut m.transparency, 0.005, 0.0..=1.0);
-        // The builder requires reflectivity + transparency <= 1: keep the pair valid.
-        if m.reflectivity + m.transparency > 1.0 {
-            m.transparency = 1.0 - m.reflectivity;
-        }
-        num(ui, "ior", &mut m.ior, 0.005, 0.01..=10.0);
-        ui.horizontal(|ui| {
-            ui.checkbox(&mut m.fresnel, "fresnel");
-            let mut two_sided = m.double_sided.unwrap_or(true);
-            ui.checkbox(&mut two_sided, "double-sided")
-                .on_hover_text("Off: meshes are invisible from behind (back faces culled for every ray)");
-            m.double_sided = (!two_sided).then_some(false);
-        });
     }
 
     fn lights_ui(&mut self, ui: &mut Ui) {
-        for i in 0..self.doc.desc.lights.len() {
-            let l = &self.doc.desc.lights[i];
+        for i in 0..self.doc.desc().lights.len() {
+            let l = &self.doc.desc().lights[i];
             let name = l
                 .name
                 .clone()
@@ -609,8 +488,8 @@ impl GlintApp {
         }
         ui.horizontal(|ui| {
             if ui.button("Add point light").clicked() {
-                let at = DVec3::from(self.doc.desc.camera.look_at) + DVec3::new(0.0, 3.0, 0.0);
-                self.doc.desc.lights.push(LightDesc {
+                let at = DVec3::from(self.doc.desc().camera.look_at) + DVec3::new(0.0, 3.0, 0.0);
+                self.add_light(LightDesc {
                     kind: LightKind::Point,
                     name: None,
                     position: Some(at.to_array()),
@@ -621,10 +500,9 @@ impl GlintApp {
                     color: [1.0; 3],
                     intensity: 20.0,
                 });
-                self.doc.selection = Selection::Light(self.doc.desc.lights.len() - 1);
             }
             if ui.button("Add directional light").clicked() {
-                self.doc.desc.lights.push(LightDesc {
+                self.add_light(LightDesc {
                     kind: LightKind::Directional,
                     name: None,
                     position: None,
@@ -635,11 +513,10 @@ impl GlintApp {
                     color: [1.0; 3],
                     intensity: 1.0,
                 });
-                self.doc.selection = Selection::Light(self.doc.desc.lights.len() - 1);
             }
             if ui.button("Add sphere light").clicked() {
-                let at = DVec3::from(self.doc.desc.camera.look_at) + DVec3::new(0.0, 3.0, 0.0);
-                self.doc.desc.lights.push(LightDesc {
+                let at = DVec3::from(self.doc.desc().camera.look_at) + DVec3::new(0.0, 3.0, 0.0);
+                self.add_light(LightDesc {
                     kind: LightKind::Sphere,
                     name: None,
                     position: Some(at.to_array()),
@@ -650,7 +527,6 @@ impl GlintApp {
                     color: [1.0; 3],
                     intensity: 20.0,
                 });
-                self.doc.selection = Selection::Light(self.doc.desc.lights.len() - 1);
             }
             if let Selection::Light(_) = self.doc.selection
                 && ui.button("Remove light").clicked()
@@ -659,116 +535,19 @@ impl GlintApp {
             }
         });
         if let Selection::Light(i) = self.doc.selection
-            && i < self.doc.desc.lights.len()
+            && i < self.doc.desc().lights.len()
         {
             ui.separator();
-            let l = &mut self.doc.desc.lights[i];
-            let mut kind = l.kind;
-            ui.horizontal(|ui| {
-                ui.label("kind");
-                ui.radio_value(&mut kind, LightKind::Point, "point");
-                ui.radio_value(&mut kind, LightKind::Directional, "directional");
-                ui.radio_value(&mut kind, LightKind::Sphere, "sphere");
-                ui.radio_value(&mut kind, LightKind::Quad, "quad");
-            });
-            if kind != l.kind {
-                l.kind = kind;
-                // A kind uses one of the two fields; the other must be absent.
-                // Each kind uses its own fields; the others must be absent.
-                let position = l.position.unwrap_or([0.0, 3.0, 0.0]);
-                (l.position, l.direction, l.radius, l.edge_u, l.edge_v) = match kind {
-                    LightKind::Point => (Some(position), None, None, None, None),
-                    LightKind::Directional => (None, Some(l.direction.unwrap_or([-0.3, -1.0, -0.4])), None, None, None),
-                    LightKind::Sphere => (Some(position), None, Some(l.radius.unwrap_or(0.5)), None, None),
-                    LightKind::Quad => (
-                        Some(position),
-                        None,
-                        None,
-                        Some(l.edge_u.unwrap_or([1.0, 0.0, 0.0])),
-                        Some(l.edge_v.unwrap_or([0.0, 0.0, 1.0])),
-                    ),
-                };
-            }
-            match l.kind {
-                LightKind::Point | LightKind::Sphere | LightKind::Quad => {
-                    let mut p = l.position.unwrap_or([0.0; 3]);
-                    xyz(ui, "light position", &mut p, 0.02);
-                    l.position = Some(p);
-                    if l.kind == LightKind::Sphere {
-                        let mut r = l.radius.unwrap_or(0.0);
-                        num(ui, "light radius", &mut r, 0.01, 0.0..=1e4);
-                        l.radius = Some(r);
-                    }
-                    if l.kind == LightKind::Quad {
-                        let (mut u, mut v) = (l.edge_u.unwrap_or([1.0, 0.0, 0.0]), l.edge_v.unwrap_or([0.0, 0.0, 1.0]));
-                        xyz(ui, "edge u", &mut u, 0.01);
-                        xyz(ui, "edge v", &mut v, 0.01);
-                        // A zero-area quad is refused by the scene builder; keep the last good edges.
-                        if Vec3::from(u).cross(Vec3::from(v)).length() > 1e-9 {
-                            (l.edge_u, l.edge_v) = (Some(u), Some(v));
-                        }
-                    }
-                }
-                LightKind::Directional => {
-                    let mut d = l.direction.unwrap_or([0.0, -1.0, 0.0]);
-                    xyz(ui, "light direction", &mut d, 0.01);
-                    if Vec3::from(d).length() > 1e-6 {
-                        l.direction = Some(d);
-                    }
-                }
-            }
-            color(ui, "light colour", &mut l.color, 100.0);
-            num(ui, "intensity", &mut l.intensity, 0.1, 0.0..=1e6);
+            self.doc.edit_light(i, |l| light_ui(ui, l));
         }
     }
 
     fn render_ui(&mut self, ui: &mut Ui) {
         let viewport = self.viewport_avail();
-        let r = &mut self.doc.desc.render;
-        ui.horizontal(|ui| {
-            ui.label("integrator");
-            ui.radio_value(&mut r.integrator, Integrator::Whitted, "Whitted");
-            ui.radio_value(&mut r.integrator, Integrator::Path, "path");
+        self.doc.edit(Edit::Render, |d| {
+            let background_seen = d.environment.is_none();
+            render_settings_ui(ui, &mut d.render, background_seen, viewport);
         });
-        num(ui, "width", &mut r.width, 1.0, 16..=4096);
-        num(ui, "height", &mut r.height, 1.0, 16..=4096);
-        num(ui, "target spp", &mut r.spp, 1.0, 1..=65536);
-        num(ui, "max depth", &mut r.max_depth, 1.0, 0..=64);
-        if r.integrator == Integrator::Path {
-            num(ui, "roulette from bounce", &mut r.rr_depth, 1.0, 0..=64);
-        }
-        num(ui, "seed", &mut r.seed, 1.0, 0..=u64::MAX);
-        // Adaptive sampling (docs/performance.md): stop pixels whose neighbourhood converged.
-        num(
-            ui,
-            "adaptive threshold (0 = off)",
-            &mut r.adaptive_threshold,
-            0.0005,
-            0.0..=1.0,
-        );
-        if r.adaptive_threshold > 0.0 {
-            num(ui, "adaptive min spp", &mut r.adaptive_min_spp, 1.0, 1..=1024);
-            num(ui, "adaptive radius", &mut r.adaptive_radius, 0.1, 0..=8);
-        }
-        ui.add(egui::Slider::new(&mut r.exposure_ev, -8.0..=8.0).text("exposure (EV)"));
-        if self.doc.desc.environment.is_none() {
-            color(ui, "background", &mut r.background, 100.0);
-        }
-        ui.horizontal_wrapped(|ui| {
-            ui.label("view");
-            for v in crate::tracer::views::View::ALL {
-                ui.radio_value(&mut r.view, v, v.name());
-            }
-        });
-        // The final render's size from the viewport's (physical pixels), for a still framed
-        // exactly as the viewport shows it.
-        if let Some(rect) = viewport
-            && ui.button("Final resolution = viewport").clicked()
-        {
-            let ppp = ui.ctx().pixels_per_point();
-            r.width = ((rect.width() * ppp) as u32).clamp(16, 4096);
-            r.height = ((rect.height() * ppp) as u32).clamp(16, 4096);
-        }
         let mut threads = self.render.threads;
         num(ui, "threads (0 = all)", &mut threads, 0.1, 0..=256);
         if threads != self.render.threads {
@@ -780,49 +559,10 @@ impl GlintApp {
     /// The `[environment]`: none (the background is seen and lights nothing), a constant sky
     /// or a latitude-longitude map, with its intensity and rotation.
     fn environment_ui(&mut self, ui: &mut Ui) {
-        let env = &mut self.doc.desc.environment;
-        let mut mode = match env {
-            None => 0,
-            Some(e) if e.map.is_some() => 2,
-            Some(_) => 1,
-        };
-        let before = mode;
-        ui.horizontal(|ui| {
-            ui.label("environment");
-            ui.radio_value(&mut mode, 0, "none");
-            ui.radio_value(&mut mode, 1, "colour");
-            ui.radio_value(&mut mode, 2, "map");
+        let browse = self.doc.edit(Edit::Environment, |d| {
+            let background = d.render.background;
+            environment_fields_ui(ui, &mut d.environment, background)
         });
-        if mode != before {
-            let (intensity, rotate_deg) = env.as_ref().map_or((1.0, 0.0), |e| (e.intensity, e.rotate_deg));
-            let background = self.doc.desc.render.background;
-            *env = match mode {
-                0 => None,
-                1 => Some(EnvironmentDesc::constant(background)),
-                _ => Some(EnvironmentDesc {
-                    color: None,
-                    map: Some(String::new()),
-                    intensity,
-                    rotate_deg,
-                }),
-            };
-        }
-        let Some(e) = env.as_mut() else { return };
-        let mut browse = false;
-        if let Some(c) = e.color.as_mut() {
-            color(ui, "sky colour", c, 1e4);
-        } else if let Some(map) = e.map.as_ref() {
-            ui.horizontal(|ui| {
-                ui.label("sky map");
-                let shown = Path::new(map)
-                    .file_name()
-                    .map_or_else(|| "none".to_string(), |n| n.to_string_lossy().into_owned());
-                ui.monospace(shown).on_hover_text(map.as_str());
-                browse = ui.button("Choose sky map…").clicked();
-            });
-        }
-        num(ui, "sky intensity", &mut e.intensity, 0.01, 0.0..=1e6);
-        ui.add(egui::Slider::new(&mut e.rotate_deg, -180.0..=180.0).text("sky rotation (deg)"));
         if browse {
             self.ask_path(DialogPurpose::EnvironmentMap);
         }
@@ -878,9 +618,12 @@ impl GlintApp {
                 self.start_render();
             }
             if response.dragged_by(egui::PointerButton::Middle) || shift {
-                camera_ctl::pan(&mut self.doc.desc.camera, d.x, d.y, rect.height());
+                self.doc.edit(Edit::Camera, |s| {
+                    camera_ctl::pan(&mut s.camera, d.x, d.y, rect.height())
+                });
             } else if response.dragged_by(egui::PointerButton::Primary) {
-                camera_ctl::orbit(&mut self.doc.desc.camera, d.x, d.y);
+                self.doc
+                    .edit(Edit::Camera, |s| camera_ctl::orbit(&mut s.camera, d.x, d.y));
             }
         }
         if response.drag_stopped() {
@@ -893,7 +636,8 @@ impl GlintApp {
         if response.hovered() {
             let scroll = ui.input(|i| i.smooth_scroll_delta().y);
             if scroll != 0.0 {
-                camera_ctl::dolly(&mut self.doc.desc.camera, scroll * 0.002);
+                self.doc
+                    .edit(Edit::Camera, |s| camera_ctl::dolly(&mut s.camera, scroll * 0.002));
             }
         }
         if response.clicked()
@@ -929,8 +673,8 @@ impl GlintApp {
         let Some(fit) = self.viewport_fit.filter(|_| self.show_camera_frame) else {
             return;
         };
-        let r = &self.doc.desc.render;
-        let (fw, fh) = super::viewport::camera_frame(&fit, (r.width, r.height), self.doc.desc.camera.vfov_deg);
+        let r = &self.doc.desc().render;
+        let (fw, fh) = super::viewport::camera_frame(&fit, (r.width, r.height), self.doc.desc().camera.vfov_deg);
         let frame = Rect::from_center_size(rect.center(), Vec2::new(rect.width() * fw, rect.height() * fh));
         let painter = ui.painter_at(rect);
         let dim = Color32::from_black_alpha(110);
@@ -962,7 +706,7 @@ impl GlintApp {
         let painter = ui.painter_at(rect);
         let stroke = Stroke::new(2.0, SELECT_COLOR);
         if let Selection::Light(i) = self.doc.selection {
-            let Some(l) = self.doc.desc.lights.get(i) else { return };
+            let Some(l) = self.doc.desc().lights.get(i) else { return };
             match (l.kind, l.position, l.direction) {
                 (LightKind::Quad, Some(p), _) => {
                     let (u, v) = (
@@ -993,7 +737,7 @@ impl GlintApp {
                     }
                 }
                 (LightKind::Directional, _, Some(d)) => {
-                    let target = local(self.doc.desc.camera.look_at);
+                    let target = local(self.doc.desc().camera.look_at);
                     let dir = Vec3::from(d).normalize_or_zero();
                     let reach = (target - cam.position).length() * 0.3;
                     if let (Some(a), Some(b)) = (to_screen(target - dir * reach), to_screen(target)) {
@@ -1004,4 +748,319 @@ impl GlintApp {
             }
         }
     }
+}
+
+/// The camera's fields.
+fn camera_ui(ui: &mut Ui, c: &mut CameraDesc) {
+    xyz(ui, "position", &mut c.position, 0.02);
+    xyz(ui, "look at", &mut c.look_at, 0.02);
+    xyz(ui, "up", &mut c.up, 0.01);
+    num(ui, "vertical fov", &mut c.vfov_deg, 0.2, 1.0..=179.0);
+    num(ui, "aperture radius", &mut c.aperture_radius, 0.001, 0.0..=1e3);
+    let mut focus = c
+        .focus_distance
+        .unwrap_or_else(|| (DVec3::from(c.look_at) - DVec3::from(c.position)).length() as f32);
+    num(ui, "focus distance", &mut focus, 0.01, 1e-3..=1e6);
+    if c.focus_distance.is_some()
+        || (focus - (DVec3::from(c.look_at) - DVec3::from(c.position)).length() as f32).abs() > 1e-6
+    {
+        c.focus_distance = Some(focus);
+    }
+    if c.aperture_radius > 0.0 {
+        ui.label("Ctrl + click in the image focuses on that surface");
+    }
+}
+
+/// One object's fields: name, material, placement, shading.
+fn object_ui(ui: &mut Ui, i: usize, o: &mut ObjectDesc, names: &[String]) {
+    let mut name = o.name.clone().unwrap_or_default();
+    ui.horizontal(|ui| {
+        let l = ui.label("object name");
+        if ui.text_edit_singleline(&mut name).labelled_by(l.id).changed() {
+            o.name = (!name.is_empty()).then_some(name);
+        }
+    });
+    let is_mesh = o.kind == ObjectKind::Mesh;
+    egui::ComboBox::new(("material", i), "material")
+        .selected_text(o.material.clone().unwrap_or_else(|| "(from MTL)".into()))
+        .show_ui(ui, |ui| {
+            if is_mesh {
+                ui.selectable_value(&mut o.material, None, "(from MTL)");
+            }
+            for n in names {
+                ui.selectable_value(&mut o.material, Some(n.clone()), n.as_str());
+            }
+        });
+    match o.kind {
+        ObjectKind::Sphere => {
+            let mut c = o.center.unwrap_or([0.0; 3]);
+            xyz(ui, "centre", &mut c, 0.02);
+            o.center = Some(c);
+            let mut r = o.radius.unwrap_or(1.0);
+            num(ui, "radius", &mut r, 0.01, 1e-4..=1e6);
+            o.radius = Some(r);
+        }
+        ObjectKind::Mesh => {
+            ui.label(o.path.clone().unwrap_or_default());
+            let mut t = o.translate.unwrap_or([0.0; 3]);
+            xyz(ui, "translate", &mut t, 0.02);
+            if t != o.translate.unwrap_or([0.0; 3]) {
+                o.translate = Some(t);
+            }
+            let mut r = o.rotate_deg.unwrap_or([0.0; 3]);
+            xyz(ui, "rotate", &mut r, 0.5);
+            if r != o.rotate_deg.unwrap_or([0.0; 3]) {
+                o.rotate_deg = Some(r);
+            }
+            let old = o.scale.unwrap_or(Scale::Uniform(1.0));
+            let mut s = old.as_vec();
+            xyz(ui, "scale", &mut s, 0.01);
+            for v in &mut s {
+                // Zero scale is refused by the builder; keep the field usable instead.
+                if v.abs() < 1e-4 {
+                    *v = 1e-4f32.copysign(*v);
+                }
+            }
+            if s != old.as_vec() {
+                o.scale = Some(if s[0] == s[1] && s[1] == s[2] {
+                    Scale::Uniform(s[0])
+                } else {
+                    Scale::PerAxis(s)
+                });
+            }
+            let mut sh = o.shading.unwrap_or_default();
+            ui.horizontal(|ui| {
+                ui.label("shading");
+                ui.radio_value(&mut sh, Shading::Flat, "flat");
+                ui.radio_value(&mut sh, Shading::Smooth, "smooth");
+            });
+            if sh != o.shading.unwrap_or_default() {
+                o.shading = Some(sh);
+            }
+        }
+    }
+}
+
+/// One material's fields; whether its texture's "Choose…" was clicked.
+fn material_ui(ui: &mut Ui, m: &mut MaterialDesc) -> bool {
+    ui.horizontal(|ui| {
+        ui.label("kind");
+        ui.radio_value(&mut m.kind, MaterialKind::Lambert, "Lambert");
+        ui.radio_value(&mut m.kind, MaterialKind::BlinnPhong, "Blinn-Phong");
+        ui.radio_value(&mut m.kind, MaterialKind::Metal, "metal");
+        ui.radio_value(&mut m.kind, MaterialKind::Plastic, "plastic");
+    });
+    color(ui, "albedo", &mut m.albedo, 1.0);
+    let browse = super::material_texture::albedo_texture_ui(ui, m);
+    if m.kind == MaterialKind::BlinnPhong {
+        color(ui, "specular", &mut m.specular, 1.0);
+        num(ui, "shininess", &mut m.shininess, 0.5, 0.0..=1e6);
+    }
+    if matches!(m.kind, MaterialKind::Metal | MaterialKind::Plastic) {
+        // GGX with alpha = roughness^2; 0 is the perfect mirror (metal) or smooth coat.
+        num(ui, "roughness", &mut m.roughness, 0.005, 0.0..=1.0);
+    } else {
+        // A roughness texture has nothing to vary on the other kinds (the builder refuses it).
+        m.metallic_roughness_texture = None;
+    }
+    if m.kind == MaterialKind::Metal {
+        // The metal's weight; the rest is a plastic coat of the same values (glTF's mix).
+        let mut k = m.metallic.unwrap_or(1.0);
+        num(ui, "metallic", &mut k, 0.005, 0.0..=1.0);
+        m.metallic = (k < 1.0).then_some(k);
+    } else {
+        m.metallic = None;
+    }
+    if m.albedo_texture.is_some() {
+        let mut cut = m.alpha_cutoff.is_some();
+        ui.checkbox(&mut cut, "alpha cut-out")
+            .on_hover_text("Where the albedo texture's alpha is below the cutoff, the surface is not there");
+        match (cut, m.alpha_cutoff) {
+            (true, None) => m.alpha_cutoff = Some(0.5),
+            (false, Some(_)) => m.alpha_cutoff = None,
+            _ => {}
+        }
+        if let Some(c) = m.alpha_cutoff.as_mut() {
+            num(ui, "alpha cutoff", c, 0.005, 0.0..=1.0);
+        }
+    }
+    // Emission makes every object with this material a light (front side only).
+    let mut emissive = m.emission.is_some();
+    if ui.checkbox(&mut emissive, "emissive").changed() {
+        m.emission = emissive.then_some([1.0, 1.0, 1.0]);
+    }
+    if let Some(e) = m.emission.as_mut() {
+        color(ui, "emission", e, 1e4);
+    }
+    num(ui, "reflectivity", &mut m.reflectivity, 0.005, 0.0..=1.0);
+    num(ui, "transparency", &mut m.transparency, 0.005, 0.0..=1.0);
+    // The builder requires reflectivity + transparency <= 1: keep the pair valid.
+    if m.reflectivity + m.transparency > 1.0 {
+        m.transparency = 1.0 - m.reflectivity;
+    }
+    num(ui, "ior", &mut m.ior, 0.005, 0.01..=10.0);
+    ui.horizontal(|ui| {
+        ui.checkbox(&mut m.fresnel, "fresnel");
+        let mut two_sided = m.double_sided.unwrap_or(true);
+        ui.checkbox(&mut two_sided, "double-sided")
+            .on_hover_text("Off: meshes are invisible from behind (back faces culled for every ray)");
+        m.double_sided = (!two_sided).then_some(false);
+    });
+    browse
+}
+
+/// One light's fields: kind, placement, colour and intensity.
+fn light_ui(ui: &mut Ui, l: &mut LightDesc) {
+    let mut kind = l.kind;
+    ui.horizontal(|ui| {
+        ui.label("kind");
+        ui.radio_value(&mut kind, LightKind::Point, "point");
+        ui.radio_value(&mut kind, LightKind::Directional, "directional");
+        ui.radio_value(&mut kind, LightKind::Sphere, "sphere");
+        ui.radio_value(&mut kind, LightKind::Quad, "quad");
+    });
+    if kind != l.kind {
+        l.kind = kind;
+        // A kind uses one of the two fields; the other must be absent.
+        // Each kind uses its own fields; the others must be absent.
+        let position = l.position.unwrap_or([0.0, 3.0, 0.0]);
+        (l.position, l.direction, l.radius, l.edge_u, l.edge_v) = match kind {
+            LightKind::Point => (Some(position), None, None, None, None),
+            LightKind::Directional => (None, Some(l.direction.unwrap_or([-0.3, -1.0, -0.4])), None, None, None),
+            LightKind::Sphere => (Some(position), None, Some(l.radius.unwrap_or(0.5)), None, None),
+            LightKind::Quad => (
+                Some(position),
+                None,
+                None,
+                Some(l.edge_u.unwrap_or([1.0, 0.0, 0.0])),
+                Some(l.edge_v.unwrap_or([0.0, 0.0, 1.0])),
+            ),
+        };
+    }
+    match l.kind {
+        LightKind::Point | LightKind::Sphere | LightKind::Quad => {
+            let mut p = l.position.unwrap_or([0.0; 3]);
+            xyz(ui, "light position", &mut p, 0.02);
+            l.position = Some(p);
+            if l.kind == LightKind::Sphere {
+                let mut r = l.radius.unwrap_or(0.0);
+                num(ui, "light radius", &mut r, 0.01, 0.0..=1e4);
+                l.radius = Some(r);
+            }
+            if l.kind == LightKind::Quad {
+                let (mut u, mut v) = (l.edge_u.unwrap_or([1.0, 0.0, 0.0]), l.edge_v.unwrap_or([0.0, 0.0, 1.0]));
+                xyz(ui, "edge u", &mut u, 0.01);
+                xyz(ui, "edge v", &mut v, 0.01);
+                // A zero-area quad is refused by the scene builder; keep the last good edges.
+                if Vec3::from(u).cross(Vec3::from(v)).length() > 1e-9 {
+                    (l.edge_u, l.edge_v) = (Some(u), Some(v));
+                }
+            }
+        }
+        LightKind::Directional => {
+            let mut d = l.direction.unwrap_or([0.0, -1.0, 0.0]);
+            xyz(ui, "light direction", &mut d, 0.01);
+            if Vec3::from(d).length() > 1e-6 {
+                l.direction = Some(d);
+            }
+        }
+    }
+    color(ui, "light colour", &mut l.color, 100.0);
+    num(ui, "intensity", &mut l.intensity, 0.1, 0.0..=1e6);
+}
+
+/// The `[render]` settings; `background_seen` without an `[environment]`; `viewport` the
+/// viewport's rectangle, for "Final resolution = viewport".
+fn render_settings_ui(ui: &mut Ui, r: &mut RenderDesc, background_seen: bool, viewport: Option<Rect>) {
+    ui.horizontal(|ui| {
+        ui.label("integrator");
+        ui.radio_value(&mut r.integrator, Integrator::Whitted, "Whitted");
+        ui.radio_value(&mut r.integrator, Integrator::Path, "path");
+    });
+    num(ui, "width", &mut r.width, 1.0, 16..=4096);
+    num(ui, "height", &mut r.height, 1.0, 16..=4096);
+    num(ui, "target spp", &mut r.spp, 1.0, 1..=65536);
+    num(ui, "max depth", &mut r.max_depth, 1.0, 0..=64);
+    if r.integrator == Integrator::Path {
+        num(ui, "roulette from bounce", &mut r.rr_depth, 1.0, 0..=64);
+    }
+    num(ui, "seed", &mut r.seed, 1.0, 0..=u64::MAX);
+    // Adaptive sampling (docs/performance.md): stop pixels whose neighbourhood converged.
+    num(
+        ui,
+        "adaptive threshold (0 = off)",
+        &mut r.adaptive_threshold,
+        0.0005,
+        0.0..=1.0,
+    );
+    if r.adaptive_threshold > 0.0 {
+        num(ui, "adaptive min spp", &mut r.adaptive_min_spp, 1.0, 1..=1024);
+        num(ui, "adaptive radius", &mut r.adaptive_radius, 0.1, 0..=8);
+    }
+    ui.add(egui::Slider::new(&mut r.exposure_ev, -8.0..=8.0).text("exposure (EV)"));
+    if background_seen {
+        color(ui, "background", &mut r.background, 100.0);
+    }
+    ui.horizontal_wrapped(|ui| {
+        ui.label("view");
+        for v in crate::tracer::views::View::ALL {
+            ui.radio_value(&mut r.view, v, v.name());
+        }
+    });
+    // The final render's size from the viewport's (physical pixels), for a still framed
+    // exactly as the viewport shows it.
+    if let Some(rect) = viewport
+        && ui.button("Final resolution = viewport").clicked()
+    {
+        let ppp = ui.ctx().pixels_per_point();
+        r.width = ((rect.width() * ppp) as u32).clamp(16, 4096);
+        r.height = ((rect.height() * ppp) as u32).clamp(16, 4096);
+    }
+}
+
+/// The environment's mode and fields (`background` seeds a new constant sky); whether the sky
+/// map's "Choose…" was clicked.
+fn environment_fields_ui(ui: &mut Ui, env: &mut Option<EnvironmentDesc>, background: [f32; 3]) -> bool {
+    let mut mode = match env {
+        None => 0,
+        Some(e) if e.map.is_some() => 2,
+        Some(_) => 1,
+    };
+    let before = mode;
+    ui.horizontal(|ui| {
+        ui.label("environment");
+        ui.radio_value(&mut mode, 0, "none");
+        ui.radio_value(&mut mode, 1, "colour");
+        ui.radio_value(&mut mode, 2, "map");
+    });
+    if mode != before {
+        let (intensity, rotate_deg) = env.as_ref().map_or((1.0, 0.0), |e| (e.intensity, e.rotate_deg));
+        *env = match mode {
+            0 => None,
+            1 => Some(EnvironmentDesc::constant(background)),
+            _ => Some(EnvironmentDesc {
+                color: None,
+                map: Some(String::new()),
+                intensity,
+                rotate_deg,
+            }),
+        };
+    }
+    let Some(e) = env.as_mut() else { return false };
+    let mut browse = false;
+    if let Some(c) = e.color.as_mut() {
+        color(ui, "sky colour", c, 1e4);
+    } else if let Some(map) = e.map.as_ref() {
+        ui.horizontal(|ui| {
+            ui.label("sky map");
+            let shown = Path::new(map)
+                .file_name()
+                .map_or_else(|| "none".to_string(), |n| n.to_string_lossy().into_owned());
+            ui.monospace(shown).on_hover_text(map.as_str());
+            browse = ui.button("Choose sky map…").clicked();
+        });
+    }
+    num(ui, "sky intensity", &mut e.intensity, 0.01, 0.0..=1e6);
+    ui.add(egui::Slider::new(&mut e.rotate_deg, -180.0..=180.0).text("sky rotation (deg)"));
+    browse
 }

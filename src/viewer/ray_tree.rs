@@ -93,7 +93,7 @@ impl GlintApp {
         let (Some(scene), Some((x, y))) = (self.render.scene.clone(), self.ray_tree.pixel) else {
             return;
         };
-        let names = SceneNames::from_desc(&self.doc.desc);
+        let names = SceneNames::from_desc(self.doc.desc());
         let st = &mut self.ray_tree;
         match inspect_pixel(&scene, &names, x, y, st.sample, Skips::default()) {
             Ok(t) => {

@@ -2,6 +2,7 @@
 //! BVHs), the native file dialog, exports and "render final". Each is a thread that reports
 //! back over a channel and wakes the UI; nothing here is ever joined by the UI.
 
+use super::document::Edit;
 use crate::scene::{Scene, SceneBuilder, SceneSource};
 use crate::scene_desc::SceneDesc;
 use crate::tracer::render::{RenderOptions, render_image};
@@ -21,6 +22,9 @@ pub enum BuildRequest {
         id: u64,
         desc: SceneDesc,
         source: SceneSource,
+        /// What changed since the previous request ([`Edit::is_camera`] ones move the camera
+        /// of the last built scene instead of building anew).
+        edits: Vec<Edit>,
     },
     Open {
         id: u64,
@@ -76,18 +80,33 @@ impl BuildThread {
         let _ = std::thread::Builder::new().name("glint-build".into()).spawn(move || {
             let fresh = || reporting_builder(&thread_loading, &wake);
             let mut builder = fresh();
+            // The last scene built from an edit, which a camera edit moves the camera of.
+            let mut last: Option<Scene> = None;
             while let Ok(mut req) = req_rx.recv() {
-                // Only the newest edit matters; an open is never skipped.
-                while let Ok(next) = req_rx.try_recv() {
-                    if matches!(req, BuildRequest::Open { .. }) && matches!(next, BuildRequest::Edit { .. }) {
-                        let built = build(&mut builder, req, &fresh);
-                        if done_tx.send(built).is_err() {
-                            return;
+                // Only the newest edit matters (with what the skipped ones changed); an open is
+                // never skipped.
+                while let Ok(mut next) = req_rx.try_recv() {
+                    match (&req, &mut next) {
+                        (BuildRequest::Open { .. }, BuildRequest::Edit { .. }) => {
+                            let built = build(&mut builder, &mut last, req, &fresh);
+                            if done_tx.send(built).is_err() {
+                                return;
+                            }
                         }
+                        (BuildRequest::Edit { edits: skipped, .. }, BuildRequest::Edit { edits, .. }) => {
+                            edits.extend(
+                                skipped
+                                    .iter()
+                                    .filter(|e| !edits.contains(e))
+                                    .copied()
+                                    .collect::<Vec<_>>(),
+                            );
+                        }
+                        _ => {}
                     }
                     req = next;
                 }
-                let built = build(&mut builder, req, &fresh);
+                let built = build(&mut builder, &mut last, req, &fresh);
                 if let Ok(mut l) = thread_loading.lock() {
                     *l = None;
                 }
@@ -116,13 +135,27 @@ impl BuildThread {
 }
 
 /// Builds, containing a panic in the builder (a bug, never user input) as an error; the
-/// builder's caches are dropped in that case.
-fn build(builder: &mut SceneBuilder, req: BuildRequest, fresh: &dyn Fn() -> SceneBuilder) -> Built {
+/// builder's caches are dropped in that case. `last` is the scene the previous edit built
+/// (None after an open or an error), kept for the next camera edit.
+fn build(
+    builder: &mut SceneBuilder,
+    last: &mut Option<Scene>,
+    req: BuildRequest,
+    fresh: &dyn Fn() -> SceneBuilder,
+) -> Built {
     let id = match &req {
         BuildRequest::Edit { id, .. } | BuildRequest::Open { id, .. } => *id,
     };
-    match std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| build_unchecked(builder, req))) {
-        Ok(b) => b,
+    let prev = last.take();
+    match std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+        build_unchecked(builder, prev.as_ref(), req)
+    })) {
+        Ok(b) => {
+            if b.opened.is_none() {
+                *last = b.result.as_ref().ok().map(|(_, _, s)| s.clone());
+            }
+            b
+        }
         Err(_) => {
             *builder = fresh();
             Built {
@@ -136,13 +169,22 @@ fn build(builder: &mut SceneBuilder, req: BuildRequest, fresh: &dyn Fn() -> Scen
     }
 }
 
-fn build_unchecked(builder: &mut SceneBuilder, req: BuildRequest) -> Built {
+fn build_unchecked(builder: &mut SceneBuilder, prev: Option<&Scene>, req: BuildRequest) -> Built {
     let start = Instant::now();
     let mut fit = None;
     let (id, opened, result) = match req {
-        BuildRequest::Edit { id, desc, source } => {
-            let r = builder
-                .build(&desc, &source)
+        BuildRequest::Edit {
+            id,
+            desc,
+            source,
+            edits,
+        } => {
+            let moved = match prev {
+                Some(prev) if edits.iter().all(Edit::is_camera) => builder.with_camera(prev, &desc, &source),
+                _ => None,
+            };
+            let r = moved
+                .unwrap_or_else(|| builder.build(&desc, &source))
                 .map(|s| (desc, source, s))
                 .map_err(|e| e.to_string());
             (id, None, r)

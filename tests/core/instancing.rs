@@ -235,3 +235,55 @@ radius = 100.0
     assert_eq!(render(&text("visible = true", true)), render(&text("", true)));
     assert_ne!(render(&text("", true)), render(&floor_only));
 }
+
+/// A camera edit moves the camera of the last built scene (`SceneBuilder::with_camera`)
+/// instead of building anew: the same image bits as a full build of the moved camera, for a
+/// small move and for one that turns and zooms; a move that takes the camera to another
+/// local origin is handed back to a full build.
+#[test]
+fn a_camera_edit_renders_like_a_full_build_of_the_moved_camera() {
+    let text = scene_text([1.2, -0.3, 0.5]);
+    let file = root().join("instancing.toml");
+    let desc = parse_scene_str(&text, &file).unwrap_or_else(|e| panic!("{e}"));
+    let src = SceneSource::for_file(&file, Some(text.clone()));
+    let mut builder = SceneBuilder::default();
+    let prev = builder.build(&desc, &src).unwrap_or_else(|e| panic!("{e}"));
+    let opts = RenderOptions {
+        threads: 2,
+        ..RenderOptions::default()
+    };
+    let bits = |s: &glint::scene::Scene| {
+        let img = render_image(s, &opts, &|_| {}).film.linear_image();
+        img.iter().map(|p| p.to_array().map(f32::to_bits)).collect::<Vec<_>>()
+    };
+    for (shift, fov) in [([0.05, 0.0, 0.0], 0.0), ([-0.8, 0.4, 1.5], 9.0)] {
+        let mut moved = desc.clone();
+        for (p, d) in moved.camera.position.iter_mut().zip(shift) {
+            *p += d;
+        }
+        moved.camera.vfov_deg += fov;
+        let fast = builder
+            .with_camera(&prev, &moved, &src)
+            .expect("same local origin")
+            .unwrap_or_else(|e| panic!("{e}"));
+        assert!(
+            Arc::ptr_eq(&fast.geometry, &prev.geometry),
+            "nothing but the camera is rebuilt"
+        );
+        let full = SceneBuilder::default()
+            .build(&moved, &src)
+            .unwrap_or_else(|e| panic!("{e}"));
+        assert_eq!(fast.camera, full.camera);
+        assert!(bits(&fast) == bits(&full), "camera moved by {shift:?}: images differ");
+    }
+    // Far away, the local origin moves and every position of the scene with it.
+    let mut far = desc.clone();
+    far.camera.position[0] += 1e7;
+    far.camera.look_at[0] += 1e7;
+    assert!(builder.with_camera(&prev, &far, &src).is_none());
+    // A camera the builder refuses is the same error either way.
+    let mut broken = desc.clone();
+    broken.camera.look_at = broken.camera.position;
+    let err = builder.with_camera(&prev, &broken, &src).expect("checked").err();
+    assert!(err.is_some_and(|e| e.to_string().contains("camera.look_at")));
+}

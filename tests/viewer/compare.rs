@@ -66,7 +66,7 @@ fn snapshot_and_split_are_display_only_and_a_stays_unchanged() {
     assert_eq!(app.compare.side_at(10.0, 64.0), Side::A);
     assert_eq!(app.compare.side_at(20.0, 64.0), Side::Live);
     // Dragging the divider moves it, not the camera.
-    let camera = app.doc.desc.camera.clone();
+    let camera = app.doc.desc().camera.clone();
     let divider = h.get_by_label("split divider").rect().center();
     h.hover_at(divider);
     h.step();
@@ -84,7 +84,7 @@ fn snapshot_and_split_are_display_only_and_a_stays_unchanged() {
         "the divider did not move: {}",
         app.compare.split
     );
-    assert_eq!(app.doc.desc.camera, camera, "dragging the divider orbited the camera");
+    assert_eq!(app.doc.desc().camera, camera, "dragging the divider orbited the camera");
     assert_eq!(app.render.generation, g, "dragging the divider restarted a render");
     // A flat render changes the live image; A is the smooth one still.
     h.get_by_label("all flat").click();
@@ -220,10 +220,11 @@ fn statistics_count_pixels_adaptive_sampling_stopped() {
     step_until(&mut h, "the radius-3 render", |a| {
         a.render.generation > g && converged(a)
     });
-    assert_eq!(h.state().doc.desc.render.adaptive_radius, 3);
+    assert_eq!(h.state().doc.desc().render.adaptive_radius, 3);
     let (wide, _) = h
         .state()
-        .render.status
+        .render
+        .status
         .clone()
         .expect("status")
         .pixels_stopped

@@ -102,7 +102,7 @@ fn click(h: &mut Harness<'static, GlintApp>, pos: egui::Pos2, modifiers: egui::M
 /// The ray count the library's inspector gives for `pixel` in the app's scene.
 fn expected_rays(app: &GlintApp, pixel: (u32, u32)) -> u32 {
     let scene = app.render.scene.as_ref().expect("scene");
-    let names = SceneNames::from_desc(&app.doc.desc);
+    let names = SceneNames::from_desc(app.doc.desc());
     inspect_pixel(scene, &names, pixel.0, pixel.1, 0, Skips::default())
         .expect("inside")
         .rays

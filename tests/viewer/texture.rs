@@ -81,7 +81,7 @@ fn choosing_a_texture_in_the_picker_textures_the_material() {
         a.render.generation > old && textured(a) && converged(a)
     });
     let app = h.state();
-    let chosen = app.doc.desc.materials[0].albedo_texture.clone().expect("a texture");
+    let chosen = app.doc.desc().materials[0].albedo_texture.clone().expect("a texture");
     assert!(chosen.ends_with("green.png"), "{chosen}");
     let c = centre(app);
     assert!(c.y > 2.0 * c.x, "the ball is now green: {c}");
@@ -100,7 +100,7 @@ fn dropping_an_image_on_a_selected_material_textures_it() {
         .dropped_files
         .push(std::sync::Arc::new(Dropped(dir.join("green.png"))));
     h.step();
-    assert_eq!(h.state().doc.desc.materials[0].albedo_texture, None);
+    assert_eq!(h.state().doc.desc().materials[0].albedo_texture, None);
     assert!(h.state().messages.iter().any(|m| m.contains("select a material")));
     h.get_by_label("red").click();
     h.step();
@@ -113,7 +113,10 @@ fn dropping_an_image_on_a_selected_material_textures_it() {
     });
     let want = std::path::absolute(dir.join("green.png")).expect("absolute");
     assert_eq!(
-        h.state().doc.desc.materials[0].albedo_texture.as_deref().map(Path::new),
+        h.state().doc.desc().materials[0]
+            .albedo_texture
+            .as_deref()
+            .map(Path::new),
         Some(want.as_path())
     );
     let c = centre(h.state());

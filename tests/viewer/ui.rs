@@ -64,7 +64,7 @@ fn changing_a_material_colour_renders_the_new_colour() {
     let app = h.state();
     let want = glam::Vec3::new(0.05, 0.9, 0.1);
     assert!(
-        (glam::Vec3::from(app.doc.desc.materials[0].albedo) - want)
+        (glam::Vec3::from(app.doc.desc().materials[0].albedo) - want)
             .abs()
             .max_element()
             < 1e-4
@@ -72,7 +72,7 @@ fn changing_a_material_colour_renders_the_new_colour() {
     let scene = app.render.scene.as_ref().expect("scene");
     assert_eq!(
         scene.materials[0].albedo,
-        glam::Vec3::from(app.doc.desc.materials[0].albedo)
+        glam::Vec3::from(app.doc.desc().materials[0].albedo)
     );
     let after = shown_at(app, ball);
     assert!(after.y > 2.0 * after.x, "the ball is now green: {after}");
@@ -95,7 +95,7 @@ fn flat_smooth_switch_changes_the_scene_and_the_image() {
     let g = h.state().render.generation;
     step_until(&mut h, "the flat render", |a| a.render.generation > g && converged(a));
     let app = h.state();
-    assert_eq!(app.doc.desc.render.shading, ShadingOverride::Flat);
+    assert_eq!(app.doc.desc().render.shading, ShadingOverride::Flat);
     assert_eq!(
         app.render.scene.as_ref().expect("scene").object_smooth,
         vec![false, false]
@@ -108,7 +108,7 @@ fn flat_smooth_switch_changes_the_scene_and_the_image() {
     let g = h.state().render.generation;
     step_until(&mut h, "the smooth render", |a| a.render.generation > g && converged(a));
     let app = h.state();
-    assert_eq!(app.doc.desc.render.shading, ShadingOverride::Smooth);
+    assert_eq!(app.doc.desc().render.shading, ShadingOverride::Smooth);
     assert_eq!(
         app.render.scene.as_ref().expect("scene").object_smooth,
         vec![true, true]
@@ -144,11 +144,11 @@ fn undo_restores_the_previous_value_and_redo_reapplies() {
     let g = h.state().render.generation;
     step_until(&mut h, "the bigger ball", |a| a.render.generation > g && converged(a));
     let big = h.state().render.image.linear.clone();
-    assert_eq!(h.state().doc.desc.objects[0].radius, Some(0.8));
+    assert_eq!(h.state().doc.desc().objects[0].radius, Some(0.8));
     h.get_by_label("Undo").click();
     let g = h.state().render.generation;
     step_until(&mut h, "the undone render", |a| a.render.generation > g && converged(a));
-    assert_eq!(h.state().doc.desc.objects[0].radius, Some(0.5));
+    assert_eq!(h.state().doc.desc().objects[0].radius, Some(0.5));
     assert_eq!(
         h.state().render.scene.as_ref().expect("scene").geometry.spheres[0].radius,
         0.5
@@ -160,7 +160,7 @@ fn undo_restores_the_previous_value_and_redo_reapplies() {
     h.key_press_modifiers(egui::Modifiers::COMMAND | egui::Modifiers::SHIFT, egui::Key::Z);
     let g = h.state().render.generation;
     step_until(&mut h, "the redone render", |a| a.render.generation > g && converged(a));
-    assert_eq!(h.state().doc.desc.objects[0].radius, Some(0.8));
+    assert_eq!(h.state().doc.desc().objects[0].radius, Some(0.8));
     assert_eq!(h.state().render.image.linear, big);
 }
 
@@ -169,7 +169,7 @@ fn opening_a_bad_scene_shows_the_error_and_keeps_the_old_one() {
     let (mut h, dir) = open("bad");
     let bad = dir.join("bad.toml");
     std::fs::write(&bad, "[camera]\nposition = [0.0, 1.0]\nlook_at = \"here\"\n").expect("write");
-    let desc = h.state().doc.desc.clone();
+    let desc = h.state().doc.desc().clone();
     let scene = h.state().render.scene.clone().expect("scene");
     h.get_by_label("Open…").click();
     pick(&mut h, &bad);
@@ -186,7 +186,7 @@ fn opening_a_bad_scene_shows_the_error_and_keeps_the_old_one() {
     assert_eq!(logged.level, glint::viewer::Level::Error);
     assert_eq!(logged.text, err);
     let app = h.state();
-    assert_eq!(app.doc.desc, desc);
+    assert_eq!(*app.doc.desc(), desc);
     assert!(Arc::ptr_eq(app.render.scene.as_ref().expect("scene"), &scene));
     // An invalid edit (a zero-length up vector) also keeps the last good scene.
     h.get_by_label("up y").set_value_accesskit(0.0);
@@ -283,7 +283,7 @@ fn recovery_file_is_offered_and_restores_the_edits() {
     h.step();
     h.get_by_label("Recover").click();
     step_until(&mut h, "the recovered render", |a| {
-        a.doc.desc.materials[0].albedo == [0.1, 0.2, 0.9] && converged(a)
+        a.doc.desc().materials[0].albedo == [0.1, 0.2, 0.9] && converged(a)
     });
     assert!(h.state().doc.is_dirty());
     assert!(h.state().title().starts_with("* "));
@@ -305,7 +305,7 @@ fn focusing_on_a_surface_and_switching_the_view_re_render() {
         (x, y, cam)
     };
     h.state_mut().focus_at(fx, fy);
-    let focus = h.state().doc.desc.camera.focus_distance.expect("focus set");
+    let focus = h.state().doc.desc().camera.focus_distance.expect("focus set");
     // The ball's front surface is 0.5 nearer than its centre along the view ray.
     let centre_depth = (ball - cam.position).dot(cam.forward);
     assert!(
@@ -316,7 +316,7 @@ fn focusing_on_a_surface_and_switching_the_view_re_render() {
     let old_gen = h.state().render.generation;
     h.get_by_label("normals").click();
     h.step();
-    assert_eq!(h.state().doc.desc.render.view, glint::scene_desc::View::Normals);
+    assert_eq!(h.state().doc.desc().render.view, glint::scene_desc::View::Normals);
     step_until(&mut h, "the normals view", |a| {
         a.render.generation > old_gen && converged(a)
     });
@@ -339,7 +339,7 @@ fn path_tracing_controls_edit_the_scene_and_re_render() {
     step_until(&mut h, "the path render", |a| {
         a.render.generation > old_gen && converged(a)
     });
-    assert_eq!(h.state().doc.desc.render.integrator, Integrator::Path);
+    assert_eq!(h.state().doc.desc().render.integrator, Integrator::Path);
     assert_eq!(
         h.state().render.scene.as_ref().expect("scene").settings.integrator,
         Integrator::Path
@@ -362,12 +362,12 @@ fn path_tracing_controls_edit_the_scene_and_re_render() {
         a.render.generation > old_gen && converged(a)
     });
     let app = h.state();
-    let m = &app.doc.desc.materials[0];
+    let m = &app.doc.desc().materials[0];
     assert_eq!(m.kind, MaterialKind::Metal);
     assert!((m.roughness - 0.4).abs() < 1e-6, "{}", m.roughness);
     assert_eq!((m.metallic, m.double_sided), (Some(0.5), Some(false)));
     assert_eq!(m.emission.map(|e| e[1]), Some(3.0));
-    let env = app.doc.desc.environment.as_ref().expect("an environment");
+    let env = app.doc.desc().environment.as_ref().expect("an environment");
     assert!(env.color.is_some() && env.intensity == 2.0);
     let scene = app.render.scene.as_ref().expect("scene");
     assert!(scene.materials[0].is_emissive() && scene.environment.is_some());
@@ -387,16 +387,16 @@ fn menus_and_shortcuts_act_on_the_scene() {
     steps(&mut h, 3);
     h.get_by_label("Path tracing").click();
     steps(&mut h, 3);
-    assert_eq!(h.state().doc.desc.render.integrator, Integrator::Path);
+    assert_eq!(h.state().doc.desc().render.integrator, Integrator::Path);
     h.get_by_label("View").click();
     steps(&mut h, 3);
     // An item's label ends with its shortcut ("Normals" then "2").
     h.get_by_label_contains("Normals").click();
     steps(&mut h, 3);
-    assert_eq!(h.state().doc.desc.render.view, View::Normals);
+    assert_eq!(h.state().doc.desc().render.view, View::Normals);
     h.key_press(egui::Key::Num5);
     steps(&mut h, 3);
-    assert_eq!(h.state().doc.desc.render.view, View::ALL[4]);
+    assert_eq!(h.state().doc.desc().render.view, View::ALL[4]);
     // Let the edits settle into the history, then undo the last one.
     h.step();
     h.get_by_label("Edit").click();
@@ -408,7 +408,7 @@ fn menus_and_shortcuts_act_on_the_scene() {
         .click();
     steps(&mut h, 3);
     assert_eq!(
-        h.state().doc.desc.render.view,
+        h.state().doc.desc().render.view,
         View::Normals,
         "undo takes the key's edit back"
     );
@@ -438,7 +438,7 @@ fn a_gltf_model_opens_as_a_scene_and_save_does_not_overwrite_it() {
     step_until(&mut h, "the model to render", converged);
     let app = h.state();
     assert!(app.title().contains("triangle.glb"), "{}", app.title());
-    assert_eq!(app.doc.desc.objects.len(), 2, "the model and its ground");
+    assert_eq!(app.doc.desc().objects.len(), 2, "the model and its ground");
     assert!(app.render.scene.as_ref().expect("scene").triangle_count() == 1);
     h.state_mut().save();
     assert!(asks_where_to_save(h.state()), "Save asks where the scene file goes");
@@ -457,7 +457,7 @@ fn a_dropped_obj_model_opens_as_a_scene_and_save_does_not_overwrite_it() {
         a.title().contains("model.obj") && converged(a)
     });
     let app = h.state();
-    assert_eq!(app.doc.desc.objects.len(), 2, "the model and its ground");
+    assert_eq!(app.doc.desc().objects.len(), 2, "the model and its ground");
     let teapot = glint::scene::obj::load_obj_file(&model).expect("teapot");
     assert_eq!(
         app.render.scene.as_ref().expect("scene").triangle_count(),
@@ -471,7 +471,7 @@ fn a_dropped_obj_model_opens_as_a_scene_and_save_does_not_overwrite_it() {
             (lo.min(p), hi.max(p))
         });
     let centre = ((lo + hi) * 0.5).as_dvec3();
-    assert!((glam::DVec3::from(app.doc.desc.camera.look_at) - centre).length() < 1e-6);
+    assert!((glam::DVec3::from(app.doc.desc().camera.look_at) - centre).length() < 1e-6);
     h.state_mut().save();
     assert!(asks_where_to_save(h.state()), "Save asks where the scene file goes");
     assert_eq!(std::fs::read(&model).expect("read"), before, "the model is untouched");
@@ -504,7 +504,7 @@ fn the_render_follows_the_viewport_size_and_the_pixel_size() {
     );
     // The document keeps the scene's own size (Render Final and Save use it).
     assert_eq!(
-        (h.state().doc.desc.render.width, h.state().doc.desc.render.height),
+        (h.state().doc.desc().render.width, h.state().doc.desc().render.height),
         (64, 48)
     );
     assert!(!h.state().doc.is_dirty(), "fitting the viewport is not an edit");
@@ -546,7 +546,7 @@ fn the_render_follows_the_viewport_size_and_the_pixel_size() {
     let half = |deg: f32| (f64::from(deg).to_radians() * 0.5).tan();
     let aspect = fit.width as f64 / fit.height as f64;
     assert!(aspect < 4.0 / 3.0, "{aspect}");
-    let widened = half(a.doc.desc.camera.vfov_deg) * (4.0 / 3.0) / aspect;
+    let widened = half(a.doc.desc().camera.vfov_deg) * (4.0 / 3.0) / aspect;
     assert!(
         (half(fit.vfov_deg) - widened).abs() < 1e-5,
         "{} vs {widened}",
@@ -559,7 +559,7 @@ fn the_render_follows_the_viewport_size_and_the_pixel_size() {
     let a = h.state();
     let wide = a.viewport_fit.expect("fit");
     assert!(wide.width as f64 / wide.height as f64 > 4.0 / 3.0);
-    assert_eq!(wide.vfov_deg, a.doc.desc.camera.vfov_deg);
+    assert_eq!(wide.vfov_deg, a.doc.desc().camera.vfov_deg);
 }
 
 #[test]
@@ -573,7 +573,7 @@ fn hiding_deleting_and_duplicating_objects_from_the_outliner_and_the_keyboard() 
     step_until(&mut h, "the render without the teapot", |a| {
         converged(a) && triangles(a) == 0
     });
-    assert_eq!(h.state().doc.desc.objects[1].visible, Some(false));
+    assert_eq!(h.state().doc.desc().objects[1].visible, Some(false));
     // Saved, the key is written; loaded again, the teapot stays hidden.
     let saved = dir.join("hidden.toml");
     h.state_mut().save_as(saved.clone());
@@ -587,7 +587,7 @@ fn hiding_deleting_and_duplicating_objects_from_the_outliner_and_the_keyboard() 
         converged(a) && triangles(a) == with_teapot
     });
     assert_eq!(
-        h.state().doc.desc.objects[1].visible,
+        h.state().doc.desc().objects[1].visible,
         None,
         "shown is the default, no key"
     );
@@ -596,11 +596,13 @@ fn hiding_deleting_and_duplicating_objects_from_the_outliner_and_the_keyboard() 
     step_until(&mut h, "two teapots", |a| {
         converged(a) && triangles(a) == 2 * with_teapot
     });
-    assert_eq!(h.state().doc.desc.objects.len(), 3);
-    assert_eq!(h.state().doc.desc.objects[2].name.as_deref(), Some("teapot copy"));
+    assert_eq!(h.state().doc.desc().objects.len(), 3);
+    assert_eq!(h.state().doc.desc().objects[2].name.as_deref(), Some("teapot copy"));
     steps(&mut h, 2);
     h.key_press(egui::Key::Delete);
-    step_until(&mut h, "one teapot", |a| converged(a) && a.doc.desc.objects.len() == 2);
+    step_until(&mut h, "one teapot", |a| {
+        converged(a) && a.doc.desc().objects.len() == 2
+    });
     assert_eq!(triangles(h.state()), with_teapot);
     steps(&mut h, 2);
     h.state_mut().undo();
@@ -640,7 +642,7 @@ fn a_selected_object_is_outlined_along_its_silhouette_and_can_be_framed() {
     assert!(drawn.len() < inside, "an outline, not the whole ball");
     // View > Frame Selected aims at the ball's centre.
     h.state_mut().frame_selected();
-    let look = h.state().doc.desc.camera.look_at;
+    let look = h.state().doc.desc().camera.look_at;
     assert!(
         (glam::DVec3::from(look) - glam::DVec3::new(-0.9, 0.5, 0.0)).length() < 1e-4,
         "{look:?}"
@@ -660,7 +662,7 @@ fn dragging_the_gizmos_x_arrow_moves_the_object_along_x_as_the_projection_says()
     let x = arrows.iter().find(|a| a.axis == 0).expect("the x arrow");
     let rect = app.image_rect().expect("image drawn");
     let scale = rect.width() / app.render.image.width as f32;
-    let before = app.doc.desc.objects[0].clone();
+    let before = app.doc.desc().objects[0].clone();
     // From the arrow's middle, 100 screen pixels along its direction on screen.
     let (dx, dy) = (x.to.0 - x.from.0, x.to.1 - x.from.1);
     let len = (dx * dx + dy * dy).sqrt();
@@ -713,7 +715,7 @@ fn dragging_the_gizmos_x_arrow_moves_the_object_along_x_as_the_projection_says()
     };
     let expected = along(film_in(last_rect, end)) - along(film_in(rect, start));
     // The ball has no other transform: its centre (the field the inspector shows) moves.
-    let after = h.state().doc.desc.objects[0].clone();
+    let after = h.state().doc.desc().objects[0].clone();
     assert_eq!(after.translate, None);
     let moved = glam::DVec3::from(after.center.expect("centre")) - glam::DVec3::from(before.center.expect("centre"));
     assert!(moved.y == 0.0 && moved.z == 0.0, "only x moves: {moved}");
@@ -726,7 +728,7 @@ fn dragging_the_gizmos_x_arrow_moves_the_object_along_x_as_the_projection_says()
     // One undo step takes the whole drag back.
     step_until(&mut h, "the moved render", converged);
     h.state_mut().undo();
-    assert_eq!(h.state().doc.desc.objects[0], before);
+    assert_eq!(h.state().doc.desc().objects[0], before);
 }
 
 #[test]
@@ -916,7 +918,7 @@ fn rotate_and_scale_gizmos_turn_and_stretch_the_teapot_by_what_the_projection_sa
         screen(centre + (glam::Vec3::Z * t.cos() + glam::Vec3::X * t.sin()) * len)
     };
     drag(&mut h, on_y_ring(-20.0), on_y_ring(20.0));
-    let r = h.state().doc.desc.objects[1].rotate_deg.expect("rotated");
+    let r = h.state().doc.desc().objects[1].rotate_deg.expect("rotated");
     assert!(
         (glam::Vec3::from(r) - glam::Vec3::new(0.0, 40.0, 0.0)).length() < 0.5,
         "{r:?}"
@@ -925,7 +927,7 @@ fn rotate_and_scale_gizmos_turn_and_stretch_the_teapot_by_what_the_projection_sa
     h.key_press_modifiers(egui::Modifiers::COMMAND, egui::Key::Z);
     h.step();
     assert_eq!(
-        h.state().doc.desc.objects[1].rotate_deg,
+        h.state().doc.desc().objects[1].rotate_deg,
         None,
         "one undo takes the turn back"
     );
@@ -935,7 +937,7 @@ fn rotate_and_scale_gizmos_turn_and_stretch_the_teapot_by_what_the_projection_sa
     let tip = screen(centre + glam::Vec3::X * len);
     let out = screen(centre + glam::Vec3::X * 1.5 * len);
     drag(&mut h, tip, out);
-    let s = h.state().doc.desc.objects[1].scale.expect("scaled").as_vec();
+    let s = h.state().doc.desc().objects[1].scale.expect("scaled").as_vec();
     assert!((s[0] - 0.6).abs() < 0.01 && s[1] == 0.4 && s[2] == 0.4, "{s:?}");
 
     // A directional light's handle arrives at the camera's pivot along the light; dragging
@@ -950,11 +952,11 @@ fn rotate_and_scale_gizmos_turn_and_stretch_the_teapot_by_what_the_projection_sa
     });
     let (cam, pivot, screen) = gizmo_view(h.state());
     let handle = 1.5 * glint::viewer::gizmo_length(&cam, pivot).expect("in front") as f32;
-    let old = glam::Vec3::from(h.state().doc.desc.lights[1].direction.expect("a direction")).normalize();
+    let old = glam::Vec3::from(h.state().doc.desc().lights[1].direction.expect("a direction")).normalize();
     // Light travelling away from the camera and to the left, down: its tail faces the camera.
     let new = glam::Vec3::new(-0.35, -0.45, -0.82).normalize();
     drag(&mut h, screen(pivot - old * handle), screen(pivot - new * handle));
-    let aimed = glam::Vec3::from(h.state().doc.desc.lights[1].direction.expect("a direction"));
+    let aimed = glam::Vec3::from(h.state().doc.desc().lights[1].direction.expect("a direction"));
     assert!((aimed.normalize() - new).length() < 0.02, "{aimed} vs {new}");
 }
 
@@ -980,14 +982,14 @@ fn select_all_moves_and_deletes_the_objects_together() {
     let n = ((tip.0 - base.0).powi(2) + (tip.1 - base.1).powi(2)).sqrt();
     let along = |d: f32| (mid.0 + (tip.0 - base.0) / n * d, mid.1 + (tip.1 - base.1) / n * d);
     let (ball0, pot0) = {
-        let d = &h.state().doc.desc;
+        let d = &h.state().doc.desc();
         (
             d.objects[0].center.expect("centre")[0],
             d.objects[1].translate.expect("translate")[0],
         )
     };
     drag(&mut h, mid, along(30.0));
-    let d = &h.state().doc.desc;
+    let d = &h.state().doc.desc();
     let (db, dp) = (
         d.objects[0].center.expect("centre")[0] - ball0,
         d.objects[1].translate.expect("t")[0] - pot0,
@@ -1003,10 +1005,10 @@ fn select_all_moves_and_deletes_the_objects_together() {
     assert_eq!(h.state().doc.selected_objects().len(), 2);
     h.key_press(egui::Key::Delete);
     h.step();
-    assert!(h.state().doc.desc.objects.is_empty(), "both deleted");
+    assert!(h.state().doc.desc().objects.is_empty(), "both deleted");
     h.key_press_modifiers(egui::Modifiers::COMMAND, egui::Key::Z);
     h.step();
-    assert_eq!(h.state().doc.desc.objects.len(), 2, "one undo brings both back");
+    assert_eq!(h.state().doc.desc().objects.len(), 2, "one undo brings both back");
 }
 
 /// File > New (Ctrl+N) starts an empty scene (sky, key light, ground) with no file: Save asks
@@ -1017,12 +1019,12 @@ fn a_new_scene_has_no_file_until_saved_where_the_picker_says() {
     let (mut h, dir) = open("new");
     h.key_press_modifiers(egui::Modifiers::COMMAND, egui::Key::N);
     step_until(&mut h, "the new scene", |a| {
-        a.doc.desc.objects.len() == 1 && converged(a)
+        a.doc.desc().objects.len() == 1 && converged(a)
     });
     let app = h.state();
     assert_eq!(app.doc.scene_path, None);
-    assert_eq!(app.doc.desc.objects[0].name.as_deref(), Some("ground"));
-    assert!(app.doc.desc.environment.is_some() && !app.doc.desc.lights.is_empty());
+    assert_eq!(app.doc.desc().objects[0].name.as_deref(), Some("ground"));
+    assert!(app.doc.desc().environment.is_some() && !app.doc.desc().lights.is_empty());
     // An edit, then New again: the unsaved-changes question comes first.
     h.get_by_label("Add sphere").click();
     h.step();
@@ -1032,7 +1034,7 @@ fn a_new_scene_has_no_file_until_saved_where_the_picker_says() {
     assert!(h.query_by_label_contains("start a new scene").is_some(), "asks first");
     h.get_by_label("Cancel").click();
     h.step();
-    assert_eq!(h.state().doc.desc.objects.len(), 2, "the edit stays");
+    assert_eq!(h.state().doc.desc().objects.len(), 2, "the edit stays");
     h.key_press_modifiers(egui::Modifiers::COMMAND, egui::Key::S);
     let out = dir.join("new.toml");
     pick(&mut h, &out);
