@@ -1,5 +1,5 @@
 //! Each shortcut on and off: render time and the image difference, on the default scene
-//! (640x480, 4 spp, 2 threads). `tests/render/skips.rs` proves the same images are identical (or
+//! (640x480, 4 spp, 2 threads). `tests/tracer/skips.rs` proves the same images are identical (or
 //! within the stated tolerance) in the default `cargo test` run. Writes target/bench/skips.json.
 
 use glam::Vec3;

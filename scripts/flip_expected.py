@@ -1,8 +1,8 @@
 #!/usr/bin/env python3
-"""Expected LDR-FLIP values for tests/flip.rs, computed with NVIDIA's reference implementation
+"""Expected LDR-FLIP values for tests/tracer/flip.rs, computed with NVIDIA's reference implementation
 (the `flip-evaluator` package on PyPI, version 1.7).
 
-It builds the same small image pairs as tests/flip.rs does (every value is a multiple of 1/2048,
+It builds the same small image pairs as tests/tracer/flip.rs does (every value is a multiple of 1/2048,
 so Python and Rust hold identical numbers), runs the reference on each pair the way it runs on
 LDR files (each channel clamped to [0, 1] and sRGB-encoded, then `evaluate(..., "LDR")`, which
 decodes back to linear), and writes into tests/data/flip/:
@@ -29,7 +29,7 @@ MASK = 0xFFFFFFFF
 
 
 def hash32(x, y, seed):
-    """The integer hash of tests/flip.rs (wrapping u32 arithmetic)."""
+    """The integer hash of tests/tracer/flip.rs (wrapping u32 arithmetic)."""
     h = (x * 374761393 + y * 668265263 + seed * 2246822519) & MASK
     h = ((h ^ (h >> 13)) * 1274126177) & MASK
     return h ^ (h >> 16)

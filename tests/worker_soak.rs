@@ -1,11 +1,11 @@
 //! Memory of the render worker over thousands of edits: resident memory does not grow with
 //! the number of generations, and no scene snapshot outlives the worker. In its own test
-//! binary (one test runs by default) so the process's RSS belongs to this test alone.
+//! binary so the process's RSS belongs to this test alone.
 
-#[path = "common/worker_events.rs"]
-mod worker_events;
+#[path = "support/mod.rs"]
+mod support;
 
-use worker_events::{collect_until, converged};
+use support::worker_events::{collect_until, converged};
 
 use glint::scene::{Scene, SceneBuilder, SceneSource};
 use glint::scene_desc::parse_scene_str;
@@ -76,14 +76,10 @@ fn soak(edits: usize) {
     }
 }
 
+/// 3000 edits by default; a long soak sets the count:
+/// `GLINT_SOAK_EDITS=100000 cargo test --release --test worker_soak`.
 #[test]
 fn memory_is_bounded_over_thousands_of_edits() {
-    soak(3000);
-}
-
-/// The long soak CI runs: `cargo test --release --test worker_soak -- --ignored`.
-#[test]
-#[ignore]
-fn memory_is_bounded_over_a_long_soak() {
-    soak(100_000);
+    let edits = std::env::var("GLINT_SOAK_EDITS").ok().and_then(|n| n.parse().ok());
+    soak(edits.unwrap_or(3000));
 }

@@ -2,7 +2,7 @@
 //! per-pixel perceived difference, in [0, 1], between two images flipped back and forth on a
 //! display seen at a given number of pixels per degree, and its mean. It follows NVIDIA's
 //! reference implementation (`FLIP.h` of the `flip-evaluator` package, version 1.7) operation
-//! for operation in f32, so the two agree to float rounding (`tests/flip.rs`). HDR-FLIP (its
+//! for operation in f32, so the two agree to float rounding (`tests/tracer/flip.rs`). HDR-FLIP (its
 //! exposure sweep and tone mapping) and the colour-mapped error image are not here.
 
 use super::{CompareError, Image, check, same_size};

@@ -343,7 +343,10 @@ mod tests {
     #[test]
     fn an_edit_that_changes_nothing_records_nothing() {
         let mut doc = document();
-        doc.edit_light(0, |l| l.intensity = l.intensity);
+        doc.edit_light(0, |l| {
+            let same = l.clone();
+            *l = same;
+        });
         doc.edit(Edit::Structure, |_| {});
         assert!(
             doc.edit_object(99, |o| o.visible = Some(false)).is_none(),

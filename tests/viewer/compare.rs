@@ -4,7 +4,7 @@
 //! measures RMSE 0 (EXR) or within the 8-bit tolerance (PNG), a reference of another size is
 //! a message, and the statistics show nonzero rays per second after a pass.
 
-use crate::viewer_harness::{converged, harness, pick, step_until, temp_dir};
+use crate::support::viewer_harness::{converged, harness, pick, step_until, temp_dir};
 
 use egui_kittest::Harness;
 use egui_kittest::kittest::Queryable;
@@ -15,7 +15,7 @@ use std::time::Duration;
 
 fn open(name: &str, extra_render: &str) -> (Harness<'static, GlintApp>, PathBuf) {
     let dir = temp_dir("compare", name);
-    let scene = crate::viewer_harness::write_ball_and_teapot(&dir, extra_render);
+    let scene = crate::support::viewer_harness::write_ball_and_teapot(&dir, extra_render);
     let mut h = harness(&scene);
     step_until(&mut h, "the scene to render", converged);
     (h, dir)

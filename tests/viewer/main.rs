@@ -6,8 +6,8 @@
 //! `cargo test --test viewer ui::`.
 #![cfg(feature = "gui")]
 
-#[path = "../common/viewer_harness.rs"]
-mod viewer_harness;
+#[path = "../support/mod.rs"]
+mod support;
 
 mod compare;
 mod ray_tree;

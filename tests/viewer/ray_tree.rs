@@ -2,7 +2,7 @@
 //! image shows the panel with the pixel's tree, the ray count the tracer's own inspector gives,
 //! Alt+click inspects without the mode, and a plain click outside the mode still selects.
 
-use crate::viewer_harness::{converged, harness, step_until, temp_dir};
+use crate::support::viewer_harness::{converged, harness, step_until, temp_dir};
 
 use egui_kittest::Harness;
 use egui_kittest::kittest::Queryable;

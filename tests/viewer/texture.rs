@@ -3,7 +3,7 @@
 //! window while a material is selected does the same (and is refused with a message when no
 //! material is selected).
 
-use crate::viewer_harness::{Dropped, converged, harness, step_until, temp_dir};
+use crate::support::viewer_harness::{Dropped, converged, harness, step_until, temp_dir};
 
 use egui_kittest::Harness;
 use egui_kittest::kittest::Queryable;

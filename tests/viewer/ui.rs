@@ -7,7 +7,7 @@
 //! leaves the model untouched; the render's resolution follows the viewport's size and the
 //! pixel size, and the final render's frame fits in it.
 
-use crate::viewer_harness::{Dropped, converged, harness, harness_with, pick, step_until};
+use crate::support::viewer_harness::{Dropped, converged, harness, harness_with, pick, step_until};
 
 use egui_kittest::Harness;
 use egui_kittest::kittest::Queryable;
@@ -17,11 +17,11 @@ use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
 fn temp_dir(name: &str) -> PathBuf {
-    crate::viewer_harness::temp_dir("viewer", name)
+    crate::support::viewer_harness::temp_dir("viewer", name)
 }
 
 fn write_scene(dir: &Path) -> PathBuf {
-    crate::viewer_harness::write_ball_and_teapot(dir, "")
+    crate::support::viewer_harness::write_ball_and_teapot(dir, "")
 }
 
 fn open(name: &str) -> (Harness<'static, GlintApp>, PathBuf) {

@@ -1,7 +1,7 @@
 //! Ray/sphere hit distances against an f64 reference over distance/radius 10..1e6 and
 //! radius 1e-6..1e6, from outside and from points on the surface (spawned secondary rays).
 
-use crate::common::{Rng, quantile, record};
+use super::common::{Rng, quantile, record};
 use glam::{DVec3, Vec3};
 use glint::accel::sphere::{intersect_sphere, sphere_hit_point};
 use glint::math::float::offset_ray_origin;

@@ -5,7 +5,7 @@
 //! the rest, after a light move all but the moved light's shadow rays, after a camera move
 //! nothing), and switching it off (`RenderOptions::reshade = false`) must give the same image.
 
-use crate::worker_events::{collect_until, converged, paint_tile};
+use crate::support::worker_events::{collect_until, converged, paint_tile};
 
 use glam::Vec3;
 use glint::scene::{Scene, SceneBuilder, SceneSource};

@@ -3,7 +3,7 @@
 //! directions; an empty scene; a camera inside objects. No panic, no NaN in any pixel, and a
 //! warning for what was dropped.
 
-use crate::common::{asset_dir, build_scene, icosphere_obj, record, render};
+use super::common::{asset_dir, build_scene, icosphere_obj, record, render};
 use glam::Vec3;
 use glint::accel::sphere::intersect_sphere;
 use glint::accel::triangle::{TriRay, intersect_triangle};
@@ -42,7 +42,7 @@ f 1//2 10//3 2//4
 
 fn hostile_scene(camera: &str, objects: &str) -> glint::scene::Scene {
     let dir = asset_dir();
-    crate::common::write_asset("hostile.obj", HOSTILE_OBJ);
+    super::common::write_asset("hostile.obj", HOSTILE_OBJ);
     let toml = format!(
         r#"
 {camera}

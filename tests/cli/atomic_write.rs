@@ -112,7 +112,12 @@ fn a_process_killed_mid_write_leaves_the_old_file() {
     let target = dir.join("scene.toml");
     std::fs::write(&target, OLD).expect("old");
     let mut child = Command::new(std::env::current_exe().expect("test binary"))
-        .args(["--ignored", "--exact", "child_killed_mid_write", "--nocapture"])
+        .args([
+            "--ignored",
+            "--exact",
+            "atomic_write::child_killed_mid_write",
+            "--nocapture",
+        ])
         .env("GLINT_ATOMIC_CHILD_TARGET", &target)
         .stdout(Stdio::null())
         .stderr(Stdio::null())

@@ -295,10 +295,10 @@ fn the_viewer_worker_streams_the_headless_adaptive_image() {
         ..Default::default()
     };
     worker.submit(scene.clone(), options, JobScope::Full);
-    let events = crate::worker_events::collect_until(&mut worker, crate::worker_events::converged);
+    let events = crate::support::worker_events::collect_until(&mut worker, crate::support::worker_events::converged);
     let mut image = vec![Vec3::splat(-1.0); (w * h) as usize];
     for e in &events {
-        crate::worker_events::paint_tile(&mut image, w, e);
+        crate::support::worker_events::paint_tile(&mut image, w, e);
     }
     let expected: Vec<Vec3> = (0..h)
         .flat_map(|y| (0..w).map(move |x| (x, y)))

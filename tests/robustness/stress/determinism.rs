@@ -2,7 +2,7 @@
 //! any tile order (including the viewer's preview passes); equal-distance hits (coincident
 //! quads and coincident spheres with different materials) resolved the same way every time.
 
-use crate::common::{Rng, asset_dir, build_scene, record, render_with, repo_assets};
+use super::common::{Rng, asset_dir, build_scene, record, render_with, repo_assets};
 use glam::Vec3;
 use glint::math::Ray;
 use glint::scene::Scene;

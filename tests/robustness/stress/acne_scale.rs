@@ -7,7 +7,7 @@
 //! - lost contact shadows: pixels in shadow in the reference that come out lit (a shadow ray
 //!   started past the occluder, or the occluder was missed).
 
-use crate::common::{asset_dir, build_scene, f, icosphere, record, render, repo_assets, write_obj};
+use super::common::{asset_dir, build_scene, f, icosphere, record, render, repo_assets, write_obj};
 use glam::Vec3;
 use serde_json::json;
 
@@ -15,7 +15,7 @@ const W: u32 = 128;
 const H: u32 = 96;
 
 fn scene_toml(s: f32, off: Vec3, floor_reflectivity: f32, ico: &str, floor: &str) -> String {
-    let p = |x: f32, y: f32, z: f32| crate::common::v3(Vec3::new(x, y, z) * s + off);
+    let p = |x: f32, y: f32, z: f32| super::common::v3(Vec3::new(x, y, z) * s + off);
     format!(
         r#"
 [camera]

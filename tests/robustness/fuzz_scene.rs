@@ -9,13 +9,9 @@
 //! TOML that parses to the same description.
 //!
 //! Default run: a few thousand inputs. Long run:
-//! `GLINT_FUZZ_CASES=200000 cargo test --release --test fuzz_scene -- --nocapture`.
+//! `GLINT_FUZZ_CASES=200000 cargo test --release --test robustness fuzz_scene:: -- --nocapture`.
 
-#[path = "hostile/fuzz_runner.rs"]
-mod fuzz_runner;
-
-#[path = "common/mutate.rs"]
-mod mutate;
+use crate::support::{fuzz_runner, mutate};
 
 use glint::scene::{SceneBuilder, SceneSource};
 use glint::scene_desc::{SceneDesc, SceneError, parse_scene_str, scene_to_toml};

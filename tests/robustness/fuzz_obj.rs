@@ -8,13 +8,9 @@
 //!   renders through the scene builder with every pixel finite.
 //!
 //! Default run: a few thousand inputs. Long run:
-//! `GLINT_FUZZ_CASES=200000 cargo test --release --test fuzz_obj -- --nocapture`.
+//! `GLINT_FUZZ_CASES=200000 cargo test --release --test robustness fuzz_obj:: -- --nocapture`.
 
-#[path = "hostile/fuzz_runner.rs"]
-mod fuzz_runner;
-
-#[path = "common/mutate.rs"]
-mod mutate;
+use crate::support::{fuzz_runner, mutate};
 
 use glam::Vec3;
 use glint::scene::obj::{ObjMesh, load_obj_bytes};

@@ -3,7 +3,7 @@
 //! error event.
 //! (The memory soak is in `worker_soak.rs`: its own process, so RSS is its alone.)
 
-use crate::worker_events::{collect_until, converged, paint_tile};
+use crate::support::worker_events::{collect_until, converged, paint_tile};
 
 use glam::Vec3;
 use glint::scene::{Scene, SceneBuilder, SceneSource};

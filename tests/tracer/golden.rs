@@ -2,7 +2,7 @@
 //! Tolerance: a pixel differs when a channel is off by more than 3/255; at most 0.5% of
 //! pixels may differ (room for rounding changes along silhouettes and shadow edges, not for
 //! a change of look). On failure the new image and a difference image go to target/golden/;
-//! `GLINT_UPDATE_GOLDEN=1 cargo test --test core golden` rewrites the references.
+//! `GLINT_UPDATE_GOLDEN=1 cargo test --test tracer golden::` rewrites the references.
 
 use super::support::root;
 use glint::image_io::{encode_png, to_srgb8_bytes};

@@ -5,21 +5,17 @@
 //! every normal, texture coordinate and material index an entry.
 //!
 //! Default run: a few thousand inputs. Long run:
-//! `GLINT_FUZZ_CASES=200000 cargo test --release --test fuzz_gltf -- --nocapture`.
+//! `GLINT_FUZZ_CASES=200000 cargo test --release --test robustness fuzz_gltf:: -- --nocapture`.
 
-#[path = "hostile/fuzz_runner.rs"]
-mod fuzz_runner;
-
-#[path = "common/mutate.rs"]
-mod mutate;
+use crate::support::{fuzz_runner, mutate};
 
 use glint::scene::gltf::{GltfModel, load_gltf_bytes};
 use glint::scene::obj::ObjLimits;
 use proptest::prelude::*;
 use std::path::Path;
 
-const GLTF: &str = include_str!("hostile/gltf/valid_triangle.gltf");
-const GLB: &[u8] = include_bytes!("hostile/gltf/valid_triangle.glb");
+const GLTF: &str = include_str!("../hostile/gltf/valid_triangle.gltf");
+const GLB: &[u8] = include_bytes!("../hostile/gltf/valid_triangle.glb");
 
 /// Small limits, so a mutated count cannot make a case slow.
 const LIMITS: ObjLimits = ObjLimits {

@@ -11,7 +11,7 @@
 //! so that near-black noise does not count). The same renders with the builder's local origin
 //! turned off show what it fixes (f32 positions straight from the file).
 
-use crate::common::{asset_dir, record, render, repo_assets, write_asset};
+use super::common::{asset_dir, record, render, repo_assets, write_asset};
 use glam::{DVec3, Vec3};
 use glint::scene::{Scene, SceneBuilder, SceneSource};
 use glint::scene_desc::parse_scene_str;

@@ -5,7 +5,7 @@
 //! - The shadow terminator: pixels a coarse smooth sphere's shading normal says are lit, but
 //!   that come out shadowed by the mesh itself, with and without the opt-in `terminator_fix`.
 
-use crate::common::{Rng, asset_dir, build_scene, icosphere, record, write_obj};
+use super::common::{Rng, asset_dir, build_scene, icosphere, record, write_obj};
 use glam::Vec3;
 use glint::math::Ray;
 use glint::scene::Scene;

@@ -8,7 +8,7 @@
 //! equals B (minus the weight of branches cut at `max_depth`), unless a ray's inside/outside
 //! state flips, which leaves an uncancelled eta^2 or eta^-2 (a 2.25x or 0.44x error at 1.5).
 
-use crate::common::{build_scene, icosphere_obj, record, render};
+use super::common::{build_scene, icosphere_obj, record, render};
 use glam::Vec3;
 use glint::math::Ray;
 use glint::tracer::optics::{fresnel_dielectric, reflect, refract};
@@ -126,7 +126,7 @@ fresnel = {fresnel}
 {objects}
 "#
     );
-    let dir = crate::common::asset_dir();
+    let dir = super::common::asset_dir();
     build_scene(&toml, &dir)
 }
 

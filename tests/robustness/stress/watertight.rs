@@ -3,7 +3,7 @@
 //! at points on edges. A ray from inside must also hit the surface from its inside (ng . d > 0);
 //! a first hit seen from outside means it slipped through a crack and hit another part.
 
-use crate::common::{Rng, build_scene, icosphere_obj, record, repo_assets};
+use super::common::{Rng, build_scene, icosphere_obj, record, repo_assets};
 use glam::{DVec3, Vec3};
 use glint::math::Ray;
 use glint::scene::Scene;
@@ -204,7 +204,7 @@ fn closed_meshes_do_not_leak_quick() {
 
 /// The full figure: 2.5 x 10^6 rays per configuration, 10^7 in all.
 #[test]
-#[ignore = "heavy: 10^7 rays; CI runs it with --ignored in release"]
+#[ignore = "heavy: 10^7 rays; CI runs it with --include-ignored"]
 fn closed_meshes_do_not_leak_1e7() {
     // STRESS_WATERTIGHT_RAYS overrides the rays per configuration (e.g. 25000000 for 10^8).
     let per_mesh = std::env::var("STRESS_WATERTIGHT_RAYS")

@@ -4,7 +4,7 @@
 //! averaged over the pixel's square (Glint's box filter), integrated here in f64 on a 64 x 64
 //! grid of sub-pixel points through the documented camera model.
 
-use crate::common::{asset_dir, build_scene, record, render};
+use super::common::{asset_dir, build_scene, record, render};
 use glam::DVec3;
 use serde_json::json;
 

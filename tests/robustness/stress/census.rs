@@ -2,7 +2,7 @@
 //! scenes report `nonfinite_samples = 0`; the stress scenes are counted by their own tests
 //! too, this gathers the shipped ones in one place.
 
-use crate::common::{record, render};
+use super::common::{record, render};
 use glint::scene::Scene;
 use serde_json::json;
 

@@ -2,7 +2,7 @@
 //! must still shadow it, at the origin and far from it; a point light close to (or on) a
 //! surface must give the closed-form radiance, finite, never Inf or NaN.
 
-use crate::common::{asset_dir, build_scene, f, record, render, repo_assets, v3};
+use super::common::{asset_dir, build_scene, f, record, render, repo_assets, v3};
 use glam::{DVec3, Vec3};
 use glint::math::Ray;
 use glint::tracer::{RayCounters, Tracer};

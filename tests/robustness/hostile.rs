@@ -9,7 +9,7 @@
 //! `scripts/make_hostile_gltf.py`) in `tests/hostile/gltf/EXPECT`. Generated files may do
 //! either, but the library and the binary must agree.
 //!
-//! More generated mutants: `GLINT_HOSTILE_MUTANTS=2000 cargo test --test hostile -- --nocapture`.
+//! More generated mutants: `GLINT_HOSTILE_MUTANTS=2000 cargo test --test robustness hostile:: -- --nocapture`.
 
 #[path = "hostile/generate.rs"]
 mod hostile_generate;
@@ -143,7 +143,7 @@ fn peak_rss() -> Option<u64> {
 
 /// A file one triangle over the real limit (160 MB on disk): refused at the line that
 /// crosses it, with the limit in the message, and with bounded memory. Heavy, so ignored:
-/// `cargo test --release --test hostile -- --ignored --exact huge_obj_is_refused_at_the_triangle_limit`.
+/// `cargo test --release --test robustness hostile::huge_obj -- --ignored`.
 #[test]
 #[ignore = "writes a 160 MB file and loads 20 million triangles"]
 fn huge_obj_is_refused_at_the_triangle_limit() {

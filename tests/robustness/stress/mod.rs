@@ -1,6 +1,6 @@
 //! The numerical-stability suite. Each test prints its figures and merges them into
 //! `target/stress/report.json`; `docs/accuracy.md` shows the current table. Heavy variants are
-//! `#[ignore]`d; CI runs them with `cargo test --release --test stress -- --ignored`.
+//! `#[ignore]`d; CI runs them with `cargo test --test robustness stress:: -- --include-ignored`.
 
 mod acne_scale;
 mod analytic;

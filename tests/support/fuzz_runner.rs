@@ -1,4 +1,4 @@
-//! The proptest runner shared by `tests/fuzz_*.rs`: case counts from `GLINT_FUZZ_CASES`,
+//! The proptest runner shared by the fuzz tests (`tests/robustness/fuzz_*.rs`): case counts from `GLINT_FUZZ_CASES`,
 //! a deterministic seed unless `GLINT_FUZZ_SEED` is set, and the printed figure (inputs
 //! tried, failures).
 

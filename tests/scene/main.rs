@@ -1,0 +1,15 @@
+//! The scene layer through the public API, in one test binary: `gltf` (glTF import),
+//! `obj_mtl` (OBJ and MTL loading), `obj_vs_tobj` (Glint's OBJ reader against tobj),
+//! `textures` (image textures against an independent lookup), `transforms` (object
+//! transforms) and `instancing` (shared meshes, two-level BVHs, camera-only rebuilds). Run one
+//! part with a filter, e.g. `cargo test --test scene gltf::`.
+
+#[path = "../support/mod.rs"]
+mod support;
+
+mod gltf;
+mod instancing;
+mod obj_mtl;
+mod obj_vs_tobj;
+mod textures;
+mod transforms;
