@@ -1,5 +1,5 @@
 //! Each shortcut on and off: render time and the image difference, on the default scene
-//! (640x480, 4 spp, 2 threads). `tests/tracer/skips.rs` proves the same images are identical (or
+//! (640x480, 4 spp, 2 threads; the merged meshes on the path-traced Cornell room). `tests/tracer/skips.rs` proves the same images are identical (or
 //! within the stated tolerance) in the default `cargo test` run. Writes target/bench/skips.json.
 
 use glam::Vec3;
@@ -114,6 +114,19 @@ fn main() {
     let on = run(&scene, Skips::default());
     let off = run(&tree.build(&d, &s).expect("builds"), Skips::default());
     report("instance_linear_test", &on, &off);
+    // The Cornell room (five untransformed meshes) through one merged BVH vs one by one.
+    let room = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/cornell_emissive.toml");
+    let (mut dr, sr) = SceneSource::read(&room).expect("Cornell scene");
+    (dr.render.width, dr.render.height, dr.render.spp) = (640, 480, 4);
+    dr.render.adaptive_threshold = 0.0;
+    let mut apart = SceneBuilder::default();
+    apart.disable_instance_merge = true;
+    let on = run(
+        &SceneBuilder::default().build(&dr, &sr).expect("builds"),
+        Skips::default(),
+    );
+    let off = run(&apart.build(&dr, &sr).expect("builds"), Skips::default());
+    report("merged_meshes_cornell", &on, &off);
     // Flat floor (no interpolation) vs the same floor smooth-shaded.
     let mut ds = d.clone();
     for o in ds.objects.iter_mut().filter(|o| o.name.as_deref() == Some("floor")) {

@@ -145,6 +145,9 @@ pub struct SceneBuilder {
     /// Whether a few mesh instances skip the top-level BVH (on by default; off only to test
     /// the skip).
     pub disable_instance_linear: bool,
+    /// Walk untransformed meshes one by one instead of through their merged BVH (see
+    /// `geometry::Merged`; for tests and the skips bench).
+    pub disable_instance_merge: bool,
     /// Whether the scene is built at the file's own origin instead of a local one near the
     /// camera (off by default; on only to show what the local origin fixes).
     pub disable_local_origin: bool,
@@ -279,7 +282,8 @@ impl SceneBuilder {
             Some((k, g))
                 if *k == keys
                     && g.spheres_linear != self.disable_sphere_linear
-                    && g.instances_linear != self.disable_instance_linear =>
+                    && g.instances_linear != self.disable_instance_linear
+                    && g.instances_merged != self.disable_instance_merge =>
             {
                 g.clone()
             }
@@ -288,6 +292,7 @@ impl SceneBuilder {
                 self.blas.retain_used(&g.instances);
                 g.spheres_linear = !self.disable_sphere_linear;
                 g.instances_linear = !self.disable_instance_linear;
+                g.instances_merged = !self.disable_instance_merge;
                 let g = Arc::new(g);
                 self.last_geometry = Some((keys, g.clone()));
                 g

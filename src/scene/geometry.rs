@@ -1,19 +1,20 @@
 //! The world's geometry: spheres (in world space, tested one by one or through their own BVH)
-//! and mesh instances (object-space BLAS under a top-level BVH; see [`super::instance`]), and
-//! the queries the tracer needs (closest hit, any hit, surface details).
+//! and mesh instances (object-space BLAS under a top-level BVH; see [`super::instance`]; the
+//! untransformed ones also merged into one BVH, [`Merged`]), and the queries the tracer needs
+//! (closest hit, any hit, surface details).
 //!
 //! Geometry is immutable and shared through `Arc`; it is rebuilt only when an object's shape,
 //! transform or file changes, never for material, light, camera or shading edits, and a
 //! transform edit rebuilds only the top level (the mesh BLAS come from a [`BlasCache`]).
 
 use super::hit_filter::{HitFilter, InstanceRules};
-use super::instance::{BlasCache, Instance, MeshBlas};
+use super::instance::{BlasCache, Instance, MeshBlas, leaf_blocks, mesh_traversal_cost};
 use super::obj::ObjMesh;
 use super::transform::Transform;
 use crate::accel::aabb::{RayBoxPrecomp, slab_entry};
 use crate::accel::sphere::{SphereLanes, intersect_sphere, sphere_hit_point};
 use crate::accel::triangle::{
-    TriHit, TriRay, hit_point, intersect_block, intersect_block_where, occludes_block, occludes_block_where,
+    TriBlock, TriHit, TriRay, hit_point, intersect_block, intersect_block_where, occludes_block, occludes_block_where,
 };
 use crate::accel::{Aabb, Bvh, set_bits};
 use crate::math::Ray;
@@ -27,6 +28,11 @@ pub const NO_INSTANCE: u32 = u32::MAX;
 /// Up to this many mesh instances are tested one by one, each after its world box; more go
 /// through the top-level BVH (which is built either way).
 pub const LINEAR_INSTANCES: usize = 4;
+
+/// Untransformed meshes are merged into one BVH over their triangles ([`Merged`]) while
+/// they have at most this many triangles together: its build (a few milliseconds at the
+/// limit) is then redone on every geometry edit at no noticeable cost.
+pub const MERGE_LIMIT: usize = 32_768;
 
 /// Up to this many spheres are tested one by one; more get their own BVH.
 pub const SPHERE_LINEAR_LIMIT: usize = SphereLanes::LANES;
@@ -140,7 +146,78 @@ pub struct Geometry {
     /// Seconds this geometry took to build: new BLAS (a cached one costs nothing), the TLAS
     /// and the sphere BVH.
     pub build_seconds: f64,
+    /// The untransformed instances' triangles in one BVH, when there are two or more of
+    /// them (see [`Merged`]).
+    merged: Option<Merged>,
+    /// Whether untransformed instances may be merged (switchable like `instances_linear`).
+    pub instances_merged: bool,
     triangle_count: usize,
+}
+
+/// Untransformed instances merged: one BVH over all their triangles (in world space, which is
+/// their object space), with leaf blocks of the same vertices, so a ray walks one tree
+/// instead of a top level and a tree per instance, and never tests instances whose boxes it
+/// merely crosses (a room's walls enclose everything else). The instances stay as they are
+/// for shading (normals, texture coordinates, material slots by global triangle id) and for
+/// rays under hit rules, which walk them one by one. A hit is found by the same triangle test
+/// on the same vertices, so its distance and barycentrics are the per-instance walk's; where
+/// two triangles are hit at exactly the same distance (a shared edge) the one reported may
+/// differ.
+#[derive(Debug, Default)]
+struct Merged {
+    bvh: Bvh,
+    blocks: Vec<TriBlock>,
+    /// Per BVH slot: the global triangle id.
+    global: Vec<u32>,
+    /// The instances not merged (transformed ones), tested as before.
+    rest: Vec<u32>,
+    /// The top level over `rest`, for more than [`LINEAR_INSTANCES`] of them.
+    rest_tlas: Bvh,
+}
+
+impl Merged {
+    /// The merge of `instances`' untransformed ones, if there are two or more with at most
+    /// [`MERGE_LIMIT`] triangles together.
+    fn build(instances: &[Instance]) -> Option<Merged> {
+        let members: Vec<&Instance> = instances.iter().filter(|i| i.transform.is_none()).collect();
+        let total: usize = members.iter().map(|i| i.blas.triangle_count()).sum();
+        if members.len() < 2 || total > MERGE_LIMIT {
+            return None;
+        }
+        let mut tris = Vec::with_capacity(total);
+        let mut ids = Vec::with_capacity(total);
+        for inst in &members {
+            tris.extend_from_slice(&inst.blas.tri_p);
+            ids.extend((0..inst.blas.triangle_count() as u32).map(|i| inst.first_tri + i));
+        }
+        let bounds: Vec<Aabb> = tris
+            .iter()
+            .map(|t| Aabb::from_point(t[0]).grow(t[1]).grow(t[2]))
+            .collect();
+        let mut bvh = Bvh::build_with_cost(&bounds, mesh_traversal_cost(total));
+        let order = std::mem::take(&mut bvh.order);
+        let blocks = leaf_blocks(&bvh, |slot| tris[order[slot as usize] as usize]);
+        let global = order.iter().map(|&i| ids[i as usize]).collect();
+        bvh.order = (0..order.len() as u32).collect();
+        let rest: Vec<u32> = (0..instances.len() as u32)
+            .filter(|&k| instances[k as usize].transform.is_some())
+            .collect();
+        let rest_bounds: Vec<Aabb> = rest.iter().map(|&k| instances[k as usize].bounds).collect();
+        Some(Merged {
+            bvh,
+            blocks,
+            global,
+            rest_tlas: Bvh::build(&rest_bounds),
+            rest,
+        })
+    }
+
+    fn memory_bytes(&self) -> usize {
+        self.bvh.memory_bytes()
+            + self.blocks.len() * std::mem::size_of::<TriBlock>()
+            + self.global.len() * 4
+            + self.rest_tlas.memory_bytes()
+    }
 }
 
 impl Geometry {
@@ -219,6 +296,8 @@ impl Geometry {
         let spheres: Vec<(Vec3, f32)> = g.spheres.iter().map(|s| (s.center, s.radius)).collect();
         g.sphere_lanes = SphereLanes::new(&spheres).unwrap_or_default();
         g.build_top_level();
+        g.merged = Merged::build(&g.instances);
+        g.instances_merged = true;
         g.build_seconds = start.elapsed().as_secs_f64();
         g.bounds = g.instances.iter().fold(Aabb::EMPTY, |b, i| b.union(i.bounds));
         for s in &g.spheres {
@@ -269,6 +348,7 @@ impl Geometry {
             + self.instances.len() * std::mem::size_of::<Instance>()
             + self.tlas.memory_bytes()
             + self.sphere_bvh.memory_bytes()
+            + self.merged.as_ref().map_or(0, Merged::memory_bytes)
     }
 
     /// BVH nodes of every level (each distinct BLAS once, the TLAS and the sphere BVH).
@@ -340,6 +420,20 @@ impl Geometry {
         out
     }
 
+    /// The merged untransformed instances, when rays under `filter` may walk them (no merged
+    /// instance has hit rules).
+    #[inline]
+    fn merged_for(&self, filter: Option<&HitFilter>) -> Option<&Merged> {
+        let m = self.merged.as_ref().filter(|_| self.instances_merged)?;
+        filter.is_none_or(HitFilter::merged_clear).then_some(m)
+    }
+
+    /// Whether instance `k` is walked through the merged BVH (see [`Merged`]) when no hit
+    /// rule applies to it.
+    pub fn is_merged(&self, k: usize) -> bool {
+        self.merged.is_some() && self.instances.get(k).is_some_and(|i| i.transform.is_none())
+    }
+
     fn use_sphere_bvh(&self) -> bool {
         !self.sphere_bvh.is_empty() && (!self.spheres_linear || self.spheres.len() > SPHERE_LINEAR_LIMIT)
     }
@@ -402,6 +496,49 @@ impl Geometry {
                     });
                 }
             }
+        }
+        if let Some(m) = self.merged_for(filter) {
+            let tr = TriRay::new(ray.o, ray.d);
+            let mut prims = 0;
+            cost.nodes += m.bvh.traverse_closest_leaves(ray.o, ray.d, t_best, |leaf, tm| {
+                let slots = m.bvh.leaf(leaf);
+                prims += slots.len() as u32;
+                let (lane, h) = intersect_block(&tr, &m.blocks[leaf as usize], slots.len() as u32, tm)?;
+                best = Some(Hit {
+                    t: h.t,
+                    prim: PrimRef::Triangle(m.global[(slots.start + lane) as usize]),
+                    b1: h.b1,
+                    b2: h.b2,
+                });
+                Some(h.t)
+            });
+            cost.prims += prims;
+            if let Some(h) = best {
+                t_best = h.t;
+            }
+            if self.instances_linear && m.rest.len() <= LINEAR_INSTANCES {
+                let world = RayBoxPrecomp::new(ray.o, ray.d);
+                for &k in &m.rest {
+                    let inst = &self.instances[k as usize];
+                    if k == skip || !enters(inst, &world, t_best) {
+                        continue;
+                    }
+                    if let Some(h) = self.intersect_instance(inst, rules(k as usize), ray, t_best, cost) {
+                        (t_best, best) = (h.t, Some(h));
+                    }
+                }
+            } else {
+                cost.nodes += m.rest_tlas.traverse_closest(ray.o, ray.d, t_best, |slot, tm| {
+                    let k = m.rest[m.rest_tlas.order[slot as usize] as usize];
+                    if k == skip {
+                        return None;
+                    }
+                    let h = self.intersect_instance(&self.instances[k as usize], rules(k as usize), ray, tm, cost)?;
+                    best = Some(h);
+                    Some(h.t)
+                });
+            }
+            return best;
         }
         match self.instances.len() {
             0 => {}
@@ -521,6 +658,27 @@ impl Geometry {
             }
         } else if set_bits(self.sphere_lanes.candidates(ray.o, ray.d)).any(|i| sphere_hit(&self.spheres[i])) {
             return true;
+        }
+        if let Some(m) = self.merged_for(filter) {
+            let tr = TriRay::new(ray.o, ray.d);
+            let blocked = m.bvh.traverse_any_leaves(ray.o, ray.d, t_max, |leaf| {
+                occludes_block(&tr, &m.blocks[leaf as usize], m.bvh.leaf(leaf).len() as u32, t_max)
+            });
+            return blocked
+                || if self.instances_linear && m.rest.len() <= LINEAR_INSTANCES {
+                    let world = RayBoxPrecomp::new(ray.o, ray.d);
+                    m.rest.iter().any(|&k| {
+                        let inst = &self.instances[k as usize];
+                        k != skip
+                            && enters(inst, &world, t_max)
+                            && occluded_instance(inst, rules(k as usize), ray, t_max)
+                    })
+                } else {
+                    m.rest_tlas.traverse_any(ray.o, ray.d, t_max, |slot| {
+                        let k = m.rest[m.rest_tlas.order[slot as usize] as usize];
+                        k != skip && occluded_instance(&self.instances[k as usize], rules(k as usize), ray, t_max)
+                    })
+                };
         }
         match self.instances.len() {
             0 => false,

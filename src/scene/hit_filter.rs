@@ -25,6 +25,9 @@ use glam::Vec3;
 pub struct HitFilter {
     /// Per instance, in geometry order: None where every triangle is solid and two-sided.
     instances: Vec<Option<InstanceRules>>,
+    /// Whether no merged instance ([`Geometry::is_merged`]) has rules, so that rays may walk
+    /// the merged BVH, which applies none.
+    merged_clear: bool,
 }
 
 /// One instance's rules, by the BLAS's per-triangle material index (`tri_mtl`).
@@ -60,7 +63,21 @@ impl HitFilter {
                 slots.iter().any(Option::is_some).then_some(InstanceRules { slots })
             })
             .collect();
-        instances.iter().any(Option::is_some).then_some(Self { instances })
+        let merged_clear = instances
+            .iter()
+            .enumerate()
+            .all(|(k, r)| r.is_none() || !geometry.is_merged(k));
+        instances.iter().any(Option::is_some).then_some(Self {
+            instances,
+            merged_clear,
+        })
+    }
+
+    /// Whether rays may walk the merged BVH of untransformed instances (none of them has
+    /// rules).
+    #[inline]
+    pub fn merged_clear(&self) -> bool {
+        self.merged_clear
     }
 
     /// Instance `k`'s rules, if it has any.

@@ -6,7 +6,7 @@
 //! world-space triangles. A hidden object (`visible = false`) places nothing: the image is
 //! the scene's without it, bit for bit, emitters included.
 
-use super::support::{root, scene_from};
+use super::support::{root, scene_from, uniform_floats};
 use glam::Vec3;
 use glint::accel::triangle::{TriRay, intersect_triangle};
 use glint::math::Ray;
@@ -127,13 +127,7 @@ fn instanced_hits_agree_with_brute_force_over_world_triangles() {
     let g = &s.geometry;
     let world = g.world_triangles();
     let (lo, hi) = (g.bounds.min, g.bounds.max);
-    let mut state = 0x2545_f491_4f6c_dd1du64;
-    let mut next = || {
-        state ^= state << 13;
-        state ^= state >> 7;
-        state ^= state << 17;
-        (state >> 40) as f32 / (1u64 << 24) as f32
-    };
+    let mut next = uniform_floats(0x2545_f491_4f6c_dd1d);
     let (mut hits, mut misses, mut disagree) = (0, 0, 0);
     for _ in 0..3000 {
         // From outside the bounds toward a random point inside them.
@@ -286,4 +280,68 @@ fn a_camera_edit_renders_like_a_full_build_of_the_moved_camera() {
     broken.camera.look_at = broken.camera.position;
     let err = builder.with_camera(&prev, &broken, &src).expect("checked").err();
     assert!(err.is_some_and(|e| e.to_string().contains("camera.look_at")));
+}
+
+/// Untransformed meshes are walked through one merged BVH (`geometry::Merged`): on the Cornell
+/// room (five meshes, all untransformed, one a glass ball's neighbour) closest hits and
+/// shadow-ray answers equal brute force over every triangle exactly, and equal the walk of
+/// the same meshes one by one (`SceneBuilder::disable_instance_merge`), triangle ids included
+/// wherever the closest distance is not a tie.
+#[test]
+fn merged_untransformed_meshes_hit_what_brute_force_hits() {
+    let file = root().join("scenes/cornell_emissive.toml");
+    let (desc, src) = SceneSource::read(&file).unwrap_or_else(|e| panic!("{e}"));
+    let merged = SceneBuilder::default()
+        .build(&desc, &src)
+        .unwrap_or_else(|e| panic!("{e}"));
+    let mut b = SceneBuilder::default();
+    b.disable_instance_merge = true;
+    let one_by_one = b.build(&desc, &src).unwrap_or_else(|e| panic!("{e}"));
+    let g = &merged.geometry;
+    assert!((0..g.instances.len()).all(|k| g.is_merged(k)), "every mesh is merged");
+    let world = g.world_triangles();
+    let (lo, hi) = (g.bounds.min, g.bounds.max);
+    let mut next = uniform_floats(0x9e37_79b9_7f4a_7c15);
+    let (mut hits, mut blocked, mut ties) = (0, 0, 0);
+    for _ in 0..4000 {
+        // From a random point inside the room in a random direction: most rays hit a wall.
+        let o = lo + (hi - lo) * Vec3::new(next(), next(), next()) * 0.98 + (hi - lo) * 0.01;
+        let dir = Vec3::new(next() - 0.5, next() - 0.5, next() - 0.5).normalize_or_zero();
+        if dir == Vec3::ZERO {
+            continue;
+        }
+        let ray = Ray::new(o, dir);
+        let cost = &mut TraversalCost::default();
+        let tr = TriRay::new(o, dir);
+        let ts: Vec<f32> = world
+            .iter()
+            .filter_map(|p| intersect_triangle(&tr, p[0], p[1], p[2], f32::INFINITY).map(|h| h.t))
+            .collect();
+        let brute = ts.iter().copied().fold(f32::INFINITY, f32::min);
+        // Two triangles at the closest distance (the block's base lies on the floor).
+        let tie = ts.iter().filter(|&&t| t == brute).count() > 1;
+        ties += usize::from(tie);
+        // Triangles only: the glass ball is a sphere, tested the same way on both paths.
+        let mut mesh_hit = |s: &glint::scene::Scene| {
+            s.geometry
+                .intersect(&ray, f32::INFINITY, cost)
+                .filter(|h| matches!(h.prim, glint::scene::PrimRef::Triangle(_)))
+        };
+        let (ours, theirs) = (mesh_hit(&merged), mesh_hit(&one_by_one));
+        if let Some(h) = ours {
+            hits += 1;
+            assert_eq!(h.t, brute, "closest distance");
+        }
+        assert_eq!(ours.map(|h| h.t.to_bits()), theirs.map(|h| h.t.to_bits()));
+        if let (Some(a), Some(b), false) = (ours, theirs, tie) {
+            assert_eq!(a.prim, b.prim);
+            assert_eq!((a.b1.to_bits(), a.b2.to_bits()), (b.b1.to_bits(), b.b2.to_bits()));
+        }
+        let half = if brute.is_finite() { brute * 0.5 } else { 1.0 };
+        let occluded = g.occluded(&ray, half);
+        assert_eq!(occluded, one_by_one.geometry.occluded(&ray, half));
+        blocked += usize::from(g.occluded(&ray, brute * 1.01));
+    }
+    assert!(hits > 3000 && blocked > 3000, "{hits} hits, {blocked} blocked");
+    assert!(ties < 200, "{ties} ties");
 }

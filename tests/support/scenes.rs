@@ -99,3 +99,15 @@ pub fn uv_sphere(rings: usize, segments: usize) -> (Vec<Vec3>, Vec<Face>) {
     }
     (v, f)
 }
+
+/// A deterministic stream of floats in [0, 1) (xorshift64 from `seed`, 24 bits a value): for
+/// tests that cast many random rays.
+pub fn uniform_floats(seed: u64) -> impl FnMut() -> f32 {
+    let mut state = seed;
+    move || {
+        state ^= state << 13;
+        state ^= state >> 7;
+        state ^= state << 17;
+        (state >> 40) as f32 / (1u64 << 24) as f32
+    }
+}

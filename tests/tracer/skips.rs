@@ -311,3 +311,76 @@ fn adaptive_sampling_off_is_uniform_and_on_stays_close() {
         .sqrt();
     assert!(rmse < 0.02, "rmse {rmse}");
 }
+
+/// Untransformed meshes walked through one merged BVH (`geometry::Merged`) give the image of
+/// walking them one by one, on every shipped scene (path-traced, textured, glTF with cut-outs
+/// and single-sided cards, which fall back to the one-by-one walk) and on a room of walls
+/// around transformed copies. A hit is the same triangle test on the same vertices either
+/// way; only a tie between two triangles at exactly the same distance could be reported
+/// differently, and none of these images has one that shows.
+#[test]
+fn merged_untransformed_meshes_render_like_meshes_walked_one_by_one() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let shipped = [
+        "default",
+        "cornell",
+        "cornell_emissive",
+        "textured",
+        "gltf_teapot",
+        "gltf_materials",
+        "materials",
+    ];
+    let read = |name: &str| {
+        let file = root.join("scenes").join(format!("{name}.toml"));
+        let (mut d, s) = SceneSource::read(&file).unwrap_or_else(|e| panic!("{e}"));
+        (d.render.width, d.render.height, d.render.spp) = (96, 72, 2);
+        d.render.adaptive_threshold = 0.0;
+        (d, s)
+    };
+    let mut cases: Vec<(String, SceneDesc, SceneSource)> = shipped
+        .iter()
+        .map(|n| {
+            let (d, s) = read(n);
+            (n.to_string(), d, s)
+        })
+        .collect();
+    // The Cornell room with six turned and moved copies of its block (more than the linear
+    // limit, so the rest go through their own top level), and again with the white material
+    // single-sided (a hit rule on merged walls: every mesh is walked one by one).
+    let (mut room, s) = read("cornell_emissive");
+    let block = room
+        .objects
+        .iter()
+        .find(|o| o.name.as_deref() == Some("block"))
+        .cloned()
+        .expect("block");
+    for i in 0..6 {
+        let mut copy = block.clone();
+        copy.name = Some(format!("block {i}"));
+        copy.translate = Some([0.3 * i as f64 - 0.8, 0.05 * i as f64, -0.2]);
+        copy.rotate_deg = Some([0.0, 15.0 * i as f32, 0.0]);
+        copy.scale = Some(glint::scene_desc::Scale::Uniform(0.3));
+        room.objects.push(copy);
+    }
+    let mut culled = room.clone();
+    culled.materials[0].double_sided = Some(false);
+    cases.push(("room with copies".into(), room, s.clone()));
+    cases.push(("room, single-sided walls".into(), culled, s));
+    let mut merged_scenes = 0;
+    for (name, d, s) in &cases {
+        let merged = SceneBuilder::default().build(d, s).expect("builds");
+        let mut b = SceneBuilder::default();
+        b.disable_instance_merge = true;
+        let one_by_one = b.build(d, s).expect("builds");
+        let k = (0..merged.geometry.instances.len())
+            .filter(|&k| merged.geometry.is_merged(k))
+            .count();
+        merged_scenes += usize::from(k >= 2);
+        let (a, b) = (
+            render(&merged, Skips::default()).0,
+            render(&one_by_one, Skips::default()).0,
+        );
+        assert!(a == b, "{name}: image changed (max diff {})", max_abs_diff(&a, &b));
+    }
+    assert!(merged_scenes >= 3, "only {merged_scenes} scenes merged any meshes");
+}
