@@ -124,6 +124,8 @@ pub struct GlintApp {
     pub gizmo_mode: super::gizmo::Mode,
     /// Whether the gizmo follows the object's own axes (View > Local axes).
     pub gizmo_local: bool,
+    /// What the menus, toolbar and keys asked for this frame (see [`super::commands`]).
+    pub(super) commands: Vec<super::commands::Command>,
 }
 
 pub use super::dialogs::DialogPurpose;
@@ -183,6 +185,7 @@ impl GlintApp {
             gizmo_group: Default::default(),
             gizmo_mode: Default::default(),
             gizmo_local: false,
+            commands: Vec::new(),
             show_file_bar: true,
             show_inspector: true,
             show_tools: true,
@@ -886,6 +889,7 @@ impl GlintApp {
         self.shortcuts(&ctx);
         self.log.follow(&self.messages, self.error.as_ref(), Instant::now());
         self.panels_ui(ui);
+        self.apply_commands();
         self.dialogs_ui(&ctx);
         self.after_edits(&ctx);
         self.autosave();

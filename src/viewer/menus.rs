@@ -1,11 +1,12 @@
 //! The menu bar (File, Edit, View, Render, Help), the keyboard shortcuts it lists (all of the
-//! viewer's, handled here), and the shortcut sheet. Every item calls the same `GlintApp`
-//! action as its button or key, so a menu and a shortcut cannot disagree.
+//! viewer's, handled here), and the shortcut sheet. Every item and key queues the same
+//! [`Command`] as its toolbar button, which the frame applies in one place.
 
-use super::app::{DialogPurpose, GlintApp, Guarded};
+use super::app::GlintApp;
+use super::commands::Command;
 use super::document::Edit;
 use super::gizmo::Mode;
-use crate::scene_desc::{Integrator, RenderDesc, ShadingOverride};
+use crate::scene_desc::{Integrator, RenderDesc};
 use crate::tracer::views::View;
 use egui::{Context, Key, KeyboardShortcut, Modifiers, Ui};
 
@@ -72,26 +73,26 @@ impl GlintApp {
             ui.menu_button("File", |ui| self.file_menu(ui));
             ui.menu_button("Edit", |ui| {
                 if item(ui, "Undo", Some(&UNDO)) {
-                    self.undo();
+                    self.ask(Command::Undo);
                 }
                 if item(ui, "Redo", Some(&REDO)) {
-                    self.redo();
+                    self.ask(Command::Redo);
                 }
                 ui.separator();
                 if item(ui, "Duplicate", Some(&DUPLICATE)) {
-                    self.duplicate_selected();
+                    self.ask(Command::Duplicate);
                 }
                 if item(ui, "Delete", Some(&DELETE)) {
-                    self.delete_selected();
+                    self.ask(Command::Delete);
                 }
                 if item(ui, "Hide / Show", Some(&HIDE)) {
-                    self.toggle_selected_visible();
+                    self.ask(Command::ToggleVisible);
                 }
                 if item(ui, "Select All", Some(&SELECT_ALL)) {
-                    self.doc.select_all();
+                    self.ask(Command::SelectAll);
                 }
                 if item(ui, "Select None", Some(&SELECT_NONE)) {
-                    self.doc.select_objects(&[]);
+                    self.ask(Command::SelectNone);
                 }
             });
             ui.menu_button("View", |ui| self.view_menu(ui));
@@ -111,10 +112,10 @@ impl GlintApp {
 
     fn file_menu(&mut self, ui: &mut Ui) {
         if item(ui, "New", Some(&NEW)) {
-            self.guarded(Guarded::New);
+            self.ask(Command::New);
         }
         if item(ui, "Open…", Some(&OPEN)) {
-            self.ask_path(DialogPurpose::Open);
+            self.ask(Command::Open);
         }
         ui.add_enabled_ui(!self.doc.recent.is_empty(), |ui| {
             ui.menu_button("Open Recent", |ui| {
@@ -123,30 +124,30 @@ impl GlintApp {
                         .file_name()
                         .map_or_else(|| p.display().to_string(), |n| n.to_string_lossy().into_owned());
                     if ui.button(name).on_hover_text(p.display().to_string()).clicked() {
-                        self.guarded(Guarded::Open(p));
+                        self.ask(Command::OpenFile(p));
                     }
                 }
             });
         });
         if item(ui, "Import Model…", None) {
-            self.ask_path(DialogPurpose::ImportModel);
+            self.ask(Command::ImportModel);
         }
         if item(ui, "Reload", None) {
-            self.guarded(Guarded::Reload);
+            self.ask(Command::Reload);
         }
         ui.separator();
         if item(ui, "Save", Some(&SAVE)) {
-            self.save();
+            self.ask(Command::Save);
         }
         if item(ui, "Save As…", Some(&SAVE_AS)) {
-            self.ask_path(DialogPurpose::SaveAs);
+            self.ask(Command::SaveAs);
         }
         ui.separator();
         if item(ui, "Export Image…", Some(&EXPORT)) {
-            self.ask_path(DialogPurpose::ExportImage);
+            self.ask(Command::ExportImage);
         }
         if item(ui, "Render Final…", None) {
-            self.dialogs.render_final_open = true;
+            self.ask(Command::RenderFinal);
         }
         ui.separator();
         if item(ui, "Quit", None) {
@@ -157,13 +158,13 @@ impl GlintApp {
 
     fn view_menu(&mut self, ui: &mut Ui) {
         if item(ui, "Frame All", Some(&KeyboardShortcut::new(Modifiers::NONE, Key::F))) {
-            self.frame_scene();
+            self.ask(Command::FrameAll);
         }
         if item(ui, "Frame Selected", None) {
-            self.frame_selected();
+            self.ask(Command::FrameSelected);
         }
         if item(ui, "Reset Camera", None) {
-            self.reset_camera();
+            self.ask(Command::ResetCamera);
         }
         ui.separator();
         for (v, key) in View::ALL.into_iter().zip(VIEW_KEYS) {
@@ -173,7 +174,7 @@ impl GlintApp {
                 .add(egui::Button::selectable(self.doc.desc().render.view == v, text).shortcut_text(shortcut))
                 .clicked()
             {
-                self.doc.edit(Edit::Render, |d| d.render.view = v);
+                self.ask(Command::View(v));
             }
         }
         ui.separator();
@@ -200,7 +201,7 @@ impl GlintApp {
                     .add(egui::Button::selectable(self.gizmo_mode == mode, text).shortcut_text(shortcut))
                     .clicked()
                 {
-                    self.gizmo_mode = mode;
+                    self.ask(Command::Gizmo(mode));
                 }
             }
             ui.checkbox(&mut self.gizmo_local, "Local axes");
@@ -222,68 +223,62 @@ impl GlintApp {
         let pressed = |s: &KeyboardShortcut| ctx.input_mut(|i| i.consume_shortcut(s));
         // Each Shift variant first: Ctrl+S and Ctrl+Z would also take Ctrl+Shift+S and Z.
         if pressed(&SAVE_AS) {
-            self.ask_path(DialogPurpose::SaveAs);
+            self.ask(Command::SaveAs);
         }
         if pressed(&REDO) {
-            self.redo();
+            self.ask(Command::Redo);
         }
         if pressed(&UNDO) {
-            self.undo();
+            self.ask(Command::Undo);
         }
         if pressed(&SAVE) {
-            self.save();
+            self.ask(Command::Save);
         }
         if pressed(&OPEN) {
-            self.ask_path(DialogPurpose::Open);
+            self.ask(Command::Open);
         }
         if pressed(&NEW) {
-            self.guarded(Guarded::New);
+            self.ask(Command::New);
         }
         if pressed(&EXPORT) {
-            self.ask_path(DialogPurpose::ExportImage);
+            self.ask(Command::ExportImage);
         }
         if pressed(&DUPLICATE) {
-            self.duplicate_selected();
+            self.ask(Command::Duplicate);
         }
         if !ctx.egui_wants_keyboard_input() && pressed(&SELECT_ALL) {
-            self.doc.select_all();
+            self.ask(Command::SelectAll);
         }
         if ctx.egui_wants_keyboard_input() {
             return;
         }
         let unmodified = |key| ctx.input(|i| i.key_pressed(key) && i.modifiers.is_none());
         if ctx.input(|i| i.key_pressed(Key::F)) {
-            self.frame_scene();
+            self.ask(Command::FrameAll);
         }
         if unmodified(Key::S) {
-            self.doc.edit(Edit::Render, |d| {
-                d.render.shading = match d.render.shading {
-                    ShadingOverride::Auto => ShadingOverride::Flat,
-                    ShadingOverride::Flat => ShadingOverride::Smooth,
-                    ShadingOverride::Smooth => ShadingOverride::Auto,
-                }
-            });
+            self.ask(Command::CycleShading);
         }
         if ctx.input(|i| i.key_pressed(Key::F1)) {
             toggle_sheet(ctx);
         }
         if pressed(&DELETE) {
-            self.delete_selected();
+            self.ask(Command::Delete);
         }
         if pressed(&HIDE) {
-            self.toggle_selected_visible();
+            self.ask(Command::ToggleVisible);
         }
         if pressed(&SELECT_NONE) {
-            self.doc.select_objects(&[]);
+            self.ask(Command::SelectNone);
         }
         for (v, key) in View::ALL.into_iter().zip(VIEW_KEYS) {
             if unmodified(key) {
-                self.doc.edit(Edit::Render, |d| d.render.view = v);
+                self.ask(Command::View(v));
             }
         }
         for (mode, key) in GIZMO_KEYS {
             if unmodified(key) {
-                self.gizmo_mode = mode;
+                self.ask(Command::Gizmo(mode));
             }
         }
     }

@@ -4,6 +4,7 @@
 
 mod app;
 mod camera_ctl;
+mod commands;
 mod compare;
 pub mod dialogs;
 mod document;
@@ -25,6 +26,7 @@ mod viewport;
 
 pub use app::{AppOptions, GlintApp, Guarded, Selection};
 pub use camera_ctl::{dolly, frame, orbit, pan};
+pub use commands::Command;
 pub use compare::{CompareMode, CompareState, Side};
 pub use document::Document;
 pub use gizmo::{

@@ -3,8 +3,9 @@
 //! Each section edits its part of the description through `Document::edit`, naming the part
 //! (the camera, one material, one light, ...); the frame loop sends the recorded edits on.
 
-use super::app::{DialogPurpose, GlintApp, Guarded, Selection};
+use super::app::{DialogPurpose, GlintApp, Selection};
 use super::camera_ctl;
+use super::commands::Command;
 use super::document::Edit;
 use crate::scene::camera::Camera;
 use crate::scene_desc::{
@@ -127,29 +128,29 @@ impl GlintApp {
         ui.horizontal_wrapped(|ui| {
             let idle = !self.dialogs.is_busy();
             if ui.add_enabled(idle, egui::Button::new("Open…")).clicked() {
-                self.ask_path(DialogPurpose::Open);
+                self.ask(Command::Open);
             }
             if ui.button("Reload").clicked() {
-                self.guarded(Guarded::Reload);
+                self.ask(Command::Reload);
             }
             if ui.button("Save").clicked() {
-                self.save();
+                self.ask(Command::Save);
             }
             if ui.add_enabled(idle, egui::Button::new("Save As…")).clicked() {
-                self.ask_path(DialogPurpose::SaveAs);
+                self.ask(Command::SaveAs);
             }
             ui.separator();
             if ui
                 .add_enabled(self.doc.history.can_undo(), egui::Button::new("Undo"))
                 .clicked()
             {
-                self.undo();
+                self.ask(Command::Undo);
             }
             if ui
                 .add_enabled(self.doc.history.can_redo(), egui::Button::new("Redo"))
                 .clicked()
             {
-                self.redo();
+                self.ask(Command::Redo);
             }
             ui.separator();
             ui.label("shading (S):");
@@ -161,10 +162,10 @@ impl GlintApp {
             });
             ui.separator();
             if ui.add_enabled(idle, egui::Button::new("Export Image…")).clicked() {
-                self.ask_path(DialogPurpose::ExportImage);
+                self.ask(Command::ExportImage);
             }
             if ui.button("Render Final…").clicked() {
-                self.dialogs.render_final_open = true;
+                self.ask(Command::RenderFinal);
             }
         });
         if let Some(e) = self.error.clone() {
