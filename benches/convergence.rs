@@ -13,7 +13,8 @@
 //! "path"`), noisier per sample, run at 160 pixels wide against a 2048-spp reference, up to
 //! 512 spp, to an RMSE of 4/255 (the `PATH` budget).
 //!
-//! Writes `target/bench/convergence.csv` and the log-log plot `target/bench/convergence.png`
+//! Writes `target/bench/convergence.csv` (every pass), `target/bench/convergence.json` (the
+//! times and samples to the target, per scene) and the log-log plot `target/bench/convergence.png`
 //! (x: seconds, y: RMSE, both log10, one labelled decade per grid line; solid = uniform, dashed =
 //! adaptive, one colour per scene named in the legend, the 0.5/255 level as a grey line).
 
@@ -24,6 +25,7 @@ use glint::tracer::integrator::Tracer;
 use glint::tracer::render::{PassEnd, RenderOptions, render_image, run_pass, thread_pool};
 use glint::tracer::schedule::schedule;
 use glint::tracer::tiles::tiles_centre_first;
+use serde_json::json;
 use std::fmt::Write as _;
 use std::path::Path;
 use std::time::Instant;
@@ -138,6 +140,7 @@ fn main() {
     let mut csv = String::from("scene,mode,pass,seconds,spp,rmse,rel_mse\n");
     let mut series: Vec<(usize, bool, Vec<Point>)> = Vec::new();
     let mut names = Vec::new();
+    let mut summary = Vec::new();
     println!(
         "{:<16} {:>9} | {:>18} {:>18} | {:>7} {:>7}   (to RMSE 0.5/255 at {WIDTH} px wide; path scenes to 4/255 at {} px; {THREADS} threads)",
         "scene", "ref spp", "uniform s (spp)", "adaptive s (spp)", "time", "samples", PATH.width
@@ -219,6 +222,14 @@ fn main() {
             _ => "    n/a".into(),
         };
         let (speed, samples) = (ratio(row[0].0, row[1].0), ratio(row[0].1, row[1].1));
+        let over = |u: Option<f64>, a: Option<f64>| u.zip(a).map(|(u, a)| u / a);
+        summary.push(json!({
+            "scene": name, "integrator": if desc.render.integrator.is_whitted() { "whitted" } else { "path" },
+            "width": desc.render.width, "height": desc.render.height, "reference_spp": budget.reference_spp,
+            "target_rmse": budget.target_rmse, "threads": THREADS,
+            "uniform_seconds": row[0].0, "uniform_spp": row[0].1, "adaptive_seconds": row[1].0, "adaptive_spp": row[1].1,
+            "time_ratio": over(row[0].0, row[1].0), "sample_ratio": over(row[0].1, row[1].1),
+        }));
         println!(
             "{name:<16} {:>9} | {:>18} {:>18} | {speed} {samples}",
             budget.reference_spp,
@@ -229,6 +240,8 @@ fn main() {
     let dir = root.join("target/bench");
     std::fs::create_dir_all(&dir).expect("target/bench");
     std::fs::write(dir.join("convergence.csv"), csv).expect("csv");
+    let summary = serde_json::to_string_pretty(&summary).expect("json");
+    std::fs::write(dir.join("convergence.json"), summary).expect("convergence.json");
     plot(&series, &names, &dir.join("convergence.png"));
     println!("wrote {} and convergence.png", dir.join("convergence.csv").display());
 }

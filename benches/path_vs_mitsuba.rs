@@ -15,12 +15,13 @@
 //!
 //! Validation: every Glint render is finite, its error falls as samples double, and at 1024
 //! spp it is below Mitsuba's 256-spp error (a Glint that converged to something else would
-//! never get there, and the bench fails). Writes `target/bench/path_vs_mitsuba.csv`.
+//! never get there, and the bench fails). Writes `target/bench/path_vs_mitsuba.csv` (every
+//! render) and `target/bench/path_vs_mitsuba.json` (the table).
 
 use glint::compare::Image;
 use glint::scene::{SceneBuilder, SceneSource};
 use glint::tracer::render::{RenderOptions, render_image};
-use serde_json::Value;
+use serde_json::{Value, json};
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -116,6 +117,7 @@ fn main() {
         }
     );
     let mut speedups = Vec::new();
+    let mut rows = Vec::new();
     for (name, &(m_seconds, m_err)) in SCENES.iter().zip(&mitsuba) {
         let file = refs.join(format!("{name}.toml"));
         let (mut desc, src) = SceneSource::read(&file).unwrap_or_else(|e| panic!("{}: {e}", file.display()));
@@ -163,6 +165,9 @@ fn main() {
             (lerp(a.0 as f64, b.0 as f64), lerp(a.1, b.1))
         };
         speedups.push(m_seconds / t);
+        rows.push(json!({ "scene": name, "mitsuba_seconds": m_seconds, "mitsuba_rel_mse": m_err,
+            "mitsuba_spp": MITSUBA_SPP, "glint_seconds": t, "glint_spp": s, "speedup": m_seconds / t,
+            "glint_threads": THREADS, "mitsuba_source": if fresh { "llvm_ad_rgb, this run" } else { "manifest.json" } }));
         println!(
             "{name:<20} {m_seconds:>12.3} {m_err:>12.2e} | {:>16} | {:>7.2}x",
             format!("{t:.3} ({s:.0})"),
@@ -174,4 +179,10 @@ fn main() {
     let dir = root.join("target/bench");
     std::fs::create_dir_all(&dir).expect("target/bench");
     std::fs::write(dir.join("path_vs_mitsuba.csv"), csv).expect("csv");
+    let summary = json!({ "rows": rows, "geometric_mean_speedup": geo });
+    std::fs::write(
+        dir.join("path_vs_mitsuba.json"),
+        serde_json::to_string_pretty(&summary).expect("json"),
+    )
+    .expect("path_vs_mitsuba.json");
 }

@@ -64,10 +64,16 @@ fn soak(edits: usize) {
     collect_until(&mut w, converged);
     let end = rss_bytes();
     println!("soak: {edits} edits, {received} events drained, rss {baseline:?} -> {end:?}");
-    if let (Some(b), Some(e)) = (baseline, end) {
+    match (baseline, end) {
         // The per-generation state (film, tiles) is ~1 MB here; growth per edit would show
         // as hundreds of MB over thousands of edits.
-        assert!(e < b + 32 * 1024 * 1024, "rss grew from {b} to {e}");
+        (Some(b), Some(e)) => assert!(e < b + 32 * 1024 * 1024, "rss grew from {b} to {e}"),
+        // Without /proc the memory cannot be read: say so, unless told to go without.
+        _ => assert!(
+            std::env::var_os("GLINT_SKIP_RSS").is_some(),
+            "cannot read /proc/self/statm, so the resident memory is not checked; \
+             set GLINT_SKIP_RSS=1 to run the soak without that check"
+        ),
     }
     // Sole owner again: the worker kept no snapshot of older generations.
     drop(w);

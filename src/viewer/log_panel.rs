@@ -12,7 +12,7 @@ const TOAST_SHOW: Duration = Duration::from_secs(6);
 const TOAST_FADE: Duration = Duration::from_secs(1);
 /// Toasts shown at once (the newest); the log panel lists everything.
 const MAX_TOASTS: usize = 4;
-/// Entries kept; older ones are dropped (a long session of edits stays small).
+/// Entries kept; older ones are dropped (a long run of edits stays small).
 const MAX_ENTRIES: usize = 500;
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]

@@ -1,6 +1,6 @@
-//! A snapshot of the whole viewer UI rendered by egui_kittest through wgpu (Mesa lavapipe in
-//! CI). With `GLINT_REQUIRE_ADAPTER=1` (set by CI) a missing adapter fails the test; without
-//! it the test prints a note and passes, so machines without Vulkan can still run the suite.
+//! A snapshot of the whole viewer UI rendered by egui_kittest through wgpu (Mesa lavapipe
+//! where there is no GPU: `apt-get install mesa-vulkan-drivers libvulkan1`). A missing
+//! adapter fails the test, loudly, unless `GLINT_SKIP_GPU=1` says to go without it.
 //! Regenerate the reference with `UPDATE_SNAPSHOTS=1`.
 
 use egui_kittest::Harness;
@@ -15,10 +15,15 @@ fn whole_ui_snapshot_through_wgpu() {
     let renderer = match std::panic::catch_unwind(WgpuTestRenderer::new) {
         Ok(r) => r,
         Err(_) => {
-            if std::env::var("GLINT_REQUIRE_ADAPTER").is_ok_and(|v| v == "1") {
-                panic!("no wgpu adapter found and GLINT_REQUIRE_ADAPTER=1 (install mesa-vulkan-drivers)");
-            }
-            eprintln!("note: no wgpu adapter; skipping the UI snapshot (set GLINT_REQUIRE_ADAPTER=1 to fail)");
+            // CI sets GLINT_REQUIRE_ADAPTER=1, which never skips.
+            let skip = std::env::var("GLINT_SKIP_GPU").is_ok_and(|v| v == "1")
+                && !std::env::var("GLINT_REQUIRE_ADAPTER").is_ok_and(|v| v == "1");
+            assert!(
+                skip,
+                "no wgpu adapter found: install Mesa's lavapipe (mesa-vulkan-drivers libvulkan1), \
+                 or set GLINT_SKIP_GPU=1 to skip the UI snapshot"
+            );
+            eprintln!("note: no wgpu adapter; the UI snapshot is skipped (GLINT_SKIP_GPU=1)");
             return;
         }
     };
