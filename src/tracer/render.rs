@@ -187,22 +187,13 @@ impl StoppedPixels {
     }
 }
 
-/// Runs `pass` over `tile`, reading the current pixels from `film`. `keep_going` is polled
-/// between rows; when it returns false the partial result is dropped (None). A coarse pass
-/// visits only its anchor pixels, so its cost is that of the samples it traces.
+/// Runs `pass` over `tile`, reading the current pixels from `film`, with each pixel's sample
+/// 0 answered from (and recorded into) `cache` when one is given ([`PrimaryCache::prepare`]
+/// must have been called for `tracer.scene`). `keep_going` is polled between rows; when it
+/// returns false the partial result is dropped (None). A coarse pass visits only its anchor
+/// pixels, so its cost is that of the samples it traces. Every sample goes through
+/// [`trace_sample_rec`].
 pub fn trace_tile(
-    tracer: &Tracer,
-    film: &Film,
-    tile: Tile,
-    pass: Pass,
-    keep_going: &dyn Fn() -> bool,
-) -> Option<TileResult> {
-    trace_tile_cached(tracer, film, tile, pass, keep_going, None)
-}
-
-/// [`trace_tile`], with each pixel's sample 0 answered from (and recorded into) `cache` when
-/// one is given ([`PrimaryCache::prepare`] must have been called for `tracer.scene`).
-pub fn trace_tile_cached(
     tracer: &Tracer,
     film: &Film,
     tile: Tile,
@@ -213,7 +204,7 @@ pub fn trace_tile_cached(
     trace_tile_buffered(tracer, film, tile, pass, keep_going, cache, None)
 }
 
-/// [`trace_tile_cached`], with the pass's convergence decisions from `stops` when given (made
+/// [`trace_tile`], with the pass's convergence decisions from `stops` when given (made
 /// from `film`).
 fn trace_tile_buffered(
     tracer: &Tracer,
@@ -264,9 +255,9 @@ pub fn pass_in_place(settings: &RenderSettings, pass: Pass) -> bool {
     }
 }
 
-/// [`trace_tile_cached`] for a pass where [`pass_in_place`] holds, writing each pixel into the
+/// [`trace_tile`] for a pass where [`pass_in_place`] holds, writing each pixel into the
 /// film (`view`, from [`Film::split_tiles`]) as it goes: no result buffer, and nothing to copy
-/// after the pass. The pixels and counts are [`trace_tile_cached`]'s. A stopped tile (None)
+/// after the pass. The pixels and counts are [`trace_tile`]'s. A stopped tile (None)
 /// has its finished rows written, so a stopped pass leaves the film part advanced: good only
 /// for a reset.
 fn trace_tile_in_place(

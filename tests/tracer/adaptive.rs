@@ -203,7 +203,7 @@ fn passes_written_in_place_give_the_buffered_films_bits() {
             let mut samples = 0;
             let results: Vec<_> = tiles
                 .iter()
-                .map(|&t| trace_tile(&tracer, &reference, t, pass, &|| true).expect("not stopped"))
+                .map(|&t| trace_tile(&tracer, &reference, t, pass, &|| true, None).expect("not stopped"))
                 .collect();
             for r in &results {
                 apply_tile(&mut reference, r);

@@ -13,7 +13,7 @@ use glint::scene_desc::{SceneDesc, parse_scene_str};
 use glint::tracer::film::Film;
 use glint::tracer::integrator::Skips;
 use glint::tracer::integrator::Tracer;
-use glint::tracer::render::{RenderOptions, apply_tile, record_pass, record_tile, render_image, trace_tile_cached};
+use glint::tracer::render::{RenderOptions, apply_tile, record_pass, record_tile, render_image, trace_tile};
 use glint::tracer::reshade::{PrimaryCache, Reuse};
 use glint::tracer::schedule::{Pass, schedule};
 use glint::tracer::stats::RayCounters;
@@ -136,7 +136,7 @@ fn render_cached(scene: &Scene, cache: &PrimaryCache) -> (Film, RayCounters) {
         };
         let results: Vec<_> = tiles
             .iter()
-            .map(|&t| trace_tile_cached(&tracer, &film, t, pass, &|| true, Some(cache)).expect("not cancelled"))
+            .map(|&t| trace_tile(&tracer, &film, t, pass, &|| true, Some(cache)).expect("not cancelled"))
             .collect();
         for r in &results {
             apply_tile(&mut film, r);
@@ -695,13 +695,13 @@ fn an_unprepared_cache_is_ignored() {
     let film = Film::new(W, H);
     let tile = tiles_centre_first(W, H, 32)[0];
     let pass = glint::tracer::Pass::Samples { target: 1 };
-    let r = trace_tile_cached(&tracer, &film, tile, pass, &|| true, Some(&cache)).expect("traced");
-    let plain = trace_tile_cached(&tracer, &film, tile, pass, &|| true, None).expect("traced");
+    let r = trace_tile(&tracer, &film, tile, pass, &|| true, Some(&cache)).expect("traced");
+    let plain = trace_tile(&tracer, &film, tile, pass, &|| true, None).expect("traced");
     assert!(r.pixels == plain.pixels);
     let mut cache = cache;
     assert!(!cache.resume_recording(), "nothing deferred");
     assert!(record_tile(&tracer, tile, &|| true, &cache).is_some());
-    let r = trace_tile_cached(&tracer, &film, tile, pass, &|| true, Some(&cache)).expect("traced");
+    let r = trace_tile(&tracer, &film, tile, pass, &|| true, Some(&cache)).expect("traced");
     assert!(r.pixels == plain.pixels);
     assert_eq!(cache.reused(), Reuse::default());
 }

@@ -36,7 +36,7 @@ fn render_shuffled(scene: &Scene, tile: u32, seed: u64) -> Vec<Vec3> {
             tiles.swap(i, (rng.next_u64() % (i as u64 + 1)) as usize);
         }
         for &t in &tiles {
-            let r = trace_tile(&tracer, &film, t, pass, &|| true).expect("not cancelled");
+            let r = trace_tile(&tracer, &film, t, pass, &|| true, None).expect("not cancelled");
             apply_tile(&mut film, &r);
         }
     }
