@@ -179,12 +179,21 @@ type TextureLoad = Result<Option<Arc<Texture>>, String>;
 pub type LoadProgress = Arc<dyn Fn(&Path, f64) + Send + Sync>;
 
 impl SceneBuilder {
-    /// `prev` with `desc`'s camera, when `desc` differs from the description `prev` was built
-    /// from in its camera alone: the scene [`Self::build`] would give, without validating or
-    /// placing anything else (the camera reaches a scene only through its validation and the
-    /// local origin). None when the camera moved to another local origin, where every
-    /// position of the scene moves with it: build anew then.
-    pub fn with_camera(&self, prev: &Scene, desc: &SceneDesc, src: &SceneSource) -> Option<Result<Scene, SceneError>> {
+    /// `prev` (built from `prev_desc` read through `prev_src`) with `desc`'s camera: the scene
+    /// [`Self::build`] would give for `desc`, without validating or placing anything else (the
+    /// camera reaches a scene only through its validation and the local origin). None, to
+    /// build anew, unless `desc` differs from `prev_desc` in its camera alone and is read from
+    /// the same folder, and the camera stays at the same local origin (where it moves, every
+    /// position of the scene moves with it).
+    pub fn with_camera(
+        &self,
+        (prev, prev_desc, prev_src): (&Scene, &SceneDesc, &SceneSource),
+        desc: &SceneDesc,
+        src: &SceneSource,
+    ) -> Option<Result<Scene, SceneError>> {
+        if !desc.same_but_camera(prev_desc) || src.base_dir != prev_src.base_dir {
+            return None;
+        }
         let (w, h) = (prev.settings.width, prev.settings.height);
         match validate_camera(desc, src, w, h, !self.disable_local_origin) {
             Err(e) => Some(Err(e)),

@@ -40,6 +40,26 @@ pub struct SceneDesc {
     pub environment: Option<EnvironmentDesc>,
 }
 
+impl SceneDesc {
+    /// Whether `self` and `other` differ in their camera alone (every other table equal).
+    pub fn same_but_camera(&self, other: &SceneDesc) -> bool {
+        // Destructured so that a new table cannot be forgotten here.
+        let SceneDesc {
+            camera: _,
+            render,
+            materials,
+            lights,
+            objects,
+            environment,
+        } = self;
+        *render == other.render
+            && *materials == other.materials
+            && *lights == other.lights
+            && *objects == other.objects
+            && *environment == other.environment
+    }
+}
+
 /// `[environment]`: a constant radiance (`color`) or a latitude-longitude map (`map`), seen by
 /// rays that escape in both integrators and lighting the scene in path mode.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]

@@ -785,7 +785,7 @@ impl GlintApp {
         match save_scene_file(&desc, &path) {
             Ok(()) => {
                 // Paths made absolute for the new folder: the same files, nothing to rebuild.
-                self.doc.replace(desc);
+                self.doc.saved_as(desc);
                 self.doc.saved_desc = self.doc.desc().clone();
                 self.doc.source = SceneSource::for_file(&path, std::fs::read_to_string(&path).ok());
                 self.doc.scene_path = Some(path.clone());

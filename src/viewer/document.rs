@@ -6,9 +6,9 @@
 //! may touch ([`Edit`]: the camera, one material, one light, one object, ...). The document
 //! keeps a copy of that part alone, and records the edit if the part changed; the frame loop
 //! takes the recorded edits ([`Document::take_edits`]) instead of comparing the whole
-//! description with a copy of itself, and hands them to the build thread, which rebuilds only
-//! what they say (a camera edit moves the camera of the last built scene). A file opened, an
-//! undo or a recovery replaces the whole description ([`Document::replace`]).
+//! description with a copy of itself, and hands them to the build thread: camera edits alone
+//! move the camera of the last built scene, any other edit is a (cached) build. A file
+//! opened, an undo or a recovery replaces the whole description ([`Document::replace`]).
 
 use super::app::Selection;
 use super::history::History;
@@ -151,6 +151,12 @@ impl Document {
         next.map(|d| self.replace(d)).is_some()
     }
 
+    /// Takes `desc`, saved to a new folder with its relative paths made absolute (the same
+    /// files): neither an edit nor a replacement, so the edits of this frame still go out.
+    pub(super) fn saved_as(&mut self, desc: SceneDesc) {
+        self.desc = desc;
+    }
+
     /// The edits since the last call, each once.
     pub(super) fn take_edits(&mut self) -> Vec<Edit> {
         std::mem::take(&mut self.edits)
@@ -227,7 +233,8 @@ pub enum Edit {
     Light(usize),
     /// One object's keys (transform, material, shading, visibility).
     Object(usize),
-    /// Objects, materials or lights added, removed or renamed, or several parts at once.
+    /// Objects, materials or lights added or removed, a material renamed (its objects follow),
+    /// or several parts at once.
     Structure,
 }
 

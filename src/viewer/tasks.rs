@@ -81,7 +81,7 @@ impl BuildThread {
             let fresh = || reporting_builder(&thread_loading, &wake);
             let mut builder = fresh();
             // The last scene built from an edit, which a camera edit moves the camera of.
-            let mut last: Option<Scene> = None;
+            let mut last: LastBuild = None;
             while let Ok(mut req) = req_rx.recv() {
                 // Only the newest edit matters (with what the skipped ones changed); an open is
                 // never skipped.
@@ -134,12 +134,17 @@ impl BuildThread {
     }
 }
 
+/// The scene the last edit request built, with the description and source it was built from:
+/// a camera edit moves its camera ([`SceneBuilder::with_camera`], which checks that nothing
+/// else differs).
+type LastBuild = Option<(Scene, SceneDesc, SceneSource)>;
+
 /// Builds, containing a panic in the builder (a bug, never user input) as an error; the
-/// builder's caches are dropped in that case. `last` is the scene the previous edit built
-/// (None after an open or an error), kept for the next camera edit.
+/// builder's caches are dropped in that case. `last` is what the previous edit request built
+/// (None after an error), kept for the next camera edit.
 fn build(
     builder: &mut SceneBuilder,
-    last: &mut Option<Scene>,
+    last: &mut LastBuild,
     req: BuildRequest,
     fresh: &dyn Fn() -> SceneBuilder,
 ) -> Built {
@@ -152,7 +157,11 @@ fn build(
     })) {
         Ok(b) => {
             if b.opened.is_none() {
-                *last = b.result.as_ref().ok().map(|(_, _, s)| s.clone());
+                *last = b
+                    .result
+                    .as_ref()
+                    .ok()
+                    .map(|(d, src, s)| (s.clone(), d.clone(), src.clone()));
             }
             b
         }
@@ -169,7 +178,11 @@ fn build(
     }
 }
 
-fn build_unchecked(builder: &mut SceneBuilder, prev: Option<&Scene>, req: BuildRequest) -> Built {
+fn build_unchecked(
+    builder: &mut SceneBuilder,
+    prev: Option<&(Scene, SceneDesc, SceneSource)>,
+    req: BuildRequest,
+) -> Built {
     let start = Instant::now();
     let mut fit = None;
     let (id, opened, result) = match req {
@@ -180,7 +193,9 @@ fn build_unchecked(builder: &mut SceneBuilder, prev: Option<&Scene>, req: BuildR
             edits,
         } => {
             let moved = match prev {
-                Some(prev) if edits.iter().all(Edit::is_camera) => builder.with_camera(prev, &desc, &source),
+                Some((s, d, src)) if edits.iter().all(Edit::is_camera) => {
+                    builder.with_camera((s, d, src), &desc, &source)
+                }
                 _ => None,
             };
             let r = moved

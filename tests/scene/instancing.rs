@@ -257,7 +257,7 @@ fn a_camera_edit_renders_like_a_full_build_of_the_moved_camera() {
         }
         moved.camera.vfov_deg += fov;
         let fast = builder
-            .with_camera(&prev, &moved, &src)
+            .with_camera((&prev, &desc, &src), &moved, &src)
             .expect("same local origin")
             .unwrap_or_else(|e| panic!("{e}"));
         assert!(
@@ -274,11 +274,22 @@ fn a_camera_edit_renders_like_a_full_build_of_the_moved_camera() {
     let mut far = desc.clone();
     far.camera.position[0] += 1e7;
     far.camera.look_at[0] += 1e7;
-    assert!(builder.with_camera(&prev, &far, &src).is_none());
+    assert!(builder.with_camera((&prev, &desc, &src), &far, &src).is_none());
+    // Anything else changed since `prev` was built: build anew.
+    let mut recoloured = desc.clone();
+    recoloured.materials[0].albedo = [0.9, 0.1, 0.1];
+    recoloured.camera.vfov_deg += 1.0;
+    assert!(builder.with_camera((&prev, &desc, &src), &recoloured, &src).is_none());
+    let mut resized = desc.clone();
+    resized.render.width += 16;
+    assert!(builder.with_camera((&prev, &desc, &src), &resized, &src).is_none());
     // A camera the builder refuses is the same error either way.
     let mut broken = desc.clone();
     broken.camera.look_at = broken.camera.position;
-    let err = builder.with_camera(&prev, &broken, &src).expect("checked").err();
+    let err = builder
+        .with_camera((&prev, &desc, &src), &broken, &src)
+        .expect("checked")
+        .err();
     assert!(err.is_some_and(|e| e.to_string().contains("camera.look_at")));
 }
 
