@@ -22,8 +22,9 @@ pub enum BuildRequest {
         id: u64,
         desc: SceneDesc,
         source: SceneSource,
-        /// What changed since the previous request ([`Edit::is_camera`] ones move the camera
-        /// of the last built scene instead of building anew).
+        /// What changed since the previous request: camera edits alone try moving the camera
+        /// of the last built scene ([`SceneBuilder::with_camera`], which builds anew where
+        /// anything else differs, such as a skipped request's edit).
         edits: Vec<Edit>,
     },
     Open {
@@ -83,26 +84,14 @@ impl BuildThread {
             // The last scene built from an edit, which a camera edit moves the camera of.
             let mut last: LastBuild = None;
             while let Ok(mut req) = req_rx.recv() {
-                // Only the newest edit matters (with what the skipped ones changed); an open is
-                // never skipped.
-                while let Ok(mut next) = req_rx.try_recv() {
-                    match (&req, &mut next) {
-                        (BuildRequest::Open { .. }, BuildRequest::Edit { .. }) => {
-                            let built = build(&mut builder, &mut last, req, &fresh);
-                            if done_tx.send(built).is_err() {
-                                return;
-                            }
+                // Only the newest edit matters (a camera edit after skipped ones still builds
+                // anew: `with_camera` compares the descriptions); an open is never skipped.
+                while let Ok(next) = req_rx.try_recv() {
+                    if matches!(req, BuildRequest::Open { .. }) && matches!(next, BuildRequest::Edit { .. }) {
+                        let built = build(&mut builder, &mut last, req, &fresh);
+                        if done_tx.send(built).is_err() {
+                            return;
                         }
-                        (BuildRequest::Edit { edits: skipped, .. }, BuildRequest::Edit { edits, .. }) => {
-                            edits.extend(
-                                skipped
-                                    .iter()
-                                    .filter(|e| !edits.contains(e))
-                                    .copied()
-                                    .collect::<Vec<_>>(),
-                            );
-                        }
-                        _ => {}
                     }
                     req = next;
                 }
