@@ -48,6 +48,16 @@ fn whole_ui_snapshot_through_wgpu() {
     // the tools panel (and so the viewport's render size) depends on the machine's speed.
     h.step();
     h.get_by_label("Statistics").click();
+    // The click takes effect in the next frame.
+    h.step();
+    // The first frame may already have shown a status row (a slow first frame, a fast
+    // render) and widened the tools panel, whose width and scroll area remember it: forget
+    // both, so the panels take their default widths and the viewport its size whatever the
+    // timing.
+    h.ctx.data_mut(|d| {
+        d.remove_by_type::<egui::PanelState>();
+        d.remove_by_type::<egui::scroll_area::State>();
+    });
     let mut done = false;
     for _ in 0..30_000 {
         h.step();
