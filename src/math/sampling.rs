@@ -19,9 +19,19 @@ pub fn mix64(mut z: u64) -> u64 {
 /// Hash of a seed and up to four integers.
 #[inline]
 pub fn hash4(seed: u64, a: u32, b: u32, c: u32, d: u32) -> u64 {
-    let mut h = mix64(seed ^ 0x9e37_79b9_7f4a_7c15);
-    h = mix64(h ^ (a as u64) ^ ((b as u64) << 32));
-    mix64(h ^ (c as u64) ^ ((d as u64) << 32))
+    hash4_finish(hash4_prefix(seed, a, b), c, d)
+}
+
+/// The part of [`hash4`] that reads only `seed, a, b`: a pixel's samples share it.
+#[inline]
+fn hash4_prefix(seed: u64, a: u32, b: u32) -> u64 {
+    mix64(mix64(seed ^ 0x9e37_79b9_7f4a_7c15) ^ (a as u64) ^ ((b as u64) << 32))
+}
+
+/// [`hash4`] from its prefix.
+#[inline]
+fn hash4_finish(prefix: u64, c: u32, d: u32) -> u64 {
+    mix64(prefix ^ (c as u64) ^ ((d as u64) << 32))
 }
 
 /// Maps the top 24 bits of `h` to [0, 1).
@@ -116,14 +126,16 @@ fn to_unit(x: u32) -> f32 {
 /// Per-pixel sample points: 2D points in [0,1)^2 per (sample index, dimension pair).
 #[derive(Clone, Copy, Debug)]
 pub struct PixelSampler {
-    seed: u64,
-    px: u32,
-    py: u32,
+    /// `hash4(seed, px, py, ..)`'s first two rounds, computed once per pixel: every
+    /// dimension's hash then costs one round instead of three (same values).
+    pixel_hash: u64,
 }
 
 impl PixelSampler {
     pub fn new(seed: u64, px: u32, py: u32) -> Self {
-        Self { seed, px, py }
+        Self {
+            pixel_hash: hash4_prefix(seed, px, py),
+        }
     }
 
     /// The position inside the pixel of sample `index`, each coordinate in [0, 1).
@@ -136,7 +148,7 @@ impl PixelSampler {
     /// area lights, ...).
     #[inline]
     pub fn dimension_2d(&self, index: u32, dim: u32) -> (f32, f32) {
-        let h = hash4(self.seed, self.px, self.py, 0x5a3c, dim);
+        let h = hash4_finish(self.pixel_hash, 0x5a3c, dim);
         let shuffled = owen_scramble(index, h as u32);
         let sx = (h >> 32) as u32;
         let sy = mix64(h) as u32;
