@@ -377,6 +377,7 @@ impl SceneBuilder {
             hit_filter,
             load_seconds,
             warnings,
+            revisions: None,
         })
     }
 

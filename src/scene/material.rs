@@ -170,6 +170,21 @@ pub fn alpha_from_roughness(roughness: f32) -> f32 {
 }
 
 impl Material {
+    /// Whether both read the same decoded images (by identity), the one part of a built
+    /// material its description does not fix: a texture file rewritten on disk is read again.
+    pub fn same_images(&self, other: &Material) -> bool {
+        let image = |m: &Material| {
+            [
+                m.albedo_map.as_ref(),
+                m.surface_map.as_ref(),
+                m.emission_map.as_ref(),
+                m.cutout.as_ref().and_then(|c| c.map.as_ref()),
+            ]
+            .map(|t| t.map(|t| Arc::as_ptr(&t.texture)))
+        };
+        image(self) == image(other)
+    }
+
     pub fn from_desc(d: &MaterialDesc) -> Self {
         let alpha = alpha_from_roughness(d.roughness);
         let metallic = match d.kind {

@@ -84,6 +84,21 @@ pub struct Scene {
     pub load_seconds: f64,
     /// Non-fatal problems found while building (missing MTL, skipped faces, ...).
     pub warnings: Vec<String>,
+    /// What the description's editor says about its materials and lights (the viewer's
+    /// document sets it on the scenes it has built); None where nobody says (a headless
+    /// render, a file just opened).
+    pub revisions: Option<Arc<EditRevisions>>,
+}
+
+/// Edit counters of a description's materials and lights, in their order: an entry's counter
+/// moves whenever an edit may have changed it, and never returns to an earlier value. Two
+/// scenes built from the same document whose counters for material `i` agree have the same
+/// description of it, so the re-shading cache need not compare their built materials
+/// (only the decoded images they read, which can change on disk under the same description).
+#[derive(Clone, Debug, Default, PartialEq, Eq)]
+pub struct EditRevisions {
+    pub materials: Vec<u64>,
+    pub lights: Vec<u64>,
 }
 
 impl Scene {

@@ -236,6 +236,7 @@ impl GlintApp {
             desc: super::viewport::apply(self.doc.desc(), fit.as_ref()),
             source: self.doc.source.clone(),
             edits: edits.to_vec(),
+            revisions: Arc::new(self.doc.revisions().clone()),
         });
     }
 

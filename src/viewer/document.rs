@@ -12,7 +12,7 @@
 
 use super::app::Selection;
 use super::history::History;
-use crate::scene::SceneSource;
+use crate::scene::{EditRevisions, SceneSource};
 use crate::scene_desc::{CameraDesc, EnvironmentDesc, LightDesc, MaterialDesc, ObjectDesc, RenderDesc, SceneDesc};
 use std::path::PathBuf;
 use std::time::Instant;
@@ -23,6 +23,9 @@ pub struct Document {
     desc: SceneDesc,
     /// The edits since the frame loop last took them ([`Document::take_edits`]).
     edits: Vec<Edit>,
+    /// The materials' and lights' edit counters, and the next counter value.
+    revisions: EditRevisions,
+    next_revision: u64,
     pub(super) source: SceneSource,
     /// The file the scene is saved to (`None` for the embedded default).
     pub scene_path: Option<PathBuf>,
@@ -58,11 +61,13 @@ impl Document {
         recent: Vec<PathBuf>,
     ) -> Self {
         let recovery_offer = recovery_dir.as_deref().and_then(super::tasks::read_recovery);
-        Self {
+        let mut doc = Self {
             saved_desc: desc.clone(),
             home_camera: desc.camera.clone(),
             desc,
             edits: Vec::new(),
+            revisions: EditRevisions::default(),
+            next_revision: 0,
             source,
             scene_path: None,
             history: History::default(),
@@ -76,12 +81,44 @@ impl Document {
             recent,
             selected_also: Vec::new(),
             multi_primary: Selection::None,
-        }
+        };
+        doc.recount_all();
+        doc
     }
 
     /// The description being edited.
     pub fn desc(&self) -> &SceneDesc {
         &self.desc
+    }
+
+    /// The edit counters of the description's materials and lights, for the scenes built
+    /// from it ([`crate::scene::Scene::revisions`]).
+    pub fn revisions(&self) -> &EditRevisions {
+        &self.revisions
+    }
+
+    /// Moves the counter of the material or light `edit` changed; an edit of the structure
+    /// may have moved or changed any entry, so it moves every counter.
+    fn count(&mut self, edit: Edit) {
+        self.next_revision += 1;
+        let next = self.next_revision;
+        let counter = match edit {
+            Edit::Material(i) => self.revisions.materials.get_mut(i),
+            Edit::Light(i) => self.revisions.lights.get_mut(i),
+            Edit::Structure => return self.recount_all(),
+            Edit::Camera | Edit::Render | Edit::Exposure | Edit::Environment | Edit::Object(_) => None,
+        };
+        if let Some(r) = counter {
+            *r = next;
+        }
+    }
+
+    /// A new counter for every material and light (a new description).
+    fn recount_all(&mut self) {
+        self.next_revision += 1;
+        let next = self.next_revision;
+        self.revisions.materials = vec![next; self.desc.materials.len()];
+        self.revisions.lights = vec![next; self.desc.lights.len()];
     }
 
     /// Runs `f` on the description as an edit of `scope`: if the part `scope` names changed,
@@ -102,6 +139,7 @@ impl Document {
             if !self.edits.contains(&edit) {
                 self.edits.push(edit);
             }
+            self.count(edit);
             self.last_edit = Some(Instant::now());
         }
         #[cfg(debug_assertions)]
@@ -137,6 +175,7 @@ impl Document {
         self.desc = desc;
         self.replaced = true;
         self.edits.clear();
+        self.recount_all();
     }
 
     /// Steps back to the previous state in the history; whether there was one.
@@ -155,6 +194,7 @@ impl Document {
     /// files): neither an edit nor a replacement, so the edits of this frame still go out.
     pub(super) fn saved_as(&mut self, desc: SceneDesc) {
         self.desc = desc;
+        self.recount_all();
     }
 
     /// The edits since the last call, each once.
@@ -389,6 +429,40 @@ mod tests {
         assert!(doc.take_edits().is_empty(), "an undo is a replacement");
         assert!(doc.redo());
         assert_eq!(*doc.desc(), edited);
+    }
+
+    /// The counters the re-shading cache reads: an edit of material or light `i` moves its
+    /// counter alone, an edit that changes nothing moves none, a structure edit or a
+    /// replacement moves every one, and no counter returns to an earlier value.
+    #[test]
+    fn edits_move_the_counters_of_what_they_changed() {
+        let mut doc = document();
+        let r0 = doc.revisions().clone();
+        assert_eq!(r0.materials.len(), doc.desc().materials.len());
+        assert_eq!(r0.lights.len(), doc.desc().lights.len());
+        doc.edit(Edit::Camera, |d| d.camera.vfov_deg += 1.0);
+        doc.edit_object(0, |o| o.visible = Some(false));
+        doc.edit_material(1, |m| m.albedo[0] += 0.0);
+        assert_eq!(*doc.revisions(), r0, "no material or light changed");
+        doc.edit_material(1, |m| m.albedo = [0.1, 0.2, 0.3]);
+        doc.edit_light(0, |l| l.intensity += 1.0);
+        let r1 = doc.revisions().clone();
+        for (i, (a, b)) in r0.materials.iter().zip(&r1.materials).enumerate() {
+            assert_eq!(a != b, i == 1, "material {i}");
+        }
+        for (i, (a, b)) in r0.lights.iter().zip(&r1.lights).enumerate() {
+            assert_eq!(a != b, i == 0, "light {i}");
+        }
+        doc.edit(Edit::Structure, |d| d.materials.swap(0, 1));
+        let r2 = doc.revisions().clone();
+        let all_moved = |a: &EditRevisions, b: &EditRevisions| {
+            a.materials.iter().zip(&b.materials).all(|(x, y)| y > x)
+                && a.lights.iter().zip(&b.lights).all(|(x, y)| y > x)
+        };
+        assert!(all_moved(&r1, &r2), "a structure edit moves every counter");
+        let desc = doc.desc().clone();
+        doc.replace(desc);
+        assert!(all_moved(&r2, doc.revisions()), "so does a replacement");
     }
 
     #[test]

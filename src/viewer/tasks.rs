@@ -3,7 +3,7 @@
 //! back over a channel and wakes the UI; nothing here is ever joined by the UI.
 
 use super::document::Edit;
-use crate::scene::{Scene, SceneBuilder, SceneSource};
+use crate::scene::{EditRevisions, Scene, SceneBuilder, SceneSource};
 use crate::scene_desc::SceneDesc;
 use crate::tracer::render::{RenderOptions, render_image};
 use crate::tracer::worker::Wake;
@@ -26,6 +26,10 @@ pub enum BuildRequest {
         /// of the last built scene ([`SceneBuilder::with_camera`], which builds anew where
         /// anything else differs, such as a skipped request's edit).
         edits: Vec<Edit>,
+        /// The document's edit counters, given to the built scene
+        /// ([`Scene::revisions`]): what tells the re-shading cache which materials and
+        /// lights to look at.
+        revisions: Arc<EditRevisions>,
     },
     Open {
         id: u64,
@@ -180,6 +184,7 @@ fn build_unchecked(
             desc,
             source,
             edits,
+            revisions,
         } => {
             let moved = match prev {
                 Some((s, d, src)) if edits.iter().all(Edit::is_camera) => {
@@ -189,7 +194,13 @@ fn build_unchecked(
             };
             let r = moved
                 .unwrap_or_else(|| builder.build(&desc, &source))
-                .map(|s| (desc, source, s))
+                .map(|s| {
+                    let s = Scene {
+                        revisions: Some(revisions),
+                        ..s
+                    };
+                    (desc, source, s)
+                })
                 .map_err(|e| e.to_string());
             (id, None, r)
         }

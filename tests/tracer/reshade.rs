@@ -8,7 +8,7 @@
 use crate::support::worker_events::{collect_until, converged, paint_tile};
 
 use glam::Vec3;
-use glint::scene::{Scene, SceneBuilder, SceneSource};
+use glint::scene::{EditRevisions, Scene, SceneBuilder, SceneSource};
 use glint::scene_desc::{SceneDesc, parse_scene_str};
 use glint::tracer::film::Film;
 use glint::tracer::integrator::Skips;
@@ -754,4 +754,127 @@ fn culled_back_faces_keep_the_logs_until_the_rule_changes() {
     assert!(!cache.prepare(&s1, Skips::default()), "a new rule forgets the logs");
     let (film, _) = render_cached(&s1, &cache);
     assert_same_bits(&film, &fresh(&s1), "two-sided again");
+}
+
+/// `scene` carrying edit counters, as the viewer's document gives them to the scenes it has
+/// built ([`Scene::revisions`]).
+fn counted(scene: Scene, counters: &EditRevisions) -> Scene {
+    Scene {
+        revisions: Some(Arc::new(counters.clone())),
+        ..scene
+    }
+}
+
+/// The base scene, then `edit`'s, through one cache, with or without edit counters (moving
+/// material `material`'s or light `light`'s counter at the edit): the edited film and what the
+/// cache answered.
+fn edit_with_counters(
+    counters: bool,
+    edit: &dyn Fn(&mut SceneDesc),
+    material: Option<usize>,
+    light: Option<usize>,
+) -> (Film, Reuse, Film) {
+    let (base, src) = desc();
+    let mut revisions = EditRevisions {
+        materials: vec![1; base.materials.len()],
+        lights: vec![1; base.lights.len()],
+    };
+    let stamp = |s: Scene, r: &EditRevisions| if counters { counted(s, r) } else { s };
+    let mut builder = SceneBuilder::default();
+    let mut cache = PrimaryCache::new();
+    let s0 = stamp(builder.build(&base, &src).expect("builds"), &revisions);
+    cache.prepare(&s0, Skips::default());
+    render_cached(&s0, &cache);
+    let mut edited = base.clone();
+    edit(&mut edited);
+    for (list, i) in [(&mut revisions.materials, material), (&mut revisions.lights, light)] {
+        if let Some(i) = i {
+            list[i] = 2;
+        }
+    }
+    let s1 = stamp(builder.build(&edited, &src).expect("builds"), &revisions);
+    assert!(cache.prepare(&s1, Skips::default()), "same geometry: the logs are kept");
+    let (film, _) = render_cached(&s1, &cache);
+    (film, cache.reused(), fresh(&s1))
+}
+
+/// Where the scenes carry the document's edit counters the cache compares only the materials
+/// and lights whose counters moved, and re-shades exactly what it does when it compares them
+/// all: the same bits (a fresh render's) and the same answers.
+#[test]
+fn edit_counters_name_what_the_cache_compares() {
+    let (base, _) = desc();
+    let clay = base.materials.iter().position(|m| m.name == "clay").expect("clay");
+    let recolour: &dyn Fn(&mut SceneDesc) = &|d| material(d, "clay").albedo = [0.2, 0.6, 0.3];
+    let shinier: &dyn Fn(&mut SceneDesc) = &|d| material(d, "clay").shininess = 200.0;
+    let key_colour: &dyn Fn(&mut SceneDesc) = &|d| d.lights[0].color = [0.3, 0.5, 1.0];
+    let sun_turned: &dyn Fn(&mut SceneDesc) = &|d| d.lights[1].direction = Some([-0.2, -1.0, -0.3]);
+    for (what, edit, m, l) in [
+        ("albedo", recolour, Some(clay), None),
+        ("shininess", shinier, Some(clay), None),
+        ("light colour", key_colour, None, Some(0)),
+        ("light direction", sun_turned, None, Some(1)),
+    ] {
+        let (compared, compared_reuse, reference) = edit_with_counters(false, edit, m, l);
+        let (vouched, vouched_reuse, _) = edit_with_counters(true, edit, m, l);
+        assert_same_bits(&compared, &reference, what);
+        assert_same_bits(&vouched, &reference, what);
+        assert_eq!(
+            vouched_reuse, compared_reuse,
+            "{what}: the counters change what the cache answers"
+        );
+        assert!(
+            vouched_reuse.pixels + vouched_reuse.hits > 0,
+            "{what}: nothing re-shaded"
+        );
+    }
+}
+
+/// A counter that did not move where its material did is a bug in the editor; a debug build
+/// (the test profile) catches it instead of re-shading from stale values.
+#[test]
+#[cfg(debug_assertions)]
+#[should_panic(expected = "edit counter did not")]
+fn a_material_edited_behind_its_counter_is_caught() {
+    edit_with_counters(true, &|d| material(d, "clay").albedo = [0.2, 0.6, 0.3], None, None);
+}
+
+/// The counters speak for the description, not for the files it names: a texture rewritten
+/// on disk under an unchanged description is read again by the builder, and the cache
+/// re-shades the pixels that see it (its material reads another image).
+#[test]
+fn a_texture_rewritten_under_its_counter_is_re_shaded() {
+    let dir = crate::support::scenes::scratch("reshade_rewritten_texture");
+    let png = dir.join("ball.png");
+    let write = |rgb: [u8; 3], age_s: u64| {
+        image::RgbImage::from_pixel(4, 4, image::Rgb(rgb))
+            .save(&png)
+            .expect("png");
+        // The builder reads a texture again when its modification time changes.
+        let when = std::time::SystemTime::now() - std::time::Duration::from_secs(age_s);
+        std::fs::File::options()
+            .write(true)
+            .open(&png)
+            .and_then(|f| f.set_modified(when))
+            .expect("set mtime");
+    };
+    let (mut base, src) = desc();
+    // The mirror ball: spheres have texture coordinates, and its diffuse part shows them.
+    material(&mut base, "mirror").albedo_texture = Some(png.to_string_lossy().into_owned());
+    let revisions = EditRevisions {
+        materials: vec![1; base.materials.len()],
+        lights: vec![1; base.lights.len()],
+    };
+    let mut builder = SceneBuilder::default();
+    let mut cache = PrimaryCache::new();
+    write([250, 20, 20], 100);
+    let s0 = counted(builder.build(&base, &src).expect("builds"), &revisions);
+    cache.prepare(&s0, Skips::default());
+    let (before, _) = render_cached(&s0, &cache);
+    write([20, 20, 250], 0);
+    let s1 = counted(builder.build(&base, &src).expect("builds"), &revisions);
+    cache.prepare(&s1, Skips::default());
+    let (after, _) = render_cached(&s1, &cache);
+    assert_same_bits(&after, &fresh(&s1), "rewritten texture");
+    assert!(before.pixels != after.pixels, "the new texture shows");
 }

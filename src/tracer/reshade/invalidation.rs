@@ -1,12 +1,15 @@
 //! What an edit changed since the logs and values were recorded, and so which of them still
 //! hold: the geometry snapshot and hit rules decide the logs, the shading inputs, the
-//! materials and the lights' emissions decide the values.
+//! materials and the lights' emissions decide the values. Where the scenes carry their
+//! editor's counters ([`Scene::revisions`]) only the materials and lights whose counters
+//! moved are compared; the rest (camera, settings, skips) has no counter because it also
+//! changes without an edit (the viewer's fit to its viewport, a material turning a mirror).
 
 use super::log::Entry;
 use super::store::{BLOCK, Block, ValueMeta, parts_per_pixel};
 use super::{MATERIAL_BITS, PrimaryCache};
 use crate::scene::camera::Camera;
-use crate::scene::{Light, Material, RenderSettings, Scene};
+use crate::scene::{EditRevisions, Light, Material, RenderSettings, Scene};
 use crate::scene_desc::View;
 use crate::tracer::integrator::Skips;
 use crate::tracer::radiance::FACTORED_LIGHTS;
@@ -62,6 +65,70 @@ impl ShadingInputs {
     }
 }
 
+/// The materials and lights of a scene whose edit counters ([`Scene::revisions`]) did not
+/// move since the previous scene's: the same description, so their built values need no
+/// comparing (a material's decoded images still do: [`Material::same_images`]).
+struct Vouched<'a> {
+    before: &'a EditRevisions,
+    now: &'a EditRevisions,
+}
+
+impl<'a> Vouched<'a> {
+    /// None unless both scenes carry counters and share their geometry: other geometry may
+    /// come with another local origin, which moves every light without an edit.
+    fn of(before: Option<&'a EditRevisions>, now: Option<&'a EditRevisions>, same_geometry: bool) -> Option<Self> {
+        match (before, now) {
+            (Some(before), Some(now)) if same_geometry => Some(Self { before, now }),
+            _ => None,
+        }
+    }
+
+    fn material(&self, i: usize) -> bool {
+        same_counter(&self.before.materials, &self.now.materials, i)
+    }
+
+    fn light(&self, i: usize) -> bool {
+        same_counter(&self.before.lights, &self.now.lights, i)
+    }
+}
+
+fn same_counter(before: &[u64], now: &[u64], i: usize) -> bool {
+    matches!((before.get(i), now.get(i)), (Some(a), Some(b)) if a == b)
+}
+
+/// Whether `now` may differ from `before` (material `i` of two scenes): compared unless
+/// `vouched` says its description did not change and it reads the same images.
+fn material_changed(vouched: Option<&Vouched>, i: usize, before: &Material, now: &Material) -> bool {
+    if vouched.is_some_and(|v| v.material(i)) && before.same_images(now) {
+        debug_assert!(before == now, "material {i} changed but its edit counter did not");
+        return false;
+    }
+    before != now
+}
+
+/// Whether any material differs between the lists.
+fn materials_changed(vouched: Option<&Vouched>, before: &[Material], now: &[Material]) -> bool {
+    before.len() != now.len()
+        || before
+            .iter()
+            .zip(now)
+            .enumerate()
+            .any(|(i, (a, b))| material_changed(vouched, i, a, b))
+}
+
+/// Whether any light differs between the lists (as [`ShadingInputs`] holds them), compared
+/// unless `vouched` says its description did not change.
+fn lights_changed(vouched: Option<&Vouched>, before: &[Light], now: &[Light]) -> bool {
+    before.len() != now.len()
+        || before.iter().zip(now).enumerate().any(|(i, (a, b))| {
+            if vouched.is_some_and(|v| v.light(i)) {
+                debug_assert!(a == b, "light {i} changed but its edit counter did not");
+                return false;
+            }
+            a != b
+        })
+}
+
 impl PrimaryCache {
     /// Prepares the cache for rendering `scene` with `skips`: keeps the logs if its geometry
     /// snapshot is the one they were recorded through (and the image size is the same), else
@@ -99,6 +166,8 @@ impl PrimaryCache {
         self.last_change.resize(MATERIAL_BITS, 0);
         self.last_albedo_change.resize(MATERIAL_BITS, 0);
         let inputs = ShadingInputs::of(scene, skips);
+        let vouched = Vouched::of(self.revisions.as_deref(), scene.revisions.as_deref(), kept);
+        let vouched = vouched.as_ref();
         // The cache holds nothing recorded from this camera (every primary ray differs from
         // the logged ones), and since the last render nothing but the camera changed: a camera
         // move, or the same view again (the viewer's full render after a drag's previews).
@@ -106,8 +175,8 @@ impl PrimaryCache {
         // slider, which re-renders many times from here) records as it traces.
         let unrecorded = self.recorded_camera.is_some_and(|c| c != inputs.scene.camera);
         let only_camera = self.inputs.as_ref().is_some_and(|(materials, prev)| {
-            *materials == scene.materials
-                && prev.lights == inputs.lights
+            !materials_changed(vouched, materials, &scene.materials)
+                && !lights_changed(vouched, &prev.lights, &inputs.lights)
                 && prev.scene
                     == SceneInputs {
                         camera: prev.scene.camera,
@@ -120,11 +189,11 @@ impl PrimaryCache {
         }
         match &self.inputs {
             Some((materials, prev)) if kept && prev.scene == inputs.scene => {
-                if prev.lights != inputs.lights {
+                if lights_changed(vouched, &prev.lights, &inputs.lights) {
                     self.light_epoch += 1;
                 }
                 for (i, (a, b)) in materials.iter().zip(&scene.materials).enumerate() {
-                    if a == b {
+                    if !material_changed(vouched, i, a, b) {
                         continue;
                     }
                     let albedo_only = a.albedo_map.is_none()
@@ -145,6 +214,7 @@ impl PrimaryCache {
             _ => self.value_epoch += 1,
         }
         self.inputs = Some((scene.materials.clone(), inputs));
+        self.revisions = scene.revisions.clone();
         self.values = scene.settings.view == View::Shaded;
         self.lights = scene.lights.clone();
         self.albedos = scene.materials.iter().map(|m| m.albedo).collect();
