@@ -14,7 +14,7 @@
 //! runs the record pass the idle worker runs (untimed; `record_pass_ms`), and the worker's
 //! timing waits for its `WorkerEvent::Idle`, so no timing shares the CPU with one.
 //! Writes `target/bench/interactive.json`. `GLINT_BENCH_EDITS=material,camera` runs only
-//! those rows, `GLINT_BENCH_REPS=N` sets the repetitions; `GLINT_BENCH_CACHED_ONLY=1` times only the re-shading API path (for profiling
+//! those rows (replacing them in the file, keeping its others), `GLINT_BENCH_REPS=N` sets the repetitions; `GLINT_BENCH_CACHED_ONLY=1` times only the re-shading API path (for profiling
 //! it; the other columns then repeat the first run's figures); `GLINT_BENCH_SIZE=640x360`
 //! renders another size (for profiling under callgrind; the targets are for 1280x720).
 
@@ -402,6 +402,24 @@ fn main() {
     let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("target/bench");
     std::fs::create_dir_all(&dir).expect("target/bench");
     let out = dir.join("interactive.json");
+    if only.is_some() {
+        // A run of some rows replaces those rows in place and keeps the file's others, so
+        // the report made from the file stays whole.
+        let old: Vec<serde_json::Value> = std::fs::read_to_string(&out)
+            .ok()
+            .and_then(|t| serde_json::from_str(&t).ok())
+            .unwrap_or_default();
+        let mut merged: Vec<serde_json::Value> = old
+            .into_iter()
+            .map(|o| rows.iter().find(|n| n["edit"] == o["edit"]).cloned().unwrap_or(o))
+            .collect();
+        let added: Vec<serde_json::Value> = rows
+            .into_iter()
+            .filter(|n| !merged.iter().any(|m| m["edit"] == n["edit"]))
+            .collect();
+        merged.extend(added);
+        rows = merged;
+    }
     std::fs::write(&out, serde_json::to_string_pretty(&rows).expect("json")).expect("write");
     println!("wrote {}", out.display());
 }
