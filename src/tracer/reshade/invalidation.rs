@@ -74,11 +74,11 @@ struct Vouched<'a> {
 }
 
 impl<'a> Vouched<'a> {
-    /// None unless both scenes carry counters and share their geometry: other geometry may
-    /// come with another local origin, which moves every light without an edit.
-    fn of(before: Option<&'a EditRevisions>, now: Option<&'a EditRevisions>, same_geometry: bool) -> Option<Self> {
+    /// None unless both scenes carry counters and share their geometry and local origin
+    /// (another origin moves every light without an edit).
+    fn of(before: Option<&'a EditRevisions>, now: Option<&'a EditRevisions>, same_place: bool) -> Option<Self> {
         match (before, now) {
-            (Some(before), Some(now)) if same_geometry => Some(Self { before, now }),
+            (Some(before), Some(now)) if same_place => Some(Self { before, now }),
             _ => None,
         }
     }
@@ -166,7 +166,8 @@ impl PrimaryCache {
         self.last_change.resize(MATERIAL_BITS, 0);
         self.last_albedo_change.resize(MATERIAL_BITS, 0);
         let inputs = ShadingInputs::of(scene, skips);
-        let vouched = Vouched::of(self.revisions.as_deref(), scene.revisions.as_deref(), kept);
+        let same_place = kept && self.origin == scene.origin;
+        let vouched = Vouched::of(self.revisions.as_deref(), scene.revisions.as_deref(), same_place);
         let vouched = vouched.as_ref();
         // The cache holds nothing recorded from this camera (every primary ray differs from
         // the logged ones), and since the last render nothing but the camera changed: a camera
@@ -215,6 +216,7 @@ impl PrimaryCache {
         }
         self.inputs = Some((scene.materials.clone(), inputs));
         self.revisions = scene.revisions.clone();
+        self.origin = scene.origin;
         self.values = scene.settings.view == View::Shaded;
         self.lights = scene.lights.clone();
         self.albedos = scene.materials.iter().map(|m| m.albedo).collect();

@@ -129,8 +129,10 @@ pub struct PrimaryCache {
     last_change: Vec<u32>,
     last_albedo_change: Vec<u32>,
     inputs: Option<(Vec<Material>, ShadingInputs)>,
-    /// The edit counters of the scene `inputs` came from ([`crate::scene::Scene::revisions`]).
+    /// The edit counters of the scene `inputs` came from ([`crate::scene::Scene::revisions`]),
+    /// and its local origin.
     revisions: Option<Arc<crate::scene::EditRevisions>>,
+    origin: glam::DVec3,
     /// The emissions and the materials' albedos values are resolved under in this render.
     lights: Vec<Light>,
     albedos: Vec<Vec3>,
