@@ -172,6 +172,8 @@ pub fn alpha_from_roughness(roughness: f32) -> f32 {
 impl Material {
     /// Whether both read the same decoded images (by identity), the one part of a built
     /// material its description does not fix: a texture file rewritten on disk is read again.
+    /// Images the builder derives anew at each build (a scaled emission or roughness-metallic
+    /// map) never count as the same, as they never compare equal.
     pub fn same_images(&self, other: &Material) -> bool {
         let image = |m: &Material| {
             [

@@ -124,7 +124,8 @@ impl Document {
     /// Runs `f` on the description as an edit of `scope`: if the part `scope` names changed,
     /// the edit is recorded (as [`Edit::Exposure`] when a render-settings edit changed the
     /// exposure alone) and, at the first edit of a gesture, the description as it was is kept
-    /// for undo. `f` must change nothing outside that part (a debug build checks it).
+    /// for undo. `f` must change nothing outside that part (a debug build checks it): the
+    /// part's edit counter is the only one moved, and the re-shading cache trusts the others.
     pub(super) fn edit<R>(&mut self, scope: Edit, f: impl FnOnce(&mut SceneDesc) -> R) -> R {
         let before = Part::of(&self.desc, scope);
         #[cfg(debug_assertions)]
@@ -192,6 +193,8 @@ impl Document {
 
     /// Takes `desc`, saved to a new folder with its relative paths made absolute (the same
     /// files): neither an edit nor a replacement, so the edits of this frame still go out.
+    /// The texture paths' text changed, so every counter moves (the next render compares
+    /// every material once, which is cheap, rather than trust paths that were rewritten).
     pub(super) fn saved_as(&mut self, desc: SceneDesc) {
         self.desc = desc;
         self.recount_all();

@@ -873,8 +873,9 @@ fn a_texture_rewritten_under_its_counter_is_re_shaded() {
     let (before, _) = render_cached(&s0, &cache);
     write([20, 20, 250], 0);
     let s1 = counted(builder.build(&base, &src).expect("builds"), &revisions);
-    cache.prepare(&s1, Skips::default());
+    assert!(cache.prepare(&s1, Skips::default()), "same geometry: the logs are kept");
     let (after, _) = render_cached(&s1, &cache);
     assert_same_bits(&after, &fresh(&s1), "rewritten texture");
     assert!(before.pixels != after.pixels, "the new texture shows");
+    assert!(cache.reused().pixels > 0, "the pixels that never see the ball are kept");
 }
