@@ -86,7 +86,7 @@ impl BuildThread {
             let fresh = || reporting_builder(&thread_loading, &wake);
             let mut builder = fresh();
             // The last scene built from an edit, which a camera edit moves the camera of.
-            let mut last: LastBuild = None;
+            let mut last: Option<LastBuild> = None;
             while let Ok(mut req) = req_rx.recv() {
                 // Only the newest edit matters (a camera edit after skipped ones still builds
                 // anew: `with_camera` compares the descriptions); an open is never skipped.
@@ -127,17 +127,17 @@ impl BuildThread {
     }
 }
 
-/// The scene the last edit request built, with the description and source it was built from:
-/// a camera edit moves its camera ([`SceneBuilder::with_camera`], which checks that nothing
+/// A scene an edit request built, with the description and source it was built from: a
+/// camera edit moves its camera ([`SceneBuilder::with_camera`], which checks that nothing
 /// else differs).
-type LastBuild = Option<(Scene, SceneDesc, SceneSource)>;
+type LastBuild = (Scene, SceneDesc, SceneSource);
 
 /// Builds, containing a panic in the builder (a bug, never user input) as an error; the
 /// builder's caches are dropped in that case. `last` is what the previous edit request built
 /// (None after an error), kept for the next camera edit.
 fn build(
     builder: &mut SceneBuilder,
-    last: &mut LastBuild,
+    last: &mut Option<LastBuild>,
     req: BuildRequest,
     fresh: &dyn Fn() -> SceneBuilder,
 ) -> Built {
@@ -171,11 +171,7 @@ fn build(
     }
 }
 
-fn build_unchecked(
-    builder: &mut SceneBuilder,
-    prev: Option<&(Scene, SceneDesc, SceneSource)>,
-    req: BuildRequest,
-) -> Built {
+fn build_unchecked(builder: &mut SceneBuilder, prev: Option<&LastBuild>, req: BuildRequest) -> Built {
     let start = Instant::now();
     let mut fit = None;
     let (id, opened, result) = match req {

@@ -96,14 +96,20 @@ fn same_counter(before: &[u64], now: &[u64], i: usize) -> bool {
     matches!((before.get(i), now.get(i)), (Some(a), Some(b)) if a == b)
 }
 
-/// Whether `now` may differ from `before` (material `i` of two scenes): compared unless
-/// `vouched` says its description did not change and it reads the same images.
-fn material_changed(vouched: Option<&Vouched>, i: usize, before: &Material, now: &Material) -> bool {
-    if vouched.is_some_and(|v| v.material(i)) && before.same_images(now) {
-        debug_assert!(before == now, "material {i} changed but its edit counter did not");
+/// Whether entry `i` of a list (a `what`) may differ between two scenes: compared unless
+/// `vouched` (its edit counter did not move), which a debug build checks.
+fn entry_changed<T: PartialEq>(vouched: bool, what: &str, i: usize, before: &T, now: &T) -> bool {
+    if vouched {
+        debug_assert!(before == now, "{what} {i} changed but its edit counter did not");
         return false;
     }
     before != now
+}
+
+/// [`entry_changed`] for material `i`: vouched for only while it also reads the same images.
+fn material_changed(vouched: Option<&Vouched>, i: usize, before: &Material, now: &Material) -> bool {
+    let vouched = vouched.is_some_and(|v| v.material(i)) && before.same_images(now);
+    entry_changed(vouched, "material", i, before, now)
 }
 
 /// Whether any material differs between the lists.
@@ -116,17 +122,14 @@ fn materials_changed(vouched: Option<&Vouched>, before: &[Material], now: &[Mate
             .any(|(i, (a, b))| material_changed(vouched, i, a, b))
 }
 
-/// Whether any light differs between the lists (as [`ShadingInputs`] holds them), compared
-/// unless `vouched` says its description did not change.
+/// Whether any light differs between the lists (as [`ShadingInputs`] holds them).
 fn lights_changed(vouched: Option<&Vouched>, before: &[Light], now: &[Light]) -> bool {
     before.len() != now.len()
-        || before.iter().zip(now).enumerate().any(|(i, (a, b))| {
-            if vouched.is_some_and(|v| v.light(i)) {
-                debug_assert!(a == b, "light {i} changed but its edit counter did not");
-                return false;
-            }
-            a != b
-        })
+        || before
+            .iter()
+            .zip(now)
+            .enumerate()
+            .any(|(i, (a, b))| entry_changed(vouched.is_some_and(|v| v.light(i)), "light", i, a, b))
 }
 
 impl PrimaryCache {
