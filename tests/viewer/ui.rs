@@ -870,31 +870,47 @@ fn gizmo_view(
 /// panel whose numbers grow as the drag edits them can move the viewport a few points, and a
 /// hand follows the image, not the screen.
 fn drag(h: &mut Harness<'static, GlintApp>, from: (f32, f32), to: (f32, f32)) {
-    let screen = |h: &Harness<'static, GlintApp>, (x, y): (f32, f32)| {
-        let app = h.state();
-        let rect = app.image_rect().expect("drawn");
-        rect.min + egui::vec2(x, y) * (rect.width() / app.render.image.width as f32)
-    };
     let button = |pos, pressed| egui::Event::PointerButton {
         pos,
         button: egui::PointerButton::Primary,
         pressed,
         modifiers: egui::Modifiers::NONE,
     };
-    let p = screen(h, from);
-    h.input_mut().events.push(egui::Event::PointerMoved(p));
-    h.step();
+    let p = aim(h, from);
     h.input_mut().events.push(button(p, true));
     h.step();
-    for k in 1..=10 {
+    for k in 1..10 {
         let t = k as f32 / 10.0;
-        let p = screen(h, (from.0 + (to.0 - from.0) * t, from.1 + (to.1 - from.1) * t));
+        let p = film_to_screen(h, (from.0 + (to.0 - from.0) * t, from.1 + (to.1 - from.1) * t));
         h.input_mut().events.push(egui::Event::PointerMoved(p));
         h.step();
     }
-    let p = screen(h, to);
+    let p = aim(h, to);
     h.input_mut().events.push(button(p, false));
     h.step();
+}
+
+/// Where film position `p` is on the screen in the image as last drawn.
+fn film_to_screen(h: &Harness<'static, GlintApp>, (x, y): (f32, f32)) -> egui::Pos2 {
+    let app = h.state();
+    let rect = app.image_rect().expect("drawn");
+    rect.min + egui::vec2(x, y) * (rect.width() / app.render.image.width as f32)
+}
+
+/// Moves the pointer to film position `p` and, while the frame that took the move laid the
+/// image out elsewhere (a panel's numbers or status changed its width), aims again, as a hand
+/// would: a press or release there then lands on `p`. Returns the screen position.
+fn aim(h: &mut Harness<'static, GlintApp>, p: (f32, f32)) -> egui::Pos2 {
+    for _ in 0..8 {
+        let before = h.state().image_rect();
+        let at = film_to_screen(h, p);
+        h.input_mut().events.push(egui::Event::PointerMoved(at));
+        h.step();
+        if h.state().image_rect() == before {
+            break;
+        }
+    }
+    film_to_screen(h, p)
 }
 
 /// E picks the rotate gizmo: dragging along the y ring from one of its points to the point
