@@ -54,7 +54,7 @@ fn laine_karras(mut x: u32, seed: u32) -> u32 {
 
 /// Nested uniform scramble of a 32-bit fixed-point value (bits reversed so the hash's
 /// low-to-high dependence becomes high-to-low).
-#[inline]
+#[cfg(test)]
 fn owen_scramble(x: u32, seed: u32) -> u32 {
     laine_karras(x.reverse_bits(), seed).reverse_bits()
 }
@@ -118,7 +118,8 @@ fn sobol_y_reversed(i: u32) -> u32 {
     byte(0) ^ byte(1) ^ byte(2) ^ byte(3)
 }
 
-#[inline]
+/// Maps a 0.32 fixed-point value to [0, 1) (what [`reversed_units`] does in a vector).
+#[cfg(test)]
 fn to_unit(x: u32) -> f32 {
     (x >> 8) as f32 * (1.0 / (1u32 << 24) as f32)
 }
@@ -138,29 +139,94 @@ impl PixelSampler {
         }
     }
 
+    /// Sample `index` of the pixel, whose points every dimension pair reads.
+    #[inline]
+    pub fn sample(&self, index: u32) -> PixelSample {
+        PixelSample {
+            pixel_hash: self.pixel_hash,
+            index_reversed: index.reverse_bits(),
+        }
+    }
+
     /// The position inside the pixel of sample `index`, each coordinate in [0, 1).
     #[inline]
     pub fn pixel_offset(&self, index: u32) -> (f32, f32) {
-        self.dimension_2d(index, 0)
+        self.sample(index).pixel_offset()
     }
 
     /// The 2D point of sample `index` in dimension pair `dim` (0: pixel position, then lens,
     /// area lights, ...).
     #[inline]
     pub fn dimension_2d(&self, index: u32, dim: u32) -> (f32, f32) {
+        self.sample(index).dimension_2d(dim)
+    }
+}
+
+/// One sample of a pixel: its points in every dimension pair. A path asks for several
+/// pairs of the same sample, so the index's bit reversal (the first step of its Owen
+/// scramble) is done once here.
+#[derive(Clone, Copy, Debug)]
+pub struct PixelSample {
+    pixel_hash: u64,
+    index_reversed: u32,
+}
+
+impl Default for PixelSample {
+    /// Sample 0 of pixel (0, 0) under seed 0.
+    fn default() -> Self {
+        PixelSampler::new(0, 0, 0).sample(0)
+    }
+}
+
+impl PixelSample {
+    /// The position inside the pixel, each coordinate in [0, 1).
+    #[inline]
+    pub fn pixel_offset(&self) -> (f32, f32) {
+        self.dimension_2d(0)
+    }
+
+    /// The 2D point in dimension pair `dim` (0: pixel position, then lens, area lights, ...).
+    #[inline]
+    pub fn dimension_2d(&self, dim: u32) -> (f32, f32) {
         let h = hash4_finish(self.pixel_hash, 0x5a3c, dim);
-        let shuffled = owen_scramble(index, h as u32);
+        // `owen_scramble(index, h as u32)`, its first reversal done once per sample.
+        let shuffled = laine_karras(self.index_reversed, h as u32).reverse_bits();
         let sx = (h >> 32) as u32;
         let sy = mix64(h) as u32;
         // `owen_scramble(x, sx)` and `owen_scramble(y, sy)` for `(x, y) = sobol_2d(shuffled)`,
         // without the reversals that cancel: x is `shuffled` reversed, and y is taken
         // reversed from the tables (bit reversal distributes over XOR).
         let (x, y_reversed) = (shuffled, sobol_y_reversed(shuffled));
-        (
-            to_unit(laine_karras(x, sx).reverse_bits()),
-            to_unit(laine_karras(y_reversed, sy).reverse_bits()),
-        )
+        reversed_units(laine_karras(x, sx), laine_karras(y_reversed, sy))
     }
+}
+
+/// `(to_unit(a.reverse_bits()), to_unit(b.reverse_bits()))`, both at once in one vector: a
+/// byte shuffle reverses the bits of every byte (a nibble table each way), another the bytes
+/// of each word. A scalar reversal is 17 instructions a value on x86-64 without GFNI, and
+/// these two were a fifth of the sampler's instructions.
+#[inline]
+fn reversed_units(a: u32, b: u32) -> (f32, f32) {
+    use wide::{f32x4, i32x4, u8x16, u32x4};
+    // The nibble n reversed, placed in the high half of a byte, and in the low half.
+    const REVERSED_TO_HIGH: u8x16 = u8x16::from_array([
+        0x00, 0x80, 0x40, 0xc0, 0x20, 0xa0, 0x60, 0xe0, 0x10, 0x90, 0x50, 0xd0, 0x30, 0xb0, 0x70, 0xf0,
+    ]);
+    const REVERSED_TO_LOW: u8x16 = u8x16::from_array([
+        0x0, 0x8, 0x4, 0xc, 0x2, 0xa, 0x6, 0xe, 0x1, 0x9, 0x5, 0xd, 0x3, 0xb, 0x7, 0xf,
+    ]);
+    const BYTES_OF_EACH_WORD_REVERSED: u8x16 =
+        u8x16::from_array([3, 2, 1, 0, 7, 6, 5, 4, 11, 10, 9, 8, 15, 14, 13, 12]);
+    let words = u32x4::from_array([a, b, 0, 0]);
+    let low: u8x16 = wide::bytemuck::cast(words & u32x4::splat(0x0f0f_0f0f));
+    let high: u8x16 = wide::bytemuck::cast(words.unbounded_shr_scalar(4) & u32x4::splat(0x0f0f_0f0f));
+    let bytes_reversed = REVERSED_TO_HIGH.shuffle(low) | REVERSED_TO_LOW.shuffle(high);
+    let reversed: u32x4 = wide::bytemuck::cast(bytes_reversed.shuffle(BYTES_OF_EACH_WORD_REVERSED));
+    // `to_unit`: the top 24 bits, exact in an f32 (so signed conversion is the same).
+    let top: i32x4 = wide::bytemuck::cast(reversed.unbounded_shr_scalar(8));
+    let units = top.round_float() * f32x4::splat(1.0 / (1u32 << 24) as f32);
+    let [x, y, _, _] = units.to_array();
+    (x, y)
 }
 
 #[cfg(test)]
@@ -188,6 +254,26 @@ mod tests {
                     );
                 }
             }
+        }
+    }
+
+    /// The vector reversal is the scalar one, on edge values and a hashed stream.
+    #[test]
+    fn reversed_units_match_the_scalar_reversal() {
+        let mut h = 0x0123_4567_89ab_cdefu64;
+        let hashed = (0..100_000).map(|_| {
+            h = mix64(h);
+            ((h >> 32) as u32, h as u32)
+        });
+        let edges = [(0, u32::MAX), (1, 1 << 31), (0xff, 0xff00), (0x8000_0001, 0x7fff_fffe)];
+        for (a, b) in edges.into_iter().chain(hashed) {
+            let (x, y) = reversed_units(a, b);
+            let (ex, ey) = (to_unit(a.reverse_bits()), to_unit(b.reverse_bits()));
+            assert_eq!(
+                (x.to_bits(), y.to_bits()),
+                (ex.to_bits(), ey.to_bits()),
+                "{a:#x} {b:#x}"
+            );
         }
     }
 

@@ -7,8 +7,8 @@
 //! Knows nothing of the GUI: the viewer and `glint inspect` both draw from [`RayTree`].
 
 use super::integrator::{
-    Branch, DielectricRecord, EMITTER_LIGHT, ENVIRONMENT_LIGHT, NoteKind, RayKind, RayRecorder, SampleKey,
-    ShadowRecord, Skips, Tracer,
+    Branch, DielectricRecord, EMITTER_LIGHT, ENVIRONMENT_LIGHT, NoteKind, RayKind, RayRecorder, ShadowRecord, Skips,
+    Tracer,
 };
 use super::stats::RayCounters;
 use crate::math::Ray;
@@ -497,14 +497,14 @@ pub fn inspect_pixel(
         return Err(InspectError::PixelOutside { x, y, width, height });
     }
     // The same sample point as `render::trace_sample` (a test holds the two together).
-    let sampler = PixelSampler::new(scene.settings.seed, x, y);
-    let (u, v) = sampler.pixel_offset(sample);
-    let lens = sampler.dimension_2d(sample, 1);
+    let key = PixelSampler::new(scene.settings.seed, x, y).sample(sample);
+    let (u, v) = key.pixel_offset();
+    let lens = key.dimension_2d(1);
     let ray = scene.camera.generate_ray(x as f32 + u, y as f32 + v, lens);
     let tracer = Tracer {
         scene,
         skips,
-        sample: SampleKey { sampler, index: sample },
+        sample: key,
     };
     let mut rec = TreeRecorder::new(scene, names);
     let mut c = RayCounters::default();

@@ -14,7 +14,7 @@ use super::stats::RayCounters;
 use crate::math::Ray;
 use crate::math::float::gamma;
 use crate::math::float::offset_ray_origin;
-use crate::math::sampling::PixelSampler;
+use crate::math::sampling::PixelSample;
 use crate::scene::geometry::{Hit, NO_INSTANCE, PrimRef, SurfaceHit, TraversalCost};
 use crate::scene::material::SurfacePoint;
 use crate::scene::{Material, Scene};
@@ -237,26 +237,10 @@ impl RayRecorder for NoRecorder {
 pub struct Tracer<'a> {
     pub scene: &'a Scene,
     pub skips: Skips,
-    /// The camera sample being traced; area lights take their sample points from it.
-    pub sample: SampleKey,
-}
-
-/// Which camera sample a tracer works on: (seed, pixel) through the sampler, and the index.
-/// Area lights use dimension pairs `2 + light + 16 * depth` of it (0: pixel, 1: lens), so
-/// their points are stratified across a pixel's samples and the image stays deterministic.
-#[derive(Clone, Copy, Debug)]
-pub struct SampleKey {
-    pub sampler: PixelSampler,
-    pub index: u32,
-}
-
-impl Default for SampleKey {
-    fn default() -> Self {
-        Self {
-            sampler: PixelSampler::new(0, 0, 0),
-            index: 0,
-        }
-    }
+    /// The camera sample being traced: (seed, pixel, index). Area lights take their points
+    /// from dimension pairs `2 + light + 16 * depth` of it (0: pixel, 1: lens), so they are
+    /// stratified across a pixel's samples and the image stays deterministic.
+    pub sample: PixelSample,
 }
 
 impl<'a> Tracer<'a> {
@@ -264,7 +248,7 @@ impl<'a> Tracer<'a> {
         Self {
             scene,
             skips: Skips::default(),
-            sample: SampleKey::default(),
+            sample: PixelSample::default(),
         }
     }
 
@@ -648,8 +632,7 @@ impl<'a> Tracer<'a> {
         let albedo = surface.albedo;
         for (li, light) in self.scene.lights.iter().enumerate() {
             let u = if light.is_area() {
-                let key = &self.sample;
-                key.sampler.dimension_2d(key.index, 2 + li as u32 + 16 * depth)
+                self.sample.dimension_2d(2 + li as u32 + 16 * depth)
             } else {
                 (0.5, 0.5)
             };
@@ -744,13 +727,8 @@ impl<'a> Tracer<'a> {
         depth: u32,
         c: &mut RayCounters,
     ) -> Vec3 {
-        let key = &self.sample;
         let dim = WHITTED_EMITTER_DIMS + depth;
-        let Some(es) = self
-            .scene
-            .emitters
-            .sample(si.p, key.sampler.dimension_2d(key.index, dim))
-        else {
+        let Some(es) = self.scene.emitters.sample(si.p, self.sample.dimension_2d(dim)) else {
             return Vec3::ZERO;
         };
         let cos = n.dot(es.wi);

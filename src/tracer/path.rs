@@ -16,7 +16,7 @@
 //! specular chains and lights nothing.
 //!
 //! Random numbers: vertex `k` uses dimension pairs `2 + 32 k + slot` of the camera sample
-//! ([`SampleKey`](super::integrator::SampleKey)), so images are deterministic for any thread
+//! ([`PixelSample`](crate::math::sampling::PixelSample)), so images are deterministic for any thread
 //! count.
 
 use super::bsdf::Bsdf;
@@ -79,9 +79,8 @@ impl Tracer<'_> {
     /// The 2D sample point for `slot` of path vertex `vertex`.
     #[inline]
     fn path_sample(&self, vertex: u32, slot: u32) -> (f32, f32) {
-        let key = &self.sample;
-        key.sampler
-            .dimension_2d(key.index, 2 + DIMS_PER_VERTEX * vertex + slot.min(DIMS_PER_VERTEX - 1))
+        self.sample
+            .dimension_2d(2 + DIMS_PER_VERTEX * vertex + slot.min(DIMS_PER_VERTEX - 1))
     }
 
     /// Radiance along a camera ray, by path tracing.

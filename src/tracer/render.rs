@@ -7,7 +7,7 @@
 //! with the same bits and no result buffers to fill and copy.
 
 use super::film::{Film, FilmTile, PixelAccum};
-use super::integrator::{NoRecorder, RayRecorder, SampleKey, Skips, Tracer};
+use super::integrator::{NoRecorder, RayRecorder, Skips, Tracer};
 use super::reshade::{CachedTree, PrimaryCache};
 use super::schedule::{Pass, schedule};
 use super::stats::RayCounters;
@@ -107,19 +107,16 @@ pub fn trace_sample_rec<R: RayRecorder>(
 #[inline(always)]
 fn camera_sample<'a>(tracer: &Tracer<'a>, x: u32, y: u32, index: u32) -> (Ray, Tracer<'a>) {
     let scene = tracer.scene;
-    let sampler = PixelSampler::new(scene.settings.seed, x, y);
-    let (u, v) = sampler.pixel_offset(index);
+    let sample = PixelSampler::new(scene.settings.seed, x, y).sample(index);
+    let (u, v) = sample.pixel_offset();
     // A pinhole ignores the lens point: no second sample-point hash for it.
     let lens = if scene.camera.aperture_radius > 0.0 {
-        sampler.dimension_2d(index, 1)
+        sample.dimension_2d(1)
     } else {
         (0.5, 0.5)
     };
     let ray = scene.camera.generate_ray(x as f32 + u, y as f32 + v, lens);
-    let tracer = Tracer {
-        sample: SampleKey { sampler, index },
-        ..*tracer
-    };
+    let tracer = Tracer { sample, ..*tracer };
     (ray, tracer)
 }
 

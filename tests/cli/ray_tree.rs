@@ -5,10 +5,11 @@
 //! And `glint inspect` prints and writes the same tree.
 
 use glam::{DVec3, Vec3};
+use glint::math::sampling::PixelSample;
 use glint::scene::Scene;
 use glint::scene_desc::parse_scene_str;
 use glint::tracer::inspect::{RayNode, RayTree, SceneNames, inspect_pixel};
-use glint::tracer::integrator::{Branch, RayKind, SampleKey, Skips, Tracer};
+use glint::tracer::integrator::{Branch, RayKind, Skips, Tracer};
 use glint::tracer::render::{RenderOptions, render_image, trace_sample};
 use glint::tracer::{RayCounters, inspect::InspectError};
 use std::path::Path;
@@ -341,7 +342,7 @@ fn depth_limit_and_skips_are_noted() {
     let t = inspect_pixel(&s, &names, x, y, 1, Skips::NONE).expect("inside");
     let tracer = Tracer {
         skips: Skips::NONE,
-        sample: SampleKey::default(),
+        sample: PixelSample::default(),
         ..Tracer::new(&s)
     };
     let l = trace_sample(&tracer, x, y, 1, &mut RayCounters::default());
