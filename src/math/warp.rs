@@ -100,6 +100,8 @@ pub struct Distribution1D {
     weights: Vec<f32>,
     /// `cdf[i]` is the total of bins `0..i` over the sum (length `n + 1`, ends at 1).
     cdf: Vec<f32>,
+    /// Each bin's weight over the sum (0 when the sum is), kept so a sample divides by nothing.
+    probability: Vec<f32>,
     sum: f64,
 }
 
@@ -128,7 +130,16 @@ impl Distribution1D {
         {
             *last = 1.0;
         }
-        Self { weights, cdf, sum }
+        let probability = weights
+            .iter()
+            .map(|&w| if sum > 0.0 { (w as f64 / sum) as f32 } else { 0.0 })
+            .collect();
+        Self {
+            weights,
+            cdf,
+            probability,
+            sum,
+        }
     }
 
     /// The number of bins.
@@ -153,10 +164,7 @@ impl Distribution1D {
     /// The probability of bin `i`.
     #[inline]
     pub fn probability(&self, i: usize) -> f32 {
-        match self.weights.get(i) {
-            Some(&w) if self.sum > 0.0 => (w as f64 / self.sum) as f32,
-            _ => 0.0,
-        }
+        self.probability.get(i).copied().unwrap_or(0.0)
     }
 
     /// The bin `u` in [0, 1) falls in (never a zero-weight bin), its probability, and `u`

@@ -30,6 +30,9 @@ enum EmitterPrim {
         /// Texture coordinates at the corners (read only with a `look`; NaN: none).
         uv: [Vec2; 3],
         look: u32,
+        /// The area density of a point sampled on it, its selection included
+        /// ([`Emitters::area_density`] of its radiance), kept so a sample divides by nothing.
+        density: f32,
     },
     Sphere {
         center: Vec3,
@@ -146,17 +149,25 @@ impl Emitters {
                     n: cross.normalize(),
                     uv: inst.blas.tri_uv.get(local).copied().unwrap_or([Vec2::NAN; 3]),
                     look: look(inst.slot_base + mtl),
+                    density: 0.0,
                 });
                 radiance.push(le);
                 weights.push(power(le, area));
             }
         }
-        Self {
+        let mut emitters = Self {
             prims,
             radiance,
             looks,
             pick: Distribution1D::new(weights),
+        };
+        for k in 0..emitters.prims.len() {
+            let d = emitters.area_density(emitters.radiance[k]);
+            if let EmitterPrim::Triangle { density, .. } = &mut emitters.prims[k] {
+                *density = d;
+            }
         }
+        emitters
     }
 
     /// Whether there is anything to sample.
@@ -179,7 +190,13 @@ impl Emitters {
         let u = (u0, u.1);
         let le = self.radiance[k];
         match self.prims[k] {
-            EmitterPrim::Triangle { p: v, n, uv, look } => {
+            EmitterPrim::Triangle {
+                p: v,
+                n,
+                uv,
+                look,
+                density,
+            } => {
                 let (b0, b1) = square_to_triangle(u);
                 let x = b0 * v[0] + b1 * v[1] + (1.0 - b0 - b1) * v[2];
                 let to = x - p;
@@ -203,7 +220,7 @@ impl Emitters {
                     wi,
                     distance,
                     radiance,
-                    pdf: self.area_density(le) * d2 / cos_l,
+                    pdf: density * d2 / cos_l,
                 })
             }
             EmitterPrim::Sphere {
