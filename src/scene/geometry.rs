@@ -108,6 +108,9 @@ pub struct SurfaceHit {
     pub n: Vec3,
     pub object: u32,
     pub slot: u32,
+    /// The mesh instance hit (its index in [`Geometry::instances`]), [`NO_INSTANCE`] for a
+    /// sphere: found once here, so the rays leaving the hit need no second lookup.
+    pub instance: u32,
     /// Texture coordinates: interpolated from the mesh's `vt`, or the sphere's
     /// latitude-longitude mapping; None on triangles without coordinates.
     pub uv: Option<Vec2>,
@@ -373,7 +376,7 @@ impl Geometry {
             .saturating_sub(1)
     }
 
-    /// The instance a ray leaving triangle hit `i` cannot hit again, or [`NO_INSTANCE`]: the
+    /// The instance a ray leaving a hit on instance `k`'s triangle cannot hit again, or [`NO_INSTANCE`]: the
     /// triangle's mesh lies in one plane, `ng` (the unit geometric normal the ray's origin
     /// was offset along, to the side of `side`) is that plane's normal, and the ray's
     /// direction `d` goes clearly to the same side (`offset_ray_origin` put the origin
@@ -381,14 +384,13 @@ impl Geometry {
     /// the plane). Rays within 1e-4 of parallel to the plane, or off a degenerate triangle
     /// (whose `ng` is not the plane's), are tested as usual.
     #[inline]
-    pub fn plane_left_behind(&self, i: u32, ng: Vec3, side: Vec3, d: Vec3) -> u32 {
-        let k = self.instance_index(i);
-        let Some(plane) = self.instances.get(k).and_then(|inst| inst.plane_normal) else {
+    pub fn plane_left_behind(&self, k: u32, ng: Vec3, side: Vec3, d: Vec3) -> u32 {
+        let Some(plane) = self.instances.get(k as usize).and_then(|inst| inst.plane_normal) else {
             return NO_INSTANCE;
         };
         let away = if side.dot(ng) < 0.0 { -d.dot(ng) } else { d.dot(ng) };
         if ng.dot(plane).abs() >= 0.999 && away > 1e-4 {
-            k as u32
+            k
         } else {
             NO_INSTANCE
         }
@@ -734,12 +736,15 @@ impl Geometry {
                     n: ng,
                     object: s.object,
                     slot: s.slot,
+                    instance: NO_INSTANCE,
                     uv,
                     color: None,
                 }
             }
             PrimRef::Triangle(i) => {
-                let (inst, local) = self.instance_of(i);
+                let k = self.instance_index(i);
+                let inst = &self.instances[k];
+                let local = (i - inst.first_tri) as usize;
                 let blas = &inst.blas;
                 let [p0, p1, p2] = blas.tri_p[local];
                 let b0 = 1.0 - hit.b1 - hit.b2;
@@ -798,6 +803,7 @@ impl Geometry {
                     n,
                     object,
                     slot: inst.slot_base + local_slot,
+                    instance: k as u32,
                     uv,
                     color,
                 }

@@ -374,19 +374,7 @@ impl<'a> Tracer<'a> {
         if local_w > 0.0 || !self.skips.zero_weight_branches {
             let shadow_from = self.shadow_origin(&hit, &si, ng);
             l = self
-                .direct(
-                    &hit,
-                    &si,
-                    shadow_from,
-                    m,
-                    n,
-                    ng,
-                    wo,
-                    depth,
-                    c,
-                    rec,
-                    diffuse.as_deref_mut(),
-                )
+                .direct(&si, shadow_from, m, n, ng, wo, depth, c, rec, diffuse.as_deref_mut())
                 .scaled(local_w);
             for d in diffuse.into_iter().flatten() {
                 *d *= local_w;
@@ -420,7 +408,7 @@ impl<'a> Tracer<'a> {
             // the mirror weight, tinted by the Fresnel reflectance.
             if (throughput * w).max_element() >= cutoff && w.max_element() > 0.0 {
                 let wr = self.reflected_dir(wo, n, ng, c);
-                let child = self.spawn(&hit, &si, ng, wr);
+                let child = self.spawn(&si, ng, wr);
                 c.reflection += 1;
                 let mirror = self.branch(
                     Branch::Mirror,
@@ -437,7 +425,7 @@ impl<'a> Tracer<'a> {
             }
         } else if worth(m.reflectivity) {
             let wr = self.reflected_dir(wo, n, ng, c);
-            let child = self.spawn(&hit, &si, ng, wr);
+            let child = self.spawn(&si, ng, wr);
             c.reflection += 1;
             let tp = throughput * m.reflectivity;
             let mirror = self.branch(Branch::Mirror, &child, depth + 1, tp, m.reflectivity, c, rec);
@@ -446,19 +434,7 @@ impl<'a> Tracer<'a> {
             note_cutoff(rec, Branch::Mirror, throughput * m.reflectivity, cutoff);
         }
         if worth(m.transparency) {
-            let d = self.dielectric(
-                &hit,
-                &si,
-                m,
-                wo,
-                n,
-                ng,
-                front,
-                depth,
-                throughput * m.transparency,
-                c,
-                rec,
-            );
+            let d = self.dielectric(&si, m, wo, n, ng, front, depth, throughput * m.transparency, c, rec);
             l.add_scaled(&d, m.transparency);
         } else if R::ACTIVE && m.transparency > 0.0 {
             note_cutoff(rec, Branch::Refraction, throughput * m.transparency, cutoff);
@@ -470,7 +446,6 @@ impl<'a> Tracer<'a> {
     #[allow(clippy::too_many_arguments)]
     fn dielectric<R: RayRecorder>(
         &self,
-        hit: &Hit,
         si: &SurfaceHit,
         m: &crate::scene::Material,
         wo: Vec3,
@@ -508,7 +483,7 @@ impl<'a> Tracer<'a> {
         if (f > 0.0 || !self.skips.zero_weight_branches) && (throughput * f).max_element() >= cutoff {
             let wr = self.reflected_dir(wo, n, ng, c);
             c.reflection += 1;
-            let (ray, factor) = (self.spawn(hit, si, ng, wr), m.transparency * f);
+            let (ray, factor) = (self.spawn(si, ng, wr), m.transparency * f);
             let reflected = self.branch(
                 Branch::DielectricReflection,
                 &ray,
@@ -526,7 +501,7 @@ impl<'a> Tracer<'a> {
             let kt = 1.0 - f;
             if (kt > 0.0 || !self.skips.zero_weight_branches) && (throughput * kt).max_element() >= cutoff {
                 c.refraction += 1;
-                let (ray, factor) = (self.spawn(hit, si, ng, wt), m.transparency * kt / (eta * eta));
+                let (ray, factor) = (self.spawn(si, ng, wt), m.transparency * kt / (eta * eta));
                 let li = self.branch(Branch::Refraction, &ray, depth + 1, throughput * kt, factor, c, rec);
                 l.add_scaled(&li, kt / (eta * eta));
             } else if R::ACTIVE && kt > 0.0 {
@@ -592,20 +567,19 @@ impl<'a> Tracer<'a> {
     /// A secondary ray leaving the surface toward `w`, its origin offset by the hit point's
     /// error bound to the side `w` goes, and the instance it cannot hit.
     #[inline(always)]
-    pub(super) fn spawn(&self, hit: &Hit, si: &SurfaceHit, ng: Vec3, w: Vec3) -> (Ray, u32) {
+    pub(super) fn spawn(&self, si: &SurfaceHit, ng: Vec3, w: Vec3) -> (Ray, u32) {
         let ray = Ray::new(offset_ray_origin(si.p, si.p_error, ng, w), w);
-        (ray, self.left_behind(hit, ng, w, w))
+        (ray, self.left_behind(si, ng, w, w))
     }
 
-    /// The instance a ray leaving `hit` (its origin offset along `ng` to the side of `side`)
+    /// The instance a ray leaving `si` (its origin offset along `ng` to the side of `side`)
     /// in direction `d` cannot hit, when that skip is on.
     #[inline]
-    pub(super) fn left_behind(&self, hit: &Hit, ng: Vec3, side: Vec3, d: Vec3) -> u32 {
-        match hit.prim {
-            PrimRef::Triangle(i) if self.skips.plane_left_behind => {
-                self.scene.geometry.plane_left_behind(i, ng, side, d)
-            }
-            _ => NO_INSTANCE,
+    pub(super) fn left_behind(&self, si: &SurfaceHit, ng: Vec3, side: Vec3, d: Vec3) -> u32 {
+        if self.skips.plane_left_behind && si.instance != NO_INSTANCE {
+            self.scene.geometry.plane_left_behind(si.instance, ng, side, d)
+        } else {
+            NO_INSTANCE
         }
     }
 
@@ -614,7 +588,6 @@ impl<'a> Tracer<'a> {
     #[allow(clippy::too_many_arguments)]
     fn direct<R: RayRecorder>(
         &self,
-        hit: &Hit,
         si: &SurfaceHit,
         shadow_from: ShadowOrigin,
         m: &crate::scene::Material,
@@ -660,7 +633,7 @@ impl<'a> Tracer<'a> {
             c.shadow += 1;
             let shadow_ray = Ray::new(o, d);
             let skip = if shadow_from.on_surface {
-                self.left_behind(hit, ng, ls.wi, d)
+                self.left_behind(si, ng, ls.wi, d)
             } else {
                 NO_INSTANCE
             };
@@ -706,7 +679,7 @@ impl<'a> Tracer<'a> {
             }
         }
         if !self.scene.emitters.is_empty() {
-            l.base += self.emitter_light(hit, si, &shadow_from, m, &surface, n, ng, wo, depth, c);
+            l.base += self.emitter_light(si, &shadow_from, m, &surface, n, ng, wo, depth, c);
         }
         l
     }
@@ -716,7 +689,6 @@ impl<'a> Tracer<'a> {
     #[allow(clippy::too_many_arguments)]
     fn emitter_light(
         &self,
-        hit: &Hit,
         si: &SurfaceHit,
         from: &ShadowOrigin,
         m: &Material,
@@ -732,7 +704,7 @@ impl<'a> Tracer<'a> {
             return Vec3::ZERO;
         };
         let cos = n.dot(es.wi);
-        if cos <= 0.0 || es.wi.dot(ng) <= 0.0 || !self.unoccluded(hit, si, from, ng, es.wi, es.distance, None, c) {
+        if cos <= 0.0 || es.wi.dot(ng) <= 0.0 || !self.unoccluded(si, from, ng, es.wi, es.distance, None, c) {
             return Vec3::ZERO;
         }
         brdf_at(m, surface, n, wo, es.wi) * es.radiance * (cos / es.pdf)

@@ -43,7 +43,6 @@ const SLOT_FIRST_LIGHT: u32 = 4;
 
 /// A path vertex as next-event estimation sees it.
 struct Vertex<'a> {
-    hit: &'a Hit,
     si: &'a SurfaceHit,
     from: &'a ShadowOrigin,
     /// The geometric normal on the side the path arrived from.
@@ -176,7 +175,6 @@ impl Tracer<'_> {
             if bsdf.has_smooth_lobe() {
                 let from = self.shadow_origin(&hit, &si, ng);
                 let at = Vertex {
-                    hit: &hit,
                     si: &si,
                     from: &from,
                     ng,
@@ -205,7 +203,7 @@ impl Tracer<'_> {
                 pdf: bs.pdf,
                 delta: bs.delta,
             };
-            (ray, skip) = self.spawn(&hit, &si, ng, bs.wi);
+            (ray, skip) = self.spawn(&si, ng, bs.wi);
             // Bounce `vertex + 1` has been sampled.
             if roulette {
                 let q = (beta.max_element() * eta_scale).min(0.95);
@@ -302,7 +300,7 @@ impl Tracer<'_> {
             if f.max_element() <= 0.0 {
                 continue;
             }
-            let visible = self.unoccluded(at.hit, at.si, at.from, at.ng, ls.wi, ls.distance, Some(li), c);
+            let visible = self.unoccluded(at.si, at.from, at.ng, ls.wi, ls.distance, Some(li), c);
             let e = f * ls.irradiance * power_heuristic(ls.pdf, bsdf_pdf);
             if visible {
                 l += e;
@@ -317,7 +315,7 @@ impl Tracer<'_> {
         {
             let (f, bsdf_pdf) = bsdf.eval(at.wo, es.wi);
             if f.max_element() > 0.0 {
-                let visible = self.unoccluded(at.hit, at.si, at.from, at.ng, es.wi, es.distance, None, c);
+                let visible = self.unoccluded(at.si, at.from, at.ng, es.wi, es.distance, None, c);
                 let e = f * es.radiance * (power_heuristic(es.pdf, bsdf_pdf) / es.pdf);
                 if visible {
                     l += e;
@@ -344,7 +342,7 @@ impl Tracer<'_> {
         {
             let (f, bsdf_pdf) = bsdf.eval(at.wo, es.wi);
             if f.max_element() > 0.0 && es.pdf > 0.0 {
-                let visible = self.unoccluded(at.hit, at.si, at.from, at.ng, es.wi, f32::INFINITY, None, c);
+                let visible = self.unoccluded(at.si, at.from, at.ng, es.wi, f32::INFINITY, None, c);
                 let e = f * es.radiance * (power_heuristic(es.pdf, bsdf_pdf) / es.pdf);
                 if visible {
                     l += e;
@@ -383,7 +381,7 @@ impl Tracer<'_> {
         visible: bool,
         radiance: Vec3,
     ) {
-        let Some((ray, t_max, _)) = self.shadow_segment(at.hit, at.si, at.from, at.ng, wi, distance) else {
+        let Some((ray, t_max, _)) = self.shadow_segment(at.si, at.from, at.ng, wi, distance) else {
             return;
         };
         rec.shadow(&ShadowRecord {
@@ -407,7 +405,6 @@ impl Tracer<'_> {
     /// when the direction degenerates.
     fn shadow_segment(
         &self,
-        hit: &Hit,
         si: &SurfaceHit,
         from: &ShadowOrigin,
         ng: Vec3,
@@ -426,7 +423,7 @@ impl Tracer<'_> {
             return None;
         }
         let skip = if from.on_surface {
-            self.left_behind(hit, ng, wi, d)
+            self.left_behind(si, ng, wi, d)
         } else {
             NO_INSTANCE
         };
@@ -440,7 +437,6 @@ impl Tracer<'_> {
     #[inline]
     pub(super) fn unoccluded(
         &self,
-        hit: &Hit,
         si: &SurfaceHit,
         from: &ShadowOrigin,
         ng: Vec3,
@@ -449,7 +445,7 @@ impl Tracer<'_> {
         light: Option<usize>,
         c: &mut RayCounters,
     ) -> bool {
-        let Some((ray, t_max, skip)) = self.shadow_segment(hit, si, from, ng, wi, distance) else {
+        let Some((ray, t_max, skip)) = self.shadow_segment(si, from, ng, wi, distance) else {
             return false;
         };
         c.shadow += 1;

@@ -180,7 +180,7 @@ fn which_rays_leave_a_plane_behind() {
             ] {
                 let leaving = Ray::new(offset_ray_origin(si.p, si.p_error, ng, w), w);
                 let skip = match hit.prim {
-                    PrimRef::Triangle(i) => g.plane_left_behind(i, ng, w, w),
+                    PrimRef::Triangle(i) => g.plane_left_behind(g.instance_index(i) as u32, ng, w, w),
                     PrimRef::Sphere(_) => NO_INSTANCE,
                 };
                 let on_floor = matches!(hit.prim, PrimRef::Triangle(i) if g.instance_index(i) as u32 == floor);
