@@ -427,6 +427,17 @@ fn block_lanes<const ANY: bool>(r: &TriRay, b: &TriBlock, count: u32, t_max: f32
     let beyond = (det.simd_lt(zero) & t_scaled.simd_lt(tmd)) | (det.simd_gt(zero) & t_scaled.simd_gt(tmd));
     // Crosses the triangle's edges, not degenerate, not beyond t_max.
     let crossing = !((neg & pos) | det.simd_eq(zero) | beyond).to_bitmask() & valid & !zero_edge;
+    if crossing == 0 {
+        // No lane can be kept, so the error bounds below would decide nothing: most leaves a
+        // ray visits it misses (the boxes of a room's walls hold every other ray).
+        return BlockLanes {
+            sure: 0,
+            unsure: zero_edge,
+            t: zero,
+            e: [zero; 3],
+            inv_det: zero,
+        };
+    }
 
     let max_zt = az.abs().fast_max(bz.abs()).fast_max(cz.abs());
     let max_xt = ax.abs().fast_max(bx.abs()).fast_max(cx.abs());
