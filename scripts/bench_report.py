@@ -148,6 +148,24 @@ def convergence(d):
                   "adaptive sooner by (time)", "(samples)"], rows)
 
 
+def image_cost(d):
+    rows = []
+    for r in d["primary"]:
+        t = r["image_seconds"]
+        rows.append([f'primary only ({r["scene"]}, no lights, max_depth 0)', str(r["threads"]),
+                     f'{r["image_mrays_per_second"]:.2f} Mrays/s', f'{r["traversal_mrays_per_second"]:.2f} Mrays/s',
+                     f'{r["ratio"]:.2f}x (goal {r["goal"]}x)',
+                     f'traversal {100 * r["traversal_seconds"] / t:.0f}%, camera rays {100 * r["camera_seconds"] / t:.0f}%, '
+                     f'the rest {100 * r["rest_seconds"] / t:.0f}%'])
+    for r in d["path"]:
+        rows.append([f'path ({r["scene"]}, 1 spp)', str(r["threads"]),
+                     f'{r["mrays_per_second"]:.2f} Mrays/s, {r["samples_per_second"] / 1e6:.2f} Msamples/s', "-", "-",
+                     f'traversal {100 * r["traversal_share"]:.0f}%, sampling {100 * r["sampling_share"]:.0f}%, '
+                     f'shading {100 * r["shading_share"]:.0f}%'])
+    return table(["image (1280x720)", "threads", "image rate", "its rays' traversal alone", "ratio",
+                  "the image's time"], rows)
+
+
 def skips(d):
     rows = [[r["skip"], f(r["on_ms"], 1), f(r["off_ms"], 1), f"{(1 - r['on_ms'] / r['off_ms']) * 100:.0f}%",
              f"{r['rays_off'] / max(r['rays_on'], 1):.3f}", f"{r['max_abs_diff']:.1e}"] for r in d]
@@ -163,6 +181,7 @@ SECTIONS = {
     "path-vs-mitsuba": ("path_vs_mitsuba.json", path_vs_mitsuba),
     "convergence": ("convergence.json", convergence),
     "skips": ("skips.json", skips),
+    "image-cost": ("image_cost.json", image_cost),
 }
 
 
