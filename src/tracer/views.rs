@@ -71,19 +71,26 @@ pub fn view_value(scene: &Scene, view: View, ray: &Ray, far: f32) -> Vec3 {
             _ => Vec3::ZERO,
         };
     };
-    let si = scene.geometry.surface(ray, &hit, |o| scene.is_smooth(o));
+    let si = match view {
+        // The distance alone: no surface to reconstruct.
+        View::Depth => return Vec3::splat((hit.t / far).min(1.0)),
+        View::Shaded | View::Cost => return Vec3::ZERO,
+        View::Normals | View::GeometricNormals | View::Albedo => {
+            scene.geometry.surface(ray, &hit, |o| scene.is_smooth(o))
+        }
+    };
     // Show the side the camera sees (surfaces are two-sided); n stays in ng's hemisphere.
     let back = si.ng.dot(ray.d) > 0.0;
     let facing = |n: Vec3| if back { -n } else { n };
     match view {
         View::Normals => 0.5 * facing(si.n) + 0.5,
         View::GeometricNormals => 0.5 * facing(si.ng) + 0.5,
-        View::Depth => Vec3::splat((hit.t / far).min(1.0)),
         View::Albedo => {
             let m = scene.material_of(si.slot);
             m.albedo_at(si.uv, si.color) * m.local_weight() + Vec3::splat(m.reflectivity + m.transparency)
         }
-        View::Shaded | View::Cost => Vec3::ZERO,
+        // Answered above.
+        View::Depth | View::Shaded | View::Cost => Vec3::ZERO,
     }
 }
 
