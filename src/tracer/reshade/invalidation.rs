@@ -112,24 +112,21 @@ fn material_changed(vouched: Option<&Vouched>, i: usize, before: &Material, now:
     entry_changed(vouched, "material", i, before, now)
 }
 
+/// Whether the lists differ in length or `changed(i, before, now)` holds for some entry.
+fn any_changed<T>(before: &[T], now: &[T], changed: impl Fn(usize, &T, &T) -> bool) -> bool {
+    before.len() != now.len() || before.iter().zip(now).enumerate().any(|(i, (a, b))| changed(i, a, b))
+}
+
 /// Whether any material differs between the lists.
 fn materials_changed(vouched: Option<&Vouched>, before: &[Material], now: &[Material]) -> bool {
-    before.len() != now.len()
-        || before
-            .iter()
-            .zip(now)
-            .enumerate()
-            .any(|(i, (a, b))| material_changed(vouched, i, a, b))
+    any_changed(before, now, |i, a, b| material_changed(vouched, i, a, b))
 }
 
 /// Whether any light differs between the lists (as [`ShadingInputs`] holds them).
 fn lights_changed(vouched: Option<&Vouched>, before: &[Light], now: &[Light]) -> bool {
-    before.len() != now.len()
-        || before
-            .iter()
-            .zip(now)
-            .enumerate()
-            .any(|(i, (a, b))| entry_changed(vouched.is_some_and(|v| v.light(i)), "light", i, a, b))
+    any_changed(before, now, |i, a, b| {
+        entry_changed(vouched.is_some_and(|v| v.light(i)), "light", i, a, b)
+    })
 }
 
 impl PrimaryCache {
