@@ -376,13 +376,13 @@ impl Geometry {
             .saturating_sub(1)
     }
 
-    /// The instance a ray leaving a hit on instance `k`'s triangle cannot hit again, or [`NO_INSTANCE`]: the
-    /// triangle's mesh lies in one plane, `ng` (the unit geometric normal the ray's origin
-    /// was offset along, to the side of `side`) is that plane's normal, and the ray's
-    /// direction `d` goes clearly to the same side (`offset_ray_origin` put the origin
-    /// strictly on that side, past the hit point's error bound, so the ray moves away from
-    /// the plane). Rays within 1e-4 of parallel to the plane, or off a degenerate triangle
-    /// (whose `ng` is not the plane's), are tested as usual.
+    /// The instance a ray leaving a hit on a triangle of instance `k` cannot hit again, or
+    /// [`NO_INSTANCE`]: the triangle's mesh lies in one plane, `ng` (the unit geometric
+    /// normal the ray's origin was offset along, to the side of `side`) is that plane's
+    /// normal, and the ray's direction `d` goes clearly to the same side (`offset_ray_origin`
+    /// put the origin strictly on that side, past the hit point's error bound, so the ray
+    /// moves away from the plane). Rays within 1e-4 of parallel to the plane, or off a
+    /// degenerate triangle (whose `ng` is not the plane's), are tested as usual.
     #[inline]
     pub fn plane_left_behind(&self, k: u32, ng: Vec3, side: Vec3, d: Vec3) -> u32 {
         let Some(plane) = self.instances.get(k as usize).and_then(|inst| inst.plane_normal) else {

@@ -16,8 +16,8 @@
 //! specular chains and lights nothing.
 //!
 //! Random numbers: vertex `k` uses dimension pairs `2 + 32 k + slot` of the camera sample
-//! ([`PixelSample`](crate::math::sampling::PixelSample)), so images are deterministic for any thread
-//! count.
+//! ([`PixelSample`](crate::math::sampling::PixelSample)), so images are deterministic for
+//! any thread count.
 
 use super::bsdf::Bsdf;
 use super::integrator::{
