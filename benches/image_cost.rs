@@ -19,7 +19,7 @@
 
 use glam::Vec3;
 use glint::math::Ray;
-use glint::math::sampling::PixelSampler;
+use glint::math::sampling::{PixelSample, PixelSampler};
 use glint::scene::geometry::{NO_INSTANCE, TraversalCost};
 use glint::scene::{Scene, SceneBuilder, SceneSource};
 use glint::scene_desc::{SceneDesc, View};
@@ -58,6 +58,13 @@ fn render(scene: &Scene, threads: usize) -> glint::tracer::render::RenderOutput 
     render_image(scene, &opts, &|_| {})
 }
 
+/// The pinhole camera's ray through `sample`'s point in pixel `(x, y)`, as `render_image`
+/// makes it.
+fn camera_ray(scene: &Scene, x: u32, y: u32, sample: PixelSample) -> Ray {
+    let (u, v) = sample.pixel_offset();
+    scene.camera.generate_ray(x as f32 + u, y as f32 + v, (0.5, 0.5))
+}
+
 /// The camera ray of sample 0 of every pixel, row by row: what `render_image` traces first
 /// (the pixel's sample point through the camera), made on `pool`'s threads.
 fn camera_rays(scene: &Scene, pool: &rayon::ThreadPool) -> Vec<Ray> {
@@ -67,10 +74,7 @@ fn camera_rays(scene: &Scene, pool: &rayon::ThreadPool) -> Vec<Ray> {
         (0..h)
             .into_par_iter()
             .flat_map_iter(|y| {
-                (0..w).map(move |x| {
-                    let (u, v) = PixelSampler::new(scene.settings.seed, x, y).pixel_offset(0);
-                    scene.camera.generate_ray(x as f32 + u, y as f32 + v, (0.5, 0.5))
-                })
+                (0..w).map(move |x| camera_ray(scene, x, y, PixelSampler::new(scene.settings.seed, x, y).sample(0)))
             })
             .collect()
     })
@@ -86,8 +90,7 @@ fn camera_cost(scene: &Scene, pool: &rayon::ThreadPool) -> f32 {
             .map(|y| {
                 (0..w)
                     .map(|x| {
-                        let (u, v) = PixelSampler::new(scene.settings.seed, x, y).pixel_offset(0);
-                        let r = scene.camera.generate_ray(x as f32 + u, y as f32 + v, (0.5, 0.5));
+                        let r = camera_ray(scene, x, y, PixelSampler::new(scene.settings.seed, x, y).sample(0));
                         r.d.x + r.o.y
                     })
                     .sum::<f32>()
@@ -189,8 +192,7 @@ fn path_row(threads: usize, reps: usize) -> serde_json::Value {
             .map(|i| {
                 let (x, y) = (i % w, i / w);
                 let sample = PixelSampler::new(scene.settings.seed, x, y).sample(0);
-                let (u, v) = sample.pixel_offset();
-                let ray = scene.camera.generate_ray(x as f32 + u, y as f32 + v, (0.5, 0.5));
+                let ray = camera_ray(&scene, x, y, sample);
                 let tracer = Tracer {
                     sample,
                     ..Tracer::new(&scene)
