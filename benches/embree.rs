@@ -6,7 +6,11 @@
 //! `throughput`), and incoherent rays: from every primary hit, the bounce a path tracer makes,
 //! a cosine-distributed direction about the geometric normal (hash-based random numbers, so
 //! the same every run) from an origin offset off the surface, traced both closest hit and any
-//! hit (to infinity).
+//! hit (to infinity). Two more sets are traced by Glint a packet at a time
+//! (`Geometry::intersect_packet` / `occluded_packet`, 64 consecutive rays each): the primary
+//! rays reordered by 8x8 pixel blocks (`primary-8x8`) and the shadow rays of those blocks'
+//! hits (`shadow-8x8`); Embree traces them ray by ray, as every set (embreex binds no packet
+//! query).
 //!
 //! For each mesh the bench writes the world-space triangles (in Glint's order, so primitive
 //! ids compare directly) and every ray set to raw little-endian files under
@@ -45,9 +49,9 @@ use glint::math::float::offset_ray_origin;
 use glint::math::sampling::{hash4, unit_f32};
 use glint::math::warp::{Frame, square_to_cosine_hemisphere};
 use glint::scene::Geometry;
-use glint::scene::geometry::{PrimRef, TraversalCost};
+use glint::scene::geometry::{Hit, PrimRef, TraversalCost};
 use rayon::prelude::*;
-use scenes::{glint_bytes, glint_mesh_build, mrays, primary_rays, scenes, shadow_rays};
+use scenes::{HEIGHT, WIDTH, glint_bytes, glint_mesh_build, mrays, primary_rays, scenes, shadow_rays};
 use serde_json::{Value, json};
 use std::io::{BufRead, BufReader, Write};
 use std::path::{Path, PathBuf};
@@ -82,8 +86,30 @@ struct RaySet {
     /// The file the rays are written to (two sets may share one).
     file: &'static str,
     query: Query,
+    /// Glint traces the set through `Geometry::intersect_packet`, 64 consecutive rays (one
+    /// 8x8 pixel block) at a time; Embree, as every set, ray by ray.
+    packets: bool,
     rays: Vec<Ray>,
     t_max: Vec<f32>,
+}
+
+/// Pixels on a side of the blocks the packet set's rays are ordered in.
+const BLOCK: usize = 8;
+
+/// The primary rays (row-major over the image) reordered block by block, each 8x8 block's
+/// rays row-major within it: one packet each.
+fn in_blocks(primary: &[Ray]) -> Vec<Ray> {
+    let (w, h) = (WIDTH as usize, HEIGHT as usize);
+    assert!(w % BLOCK == 0 && h % BLOCK == 0 && primary.len() == w * h);
+    let mut out = Vec::with_capacity(primary.len());
+    for by in (0..h).step_by(BLOCK) {
+        for bx in (0..w).step_by(BLOCK) {
+            for y in by..by + BLOCK {
+                out.extend_from_slice(&primary[y * w + bx..y * w + bx + BLOCK]);
+            }
+        }
+    }
+    out
 }
 
 /// Per-ray results: the closest hit's (triangle, distance), or whether the ray is blocked.
@@ -114,21 +140,46 @@ fn incoherent_rays(g: &Geometry, primary: &[Ray]) -> Vec<Ray> {
 
 fn ray_sets(g: &Geometry, pool: &rayon::ThreadPool) -> Vec<RaySet> {
     let primary = primary_rays(g);
-    let (shadow, bounce) = pool.install(|| (shadow_rays(g, &primary), incoherent_rays(g, &primary)));
+    let blocks = in_blocks(&primary);
+    let (shadow, bounce, shadow_blocks) = pool.install(|| {
+        (
+            shadow_rays(g, &primary),
+            incoherent_rays(g, &primary),
+            shadow_rays(g, &blocks),
+        )
+    });
     let inf = |n: usize| vec![f32::INFINITY; n];
     let n = (primary.len(), bounce.len());
     vec![
         RaySet {
+            name: "primary-8x8",
+            file: "primary-8x8.rays",
+            query: Query::Closest,
+            packets: true,
+            t_max: inf(n.0),
+            rays: blocks,
+        },
+        RaySet {
             name: "primary",
             file: "primary.rays",
             query: Query::Closest,
+            packets: false,
             t_max: inf(n.0),
             rays: primary,
+        },
+        RaySet {
+            name: "shadow-8x8",
+            file: "shadow-8x8.rays",
+            query: Query::Occluded,
+            packets: true,
+            t_max: shadow_blocks.iter().map(|s| s.t_max).collect(),
+            rays: shadow_blocks.iter().map(|s| s.ray).collect(),
         },
         RaySet {
             name: "shadow",
             file: "shadow.rays",
             query: Query::Occluded,
+            packets: false,
             t_max: shadow.iter().map(|s| s.t_max).collect(),
             rays: shadow.iter().map(|s| s.ray).collect(),
         },
@@ -136,6 +187,7 @@ fn ray_sets(g: &Geometry, pool: &rayon::ThreadPool) -> Vec<RaySet> {
             name: "incoherent",
             file: "incoherent.rays",
             query: Query::Closest,
+            packets: false,
             t_max: inf(n.1),
             rays: bounce.clone(),
         },
@@ -143,6 +195,7 @@ fn ray_sets(g: &Geometry, pool: &rayon::ThreadPool) -> Vec<RaySet> {
             name: "incoherent",
             file: "incoherent.rays",
             query: Query::Occluded,
+            packets: false,
             t_max: inf(n.1),
             rays: bounce,
         },
@@ -301,8 +354,49 @@ fn glint_hit(g: &Geometry, r: &Ray, t_max: f32) -> Option<(u32, f32)> {
     }
 }
 
+/// The closest hits of a packet set (all limits infinite), 64 rays a packet.
+fn glint_packet_hits(g: &Geometry, rays: &[Ray]) -> Vec<Option<Hit>> {
+    let mut out = vec![None; rays.len()];
+    g.intersect_packet(rays, f32::INFINITY, &mut TraversalCost::default(), &mut out);
+    out
+}
+
+/// Which rays of a packet set are blocked, 64 rays a packet.
+fn glint_packet_blocked(g: &Geometry, rays: &[Ray], t_max: &[f32]) -> Vec<bool> {
+    let mut out = vec![false; rays.len()];
+    g.occluded_packet(rays, t_max, &mut out);
+    out
+}
+
 fn glint_results(g: &Geometry, s: &RaySet) -> Results {
     let pairs = || s.rays.par_iter().zip(&s.t_max);
+    if s.packets && s.query == Query::Occluded {
+        let blocked: Vec<bool> = s
+            .rays
+            .par_chunks(4096)
+            .zip(s.t_max.par_chunks(4096))
+            .flat_map_iter(|(r, t)| glint_packet_blocked(g, r, t))
+            .collect();
+        return Results::Occluded(blocked);
+    }
+    if s.packets {
+        assert!(s.t_max.iter().all(|t| t.is_infinite()));
+        let hits: Vec<Option<Hit>> = s
+            .rays
+            .par_chunks(4096)
+            .flat_map_iter(|c| glint_packet_hits(g, c))
+            .collect();
+        return Results::Closest(
+            hits.iter()
+                .map(|h| {
+                    h.map(|h| match h.prim {
+                        PrimRef::Triangle(i) => (i, h.t),
+                        PrimRef::Sphere(_) => unreachable!("meshes only"),
+                    })
+                })
+                .collect(),
+        );
+    }
     match s.query {
         Query::Closest => Results::Closest(pairs().map(|(r, &t)| glint_hit(g, r, t)).collect()),
         Query::Occluded => Results::Occluded(pairs().map(|(r, &t)| g.occluded(r, t)).collect()),
@@ -322,6 +416,15 @@ fn time_glint(g: &Geometry, s: &RaySet, pool: &rayon::ThreadPool) -> (f64, u64) 
             .par_chunks(4096)
             .zip(s.t_max.par_chunks(4096))
             .map(|(rays, tm)| {
+                match (s.packets, s.query) {
+                    (true, Query::Closest) => {
+                        return glint_packet_hits(g, rays).iter().filter(|h| h.is_some()).count() as u64;
+                    }
+                    (true, Query::Occluded) => {
+                        return glint_packet_blocked(g, rays, tm).iter().filter(|&&b| b).count() as u64;
+                    }
+                    (false, _) => {}
+                }
                 rays.iter()
                     .zip(tm)
                     .filter(|&(r, &t)| match s.query {

@@ -178,6 +178,16 @@ impl Bvh {
         first..first + count
     }
 
+    /// The leaf, when the whole tree is one leaf.
+    pub(super) fn single_leaf(&self) -> Option<u32> {
+        self.single_leaf
+    }
+
+    /// Traversal stack entries this tree can need.
+    pub(super) fn stack_need(&self) -> usize {
+        self.stack_need
+    }
+
     /// Closest-hit traversal. `test(slot, t_max)` tests leaf slot `slot` (the caller's
     /// primitive `order[slot]`) and returns the distance of a hit closer than `t_max`,
     /// recording it on the caller's side. Returns the number of box tests done.
@@ -358,7 +368,7 @@ const TINY_STACK: usize = 24;
 /// array on the call stack, or the heap for deeper trees. Only the stack chosen is initialised,
 /// and `traverse` has one call site, so the primitive test inlines into the traversal loop.
 #[inline(always)]
-fn with_stack<T: Copy, R>(need: usize, zero: T, traverse: impl FnOnce(&mut [T]) -> R) -> R {
+pub(super) fn with_stack<T: Copy, R>(need: usize, zero: T, traverse: impl FnOnce(&mut [T]) -> R) -> R {
     let (mut tiny, mut small, mut big);
     let stack: &mut [T] = if need <= TINY_STACK {
         tiny = [zero; TINY_STACK];

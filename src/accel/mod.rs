@@ -3,6 +3,7 @@
 
 pub mod aabb;
 pub mod bvh;
+pub mod packet;
 pub mod sphere;
 pub mod triangle;
 

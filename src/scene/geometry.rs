@@ -12,6 +12,7 @@ use super::instance::{BlasCache, Instance, MeshBlas, leaf_blocks, mesh_traversal
 use super::obj::ObjMesh;
 use super::transform::Transform;
 use crate::accel::aabb::{RayBoxPrecomp, slab_entry};
+use crate::accel::packet::{PACKET_RAYS, RayPacket};
 use crate::accel::sphere::{SphereLanes, intersect_sphere, sphere_hit_point};
 use crate::accel::triangle::{
     TriBlock, TriHit, TriRay, hit_point, intersect_block, intersect_block_where, occludes_block, occludes_block_where,
@@ -465,40 +466,8 @@ impl Geometry {
         filter: Option<&HitFilter>,
     ) -> Option<Hit> {
         let rules = |k: usize| filter.and_then(|f| f.instance(k));
-        let mut best: Option<Hit> = None;
-        let mut t_best = t_max;
-        if self.use_sphere_bvh() {
-            cost.nodes += self.sphere_bvh.traverse_closest(ray.o, ray.d, t_best, |slot, tm| {
-                cost.prims += 1;
-                let i = self.sphere_bvh.order[slot as usize];
-                let s = &self.spheres[i as usize];
-                let t = intersect_sphere(ray.o, ray.d, s.center, s.radius, tm)?;
-                best = Some(Hit {
-                    t,
-                    prim: PrimRef::Sphere(i),
-                    b1: 0.0,
-                    b2: 0.0,
-                });
-                Some(t)
-            });
-            if let Some(h) = best {
-                t_best = h.t;
-            }
-        } else {
-            cost.prims += self.spheres.len() as u32;
-            for i in set_bits(self.sphere_lanes.candidates(ray.o, ray.d)) {
-                let s = &self.spheres[i];
-                if let Some(t) = intersect_sphere(ray.o, ray.d, s.center, s.radius, t_best) {
-                    t_best = t;
-                    best = Some(Hit {
-                        t,
-                        prim: PrimRef::Sphere(i as u32),
-                        b1: 0.0,
-                        b2: 0.0,
-                    });
-                }
-            }
-        }
+        let mut best = self.closest_sphere(ray, t_max, cost);
+        let mut t_best = best.map_or(t_max, |h| h.t);
         if let Some(m) = self.merged_for(filter) {
             let tr = TriRay::new(ray.o, ray.d);
             let mut prims = 0;
@@ -578,6 +547,109 @@ impl Geometry {
         best
     }
 
+    /// The closest hits of `rays` in (0, t_max): `out[i]` is what [`Self::intersect`] gives
+    /// `rays[i]` (the same distance; of two triangles hit at exactly the same distance, the
+    /// other may be reported). Meshes are walked by up to [`PACKET_RAYS`] rays at a time
+    /// ([`RayPacket`]), which pays for coherent rays: the camera rays of a pixel block (an
+    /// 8x8 block is one packet). Spheres are tested ray by ray, and a scene with more mesh
+    /// instances than are tested one by one ([`LINEAR_INSTANCES`]) is traced ray by ray.
+    pub fn intersect_packet(&self, rays: &[Ray], t_max: f32, cost: &mut TraversalCost, out: &mut [Option<Hit>]) {
+        assert_eq!(rays.len(), out.len(), "one answer per ray");
+        for (rays, out) in rays.chunks(PACKET_RAYS).zip(out.chunks_mut(PACKET_RAYS)) {
+            self.intersect_packet_of(rays, t_max, cost, out);
+        }
+    }
+
+    fn intersect_packet_of(&self, rays: &[Ray], t_max: f32, cost: &mut TraversalCost, out: &mut [Option<Hit>]) {
+        let merged = self.merged_for(None);
+        if !self.instances_one_by_one(merged) {
+            for (ray, hit) in rays.iter().zip(out.iter_mut()) {
+                *hit = self.intersect(ray, t_max, cost);
+            }
+            return;
+        }
+        let mut t_best = [t_max; PACKET_RAYS];
+        for (i, ray) in rays.iter().enumerate() {
+            out[i] = self.closest_sphere(ray, t_max, cost);
+            if let Some(h) = out[i] {
+                t_best[i] = h.t;
+            }
+        }
+        let n = rays.len();
+        let t_best = &mut t_best[..n];
+        let world: [(Vec3, Vec3); PACKET_RAYS] =
+            std::array::from_fn(|i| rays.get(i).map(|r| (r.o, r.d)).unwrap_or_default());
+        let world = &world[..n];
+        // The merged meshes in one walk, then the instances left out of the merge; or, with
+        // no merge, every instance.
+        let (merged_walked, instances) = match merged {
+            Some(m) => {
+                packet_blocks(
+                    &m.bvh,
+                    &m.blocks,
+                    |slot| m.global[slot as usize],
+                    world,
+                    t_best,
+                    out,
+                    cost,
+                );
+                (true, &m.rest[..])
+            }
+            None => (false, &[][..]),
+        };
+        let all = (!merged_walked).then_some(0..self.instances.len() as u32);
+        for k in instances.iter().copied().chain(all.into_iter().flatten()) {
+            let inst = &self.instances[k as usize];
+            let blas = &inst.blas;
+            let global = |slot| inst.first_tri + slot;
+            match &inst.transform {
+                None => packet_blocks(&blas.bvh, &blas.blocks, global, world, t_best, out, cost),
+                Some(t) => {
+                    let local: [(Vec3, Vec3); PACKET_RAYS] =
+                        std::array::from_fn(|i| world.get(i).map(|&(o, d)| t.ray_to_object(o, d)).unwrap_or_default());
+                    packet_blocks(&blas.bvh, &blas.blocks, global, &local[..n], t_best, out, cost);
+                }
+            }
+        }
+    }
+
+    /// The closest sphere hit in (0, t_max).
+    #[inline(always)]
+    fn closest_sphere(&self, ray: &Ray, t_max: f32, cost: &mut TraversalCost) -> Option<Hit> {
+        let mut best: Option<Hit> = None;
+        let mut t_best = t_max;
+        if self.use_sphere_bvh() {
+            cost.nodes += self.sphere_bvh.traverse_closest(ray.o, ray.d, t_best, |slot, tm| {
+                cost.prims += 1;
+                let i = self.sphere_bvh.order[slot as usize];
+                let s = &self.spheres[i as usize];
+                let t = intersect_sphere(ray.o, ray.d, s.center, s.radius, tm)?;
+                best = Some(Hit {
+                    t,
+                    prim: PrimRef::Sphere(i),
+                    b1: 0.0,
+                    b2: 0.0,
+                });
+                Some(t)
+            });
+        } else {
+            cost.prims += self.spheres.len() as u32;
+            for i in set_bits(self.sphere_lanes.candidates(ray.o, ray.d)) {
+                let s = &self.spheres[i];
+                if let Some(t) = intersect_sphere(ray.o, ray.d, s.center, s.radius, t_best) {
+                    t_best = t;
+                    best = Some(Hit {
+                        t,
+                        prim: PrimRef::Sphere(i as u32),
+                        b1: 0.0,
+                        b2: 0.0,
+                    });
+                }
+            }
+        }
+        best
+    }
+
     /// The closest hit on one instance's triangles in (0, t_max), with a global triangle id
     /// and the world-space distance.
     #[inline]
@@ -635,6 +707,85 @@ impl Geometry {
         best
     }
 
+    /// Whether a sphere blocks the ray in (0, t_max).
+    #[inline(always)]
+    fn sphere_blocks(&self, ray: &Ray, t_max: f32) -> bool {
+        let sphere_hit = |s: &SpherePrim| intersect_sphere(ray.o, ray.d, s.center, s.radius, t_max).is_some();
+        if self.use_sphere_bvh() {
+            self.sphere_bvh.traverse_any(ray.o, ray.d, t_max, |slot| {
+                sphere_hit(&self.spheres[self.sphere_bvh.order[slot as usize] as usize])
+            })
+        } else {
+            set_bits(self.sphere_lanes.candidates(ray.o, ray.d)).any(|i| sphere_hit(&self.spheres[i]))
+        }
+    }
+
+    /// Whether anything blocks each of `rays` within its `t_max`: `blocked[i]` is what
+    /// [`Self::occluded`] answers for `rays[i]`. Meshes are walked by up to [`PACKET_RAYS`]
+    /// rays at a time, as for [`Self::intersect_packet`] (which says when that pays).
+    pub fn occluded_packet(&self, rays: &[Ray], t_max: &[f32], blocked: &mut [bool]) {
+        assert!(
+            rays.len() == t_max.len() && rays.len() == blocked.len(),
+            "one limit and answer per ray"
+        );
+        for ((rays, t_max), blocked) in rays
+            .chunks(PACKET_RAYS)
+            .zip(t_max.chunks(PACKET_RAYS))
+            .zip(blocked.chunks_mut(PACKET_RAYS))
+        {
+            self.occluded_packet_of(rays, t_max, blocked);
+        }
+    }
+
+    fn occluded_packet_of(&self, rays: &[Ray], t_max: &[f32], blocked: &mut [bool]) {
+        let merged = self.merged_for(None);
+        if !self.instances_one_by_one(merged) {
+            for ((ray, &t), b) in rays.iter().zip(t_max).zip(blocked.iter_mut()) {
+                *b = self.occluded(ray, t);
+            }
+            return;
+        }
+        for ((ray, &t), b) in rays.iter().zip(t_max).zip(blocked.iter_mut()) {
+            *b = self.sphere_blocks(ray, t);
+        }
+        let n = rays.len();
+        let world: [(Vec3, Vec3); PACKET_RAYS] =
+            std::array::from_fn(|i| rays.get(i).map(|r| (r.o, r.d)).unwrap_or_default());
+        let world = &world[..n];
+        let (merged_walked, instances) = match merged {
+            Some(m) => {
+                packet_occluders(&m.bvh, &m.blocks, world, t_max, blocked);
+                (true, &m.rest[..])
+            }
+            None => (false, &[][..]),
+        };
+        let all = (!merged_walked).then_some(0..self.instances.len() as u32);
+        for k in instances.iter().copied().chain(all.into_iter().flatten()) {
+            if blocked.iter().all(|&b| b) {
+                return;
+            }
+            let inst = &self.instances[k as usize];
+            let blas = &inst.blas;
+            match &inst.transform {
+                None => packet_occluders(&blas.bvh, &blas.blocks, world, t_max, blocked),
+                Some(t) => {
+                    let local: [(Vec3, Vec3); PACKET_RAYS] =
+                        std::array::from_fn(|i| world.get(i).map(|&(o, d)| t.ray_to_object(o, d)).unwrap_or_default());
+                    packet_occluders(&blas.bvh, &blas.blocks, &local[..n], t_max, blocked);
+                }
+            }
+        }
+    }
+
+    /// Whether the packet queries walk the mesh instances one by one (or merged), as the
+    /// single-ray queries do for up to [`LINEAR_INSTANCES`] of them; else they go ray by ray.
+    fn instances_one_by_one(&self, merged: Option<&Merged>) -> bool {
+        match merged {
+            Some(m) => self.instances_linear && m.rest.len() <= LINEAR_INSTANCES,
+            None => self.instances.len() <= 1 || (self.instances_linear && self.instances.len() <= LINEAR_INSTANCES),
+        }
+    }
+
     /// Whether anything blocks the ray in (0, t_max); stops at the first occluder.
     #[inline]
     pub fn occluded(&self, ray: &Ray, t_max: f32) -> bool {
@@ -651,14 +802,7 @@ impl Geometry {
     #[inline]
     pub fn occluded_filtered(&self, ray: &Ray, t_max: f32, skip: u32, filter: Option<&HitFilter>) -> bool {
         let rules = |k: usize| filter.and_then(|f| f.instance(k));
-        let sphere_hit = |s: &SpherePrim| intersect_sphere(ray.o, ray.d, s.center, s.radius, t_max).is_some();
-        if self.use_sphere_bvh() {
-            if self.sphere_bvh.traverse_any(ray.o, ray.d, t_max, |slot| {
-                sphere_hit(&self.spheres[self.sphere_bvh.order[slot as usize] as usize])
-            }) {
-                return true;
-            }
-        } else if set_bits(self.sphere_lanes.candidates(ray.o, ray.d)).any(|i| sphere_hit(&self.spheres[i])) {
+        if self.sphere_blocks(ray, t_max) {
             return true;
         }
         if let Some(m) = self.merged_for(filter) {
@@ -810,6 +954,57 @@ impl Geometry {
             }
         }
     }
+}
+
+/// The closest hits of a packet of `rays` (in the tree's space) on the triangles of one tree
+/// and its leaf blocks, closer than each ray's `t_best`: recorded in `out` with the global
+/// triangle id `global(slot)`, lowering `t_best`.
+fn packet_blocks(
+    bvh: &Bvh,
+    blocks: &[TriBlock],
+    global: impl Fn(u32) -> u32,
+    rays: &[(Vec3, Vec3)],
+    t_best: &mut [f32],
+    out: &mut [Option<Hit>],
+    cost: &mut TraversalCost,
+) {
+    let packet = RayPacket::new(rays);
+    let tri_rays: [TriRay; PACKET_RAYS] = std::array::from_fn(|i| {
+        let (o, d) = rays[i.min(rays.len() - 1)];
+        TriRay::new(o, d)
+    });
+    let mut prims = 0;
+    cost.nodes += bvh.traverse_closest_packet(&packet, t_best, |i, leaf, tm| {
+        let slots = bvh.leaf(leaf);
+        prims += slots.len() as u32;
+        let (lane, h) = intersect_block(&tri_rays[i], &blocks[leaf as usize], slots.len() as u32, tm)?;
+        out[i] = Some(Hit {
+            t: h.t,
+            prim: PrimRef::Triangle(global(slots.start + lane)),
+            b1: h.b1,
+            b2: h.b2,
+        });
+        Some(h.t)
+    });
+    cost.prims += prims;
+}
+
+/// Which of a packet of `rays` (in the tree's space) the triangles of one tree block within
+/// their `t_max`: sets `blocked` (rays already blocked are not traced).
+fn packet_occluders(bvh: &Bvh, blocks: &[TriBlock], rays: &[(Vec3, Vec3)], t_max: &[f32], blocked: &mut [bool]) {
+    let packet = RayPacket::new(rays);
+    let tri_rays: [TriRay; PACKET_RAYS] = std::array::from_fn(|i| {
+        let (o, d) = rays[i.min(rays.len() - 1)];
+        TriRay::new(o, d)
+    });
+    bvh.traverse_any_packet(&packet, t_max, blocked, |i, leaf| {
+        occludes_block(
+            &tri_rays[i],
+            &blocks[leaf as usize],
+            bvh.leaf(leaf).len() as u32,
+            t_max[i],
+        )
+    });
 }
 
 /// Whether the ray enters instance `inst`'s world box before `t_max` (the box is

@@ -16,7 +16,7 @@ use glint::scene_desc::parse_scene_str;
 use glint::tracer::render::{RenderOptions, render_image};
 use std::sync::Arc;
 
-fn scene_text(bunny_translate: [f32; 3]) -> String {
+pub(super) fn scene_text(bunny_translate: [f32; 3]) -> String {
     let teapot = root().join("assets/teapot.obj");
     let bunny = root().join("assets/stanford-bunny.obj");
     format!(

@@ -1,0 +1,615 @@
+//! Packet traversal: up to [`PACKET_RAYS`] coherent rays (the camera rays of a pixel block,
+//! which share their origin and the signs of their direction) walk the wide BVH together.
+//!
+//! Each node's eight child boxes are tested once for the whole packet, against the interval
+//! of the packet's origins and inverse directions. The slab arithmetic is monotonic in the
+//! origin and in the inverse direction (rounding is monotonic, and the signs of the inverse
+//! directions agree), so each ray's entry and exit distances lie between those computed at
+//! the interval's corners: a box that some ray of the packet enters always passes the
+//! packet's test, and one that none can enter usually fails it. Leaves are tested ray by
+//! ray: each ray's own slab test of the leaf's box (eight rays per vector operation, the
+//! same arithmetic as the single-ray traversal's), then the caller's exact primitive test
+//! with that ray's nearest hit so far. So every ray ends with the hit its own traversal
+//! finds (the same distance; of two primitives hit at exactly the same distance the packet
+//! may report the other), for one node test per packet instead of one per ray.
+//!
+//! A packet whose rays disagree on a direction sign (it straddles an axis plane of the
+//! view), or holds a NaN, is traced ray by ray.
+
+use super::aabb::{RayBoxPrecomp, SLAB_WIDEN};
+use super::bvh::{Bvh, LEAF_BIT, WIDTH, WideNode, with_stack};
+use super::set_bits;
+use glam::Vec3;
+use wide::f32x8;
+
+/// Rays a packet holds at most: an 8x8 pixel block.
+pub const PACKET_RAYS: usize = 64;
+/// Rays per vector of the per-ray leaf filter.
+const LANES: usize = 8;
+const CHUNKS: usize = PACKET_RAYS / LANES;
+
+/// The rays of a packet, as the traversal reads them.
+pub struct RayPacket {
+    len: usize,
+    /// Per ray: origin and direction (for the ray-by-ray fallback).
+    o: [Vec3; PACKET_RAYS],
+    d: [Vec3; PACKET_RAYS],
+    /// Per chunk of eight rays, per axis: origins and inverse directions (padding lanes copy
+    /// ray 0; their limit is -inf, so they never pass a test).
+    o8: [[f32x8; 3]; CHUNKS],
+    inv8: [[f32x8; 3]; CHUNKS],
+    /// The interval of the rays' origins and inverse directions, per axis.
+    o_lo: [f32; 3],
+    o_hi: [f32; 3],
+    inv_lo: [f32; 3],
+    inv_hi: [f32; 3],
+    /// Per axis, the `bounds` row entered first and the one left last (shared by every ray
+    /// when `coherent`).
+    near: [usize; 3],
+    far: [usize; 3],
+    /// Every ray's inverse direction has the same sign per axis and none is NaN.
+    coherent: bool,
+}
+
+impl RayPacket {
+    /// A packet of `rays` (origin, direction); at most [`PACKET_RAYS`] of them.
+    pub fn new(rays: &[(Vec3, Vec3)]) -> RayPacket {
+        assert!(
+            !rays.is_empty() && rays.len() <= PACKET_RAYS,
+            "a packet holds 1 to {PACKET_RAYS} rays"
+        );
+        let mut o = [rays[0].0; PACKET_RAYS];
+        let mut d = [rays[0].1; PACKET_RAYS];
+        let mut inv = [RayBoxPrecomp::new(rays[0].0, rays[0].1).inv_d; PACKET_RAYS];
+        for (i, &(ro, rd)) in rays.iter().enumerate() {
+            (o[i], d[i]) = (ro, rd);
+            inv[i] = RayBoxPrecomp::new(ro, rd).inv_d;
+        }
+        let chunk = |v: &[Vec3; PACKET_RAYS], c: usize| -> [f32x8; 3] {
+            std::array::from_fn(|a| f32x8::from(std::array::from_fn::<f32, LANES, _>(|l| v[c * LANES + l][a])))
+        };
+        let o8 = std::array::from_fn(|c| chunk(&o, c));
+        let inv8 = std::array::from_fn(|c| chunk(&inv, c));
+        let used = &inv[..rays.len()];
+        let negative = |a: usize| used.iter().filter(|v| v[a] < 0.0).count();
+        let coherent = (0..3).all(|a| {
+            let n = negative(a);
+            (n == 0 || n == used.len()) && used.iter().all(|v| !v[a].is_nan())
+        }) && rays.iter().all(|(ro, _)| !ro.is_nan());
+        let fold = |v: &[Vec3], a: usize, f: fn(f32, f32) -> f32| v.iter().map(|x| x[a]).reduce(f).unwrap_or(0.0);
+        let near = std::array::from_fn(|a| if inv[0][a] < 0.0 { a + 3 } else { a });
+        RayPacket {
+            len: rays.len(),
+            o,
+            d,
+            o8,
+            inv8,
+            o_lo: std::array::from_fn(|a| fold(&o[..rays.len()], a, f32::min)),
+            o_hi: std::array::from_fn(|a| fold(&o[..rays.len()], a, f32::max)),
+            inv_lo: std::array::from_fn(|a| fold(used, a, f32::min)),
+            inv_hi: std::array::from_fn(|a| fold(used, a, f32::max)),
+            near,
+            far: near.map(|k: usize| (k + 3) % 6),
+            coherent,
+        }
+    }
+
+    /// The number of rays.
+    pub fn len(&self) -> usize {
+        self.len
+    }
+
+    /// Always false: a packet holds at least one ray.
+    pub fn is_empty(&self) -> bool {
+        self.len == 0
+    }
+
+    /// Whether the packet walks the tree together (else ray by ray).
+    pub fn is_coherent(&self) -> bool {
+        self.coherent
+    }
+
+    /// Lower bounds of the rays' entry distances into each of `n`'s child boxes, and the
+    /// mask of the boxes some ray within `t_hi` may enter (a superset of those any ray
+    /// enters; see the module docs).
+    #[inline(always)]
+    fn entries(&self, n: &WideNode, t_hi: f32) -> ([f32; WIDTH], u32) {
+        let b = &n.bounds;
+        // Per axis, the range of (side - o) * inv over the rectangle of origins and inverse
+        // directions: its extremes lie at the corners.
+        let corners = |row: usize, a: usize| {
+            let side = f32x8::from(b[row]);
+            let (d_lo, d_hi) = (side - f32x8::splat(self.o_hi[a]), side - f32x8::splat(self.o_lo[a]));
+            let (i_lo, i_hi) = (f32x8::splat(self.inv_lo[a]), f32x8::splat(self.inv_hi[a]));
+            [d_lo * i_lo, d_lo * i_hi, d_hi * i_lo, d_hi * i_hi]
+        };
+        let low = |row: usize, a: usize| {
+            let c = corners(row, a);
+            c[0].fast_min(c[1]).fast_min(c[2].fast_min(c[3]))
+        };
+        let high = |row: usize, a: usize| {
+            let c = corners(row, a);
+            c[0].fast_max(c[1]).fast_max(c[2].fast_max(c[3]))
+        };
+        let tnear = low(self.near[0], 0)
+            .fast_max(low(self.near[1], 1))
+            .fast_max(low(self.near[2], 2))
+            .fast_max(f32x8::ZERO);
+        let tfar = high(self.far[0], 0)
+            .fast_min(high(self.far[1], 1))
+            .fast_min(high(self.far[2], 2))
+            * f32x8::splat(SLAB_WIDEN);
+        let hit = tnear.simd_le(tfar) & tnear.simd_le(f32x8::splat(t_hi));
+        (tnear.to_array(), hit.to_bitmask())
+    }
+
+    /// The rays of chunk `c` that enter the box (`lo`, `hi`) within their limits `tm`: each
+    /// ray's own slab test (the single-ray traversal's arithmetic), eight rays at a time.
+    #[inline(always)]
+    fn chunk_enters(&self, c: usize, lo: [f32; 3], hi: [f32; 3], tm: f32x8) -> u32 {
+        let side = |a: usize, row: usize| if row < 3 { lo[a] } else { hi[a] };
+        let slab = |a: usize, row: usize| (f32x8::splat(side(a, row)) - self.o8[c][a]) * self.inv8[c][a];
+        let tnear = slab(0, self.near[0])
+            .fast_max(slab(1, self.near[1]))
+            .fast_max(slab(2, self.near[2]))
+            .fast_max(f32x8::ZERO);
+        let tfar = slab(0, self.far[0])
+            .fast_min(slab(1, self.far[1]))
+            .fast_min(slab(2, self.far[2]))
+            * f32x8::splat(SLAB_WIDEN);
+        (tnear.simd_le(tfar) & tnear.simd_le(tm)).to_bitmask()
+    }
+}
+
+/// A traversal stack entry: a node or leaf reference, the packet's lower bound on its entry
+/// distance, and where its box is (node and lane) for a leaf's per-ray test.
+#[derive(Clone, Copy, Default)]
+struct Entry {
+    child: u32,
+    t: f32,
+    parent: u32,
+    lane: u32,
+}
+
+impl Bvh {
+    /// Closest-hit traversal of a packet: `t_max[i]` is ray `i`'s limit, lowered to the
+    /// distance of each hit `test(i, leaf, t_max[i])` reports (the nearest in leaf `leaf`
+    /// closer than the limit, recorded on the caller's side, as for
+    /// [`Bvh::traverse_closest_leaves`]). Returns the number of box tests done.
+    pub fn traverse_closest_packet(
+        &self,
+        p: &RayPacket,
+        t_max: &mut [f32],
+        mut test: impl FnMut(usize, u32, f32) -> Option<f32>,
+    ) -> u32 {
+        assert_eq!(t_max.len(), p.len, "one limit per ray");
+        if self.nodes.is_empty() {
+            return 0;
+        }
+        if !p.coherent {
+            let mut visited = 0;
+            for (i, limit) in t_max.iter_mut().enumerate() {
+                visited += self.traverse_closest_leaves(p.o[i], p.d[i], *limit, |leaf, tm| {
+                    let t = test(i, leaf, tm)?;
+                    *limit = t;
+                    Some(t)
+                });
+            }
+            return visited;
+        }
+        let mut tm = [f32::NEG_INFINITY; PACKET_RAYS];
+        tm[..p.len].copy_from_slice(t_max);
+        let visited = self.packet_walk(p, &mut tm, &mut test);
+        t_max.copy_from_slice(&tm[..p.len]);
+        visited
+    }
+
+    /// Any-hit traversal of a packet: `blocked[i]` is set for each ray `i` (not already
+    /// blocked) for which `test(i, leaf)` finds an occluder within `t_max[i]` in leaf
+    /// `leaf`; the walk ends when every ray is blocked. Returns the number of box tests done.
+    pub fn traverse_any_packet(
+        &self,
+        p: &RayPacket,
+        t_max: &[f32],
+        blocked: &mut [bool],
+        mut test: impl FnMut(usize, u32) -> bool,
+    ) -> u32 {
+        assert!(
+            t_max.len() == p.len && blocked.len() == p.len,
+            "one limit and answer per ray"
+        );
+        if self.nodes.is_empty() {
+            return 0;
+        }
+        if !p.coherent {
+            for (i, b) in blocked.iter_mut().enumerate() {
+                *b = *b || self.traverse_any_leaves(p.o[i], p.d[i], t_max[i], |leaf| test(i, leaf));
+            }
+            return p.len as u32;
+        }
+        // A blocked ray's limit is -inf: no box test passes it again.
+        let mut tm = [f32::NEG_INFINITY; PACKET_RAYS];
+        for i in 0..p.len {
+            tm[i] = if blocked[i] { f32::NEG_INFINITY } else { t_max[i] };
+        }
+        let visited = self.packet_walk(p, &mut tm, &mut |i, leaf, _| test(i, leaf).then_some(f32::NEG_INFINITY));
+        for (b, t) in blocked.iter_mut().zip(&tm) {
+            *b = *t == f32::NEG_INFINITY;
+        }
+        visited
+    }
+
+    /// The walk both traversals share: `leaf_test(i, leaf, limit)` answers ray `i`'s new
+    /// limit (its nearest hit's distance, or -inf once it is blocked) when it has one.
+    #[inline(always)]
+    fn packet_walk(
+        &self,
+        p: &RayPacket,
+        tm: &mut [f32; PACKET_RAYS],
+        test: &mut impl FnMut(usize, u32, f32) -> Option<f32>,
+    ) -> u32 {
+        let chunks = p.len.div_ceil(LANES);
+        let widest = |tm: &[f32; PACKET_RAYS]| tm[..p.len].iter().copied().fold(f32::NEG_INFINITY, f32::max);
+        let bounds = self.bounds();
+        let (lo, hi) = (bounds.min.to_array(), bounds.max.to_array());
+        let mut leaf_rays = |leaf: u32, lo: [f32; 3], hi: [f32; 3], tm: &mut [f32; PACKET_RAYS]| {
+            for c in 0..chunks {
+                let limits = f32x8::from(std::array::from_fn::<f32, LANES, _>(|l| tm[c * LANES + l]));
+                for l in set_bits(p.chunk_enters(c, lo, hi, limits)) {
+                    let i = c * LANES + l;
+                    if let Some(t) = test(i, leaf, tm[i]) {
+                        tm[i] = t;
+                    }
+                }
+            }
+        };
+        // A one-leaf tree: its box is the bounds, tested ray by ray.
+        if let Some(leaf) = self.single_leaf() {
+            leaf_rays(leaf, lo, hi, tm);
+            return 1;
+        }
+        let mut t_hi = widest(tm);
+        let mut visited = 1;
+        with_stack(self.stack_need(), Entry::default(), |stack| {
+            let mut sp = 0usize;
+            let mut cur = Entry::default();
+            loop {
+                if cur.child & LEAF_BIT != 0 {
+                    let b = &self.nodes[cur.parent as usize].bounds;
+                    let lane = cur.lane as usize;
+                    let (lo, hi) = (
+                        [b[0][lane], b[1][lane], b[2][lane]],
+                        [b[3][lane], b[4][lane], b[5][lane]],
+                    );
+                    leaf_rays(cur.child & !LEAF_BIT, lo, hi, tm);
+                    t_hi = widest(tm);
+                    if t_hi == f32::NEG_INFINITY {
+                        // Every ray is blocked (any hit): nothing left to find.
+                        return visited;
+                    }
+                } else {
+                    let node = &self.nodes[cur.child as usize];
+                    visited += node.n;
+                    let (t, mut mask) = p.entries(node, t_hi);
+                    if mask != 0 {
+                        // Hit children sorted near to far (insertion sort), the nearest next.
+                        let mut hits = [Entry::default(); WIDTH];
+                        let mut k = 0usize;
+                        while mask != 0 {
+                            let i = mask.trailing_zeros() as usize;
+                            mask &= mask - 1;
+                            let mut j = k;
+                            while j > 0 && hits[j - 1].t > t[i] {
+                                hits[j] = hits[j - 1];
+                                j -= 1;
+                            }
+                            hits[j] = Entry {
+                                child: node.child[i],
+                                t: t[i],
+                                parent: cur.child,
+                                lane: i as u32,
+                            };
+                            k += 1;
+                        }
+                        for h in hits[1..k].iter().rev() {
+                            stack[sp] = *h;
+                            sp += 1;
+                        }
+                        cur = hits[0];
+                        continue;
+                    }
+                }
+                // Pop the next entry some ray may still reach before its nearest hit.
+                loop {
+                    if sp == 0 {
+                        return visited;
+                    }
+                    sp -= 1;
+                    if stack[sp].t <= t_hi {
+                        cur = stack[sp];
+                        break;
+                    }
+                }
+            }
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::accel::Aabb;
+    use crate::accel::triangle::{TriRay, intersect_triangle};
+    use crate::accel::unit_stream;
+
+    /// A closed, finely cut surface (a bumpy sphere of 2 * rings^2 triangles, centre 0,
+    /// radius about 2) and random triangles around it: many small leaves, as a scanned mesh.
+    fn mesh(rings: usize) -> Vec<[Vec3; 3]> {
+        let at = |i: usize, j: usize| {
+            let (th, ph) = (
+                std::f32::consts::PI * i as f32 / rings as f32,
+                std::f32::consts::TAU * j as f32 / rings as f32,
+            );
+            let r = 2.0 + 0.1 * (5.0 * th).sin() * (3.0 * ph).cos();
+            Vec3::new(th.sin() * ph.cos(), th.cos(), th.sin() * ph.sin()) * r
+        };
+        let mut tris = Vec::new();
+        for i in 0..rings {
+            for j in 0..rings {
+                let (a, b, c, d) = (at(i, j), at(i + 1, j), at(i + 1, j + 1), at(i, j + 1));
+                tris.extend([[a, b, c], [a, c, d]]);
+            }
+        }
+        let mut u = unit_stream(99);
+        for _ in 0..300 {
+            let c = Vec3::new(u(), u(), u()) * 8.0 - 4.0;
+            let mut v = || c + (Vec3::new(u(), u(), u()) - 0.5) * 0.6;
+            tris.push([v(), v(), v()]);
+        }
+        tris
+    }
+
+    fn tree(tris: &[[Vec3; 3]], cost: f32) -> Bvh {
+        let b: Vec<Aabb> = tris
+            .iter()
+            .map(|t| Aabb::from_point(t[0]).grow(t[1]).grow(t[2]))
+            .collect();
+        Bvh::build_with_cost(&b, cost)
+    }
+
+    /// Each ray alone: its closest hit (distance bits, primitive) through the tree.
+    fn alone(bvh: &Bvh, tris: &[[Vec3; 3]], o: Vec3, d: Vec3, t_max: f32) -> Option<(u32, u32)> {
+        let tr = TriRay::new(o, d);
+        let mut best = None;
+        bvh.traverse_closest(o, d, t_max, |slot, tm| {
+            let p = &tris[bvh.order[slot as usize] as usize];
+            let h = intersect_triangle(&tr, p[0], p[1], p[2], tm)?;
+            best = Some((h.t.to_bits(), bvh.order[slot as usize]));
+            Some(h.t)
+        });
+        best
+    }
+
+    /// Each ray's closest hit alone.
+    fn each_alone(bvh: &Bvh, tris: &[[Vec3; 3]], rays: &[(Vec3, Vec3)], t_max: &[f32]) -> Vec<Option<(u32, u32)>> {
+        rays.iter()
+            .zip(t_max)
+            .map(|(&(o, d), &t)| alone(bvh, tris, o, d, t))
+            .collect()
+    }
+
+    /// The packet's closest hits, recording each ray's (distance bits, primitive).
+    fn together(
+        bvh: &Bvh,
+        tris: &[[Vec3; 3]],
+        rays: &[(Vec3, Vec3)],
+        t_max: &[f32],
+    ) -> (Vec<Option<(u32, u32)>>, bool) {
+        let p = RayPacket::new(rays);
+        let trs: Vec<TriRay> = rays.iter().map(|&(o, d)| TriRay::new(o, d)).collect();
+        let mut best = vec![None; rays.len()];
+        let mut limits = t_max.to_vec();
+        bvh.traverse_closest_packet(&p, &mut limits, |i, leaf, mut tm| {
+            let mut hit = None;
+            for slot in bvh.leaf(leaf) {
+                let q = &tris[bvh.order[slot as usize] as usize];
+                if let Some(h) = intersect_triangle(&trs[i], q[0], q[1], q[2], tm) {
+                    tm = h.t;
+                    hit = Some(h.t);
+                    best[i] = Some((h.t.to_bits(), bvh.order[slot as usize]));
+                }
+            }
+            hit
+        });
+        for (i, b) in best.iter().enumerate() {
+            assert_eq!(
+                limits[i],
+                b.map_or(t_max[i], |(t, _)| f32::from_bits(t)),
+                "limit of ray {i}"
+            );
+        }
+        (best, p.is_coherent())
+    }
+
+    /// Distances must be the same bits; primitives may differ only on an exact tie.
+    fn same_hits(a: &[Option<(u32, u32)>], b: &[Option<(u32, u32)>], tag: &str) -> usize {
+        let mut hits = 0;
+        for (i, (x, y)) in a.iter().zip(b).enumerate() {
+            assert_eq!(x.map(|h| h.0), y.map(|h| h.0), "{tag}: ray {i}");
+            hits += usize::from(x.is_some());
+        }
+        hits
+    }
+
+    #[test]
+    fn camera_blocks_hit_what_each_ray_hits_alone() {
+        let tris = mesh(60);
+        let (mut coherent, mut hits, mut rays_total) = (0, 0, 0);
+        for cost in [1.0, 4.0] {
+            let bvh = tree(&tris, cost);
+            // A pinhole at several distances, 8x8 pixel blocks over a 96x64 image.
+            for (e, eye) in [
+                Vec3::new(0.3, 0.8, 7.0),
+                Vec3::new(-5.0, 2.0, -3.0),
+                Vec3::new(0.0, 0.0, 2.5),
+            ]
+            .into_iter()
+            .enumerate()
+            {
+                let fwd = (-eye).normalize();
+                let right = fwd.cross(Vec3::Y).normalize();
+                let up = right.cross(fwd);
+                for by in 0..8 {
+                    for bx in 0..12 {
+                        let rays: Vec<(Vec3, Vec3)> = (0..64)
+                            .map(|k| {
+                                let (x, y) = ((bx * 8 + k % 8) as f32 + 0.5, (by * 8 + k / 8) as f32 + 0.5);
+                                let (sx, sy) = ((x / 96.0 - 0.5) * 1.5, (0.5 - y / 64.0));
+                                (eye, (fwd + sx * right + sy * up).normalize())
+                            })
+                            .collect();
+                        // Some rays with a short limit, as a shadow ray toward a near light.
+                        let t_max: Vec<f32> = (0..64)
+                            .map(|k| if (k + e) % 5 == 0 { 4.0 } else { f32::INFINITY })
+                            .collect();
+                        let single = each_alone(&bvh, &tris, &rays, &t_max);
+                        let (packet, c) = together(&bvh, &tris, &rays, &t_max);
+                        hits += same_hits(&single, &packet, "camera block");
+                        coherent += usize::from(c);
+                        rays_total += 64;
+                    }
+                }
+            }
+        }
+        // Blocks that straddle the view's axis planes go ray by ray; most walk together.
+        let packets = rays_total / 64;
+        assert!(coherent * 5 > packets * 4, "{coherent} of {packets} packets coherent");
+        assert!(hits > rays_total / 3, "{hits} hits of {rays_total} rays");
+    }
+
+    #[test]
+    fn scattered_origins_mixed_signs_short_packets_and_nan_rays_agree_too() {
+        let tris = mesh(24);
+        let bvh = tree(&tris, 4.0);
+        let mut u = unit_stream(7);
+        let mut hits = 0;
+        for case in 0..400 {
+            let len = 1 + case % PACKET_RAYS;
+            let base = Vec3::new(u(), u(), u()) * 12.0 - 6.0;
+            let aim = (Vec3::new(u(), u(), u()) * 2.0 - 1.0 - base * 0.1).normalize_or(Vec3::Z);
+            let spread = [0.0, 0.05, 0.5, 2.0][case % 4];
+            let rays: Vec<(Vec3, Vec3)> = (0..len)
+                .map(|k| {
+                    let o = base + (Vec3::new(u(), u(), u()) - 0.5) * spread;
+                    let d = aim + (Vec3::new(u(), u(), u()) - 0.5) * spread;
+                    match (case % 37, k) {
+                        (0, 3) => (o, Vec3::NAN),
+                        (1, 0) => (Vec3::new(f32::NAN, 0.0, 0.0), d),
+                        // An axis-parallel ray: exact zero components.
+                        (2, _) => (o, Vec3::new(0.0, 0.0, -1.0)),
+                        _ => (o, d),
+                    }
+                })
+                .collect();
+            let t_max: Vec<f32> = (0..len)
+                .map(|_| if u() < 0.2 { u() * 5.0 } else { f32::INFINITY })
+                .collect();
+            let single = each_alone(&bvh, &tris, &rays, &t_max);
+            hits += same_hits(&single, &together(&bvh, &tris, &rays, &t_max).0, "scattered");
+        }
+        assert!(hits > 1000, "{hits} hits");
+    }
+
+    #[test]
+    fn any_hit_packets_block_the_rays_each_ray_alone_finds_blocked() {
+        let tris = mesh(30);
+        let bvh = tree(&tris, 4.0);
+        let occluded_alone = |o: Vec3, d: Vec3, t: f32| {
+            let tr = TriRay::new(o, d);
+            bvh.traverse_any(o, d, t, |slot| {
+                let q = &tris[bvh.order[slot as usize] as usize];
+                intersect_triangle(&tr, q[0], q[1], q[2], t).is_some()
+            })
+        };
+        let mut u = unit_stream(31);
+        let (mut blocked_total, mut rays_total) = (0, 0);
+        for case in 0..300 {
+            let len = 1 + (case * 7) % PACKET_RAYS;
+            // Shadow rays from points near the surface toward one light, as a pixel block's,
+            // and now and then scattered ones.
+            let light = Vec3::new(u() - 0.5, 1.0, u() - 0.5) * 9.0;
+            let centre = Vec3::new(u() - 0.5, u() - 0.5, u() - 0.5).normalize_or(Vec3::X) * 2.3;
+            let spread = if case % 5 == 0 { 4.0 } else { 0.3 };
+            let rays: Vec<(Vec3, Vec3)> = (0..len)
+                .map(|_| {
+                    let o = centre + (Vec3::new(u(), u(), u()) - 0.5) * spread;
+                    (o, (light - o).normalize())
+                })
+                .collect();
+            let t_max: Vec<f32> = rays
+                .iter()
+                .map(|(o, _)| {
+                    if case % 3 == 0 {
+                        f32::INFINITY
+                    } else {
+                        (light - *o).length() * u()
+                    }
+                })
+                .collect();
+            // Some rays come in already blocked (by another mesh): they stay so.
+            let given: Vec<bool> = (0..len).map(|k| case % 4 == 1 && k % 3 == 0).collect();
+            let mut blocked = given.clone();
+            let trs: Vec<TriRay> = rays.iter().map(|&(o, d)| TriRay::new(o, d)).collect();
+            bvh.traverse_any_packet(&RayPacket::new(&rays), &t_max, &mut blocked, |i, leaf| {
+                bvh.leaf(leaf).any(|slot| {
+                    let q = &tris[bvh.order[slot as usize] as usize];
+                    intersect_triangle(&trs[i], q[0], q[1], q[2], t_max[i]).is_some()
+                })
+            });
+            for (i, &(o, d)) in rays.iter().enumerate() {
+                let want = given[i] || occluded_alone(o, d, t_max[i]);
+                assert_eq!(blocked[i], want, "case {case}, ray {i}");
+                blocked_total += usize::from(want);
+            }
+            rays_total += len;
+        }
+        assert!(
+            blocked_total > rays_total / 5 && blocked_total < rays_total * 4 / 5,
+            "{blocked_total} of {rays_total}"
+        );
+    }
+
+    #[test]
+    fn one_leaf_trees_and_empty_trees_answer_every_ray() {
+        let tris: Vec<[Vec3; 3]> = vec![
+            [
+                Vec3::new(-1.0, 0.0, -1.0),
+                Vec3::new(1.0, 0.0, -1.0),
+                Vec3::new(1.0, 0.0, 1.0),
+            ],
+            [
+                Vec3::new(-1.0, 0.0, -1.0),
+                Vec3::new(1.0, 0.0, 1.0),
+                Vec3::new(-1.0, 0.0, 1.0),
+            ],
+        ];
+        let bvh = tree(&tris, 1.0);
+        assert!(bvh.single_leaf().is_some());
+        let rays: Vec<(Vec3, Vec3)> = (0..64)
+            .map(|k| {
+                (
+                    Vec3::new(0.0, 2.0, 0.0),
+                    Vec3::new((k % 8) as f32 * 0.2 - 0.7, -1.0, (k / 8) as f32 * 0.2 - 0.7),
+                )
+            })
+            .collect();
+        let t_max = vec![f32::INFINITY; 64];
+        let single = each_alone(&bvh, &tris, &rays, &t_max);
+        let hits = same_hits(&single, &together(&bvh, &tris, &rays, &t_max).0, "one leaf");
+        assert!(hits > 20 && hits < 64, "{hits}");
+        let empty = Bvh::build(&[]);
+        let mut limits = t_max.clone();
+        empty.traverse_closest_packet(&RayPacket::new(&rays), &mut limits, |_, _, _| panic!("no leaf"));
+        assert_eq!(limits, t_max);
+    }
+}
