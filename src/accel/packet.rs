@@ -15,6 +15,14 @@
 //!
 //! A packet whose rays disagree on a direction sign (it straddles an axis plane of the
 //! view), or holds a NaN, is traced ray by ray.
+//!
+//! The renderer does not trace its camera rays this way yet. Which of two triangles hit at
+//! exactly the same distance a walk reports depends on the order it tests leaves in (a leaf
+//! whose computed entry distance rounds above the tie's distance is pruned once the other is
+//! found), and a packet's order depends on which rays it holds; the renderer's packets would
+//! follow its tiles, whose size follows the thread count, while its images must be the same
+//! bits for any thread count and any progressive schedule. That needs ties settled by a rule
+//! no visiting order can change.
 
 use super::aabb::{RayBoxPrecomp, SLAB_WIDEN};
 use super::bvh::{Bvh, LEAF_BIT, WIDTH, WideNode, with_stack};
@@ -29,15 +37,13 @@ const LANES: usize = 8;
 const CHUNKS: usize = PACKET_RAYS / LANES;
 
 /// The rays of a packet, as the traversal reads them.
-pub struct RayPacket {
-    len: usize,
-    /// Per ray: origin and direction (for the ray-by-ray fallback).
-    o: [Vec3; PACKET_RAYS],
-    d: [Vec3; PACKET_RAYS],
-    /// Per chunk of eight rays, per axis: origins and inverse directions (padding lanes copy
-    /// ray 0; their limit is -inf, so they never pass a test).
-    o8: [[f32x8; 3]; CHUNKS],
-    inv8: [[f32x8; 3]; CHUNKS],
+pub struct RayPacket<'a> {
+    /// Origin and direction per ray (for the ray-by-ray fallback).
+    rays: &'a [(Vec3, Vec3)],
+    /// Per chunk of eight rays, per axis: origins and inverse directions, one lane a ray
+    /// (padding lanes are zero; their limit is -inf, so they never pass a test).
+    o8: [[[f32; LANES]; 3]; CHUNKS],
+    inv8: [[[f32; LANES]; 3]; CHUNKS],
     /// The interval of the rays' origins and inverse directions, per axis.
     o_lo: [f32; 3],
     o_hi: [f32; 3],
@@ -49,59 +55,58 @@ pub struct RayPacket {
     far: [usize; 3],
     /// Every ray's inverse direction has the same sign per axis and none is NaN.
     coherent: bool,
+    /// Every ray starts at the same point.
+    one_origin: bool,
 }
 
-impl RayPacket {
+impl<'a> RayPacket<'a> {
     /// A packet of `rays` (origin, direction); at most [`PACKET_RAYS`] of them.
-    pub fn new(rays: &[(Vec3, Vec3)]) -> RayPacket {
+    pub fn new(rays: &'a [(Vec3, Vec3)]) -> RayPacket<'a> {
         assert!(
             !rays.is_empty() && rays.len() <= PACKET_RAYS,
             "a packet holds 1 to {PACKET_RAYS} rays"
         );
-        let mut o = [rays[0].0; PACKET_RAYS];
-        let mut d = [rays[0].1; PACKET_RAYS];
-        let mut inv = [RayBoxPrecomp::new(rays[0].0, rays[0].1).inv_d; PACKET_RAYS];
-        for (i, &(ro, rd)) in rays.iter().enumerate() {
-            (o[i], d[i]) = (ro, rd);
-            inv[i] = RayBoxPrecomp::new(ro, rd).inv_d;
-        }
-        let chunk = |v: &[Vec3; PACKET_RAYS], c: usize| -> [f32x8; 3] {
-            std::array::from_fn(|a| f32x8::from(std::array::from_fn::<f32, LANES, _>(|l| v[c * LANES + l][a])))
-        };
-        let o8 = std::array::from_fn(|c| chunk(&o, c));
-        let inv8 = std::array::from_fn(|c| chunk(&inv, c));
-        let used = &inv[..rays.len()];
-        let negative = |a: usize| used.iter().filter(|v| v[a] < 0.0).count();
-        let coherent = (0..3).all(|a| {
-            let n = negative(a);
-            (n == 0 || n == used.len()) && used.iter().all(|v| !v[a].is_nan())
-        }) && rays.iter().all(|(ro, _)| !ro.is_nan());
-        let fold = |v: &[Vec3], a: usize, f: fn(f32, f32) -> f32| v.iter().map(|x| x[a]).reduce(f).unwrap_or(0.0);
-        let near = std::array::from_fn(|a| if inv[0][a] < 0.0 { a + 3 } else { a });
-        RayPacket {
-            len: rays.len(),
-            o,
-            d,
-            o8,
-            inv8,
-            o_lo: std::array::from_fn(|a| fold(&o[..rays.len()], a, f32::min)),
-            o_hi: std::array::from_fn(|a| fold(&o[..rays.len()], a, f32::max)),
-            inv_lo: std::array::from_fn(|a| fold(used, a, f32::min)),
-            inv_hi: std::array::from_fn(|a| fold(used, a, f32::max)),
+        let first_inv = RayBoxPrecomp::new(rays[0].0, rays[0].1).inv_d;
+        let near = std::array::from_fn(|a| if first_inv[a] < 0.0 { a + 3 } else { a });
+        let mut p = RayPacket {
+            rays,
+            o8: [[[0.0; LANES]; 3]; CHUNKS],
+            inv8: [[[0.0; LANES]; 3]; CHUNKS],
+            o_lo: rays[0].0.to_array(),
+            o_hi: rays[0].0.to_array(),
+            inv_lo: first_inv.to_array(),
+            inv_hi: first_inv.to_array(),
             near,
             far: near.map(|k: usize| (k + 3) % 6),
-            coherent,
+            coherent: true,
+            one_origin: true,
+        };
+        let first_signs = first_inv.is_negative_bitmask();
+        for (i, &(o, d)) in rays.iter().enumerate() {
+            let inv = RayBoxPrecomp::new(o, d).inv_d;
+            p.coherent &= inv.is_negative_bitmask() == first_signs && !inv.is_nan() && !o.is_nan();
+            p.one_origin &= o == rays[0].0;
+            let (c, l) = (i / LANES, i % LANES);
+            for a in 0..3 {
+                p.o8[c][a][l] = o[a];
+                p.inv8[c][a][l] = inv[a];
+                p.o_lo[a] = p.o_lo[a].min(o[a]);
+                p.o_hi[a] = p.o_hi[a].max(o[a]);
+                p.inv_lo[a] = p.inv_lo[a].min(inv[a]);
+                p.inv_hi[a] = p.inv_hi[a].max(inv[a]);
+            }
         }
+        p
     }
 
     /// The number of rays.
     pub fn len(&self) -> usize {
-        self.len
+        self.rays.len()
     }
 
     /// Always false: a packet holds at least one ray.
     pub fn is_empty(&self) -> bool {
-        self.len == 0
+        self.rays.is_empty()
     }
 
     /// Whether the packet walks the tree together (else ray by ray).
@@ -116,21 +121,25 @@ impl RayPacket {
     fn entries(&self, n: &WideNode, t_hi: f32) -> ([f32; WIDTH], u32) {
         let b = &n.bounds;
         // Per axis, the range of (side - o) * inv over the rectangle of origins and inverse
-        // directions: its extremes lie at the corners.
-        let corners = |row: usize, a: usize| {
+        // directions: its extremes lie at the corners (two when the rays share their origin,
+        // as a pinhole camera's do).
+        let range = |row: usize, a: usize| {
             let side = f32x8::from(b[row]);
-            let (d_lo, d_hi) = (side - f32x8::splat(self.o_hi[a]), side - f32x8::splat(self.o_lo[a]));
             let (i_lo, i_hi) = (f32x8::splat(self.inv_lo[a]), f32x8::splat(self.inv_hi[a]));
-            [d_lo * i_lo, d_lo * i_hi, d_hi * i_lo, d_hi * i_hi]
+            let d_lo = side - f32x8::splat(self.o_hi[a]);
+            let (p, q) = (d_lo * i_lo, d_lo * i_hi);
+            if self.one_origin {
+                return (p.fast_min(q), p.fast_max(q));
+            }
+            let d_hi = side - f32x8::splat(self.o_lo[a]);
+            let (r, s) = (d_hi * i_lo, d_hi * i_hi);
+            (
+                p.fast_min(q).fast_min(r.fast_min(s)),
+                p.fast_max(q).fast_max(r.fast_max(s)),
+            )
         };
-        let low = |row: usize, a: usize| {
-            let c = corners(row, a);
-            c[0].fast_min(c[1]).fast_min(c[2].fast_min(c[3]))
-        };
-        let high = |row: usize, a: usize| {
-            let c = corners(row, a);
-            c[0].fast_max(c[1]).fast_max(c[2].fast_max(c[3]))
-        };
+        let low = |row: usize, a: usize| range(row, a).0;
+        let high = |row: usize, a: usize| range(row, a).1;
         let tnear = low(self.near[0], 0)
             .fast_max(low(self.near[1], 1))
             .fast_max(low(self.near[2], 2))
@@ -148,7 +157,9 @@ impl RayPacket {
     #[inline(always)]
     fn chunk_enters(&self, c: usize, lo: [f32; 3], hi: [f32; 3], tm: f32x8) -> u32 {
         let side = |a: usize, row: usize| if row < 3 { lo[a] } else { hi[a] };
-        let slab = |a: usize, row: usize| (f32x8::splat(side(a, row)) - self.o8[c][a]) * self.inv8[c][a];
+        let slab = |a: usize, row: usize| {
+            (f32x8::splat(side(a, row)) - f32x8::from(self.o8[c][a])) * f32x8::from(self.inv8[c][a])
+        };
         let tnear = slab(0, self.near[0])
             .fast_max(slab(1, self.near[1]))
             .fast_max(slab(2, self.near[2]))
@@ -182,14 +193,15 @@ impl Bvh {
         t_max: &mut [f32],
         mut test: impl FnMut(usize, u32, f32) -> Option<f32>,
     ) -> u32 {
-        assert_eq!(t_max.len(), p.len, "one limit per ray");
+        assert_eq!(t_max.len(), p.len(), "one limit per ray");
         if self.nodes.is_empty() {
             return 0;
         }
         if !p.coherent {
             let mut visited = 0;
             for (i, limit) in t_max.iter_mut().enumerate() {
-                visited += self.traverse_closest_leaves(p.o[i], p.d[i], *limit, |leaf, tm| {
+                let (o, d) = p.rays[i];
+                visited += self.traverse_closest_leaves(o, d, *limit, |leaf, tm| {
                     let t = test(i, leaf, tm)?;
                     *limit = t;
                     Some(t)
@@ -198,9 +210,9 @@ impl Bvh {
             return visited;
         }
         let mut tm = [f32::NEG_INFINITY; PACKET_RAYS];
-        tm[..p.len].copy_from_slice(t_max);
+        tm[..p.len()].copy_from_slice(t_max);
         let visited = self.packet_walk(p, &mut tm, &mut test);
-        t_max.copy_from_slice(&tm[..p.len]);
+        t_max.copy_from_slice(&tm[..p.len()]);
         visited
     }
 
@@ -215,7 +227,7 @@ impl Bvh {
         mut test: impl FnMut(usize, u32) -> bool,
     ) -> u32 {
         assert!(
-            t_max.len() == p.len && blocked.len() == p.len,
+            t_max.len() == p.len() && blocked.len() == p.len(),
             "one limit and answer per ray"
         );
         if self.nodes.is_empty() {
@@ -223,13 +235,14 @@ impl Bvh {
         }
         if !p.coherent {
             for (i, b) in blocked.iter_mut().enumerate() {
-                *b = *b || self.traverse_any_leaves(p.o[i], p.d[i], t_max[i], |leaf| test(i, leaf));
+                let (o, d) = p.rays[i];
+                *b = *b || self.traverse_any_leaves(o, d, t_max[i], |leaf| test(i, leaf));
             }
-            return p.len as u32;
+            return p.len() as u32;
         }
         // A blocked ray's limit is -inf: no box test passes it again.
         let mut tm = [f32::NEG_INFINITY; PACKET_RAYS];
-        for i in 0..p.len {
+        for i in 0..p.len() {
             tm[i] = if blocked[i] { f32::NEG_INFINITY } else { t_max[i] };
         }
         let visited = self.packet_walk(p, &mut tm, &mut |i, leaf, _| test(i, leaf).then_some(f32::NEG_INFINITY));
@@ -248,20 +261,24 @@ impl Bvh {
         tm: &mut [f32; PACKET_RAYS],
         test: &mut impl FnMut(usize, u32, f32) -> Option<f32>,
     ) -> u32 {
-        let chunks = p.len.div_ceil(LANES);
-        let widest = |tm: &[f32; PACKET_RAYS]| tm[..p.len].iter().copied().fold(f32::NEG_INFINITY, f32::max);
+        let chunks = p.len().div_ceil(LANES);
+        let widest = |tm: &[f32; PACKET_RAYS]| tm[..p.len()].iter().copied().fold(f32::NEG_INFINITY, f32::max);
         let bounds = self.bounds();
         let (lo, hi) = (bounds.min.to_array(), bounds.max.to_array());
+        // Whether any ray's limit changed (only then does the packet's widest limit move).
         let mut leaf_rays = |leaf: u32, lo: [f32; 3], hi: [f32; 3], tm: &mut [f32; PACKET_RAYS]| {
+            let mut changed = false;
             for c in 0..chunks {
                 let limits = f32x8::from(std::array::from_fn::<f32, LANES, _>(|l| tm[c * LANES + l]));
                 for l in set_bits(p.chunk_enters(c, lo, hi, limits)) {
                     let i = c * LANES + l;
                     if let Some(t) = test(i, leaf, tm[i]) {
                         tm[i] = t;
+                        changed = true;
                     }
                 }
             }
+            changed
         };
         // A one-leaf tree: its box is the bounds, tested ray by ray.
         if let Some(leaf) = self.single_leaf() {
@@ -281,8 +298,9 @@ impl Bvh {
                         [b[0][lane], b[1][lane], b[2][lane]],
                         [b[3][lane], b[4][lane], b[5][lane]],
                     );
-                    leaf_rays(cur.child & !LEAF_BIT, lo, hi, tm);
-                    t_hi = widest(tm);
+                    if leaf_rays(cur.child & !LEAF_BIT, lo, hi, tm) {
+                        t_hi = widest(tm);
+                    }
                     if t_hi == f32::NEG_INFINITY {
                         // Every ray is blocked (any hit): nothing left to find.
                         return visited;

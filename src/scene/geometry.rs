@@ -969,10 +969,7 @@ fn packet_blocks(
     cost: &mut TraversalCost,
 ) {
     let packet = RayPacket::new(rays);
-    let tri_rays: [TriRay; PACKET_RAYS] = std::array::from_fn(|i| {
-        let (o, d) = rays[i.min(rays.len() - 1)];
-        TriRay::new(o, d)
-    });
+    let tri_rays = packet_tri_rays(rays);
     let mut prims = 0;
     cost.nodes += bvh.traverse_closest_packet(&packet, t_best, |i, leaf, tm| {
         let slots = bvh.leaf(leaf);
@@ -989,14 +986,23 @@ fn packet_blocks(
     cost.prims += prims;
 }
 
+/// The watertight test's per-ray constants of a packet's rays (the rest of the array
+/// repeats the first). Filled in place: an array built by `array::from_fn` is copied out,
+/// 3.5 KB a packet, which cost a sixth of a packet's time.
+#[inline(always)]
+fn packet_tri_rays(rays: &[(Vec3, Vec3)]) -> [TriRay; PACKET_RAYS] {
+    let mut out = [TriRay::new(rays[0].0, rays[0].1); PACKET_RAYS];
+    for (t, &(o, d)) in out.iter_mut().zip(rays).skip(1) {
+        *t = TriRay::new(o, d);
+    }
+    out
+}
+
 /// Which of a packet of `rays` (in the tree's space) the triangles of one tree block within
 /// their `t_max`: sets `blocked` (rays already blocked are not traced).
 fn packet_occluders(bvh: &Bvh, blocks: &[TriBlock], rays: &[(Vec3, Vec3)], t_max: &[f32], blocked: &mut [bool]) {
     let packet = RayPacket::new(rays);
-    let tri_rays: [TriRay; PACKET_RAYS] = std::array::from_fn(|i| {
-        let (o, d) = rays[i.min(rays.len() - 1)];
-        TriRay::new(o, d)
-    });
+    let tri_rays = packet_tri_rays(rays);
     bvh.traverse_any_packet(&packet, t_max, blocked, |i, leaf| {
         occludes_block(
             &tri_rays[i],
