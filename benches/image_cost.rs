@@ -6,7 +6,9 @@
 //!   against tracing the same camera rays (the same sample points through the same camera)
 //!   with `Scene::intersect` alone. The ratio is the image's ray rate over the traversal's
 //!   (goal: 0.8x). Validated: the traversal's hits are the pixels the depth view sees a
-//!   surface in.
+//!   surface in. For reference, the same rays traced in 8x8-block packets
+//!   (`Geometry::intersect_packet`, which the renderer does not use yet), checked to hit as
+//!   often.
 //! - Path-traced image: `cornell_emissive` at 1280x720, 1 spp: samples per second, and its
 //!   time split into traversal (every ray it traced, recorded per pixel and replayed with
 //!   `intersect` / `occluded_skipping`), sampling (as many 2D sample points drawn, alone) and
@@ -99,6 +101,22 @@ fn camera_cost(scene: &Scene, pool: &rayon::ThreadPool) -> f32 {
     })
 }
 
+/// Row-major rays of the 1280x720 image reordered by 8x8 pixel blocks (each block's rays
+/// row-major within it).
+fn in_blocks(rays: &[Ray]) -> Vec<Ray> {
+    let (w, h) = (WIDTH as usize, HEIGHT as usize);
+    assert!(w % 8 == 0 && h % 8 == 0 && rays.len() == w * h);
+    let mut out = Vec::with_capacity(rays.len());
+    for by in (0..h).step_by(8) {
+        for bx in (0..w).step_by(8) {
+            for y in by..by + 8 {
+                out.extend_from_slice(&rays[y * w + bx..y * w + bx + 8]);
+            }
+        }
+    }
+    out
+}
+
 fn primary_row(threads: usize, reps: usize) -> serde_json::Value {
     let scene = load("bunny.toml", |d| {
         d.lights.clear();
@@ -118,7 +136,24 @@ fn primary_row(threads: usize, reps: usize) -> serde_json::Value {
                 .sum::<usize>()
         })
     };
-    let (mut image_s, mut trace_s, mut camera_s) = (Vec::new(), Vec::new(), Vec::new());
+    // The same rays as 8x8 pixel blocks, each block one packet (`Geometry::intersect_packet`; the scene has no hit rules):
+    // the traversal the renderer does not use yet (see `accel::packet`).
+    let blocks = in_blocks(&rays);
+    let trace_packets = || {
+        pool.install(|| {
+            blocks
+                .par_chunks(64 * 16)
+                .map(|chunk| {
+                    let mut out = vec![None; chunk.len()];
+                    scene
+                        .geometry
+                        .intersect_packet(chunk, f32::INFINITY, &mut TraversalCost::default(), &mut out);
+                    out.iter().filter(|h| h.is_some()).count()
+                })
+                .sum::<usize>()
+        })
+    };
+    let (mut image_s, mut trace_s, mut camera_s, mut packet_s) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
     let mut hits = 0;
     for _ in 0..reps {
         let out = render(&scene, threads);
@@ -130,6 +165,9 @@ fn primary_row(threads: usize, reps: usize) -> serde_json::Value {
         let start = Instant::now();
         black_box(camera_cost(&scene, &pool));
         camera_s.push(start.elapsed().as_secs_f64());
+        let start = Instant::now();
+        assert_eq!(black_box(trace_packets()), hits, "packets hit what single rays hit");
+        packet_s.push(start.elapsed().as_secs_f64());
     }
     // The depth view traces the same camera rays and shows 1 where they miss.
     let mut depth = scene.clone();
@@ -141,15 +179,16 @@ fn primary_row(threads: usize, reps: usize) -> serde_json::Value {
         .filter(|v| v.x < 1.0)
         .count();
     assert_eq!(hits, seen, "the traversal's hits are the depth view's surface pixels");
-    let (image, traversal, camera) = (median(image_s), median(trace_s), median(camera_s));
+    let (image, traversal, camera, packets) = (median(image_s), median(trace_s), median(camera_s), median(packet_s));
     let mrays = |s: f64| rays.len() as f64 / s / 1e6;
     let ratio = traversal / image;
     // What is neither traversal nor the camera rays: hit records, shading, the film, tiles.
     let rest = (image - traversal - camera).max(0.0);
     println!(
-        "primary-only image (bunny, {threads} thread(s)): image {:.2} Mrays/s, traversal alone {:.2} Mrays/s: {ratio:.2}x (goal {PRIMARY_GOAL}x); of the image's time traversal {:.0}%, camera rays {:.0}%, the rest {:.0}%",
+        "primary-only image (bunny, {threads} thread(s)): image {:.2} Mrays/s, traversal alone {:.2} Mrays/s (in 8x8 packets {:.2}): {ratio:.2}x (goal {PRIMARY_GOAL}x); of the image's time traversal {:.0}%, camera rays {:.0}%, the rest {:.0}%",
         mrays(image),
         mrays(traversal),
+        mrays(packets),
         100.0 * traversal / image,
         100.0 * camera / image,
         100.0 * rest / image
@@ -157,6 +196,7 @@ fn primary_row(threads: usize, reps: usize) -> serde_json::Value {
     json!({ "scene": "bunny", "threads": threads, "rays": rays.len(), "hits": hits,
         "image_seconds": image, "traversal_seconds": traversal, "camera_seconds": camera, "rest_seconds": rest,
         "image_mrays_per_second": mrays(image), "traversal_mrays_per_second": mrays(traversal),
+        "packet_traversal_seconds": packets, "packet_traversal_mrays_per_second": mrays(packets),
         "ratio": ratio, "goal": PRIMARY_GOAL })
 }
 

@@ -153,7 +153,10 @@ def image_cost(d):
     for r in d["primary"]:
         t = r["image_seconds"]
         rows.append([f'primary only ({r["scene"]}, no lights, max_depth 0)', str(r["threads"]),
-                     f'{r["image_mrays_per_second"]:.2f} Mrays/s', f'{r["traversal_mrays_per_second"]:.2f} Mrays/s',
+                     f'{r["image_mrays_per_second"]:.2f} Mrays/s',
+                     f'{r["traversal_mrays_per_second"]:.2f} Mrays/s'
+                     + (f' (8x8 packets: {r["packet_traversal_mrays_per_second"]:.2f})'
+                        if "packet_traversal_mrays_per_second" in r else ""),
                      f'{r["ratio"]:.2f}x (goal {r["goal"]}x)',
                      f'traversal {100 * r["traversal_seconds"] / t:.0f}%, camera rays {100 * r["camera_seconds"] / t:.0f}%, '
                      f'the rest {100 * r["rest_seconds"] / t:.0f}%'])
