@@ -218,38 +218,37 @@ impl Bvh {
 
     /// Any-hit traversal of a packet: `blocked[i]` is set for each ray `i` (not already
     /// blocked) for which `test(i, leaf)` finds an occluder within `t_max[i]` in leaf
-    /// `leaf`; the walk ends when every ray is blocked. Returns the number of box tests done.
+    /// `leaf`; the walk ends when every ray is blocked.
     pub fn traverse_any_packet(
         &self,
         p: &RayPacket,
         t_max: &[f32],
         blocked: &mut [bool],
         mut test: impl FnMut(usize, u32) -> bool,
-    ) -> u32 {
+    ) {
         assert!(
             t_max.len() == p.len() && blocked.len() == p.len(),
             "one limit and answer per ray"
         );
         if self.nodes.is_empty() {
-            return 0;
+            return;
         }
         if !p.coherent {
             for (i, b) in blocked.iter_mut().enumerate() {
                 let (o, d) = p.rays[i];
                 *b = *b || self.traverse_any_leaves(o, d, t_max[i], |leaf| test(i, leaf));
             }
-            return p.len() as u32;
+            return;
         }
         // A blocked ray's limit is -inf: no box test passes it again.
         let mut tm = [f32::NEG_INFINITY; PACKET_RAYS];
         for i in 0..p.len() {
             tm[i] = if blocked[i] { f32::NEG_INFINITY } else { t_max[i] };
         }
-        let visited = self.packet_walk(p, &mut tm, &mut |i, leaf, _| test(i, leaf).then_some(f32::NEG_INFINITY));
+        self.packet_walk(p, &mut tm, &mut |i, leaf, _| test(i, leaf).then_some(f32::NEG_INFINITY));
         for (b, t) in blocked.iter_mut().zip(&tm) {
             *b = *t == f32::NEG_INFINITY;
         }
-        visited
     }
 
     /// The walk both traversals share: `leaf_test(i, leaf, limit)` answers ray `i`'s new
@@ -265,7 +264,8 @@ impl Bvh {
         let widest = |tm: &[f32; PACKET_RAYS]| tm[..p.len()].iter().copied().fold(f32::NEG_INFINITY, f32::max);
         let bounds = self.bounds();
         let (lo, hi) = (bounds.min.to_array(), bounds.max.to_array());
-        // Whether any ray's limit changed (only then does the packet's widest limit move).
+        // Tests a leaf ray by ray; returns whether any ray's limit changed (only then does the
+        // packet's widest limit move).
         let mut leaf_rays = |leaf: u32, lo: [f32; 3], hi: [f32; 3], tm: &mut [f32; PACKET_RAYS]| {
             let mut changed = false;
             for c in 0..chunks {
