@@ -39,9 +39,12 @@
 //! `GLINT_BENCH_REPS=n` sets them (default 5); `GLINT_BENCH_SCENES=bunny` runs only those
 //! meshes (and writes no JSON).
 
+#[path = "common/blocks.rs"]
+mod blocks;
 #[path = "common/scenes.rs"]
 mod scenes;
 
+use blocks::in_blocks;
 use glam::Vec3;
 use glint::accel::triangle::{TriRay, intersect_triangle};
 use glint::math::Ray;
@@ -93,25 +96,6 @@ struct RaySet {
     t_max: Vec<f32>,
 }
 
-/// Pixels on a side of the blocks the packet set's rays are ordered in.
-const BLOCK: usize = 8;
-
-/// The primary rays (row-major over the image) reordered block by block, each 8x8 block's
-/// rays row-major within it: one packet each.
-fn in_blocks(primary: &[Ray]) -> Vec<Ray> {
-    let (w, h) = (WIDTH as usize, HEIGHT as usize);
-    assert!(w % BLOCK == 0 && h % BLOCK == 0 && primary.len() == w * h);
-    let mut out = Vec::with_capacity(primary.len());
-    for by in (0..h).step_by(BLOCK) {
-        for bx in (0..w).step_by(BLOCK) {
-            for y in by..by + BLOCK {
-                out.extend_from_slice(&primary[y * w + bx..y * w + bx + BLOCK]);
-            }
-        }
-    }
-    out
-}
-
 /// Per-ray results: the closest hit's (triangle, distance), or whether the ray is blocked.
 enum Results {
     Closest(Vec<Option<(u32, f32)>>),
@@ -140,7 +124,7 @@ fn incoherent_rays(g: &Geometry, primary: &[Ray]) -> Vec<Ray> {
 
 fn ray_sets(g: &Geometry, pool: &rayon::ThreadPool) -> Vec<RaySet> {
     let primary = primary_rays(g);
-    let blocks = in_blocks(&primary);
+    let blocks = in_blocks(&primary, WIDTH as usize, HEIGHT as usize);
     let (shadow, bounce, shadow_blocks) = pool.install(|| {
         (
             shadow_rays(g, &primary),
@@ -346,12 +330,16 @@ fn embree_results(dir: &Path, s: &RaySet) -> Results {
     }
 }
 
-fn glint_hit(g: &Geometry, r: &Ray, t_max: f32) -> Option<(u32, f32)> {
-    let h = g.intersect(r, t_max, &mut TraversalCost::default())?;
+/// A hit as the results compare it: (triangle, distance).
+fn triangle_hit(h: Hit) -> (u32, f32) {
     match h.prim {
-        PrimRef::Triangle(i) => Some((i, h.t)),
+        PrimRef::Triangle(i) => (i, h.t),
         PrimRef::Sphere(_) => unreachable!("meshes only"),
     }
+}
+
+fn glint_hit(g: &Geometry, r: &Ray, t_max: f32) -> Option<(u32, f32)> {
+    g.intersect(r, t_max, &mut TraversalCost::default()).map(triangle_hit)
 }
 
 /// The closest hits of a packet set (all limits infinite), 64 rays a packet.
@@ -386,16 +374,7 @@ fn glint_results(g: &Geometry, s: &RaySet) -> Results {
             .par_chunks(4096)
             .flat_map_iter(|c| glint_packet_hits(g, c))
             .collect();
-        return Results::Closest(
-            hits.iter()
-                .map(|h| {
-                    h.map(|h| match h.prim {
-                        PrimRef::Triangle(i) => (i, h.t),
-                        PrimRef::Sphere(_) => unreachable!("meshes only"),
-                    })
-                })
-                .collect(),
-        );
+        return Results::Closest(hits.into_iter().map(|h| h.map(triangle_hit)).collect());
     }
     match s.query {
         Query::Closest => Results::Closest(pairs().map(|(r, &t)| glint_hit(g, r, t)).collect()),

@@ -19,6 +19,10 @@
 //!
 //! Writes `target/bench/image_cost.json`. `GLINT_BENCH_REPS=n` sets the repetitions (medians).
 
+#[path = "common/blocks.rs"]
+mod blocks;
+
+use blocks::in_blocks;
 use glam::Vec3;
 use glint::math::Ray;
 use glint::math::sampling::{PixelSample, PixelSampler};
@@ -101,22 +105,6 @@ fn camera_cost(scene: &Scene, pool: &rayon::ThreadPool) -> f32 {
     })
 }
 
-/// Row-major rays of the 1280x720 image reordered by 8x8 pixel blocks (each block's rays
-/// row-major within it).
-fn in_blocks(rays: &[Ray]) -> Vec<Ray> {
-    let (w, h) = (WIDTH as usize, HEIGHT as usize);
-    assert!(w % 8 == 0 && h % 8 == 0 && rays.len() == w * h);
-    let mut out = Vec::with_capacity(rays.len());
-    for by in (0..h).step_by(8) {
-        for bx in (0..w).step_by(8) {
-            for y in by..by + 8 {
-                out.extend_from_slice(&rays[y * w + bx..y * w + bx + 8]);
-            }
-        }
-    }
-    out
-}
-
 fn primary_row(threads: usize, reps: usize) -> serde_json::Value {
     let scene = load("bunny.toml", |d| {
         d.lights.clear();
@@ -136,9 +124,9 @@ fn primary_row(threads: usize, reps: usize) -> serde_json::Value {
                 .sum::<usize>()
         })
     };
-    // The same rays as 8x8 pixel blocks, each block one packet (`Geometry::intersect_packet`; the scene has no hit rules):
-    // the traversal the renderer does not use yet (see `accel::packet`).
-    let blocks = in_blocks(&rays);
+    // The same rays as 8x8 pixel blocks, each block one packet (`Geometry::intersect_packet`;
+    // the scene has no hit rules): the traversal the renderer does not use yet.
+    let blocks = in_blocks(&rays, WIDTH as usize, HEIGHT as usize);
     let trace_packets = || {
         pool.install(|| {
             blocks

@@ -575,42 +575,11 @@ impl Geometry {
                 t_best[i] = h.t;
             }
         }
-        let n = rays.len();
-        let t_best = &mut t_best[..n];
-        let world: [(Vec3, Vec3); PACKET_RAYS] =
-            std::array::from_fn(|i| rays.get(i).map(|r| (r.o, r.d)).unwrap_or_default());
-        let world = &world[..n];
-        // The merged meshes in one walk, then the instances left out of the merge; or, with
-        // no merge, every instance.
-        let (merged_walked, instances) = match merged {
-            Some(m) => {
-                packet_blocks(
-                    &m.bvh,
-                    &m.blocks,
-                    |slot| m.global[slot as usize],
-                    world,
-                    t_best,
-                    out,
-                    cost,
-                );
-                (true, &m.rest[..])
-            }
-            None => (false, &[][..]),
-        };
-        let all = (!merged_walked).then_some(0..self.instances.len() as u32);
-        for k in instances.iter().copied().chain(all.into_iter().flatten()) {
-            let inst = &self.instances[k as usize];
-            let blas = &inst.blas;
-            let global = |slot| inst.first_tri + slot;
-            match &inst.transform {
-                None => packet_blocks(&blas.bvh, &blas.blocks, global, world, t_best, out, cost),
-                Some(t) => {
-                    let local: [(Vec3, Vec3); PACKET_RAYS] =
-                        std::array::from_fn(|i| world.get(i).map(|&(o, d)| t.ray_to_object(o, d)).unwrap_or_default());
-                    packet_blocks(&blas.bvh, &blas.blocks, global, &local[..n], t_best, out, cost);
-                }
-            }
-        }
+        let t_best = &mut t_best[..rays.len()];
+        self.for_each_packet_tree(merged, rays, |bvh, blocks, global, local| {
+            packet_blocks(bvh, blocks, global, local, t_best, out, cost);
+            true
+        });
     }
 
     /// The closest sphere hit in (0, t_max).
@@ -748,31 +717,49 @@ impl Geometry {
         for ((ray, &t), b) in rays.iter().zip(t_max).zip(blocked.iter_mut()) {
             *b = self.sphere_blocks(ray, t);
         }
+        self.for_each_packet_tree(merged, rays, |bvh, blocks, _, local| {
+            packet_occluders(bvh, blocks, local, t_max, blocked);
+            !blocked.iter().all(|&b| b)
+        });
+    }
+
+    /// Runs `walk(tree, leaf blocks, global triangle id of a leaf slot, the rays in the
+    /// tree's space)` for each mesh tree the packet queries walk, while it returns true: the
+    /// merged meshes, then the instances left out of the merge; with no merge, every instance.
+    fn for_each_packet_tree(
+        &self,
+        merged: Option<&Merged>,
+        rays: &[Ray],
+        mut walk: impl FnMut(&Bvh, &[TriBlock], &dyn Fn(u32) -> u32, &[(Vec3, Vec3)]) -> bool,
+    ) {
         let n = rays.len();
         let world: [(Vec3, Vec3); PACKET_RAYS] =
             std::array::from_fn(|i| rays.get(i).map(|r| (r.o, r.d)).unwrap_or_default());
         let world = &world[..n];
-        let (merged_walked, instances) = match merged {
+        let instances = match merged {
             Some(m) => {
-                packet_occluders(&m.bvh, &m.blocks, world, t_max, blocked);
-                (true, &m.rest[..])
+                if !walk(&m.bvh, &m.blocks, &|slot| m.global[slot as usize], world) {
+                    return;
+                }
+                &m.rest[..]
             }
-            None => (false, &[][..]),
+            None => &[][..],
         };
-        let all = (!merged_walked).then_some(0..self.instances.len() as u32);
+        let all = merged.is_none().then_some(0..self.instances.len() as u32);
         for k in instances.iter().copied().chain(all.into_iter().flatten()) {
-            if blocked.iter().all(|&b| b) {
-                return;
-            }
             let inst = &self.instances[k as usize];
             let blas = &inst.blas;
-            match &inst.transform {
-                None => packet_occluders(&blas.bvh, &blas.blocks, world, t_max, blocked),
+            let global = |slot| inst.first_tri + slot;
+            let going_on = match &inst.transform {
+                None => walk(&blas.bvh, &blas.blocks, &global, world),
                 Some(t) => {
                     let local: [(Vec3, Vec3); PACKET_RAYS] =
                         std::array::from_fn(|i| world.get(i).map(|&(o, d)| t.ray_to_object(o, d)).unwrap_or_default());
-                    packet_occluders(&blas.bvh, &blas.blocks, &local[..n], t_max, blocked);
+                    walk(&blas.bvh, &blas.blocks, &global, &local[..n])
                 }
+            };
+            if !going_on {
+                return;
             }
         }
     }
@@ -962,7 +949,7 @@ impl Geometry {
 fn packet_blocks(
     bvh: &Bvh,
     blocks: &[TriBlock],
-    global: impl Fn(u32) -> u32,
+    global: &dyn Fn(u32) -> u32,
     rays: &[(Vec3, Vec3)],
     t_best: &mut [f32],
     out: &mut [Option<Hit>],
