@@ -9,7 +9,7 @@
 
 use super::aabb::{Aabb, RayBoxPrecomp, SLAB_WIDEN, slab_entry};
 use glam::{Vec3, Vec3A, Vec4};
-use wide::f32x8;
+use wide::{f32x4, f32x8};
 
 /// A node of the binary build tree: a leaf when `count > 0` (primitives `first .. first +
 /// count` of the order), else an interior node whose children are nodes `first` and `first + 1`.
@@ -586,7 +586,17 @@ fn build_tree(prims: &mut [BuildPrim], traversal_cost: f32) -> Vec<BvhNode> {
     // A binary tree over n primitives has at most 2n - 1 nodes: no reallocation.
     let mut nodes = Vec::with_capacity(2 * prims.len());
     nodes.push(leaf(bounds, 0, 0));
-    build_node(prims, 0, 0, bounds, cbounds, &mut nodes, 0, traversal_cost);
+    build_node(
+        prims,
+        0,
+        0,
+        bounds,
+        cbounds,
+        &mut nodes,
+        0,
+        traversal_cost,
+        &mut BinScratch::new(),
+    );
     nodes
 }
 
@@ -602,10 +612,11 @@ fn build_node(
     nodes: &mut Vec<BvhNode>,
     at: usize,
     traversal_cost: f32,
+    scratch: &mut BinScratch,
 ) {
     let n = prims.len();
     let split = if depth < MAX_DEPTH && n > 1 {
-        sah_split(prims, bounds, cbounds, traversal_cost)
+        sah_split(prims, bounds, cbounds, traversal_cost, scratch)
     } else {
         None
     };
@@ -642,7 +653,17 @@ fn build_node(
         let sub = |prims: &mut [BuildPrim], offset: usize, (b, c): (Box3A, Box3A)| {
             let mut v = Vec::with_capacity(2 * prims.len());
             v.push(leaf(b, 0, 0));
-            build_node(prims, offset, depth + 1, b, c, &mut v, 0, traversal_cost);
+            build_node(
+                prims,
+                offset,
+                depth + 1,
+                b,
+                c,
+                &mut v,
+                0,
+                traversal_cost,
+                &mut BinScratch::new(),
+            );
             v
         };
         let (l, r) = rayon::join(|| sub(left, offset, lb), || sub(right, offset + mid, rb));
@@ -658,7 +679,7 @@ fn build_node(
             nodes.extend(sub[1..].iter().map(|&nd| shift(nd)));
         }
     } else {
-        build_node(left, offset, depth + 1, lb.0, lb.1, nodes, c0, traversal_cost);
+        build_node(left, offset, depth + 1, lb.0, lb.1, nodes, c0, traversal_cost, scratch);
         build_node(
             right,
             offset + mid,
@@ -668,6 +689,7 @@ fn build_node(
             nodes,
             c0 + 1,
             traversal_cost,
+            scratch,
         );
     }
 }
@@ -690,16 +712,41 @@ impl Bins {
         }
     }
 
-    /// Exact whatever the order of merging (min, max and integer sums), so a parallel binning
-    /// gives the same bins as a sequential one.
-    fn merge(mut self, o: &Bins) -> Bins {
+    /// Empties the first `bins` bins and uses only those.
+    fn reset(&mut self, bins: usize) {
+        for a in 0..3 {
+            self.bounds[a][..bins].fill(Box3A::EMPTY);
+            self.count[a][..bins].fill(0);
+        }
+        self.bins = bins;
+    }
+
+    /// Adds `o`'s bins into these, in place (the bins are 1.7 KB: merging by value copied
+    /// them through memcpy, a tenth of a build). Exact whatever the order of merging (min,
+    /// max and integer sums), so a parallel binning gives the same bins as a sequential one.
+    fn merge_from(&mut self, o: &Bins) {
         for a in 0..3 {
             for i in 0..self.bins {
                 self.bounds[a][i] = self.bounds[a][i].union(o.bounds[a][i]);
                 self.count[a][i] += o.count[a][i];
             }
         }
-        self
+    }
+}
+
+/// Two sets of bins reused by every split of one build task: a fresh 1.7 KB set per node,
+/// made on the stack and copied into place, cost a tenth of the build in memcpy.
+struct BinScratch {
+    even: Bins,
+    odd: Bins,
+}
+
+impl BinScratch {
+    fn new() -> Self {
+        Self {
+            even: Bins::new(BINS),
+            odd: Bins::new(BINS),
+        }
     }
 }
 
@@ -720,6 +767,7 @@ fn sah_split(
     bounds: Box3A,
     cb: Box3A,
     traversal_cost: f32,
+    scratch: &mut BinScratch,
 ) -> Option<(usize, (Box3A, Box3A), (Box3A, Box3A))> {
     let ext = cb.extent();
     let nb = prims.len().clamp(MIN_BINS, BINS);
@@ -732,15 +780,15 @@ fn sah_split(
     if scale == [0.0; 3] {
         return None;
     }
-    let cmin = cb.min;
-    let scale_v = Vec3A::from(scale);
-    let top = Vec3A::splat((nb - 1) as f32);
+    let cmin = f32x4::from(cb.min.extend(0.0).to_array());
+    let scale_v = f32x4::from([scale[0], scale[1], scale[2], 0.0]);
+    let top = f32x4::splat((nb - 1) as f32);
     // All three axes' bins of a primitive at once. The values lie in [0, nb - 1] (centroids
-    // lie in cb), where floor then adding 2^23 leaves the integer in the low mantissa bits:
-    // the same as `as usize`, without its saturation fix-ups.
+    // lie in cb, so no difference is negative), where truncation is the floor: one vector
+    // conversion, and indices below 16 that need no bounds check.
     let bins_of = move |c: Vec3A| {
-        let f = ((c - cmin) * scale_v).min(top).floor() + Vec3A::splat(8_388_608.0);
-        f.to_array().map(|v| (v.to_bits() & 0xff) as usize)
+        let f = ((f32x4::from(c.extend(0.0).to_array()) - cmin) * scale_v).fast_min(top);
+        f.trunc_int().to_array().map(|v| (v & 0xf) as usize)
     };
     let add = |bins: &mut Bins, p: &BuildPrim| {
         let (k, b) = (bins_of(p.c2()), p.b());
@@ -749,34 +797,47 @@ fn sah_split(
             bins.count[a][k[a]] += 1;
         }
     };
-    let bin_chunk = |chunk: &[BuildPrim]| {
-        let mut bins = Bins::new(nb);
+    // Bins `chunk` into `bins`, with `odd` as the second set (both empty on entry).
+    let bin_into = |chunk: &[BuildPrim], bins: &mut Bins, odd: &mut Bins| {
         if chunk.len() < TWO_BIN_SETS {
-            chunk.iter().for_each(|p| add(&mut bins, p));
-            return bins;
+            chunk.iter().for_each(|p| add(bins, p));
+            return;
         }
         // Neighbouring primitives often share a bin: alternating between two sets of bins
         // halves the chain of dependent read-modify-writes through one bin.
-        let mut odd = Bins::new(nb);
         let pairs = chunk.chunks_exact(2);
         let rest = pairs.remainder();
         for pair in pairs {
-            add(&mut bins, &pair[0]);
-            add(&mut odd, &pair[1]);
+            add(bins, &pair[0]);
+            add(odd, &pair[1]);
         }
-        rest.iter().for_each(|p| add(&mut bins, p));
-        bins.merge(&odd)
+        rest.iter().for_each(|p| add(bins, p));
+        bins.merge_from(odd);
     };
-    let bins = if prims.len() > PARALLEL_BINNING {
+    let BinScratch { even: bins, odd } = scratch;
+    bins.reset(nb);
+    odd.reset(nb);
+    if prims.len() > PARALLEL_BINNING {
         use rayon::prelude::*;
-        prims
+        let parts: Vec<Bins> = prims
             .par_chunks(PARALLEL_BINNING / 4)
-            .map(bin_chunk)
-            .reduce(|| Bins::new(nb), |a, b| a.merge(&b))
+            .map(|chunk| {
+                let (mut part, mut part_odd) = (Bins::new(nb), Bins::new(nb));
+                bin_into(chunk, &mut part, &mut part_odd);
+                part
+            })
+            .collect();
+        parts.iter().for_each(|part| bins.merge_from(part));
     } else {
-        bin_chunk(prims)
-    };
-    let mut best: Option<(f32, usize, usize)> = None; // (cost, axis, split bin)
+        bin_into(prims, bins, odd);
+    }
+    // Every candidate's cost first, axis by axis (the sweeps carry only their running box
+    // and count), then the cheapest, the first of equal ones: the search's compare-and-keep
+    // chain no longer waits on each cost. A split must leave primitives on both sides;
+    // other candidates, and costs that overflowed to NaN, count as infinitely dear. When
+    // every split is infinitely dear the first one is taken.
+    let mut costs = [f32::INFINITY; 3 * BINS];
+    let mut first_split = usize::MAX;
     for axis in 0..3 {
         if scale[axis] == 0.0 {
             continue;
@@ -798,16 +859,40 @@ fn sah_split(
         for i in 0..nb - 1 {
             acc = acc.union(bb[i]);
             cnt += bc[i];
-            if cnt == 0 || right_count[i + 1] == 0 {
-                continue;
-            }
-            let cost = acc.half_area_nonempty() * cnt as f32 + right_area[i + 1] * right_count[i + 1] as f32;
-            if best.is_none_or(|(c, _, _)| cost < c) {
-                best = Some((cost, axis, i));
-            }
+            let right = right_count[i + 1];
+            let cost = acc.half_area_nonempty() * cnt as f32 + right_area[i + 1] * right as f32;
+            let splits = (cnt != 0) & (right != 0);
+            costs[axis * BINS + i] = if splits & (cost < f32::INFINITY) {
+                cost
+            } else {
+                f32::INFINITY
+            };
+            first_split = if splits & (first_split == usize::MAX) {
+                axis * BINS + i
+            } else {
+                first_split
+            };
         }
     }
-    let (cost, axis, split) = best?;
+    if first_split == usize::MAX {
+        return None;
+    }
+    let lanes: [f32x8; 3 * BINS / 8] = std::array::from_fn(|k| f32x8::from(&costs[8 * k..8 * k + 8]));
+    let cheapest = lanes.iter().fold(f32x8::splat(f32::INFINITY), |m, &v| m.fast_min(v));
+    let cost = cheapest.to_array().into_iter().fold(f32::INFINITY, f32::min);
+    let best_at = if cost == f32::INFINITY {
+        first_split
+    } else {
+        lanes
+            .iter()
+            .enumerate()
+            .find_map(|(k, v)| {
+                let hits = v.simd_eq(f32x8::splat(cost)).to_bitmask();
+                (hits != 0).then(|| 8 * k + hits.trailing_zeros() as usize)
+            })
+            .unwrap_or(first_split)
+    };
+    let (axis, split) = (best_at / BINS, best_at % BINS);
     let n = prims.len();
     let leaf_cost = n as f32;
     let split_cost = traversal_cost + cost / bounds.half_area().max(f32::MIN_POSITIVE);
@@ -819,7 +904,7 @@ fn sah_split(
     let mut mid = 0;
     // bin <= split, i.e. floor(x) <= split, is x < split + 1 (x >= 0; the clamp to nb - 1
     // does not matter since split < nb - 1): one axis, no conversion.
-    let (c_min, c_scale, c_limit) = (cmin[axis], scale[axis], (split + 1) as f32);
+    let (c_min, c_scale, c_limit) = (cb.min[axis], scale[axis], (split + 1) as f32);
     for i in 0..n {
         let p = prims[i];
         if (p.c2()[axis] - c_min) * c_scale < c_limit {
@@ -1018,6 +1103,38 @@ mod tests {
         }
         // Deeper trees never take the shortcut.
         assert!(Bvh::build(&bounds(&random_triangles(100, 3))).single_leaf.is_none());
+    }
+
+    #[test]
+    fn boxes_whose_areas_overflow_still_split_into_small_leaves() {
+        // Extents near f32::MAX overflow the SAH's areas to infinity (and to NaN where an
+        // infinite extent meets a zero one): such candidates are infinitely dear, the build
+        // falls back to a split that still progresses, and every triangle stays reachable.
+        let big = 1e37f32;
+        let mut tris = random_triangles(2000, 8);
+        for (i, t) in tris.iter_mut().enumerate() {
+            for v in t.iter_mut() {
+                *v *= big;
+                if i % 3 == 0 {
+                    v.z = 0.0;
+                }
+            }
+        }
+        let bvh = Bvh::build(&bounds(&tris));
+        let mut seen = bvh.order.clone();
+        seen.sort_unstable();
+        assert_eq!(seen, (0..2000).collect::<Vec<u32>>());
+        assert!((0..bvh.leaf_count() as u32).all(|l| bvh.leaf(l).len() <= MAX_LEAF));
+        // A ray through each triangle's centroid enters every box above it: the traversal
+        // reaches that triangle's leaf. (The triangle test itself would overflow here.)
+        for (i, t) in tris.iter().enumerate() {
+            let o = Vec3::new(0.3, -0.2, 0.1) * big * 20.0;
+            // Scaled first: the squared length of a difference this large overflows.
+            let to = t[0] / 3.0 + t[1] / 3.0 + t[2] / 3.0 - o;
+            let d = (to / to.abs().max_element()).normalize();
+            let found = bvh.traverse_any(o, d, f32::INFINITY, |slot| bvh.order[slot as usize] as usize == i);
+            assert!(found, "triangle {i} unreachable");
+        }
     }
 
     #[test]
