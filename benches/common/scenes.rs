@@ -3,13 +3,13 @@
 //! rays of a 1280x720 pinhole view framing each, and one shadow ray per primary hit.
 
 use glam::Vec3;
+use glint::accel::Bvh;
 use glint::accel::triangle::TriBlock;
-use glint::accel::{Aabb, Bvh};
 use glint::math::Ray;
 use glint::math::float::offset_ray_origin;
 use glint::scene::Geometry;
 use glint::scene::geometry::{ObjectShape, TraversalCost};
-use glint::scene::instance::{leaf_blocks, mesh_traversal_cost};
+use glint::scene::instance::{leaf_blocks, mesh_traversal_cost, triangle_bounds};
 use glint::scene::obj::{ObjMesh, load_obj_file};
 use glint::scene::transform::Transform;
 use glint::scene_desc::NormalWeighting;
@@ -189,10 +189,7 @@ pub fn glint_bytes(g: &Geometry) -> usize {
 /// (mesh traversal cost), and the triangles laid out for the leaf test, as `Geometry::build`
 /// makes them. Run it on the pool whose threads it should use.
 pub fn glint_mesh_build(tris: &[[Vec3; 3]]) -> (Bvh, Vec<TriBlock>) {
-    let b: Vec<Aabb> = tris
-        .iter()
-        .map(|t| Aabb::from_point(t[0]).grow(t[1]).grow(t[2]))
-        .collect();
+    let b = triangle_bounds(tris);
     let bvh = Bvh::build_with_cost(&b, mesh_traversal_cost(b.len()));
     let blocks = leaf_blocks(&bvh, |slot| tris[bvh.order[slot as usize] as usize]);
     (bvh, blocks)

@@ -119,19 +119,18 @@ impl Bvh {
     /// caller that tests a leaf's primitives together (and pays little per extra primitive)
     /// asks for a higher one, which makes larger leaves and fewer nodes.
     pub fn build_with_cost(bounds: &[Aabb], traversal_cost: f32) -> Bvh {
-        // Sized up front: a filtered iterator would grow the vector by doubling and copying.
-        let mut prims = Vec::with_capacity(bounds.len().min(MAX_PRIMS));
-        prims.extend(
-            bounds
-                .iter()
-                .enumerate()
-                .filter(|(_, b)| !b.is_empty() && b.min.is_finite() && b.max.is_finite())
-                .map(|(i, b)| BuildPrim {
-                    lo: b.min.extend(f32::from_bits(i as u32)),
-                    hi: b.max.into(),
-                })
-                .take(MAX_PRIMS),
-        );
+        use rayon::prelude::*;
+        // In parallel, in order; only the first MAX_PRIMS boxes can be numbered.
+        let mut prims: Vec<BuildPrim> = bounds[..bounds.len().min(MAX_PRIMS)]
+            .par_iter()
+            .with_min_len(PARALLEL_THRESHOLD)
+            .enumerate()
+            .filter(|(_, b)| !b.is_empty() && b.min.is_finite() && b.max.is_finite())
+            .map(|(i, b)| BuildPrim {
+                lo: b.min.extend(f32::from_bits(i as u32)),
+                hi: b.max.into(),
+            })
+            .collect();
         if prims.is_empty() {
             return Bvh::default();
         }
@@ -144,7 +143,11 @@ impl Bvh {
             leaves,
             stack_need: (WIDTH - 1) * depth + 1,
             single_leaf,
-            order: prims.iter().map(BuildPrim::index).collect(),
+            order: prims
+                .par_iter()
+                .with_min_len(PARALLEL_THRESHOLD)
+                .map(BuildPrim::index)
+                .collect(),
             bounds: Aabb {
                 min: binary[0].min,
                 max: binary[0].max,

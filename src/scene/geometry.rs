@@ -8,7 +8,7 @@
 //! transform edit rebuilds only the top level (the mesh BLAS come from a [`BlasCache`]).
 
 use super::hit_filter::{HitFilter, InstanceRules};
-use super::instance::{BlasCache, Instance, MeshBlas, leaf_blocks, mesh_traversal_cost};
+use super::instance::{BlasCache, Instance, MeshBlas, leaf_blocks, mesh_traversal_cost, triangle_bounds};
 use super::obj::ObjMesh;
 use super::transform::Transform;
 use crate::accel::aabb::{RayBoxPrecomp, slab_entry};
@@ -194,10 +194,7 @@ impl Merged {
             tris.extend_from_slice(&inst.blas.tri_p);
             ids.extend((0..inst.blas.triangle_count() as u32).map(|i| inst.first_tri + i));
         }
-        let bounds: Vec<Aabb> = tris
-            .iter()
-            .map(|t| Aabb::from_point(t[0]).grow(t[1]).grow(t[2]))
-            .collect();
+        let bounds = triangle_bounds(&tris);
         let mut bvh = Bvh::build_with_cost(&bounds, mesh_traversal_cost(total));
         let order = std::mem::take(&mut bvh.order);
         let blocks = leaf_blocks(&bvh, |slot| tris[order[slot as usize] as usize]);

@@ -17,11 +17,12 @@ use super::normals::vertex_normals;
 use super::obj::ObjMesh;
 use super::transform::Transform;
 use crate::accel::bvh::TRAVERSAL_COST;
-use crate::accel::triangle::TriBlock;
+use crate::accel::triangle::{BLOCK_LANES, TriBlock};
 use crate::accel::{Aabb, Bvh};
 use crate::math::float::gamma;
 use crate::scene_desc::NormalWeighting;
 use glam::{Affine3A, Mat3, Vec2, Vec3, Vec3A};
+use rayon::prelude::*;
 use std::collections::HashMap;
 use std::sync::Arc;
 
@@ -112,10 +113,7 @@ impl MeshBlas {
             }
             tri_mtl.push(mesh.triangle_material[ti].map_or(0, |m| m + 1));
         }
-        let bounds: Vec<Aabb> = tri_p
-            .iter()
-            .map(|t| Aabb::from_point(t[0]).grow(t[1]).grow(t[2]))
-            .collect();
+        let bounds = triangle_bounds(&tri_p);
         let mut bvh = Bvh::build_with_cost(&bounds, mesh_traversal_cost(bounds.len()));
         // Triangles in leaf order, so a leaf's triangles are contiguous in memory; the order
         // then becomes the identity (traversal hands out leaf slots = triangle indices).
@@ -337,14 +335,32 @@ impl BlasCache {
     }
 }
 
-/// One [`TriBlock`] per leaf of `bvh`, `triangle(slot)` giving the triangle in each slot.
-pub fn leaf_blocks(bvh: &Bvh, triangle: impl Fn(u32) -> [Vec3; 3]) -> Vec<TriBlock> {
-    let mut tris = Vec::with_capacity(8);
+/// Work items per rayon task in the build's per-triangle and per-leaf loops: smaller meshes
+/// (most of a scene's objects) are done in one task.
+const BUILD_CHUNK: usize = 4096;
+
+/// One [`TriBlock`] per leaf of `bvh`, `triangle(slot)` giving the triangle in each slot;
+/// in parallel, in leaf order.
+pub fn leaf_blocks(bvh: &Bvh, triangle: impl Fn(u32) -> [Vec3; 3] + Sync) -> Vec<TriBlock> {
     (0..bvh.leaf_count() as u32)
+        .into_par_iter()
+        .with_min_len(BUILD_CHUNK / 4)
         .map(|leaf| {
-            tris.clear();
-            tris.extend(bvh.leaf(leaf).map(&triangle));
-            TriBlock::new(&tris)
+            let mut tris = [[Vec3::ZERO; 3]; BLOCK_LANES];
+            let slots = bvh.leaf(leaf);
+            let n = slots.len().min(BLOCK_LANES);
+            for (t, slot) in tris.iter_mut().zip(slots) {
+                *t = triangle(slot);
+            }
+            TriBlock::new(&tris[..n])
         })
+        .collect()
+}
+
+/// Each triangle's bounding box, in parallel, in order.
+pub fn triangle_bounds(tris: &[[Vec3; 3]]) -> Vec<Aabb> {
+    tris.par_iter()
+        .with_min_len(BUILD_CHUNK)
+        .map(|t| Aabb::from_point(t[0]).grow(t[1]).grow(t[2]))
         .collect()
 }
