@@ -586,115 +586,186 @@ fn bounds_of(prims: &[BuildPrim]) -> (Box3A, Box3A) {
 /// Builds the whole binary tree: root at 0, sibling children adjacent.
 fn build_tree(prims: &mut [BuildPrim], traversal_cost: f32) -> Vec<BvhNode> {
     let (bounds, cbounds) = bounds_of(prims);
-    // A binary tree over n primitives has at most 2n - 1 nodes: no reallocation.
-    let mut nodes = Vec::with_capacity(2 * prims.len());
-    nodes.push(leaf(bounds, 0, 0));
-    build_node(
-        prims,
-        0,
-        0,
+    let at = Subtree {
+        offset: 0,
+        depth: 0,
         bounds,
         cbounds,
-        &mut nodes,
-        0,
-        traversal_cost,
-        &mut BinScratch::new(),
-    );
+    };
+    let built = build_parallel(prims, at, traversal_cost);
+    let mut nodes = Vec::with_capacity(built.len());
+    nodes.push(leaf(bounds, 0, 0));
+    built.flatten_into(&mut nodes, 0);
     nodes
 }
 
-/// Builds the subtree over `prims` (whose first element is leaf slot `offset`) into
-/// `nodes[at]`, appending its descendants to `nodes`.
-#[allow(clippy::too_many_arguments)]
-fn build_node(
-    prims: &mut [BuildPrim],
+/// Where a subtree sits: its first leaf slot, its depth, its bounds and centroid bounds.
+#[derive(Clone, Copy)]
+struct Subtree {
     offset: usize,
     depth: usize,
     bounds: Box3A,
     cbounds: Box3A,
+}
+
+/// A subtree from the parallel top of the build: built by one task into its own array
+/// (root at 0, links relative to it), or a split whose halves were built in parallel.
+/// Flattened once at the end, so each node is copied once, not once per parallel level
+/// above it (those copies and the memory they touched were a tenth of a large build).
+enum Built {
+    Nodes(Vec<BvhNode>),
+    Split {
+        node: BvhNode,
+        left: Box<Built>,
+        right: Box<Built>,
+    },
+}
+
+impl Built {
+    fn len(&self) -> usize {
+        match self {
+            Built::Nodes(v) => v.len(),
+            Built::Split { left, right, .. } => 1 + left.len() + right.len(),
+        }
+    }
+
+    /// Writes the root to `nodes[at]` and appends its descendants: the layout a sequential
+    /// build makes, whatever the thread count.
+    fn flatten_into(self, nodes: &mut Vec<BvhNode>, at: usize) {
+        match self {
+            Built::Nodes(v) => {
+                // Descendant j of `v` (j >= 1) lands at base + j - 1.
+                let base = nodes.len();
+                let shift = |mut node: BvhNode| {
+                    if node.count == 0 {
+                        node.first = (base + node.first as usize - 1) as u32;
+                    }
+                    node
+                };
+                nodes[at] = shift(v[0]);
+                nodes.extend(v[1..].iter().map(|&nd| shift(nd)));
+            }
+            Built::Split { mut node, left, right } => {
+                let c0 = nodes.len();
+                node.first = c0 as u32;
+                nodes[at] = node;
+                nodes.extend([node; 2]);
+                left.flatten_into(nodes, c0);
+                right.flatten_into(nodes, c0 + 1);
+            }
+        }
+    }
+}
+
+/// A split: the number of primitives that go left, and the (bounds, centroid bounds) of
+/// both halves.
+type Split = (usize, (Box3A, Box3A), (Box3A, Box3A));
+
+/// The split of the node over `prims` (partitioned by it), or None for a leaf.
+fn choose_split(
+    prims: &mut [BuildPrim],
+    at: Subtree,
+    traversal_cost: f32,
+    scratch: &mut BinScratch,
+) -> Option<Split> {
+    let n = prims.len();
+    let split = if at.depth < MAX_DEPTH && n > 1 {
+        sah_split(prims, at.bounds, at.cbounds, traversal_cost, scratch)
+    } else {
+        None
+    };
+    match split {
+        Some(s) => Some(s),
+        None if n <= MAX_LEAF => None,
+        None => {
+            // No useful SAH split (e.g. equal centroids) or the depth cap: a median split on
+            // the widest axis. Always progresses, so leaves never exceed MAX_LEAF (which the
+            // leaf reference encoding relies on); this adds at most log2(n) levels.
+            let axis = at.bounds.extent().max_position();
+            prims.sort_by(|a, b| a.c2()[axis].total_cmp(&b.c2()[axis]).then(a.index().cmp(&b.index())));
+            let mid = n / 2;
+            Some((mid, bounds_of(&prims[..mid]), bounds_of(&prims[mid..])))
+        }
+    }
+}
+
+/// The halves of the two subtrees a split makes.
+fn halves(at: Subtree, mid: usize, lb: (Box3A, Box3A), rb: (Box3A, Box3A)) -> (Subtree, Subtree) {
+    let left = Subtree {
+        offset: at.offset,
+        depth: at.depth + 1,
+        bounds: lb.0,
+        cbounds: lb.1,
+    };
+    let right = Subtree {
+        offset: at.offset + mid,
+        bounds: rb.0,
+        cbounds: rb.1,
+        ..left
+    };
+    (left, right)
+}
+
+/// Builds the subtree over `prims`: large ones near the root split here and build their
+/// halves in parallel (each half's decisions depend only on its primitives), the rest in
+/// one task.
+fn build_parallel(prims: &mut [BuildPrim], at: Subtree, traversal_cost: f32) -> Built {
+    let n = prims.len();
+    let mut scratch = BinScratch::new();
+    if n <= PARALLEL_THRESHOLD || at.depth >= PARALLEL_DEPTH {
+        // A binary tree over n primitives has at most 2n - 1 nodes: no reallocation.
+        let mut nodes = Vec::with_capacity(2 * n);
+        nodes.push(leaf(at.bounds, 0, 0));
+        build_node(prims, at, &mut nodes, 0, traversal_cost, &mut scratch);
+        return Built::Nodes(nodes);
+    }
+    let Some((mid, lb, rb)) = choose_split(prims, at, traversal_cost, &mut scratch) else {
+        return Built::Nodes(vec![leaf(at.bounds, at.offset, n)]);
+    };
+    let (left_at, right_at) = halves(at, mid, lb, rb);
+    let (left, right) = prims.split_at_mut(mid);
+    let (l, r) = rayon::join(
+        || build_parallel(left, left_at, traversal_cost),
+        || build_parallel(right, right_at, traversal_cost),
+    );
+    Built::Split {
+        node: BvhNode {
+            min: at.bounds.min.into(),
+            max: at.bounds.max.into(),
+            first: 0,
+            count: 0,
+        },
+        left: Box::new(l),
+        right: Box::new(r),
+    }
+}
+
+/// Builds the subtree over `prims` into `nodes[at]`, appending its descendants to `nodes`.
+fn build_node(
+    prims: &mut [BuildPrim],
+    sub: Subtree,
     nodes: &mut Vec<BvhNode>,
     at: usize,
     traversal_cost: f32,
     scratch: &mut BinScratch,
 ) {
-    let n = prims.len();
-    let split = if depth < MAX_DEPTH && n > 1 {
-        sah_split(prims, bounds, cbounds, traversal_cost, scratch)
-    } else {
-        None
-    };
-    let (mid, lb, rb) = match split {
-        Some(s) => s,
-        None if n <= MAX_LEAF => {
-            nodes[at] = leaf(bounds, offset, n);
-            return;
-        }
-        None => {
-            // No useful SAH split (e.g. equal centroids) or the depth cap: a median split on
-            // the widest axis. Always progresses, so leaves never exceed MAX_LEAF (which the
-            // leaf reference encoding relies on); this adds at most log2(n) levels.
-            let axis = bounds.extent().max_position();
-            prims.sort_by(|a, b| a.c2()[axis].total_cmp(&b.c2()[axis]).then(a.index().cmp(&b.index())));
-            let mid = n / 2;
-            (mid, bounds_of(&prims[..mid]), bounds_of(&prims[mid..]))
-        }
+    let Some((mid, lb, rb)) = choose_split(prims, sub, traversal_cost, scratch) else {
+        nodes[at] = leaf(sub.bounds, sub.offset, prims.len());
+        return;
     };
     let c0 = nodes.len();
     nodes[at] = BvhNode {
-        min: bounds.min.into(),
-        max: bounds.max.into(),
+        min: sub.bounds.min.into(),
+        max: sub.bounds.max.into(),
         first: c0 as u32,
         count: 0,
     };
     nodes.push(leaf(lb.0, 0, 0));
     nodes.push(leaf(rb.0, 0, 0));
+    let (left_at, right_at) = halves(sub, mid, lb, rb);
     let (left, right) = prims.split_at_mut(mid);
-    if n > PARALLEL_THRESHOLD && depth < PARALLEL_DEPTH {
-        // Each half into its own array (root at 0), then appended with links shifted. The
-        // layout is the same as the sequential one would be with these subtree orders, and
-        // depends only on the input, never on the thread count.
-        let sub = |prims: &mut [BuildPrim], offset: usize, (b, c): (Box3A, Box3A)| {
-            let mut v = Vec::with_capacity(2 * prims.len());
-            v.push(leaf(b, 0, 0));
-            build_node(
-                prims,
-                offset,
-                depth + 1,
-                b,
-                c,
-                &mut v,
-                0,
-                traversal_cost,
-                &mut BinScratch::new(),
-            );
-            v
-        };
-        let (l, r) = rayon::join(|| sub(left, offset, lb), || sub(right, offset + mid, rb));
-        for (slot, sub) in [(c0, l), (c0 + 1, r)] {
-            let base = nodes.len();
-            let shift = |mut node: BvhNode| {
-                if node.count == 0 {
-                    node.first = (base + node.first as usize - 1) as u32;
-                }
-                node
-            };
-            nodes[slot] = shift(sub[0]);
-            nodes.extend(sub[1..].iter().map(|&nd| shift(nd)));
-        }
-    } else {
-        build_node(left, offset, depth + 1, lb.0, lb.1, nodes, c0, traversal_cost, scratch);
-        build_node(
-            right,
-            offset + mid,
-            depth + 1,
-            rb.0,
-            rb.1,
-            nodes,
-            c0 + 1,
-            traversal_cost,
-            scratch,
-        );
-    }
+    build_node(left, left_at, nodes, c0, traversal_cost, scratch);
+    build_node(right, right_at, nodes, c0 + 1, traversal_cost, scratch);
 }
 
 /// Per-axis bins: box and count of the primitives whose centroids fall in each bin.
@@ -764,14 +835,14 @@ const PARALLEL_DEPTH: usize = 6;
 /// Finds the best binned-SAH split over all three axes in one pass; partitions `prims` and
 /// returns the split point with the (bounds, centroid bounds) of both halves, or None when a
 /// leaf is cheaper (and small enough) or no bin boundary separates the centroids.
-#[allow(clippy::type_complexity, clippy::needless_range_loop)]
+#[allow(clippy::needless_range_loop)]
 fn sah_split(
     prims: &mut [BuildPrim],
     bounds: Box3A,
     cb: Box3A,
     traversal_cost: f32,
     scratch: &mut BinScratch,
-) -> Option<(usize, (Box3A, Box3A), (Box3A, Box3A))> {
+) -> Option<Split> {
     let ext = cb.extent();
     let nb = prims.len().clamp(MIN_BINS, BINS);
     let mut scale = [0.0f32; 3];
