@@ -120,17 +120,23 @@ impl Bvh {
     /// asks for a higher one, which makes larger leaves and fewer nodes.
     pub fn build_with_cost(bounds: &[Aabb], traversal_cost: f32) -> Bvh {
         use rayon::prelude::*;
-        // In parallel, in order; only the first MAX_PRIMS boxes can be numbered.
-        let mut prims: Vec<BuildPrim> = bounds[..bounds.len().min(MAX_PRIMS)]
+        let usable = |b: &Aabb| !b.is_empty() && b.min.is_finite() && b.max.is_finite();
+        // In parallel, in order, written in place (a filtered parallel collect gathers
+        // pieces and copies them again); the rare unusable boxes are dropped after. Only
+        // the first MAX_PRIMS boxes can be numbered.
+        let bounds = &bounds[..bounds.len().min(MAX_PRIMS)];
+        let mut prims: Vec<BuildPrim> = bounds
             .par_iter()
             .with_min_len(PARALLEL_THRESHOLD)
             .enumerate()
-            .filter(|(_, b)| !b.is_empty() && b.min.is_finite() && b.max.is_finite())
             .map(|(i, b)| BuildPrim {
                 lo: b.min.extend(f32::from_bits(i as u32)),
                 hi: b.max.into(),
             })
             .collect();
+        if !bounds.par_iter().with_min_len(PARALLEL_THRESHOLD).all(usable) {
+            prims.retain(|p| usable(&bounds[p.index() as usize]));
+        }
         if prims.is_empty() {
             return Bvh::default();
         }
@@ -662,12 +668,7 @@ impl Built {
 type Split = (usize, (Box3A, Box3A), (Box3A, Box3A));
 
 /// The split of the node over `prims` (partitioned by it), or None for a leaf.
-fn choose_split(
-    prims: &mut [BuildPrim],
-    at: Subtree,
-    traversal_cost: f32,
-    scratch: &mut BinScratch,
-) -> Option<Split> {
+fn choose_split(prims: &mut [BuildPrim], at: Subtree, traversal_cost: f32, scratch: &mut BinScratch) -> Option<Split> {
     let n = prims.len();
     let split = if at.depth < MAX_DEPTH && n > 1 {
         sah_split(prims, at.bounds, at.cbounds, traversal_cost, scratch)
@@ -1209,6 +1210,23 @@ mod tests {
             let found = bvh.traverse_any(o, d, f32::INFINITY, |slot| bvh.order[slot as usize] as usize == i);
             assert!(found, "triangle {i} unreachable");
         }
+    }
+
+    #[test]
+    fn empty_and_non_finite_boxes_are_left_out() {
+        let tris = random_triangles(10000, 4);
+        let mut b = bounds(&tris);
+        let bad = [7usize, 4096, 4097, 9999];
+        b[7].min.x = f32::NAN;
+        b[4096] = Aabb::EMPTY;
+        b[4097].max.y = f32::INFINITY;
+        b[9999].min.z = f32::NEG_INFINITY;
+        let bvh = Bvh::build(&b);
+        let mut seen = bvh.order.clone();
+        seen.sort_unstable();
+        let expected: Vec<u32> = (0..10000u32).filter(|i| !bad.contains(&(*i as usize))).collect();
+        assert_eq!(seen, expected);
+        assert!(Bvh::build(&[Aabb::EMPTY; 3]).is_empty());
     }
 
     #[test]
