@@ -872,7 +872,8 @@ fn sah_split(
             bins.count[a][k[a]] += 1;
         }
     };
-    // Bins `chunk` into `bins`, with `odd` as the second set (both empty on entry).
+    // Bins `chunk` into `bins` (empty on entry), with `odd` as the second set for chunks of
+    // TWO_BIN_SETS or more (then empty on entry too; smaller ones leave it alone).
     let bin_into = |chunk: &[BuildPrim], bins: &mut Bins, odd: &mut Bins| {
         if chunk.len() < TWO_BIN_SETS {
             chunk.iter().for_each(|p| add(bins, p));
@@ -891,7 +892,9 @@ fn sah_split(
     };
     let BinScratch { even: bins, odd } = scratch;
     bins.reset(nb);
-    odd.reset(nb);
+    if prims.len() >= TWO_BIN_SETS {
+        odd.reset(nb);
+    }
     if prims.len() > PARALLEL_BINNING {
         use rayon::prelude::*;
         let parts: Vec<Bins> = prims
