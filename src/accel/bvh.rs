@@ -670,7 +670,10 @@ type Split = (usize, (Box3A, Box3A), (Box3A, Box3A));
 /// The split of the node over `prims` (partitioned by it), or None for a leaf.
 fn choose_split(prims: &mut [BuildPrim], at: Subtree, traversal_cost: f32, scratch: &mut BinScratch) -> Option<Split> {
     let n = prims.len();
-    let split = if at.depth < MAX_DEPTH && n > 1 {
+    // A split costs the node visit plus a non-negative SAH term, so a leaf of at most that
+    // many primitives always wins: no binning needed to say so (most nodes near the leaves).
+    let leaf_wins = n <= MAX_LEAF && n as f32 <= traversal_cost;
+    let split = if at.depth < MAX_DEPTH && n > 1 && !leaf_wins {
         sah_split(prims, at.bounds, at.cbounds, traversal_cost, scratch)
     } else {
         None
