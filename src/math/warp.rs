@@ -176,9 +176,7 @@ impl Distribution1D {
             return None;
         }
         // The last cdf entry <= u, skipping empty bins (their cdf entries are equal).
-        let i = self
-            .cdf
-            .partition_point(|&c| c <= u)
+        let i = super::prefix_len(&self.cdf, |&c| c <= u)
             .saturating_sub(1)
             .min(self.len() - 1);
         let i = self.first_nonzero_from(i)?;

@@ -369,9 +369,7 @@ impl Geometry {
     /// The index (in `instances`) of the instance holding global triangle `i`.
     #[inline]
     pub fn instance_index(&self, i: u32) -> usize {
-        self.instances
-            .partition_point(|inst| inst.first_tri <= i)
-            .saturating_sub(1)
+        crate::math::prefix_len(&self.instances, |inst| inst.first_tri <= i).saturating_sub(1)
     }
 
     /// The instance a ray leaving a hit on a triangle of instance `k` cannot hit again, or
