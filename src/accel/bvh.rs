@@ -63,6 +63,8 @@ pub struct Bvh {
 /// many candidate planes as a sweep over its primitives would have, at a fraction of the fixed
 /// cost of 16 bins, which dominates the build where most nodes are small).
 const BINS: usize = 16;
+// Bin indices are masked with BINS - 1, which keeps every index in range only for a power of two.
+const _: () = assert!(BINS.is_power_of_two());
 const MIN_BINS: usize = 4;
 /// Leaves never hold more than this many primitives.
 const MAX_LEAF: usize = 8;
@@ -863,10 +865,10 @@ fn sah_split(
     let top = f32x4::splat((nb - 1) as f32);
     // All three axes' bins of a primitive at once. The values lie in [0, nb - 1] (centroids
     // lie in cb, so no difference is negative), where truncation is the floor: one vector
-    // conversion, and indices below 16 that need no bounds check.
+    // conversion, and indices masked below BINS that need no bounds check.
     let bins_of = move |c: Vec3A| {
         let f = ((f32x4::from(c.extend(0.0).to_array()) - cmin) * scale_v).fast_min(top);
-        f.trunc_int().to_array().map(|v| (v & 0xf) as usize)
+        f.trunc_int().to_array().map(|v| (v & (BINS as i32 - 1)) as usize)
     };
     let add = |bins: &mut Bins, p: &BuildPrim| {
         let (k, b) = (bins_of(p.c2()), p.b());
