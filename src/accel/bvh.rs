@@ -1080,7 +1080,8 @@ mod tests {
 
     #[test]
     fn parallel_build_matches_single_thread_and_leaves_are_small() {
-        let b = bounds(&random_triangles(30000, 9));
+        // Above PARALLEL_BINNING, so the root bins in parallel chunks too.
+        let b = bounds(&random_triangles(40000, 9));
         let one = rayon::ThreadPoolBuilder::new().num_threads(1).build().expect("pool");
         let two = rayon::ThreadPoolBuilder::new().num_threads(2).build().expect("pool");
         let a = one.install(|| Bvh::build(&b));
