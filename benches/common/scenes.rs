@@ -3,13 +3,13 @@
 //! rays of a 1280x720 pinhole view framing each, and one shadow ray per primary hit.
 
 use glam::Vec3;
-use glint::accel::Bvh;
 use glint::accel::triangle::TriBlock;
+use glint::accel::{Bvh, triangle_bounds};
 use glint::math::Ray;
 use glint::math::float::offset_ray_origin;
 use glint::scene::Geometry;
 use glint::scene::geometry::{ObjectShape, TraversalCost};
-use glint::scene::instance::{leaf_blocks, mesh_traversal_cost, triangle_bounds};
+use glint::scene::instance::{leaf_blocks, mesh_traversal_cost};
 use glint::scene::obj::{ObjMesh, load_obj_file};
 use glint::scene::transform::Transform;
 use glint::scene_desc::NormalWeighting;

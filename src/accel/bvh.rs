@@ -424,15 +424,24 @@ impl WideRay {
     fn entries(&self, n: &WideNode, t_max: f32) -> ([f32; WIDTH], u32) {
         let b = &n.bounds;
         let slab = |row: usize, a: usize| (f32x8::from_array(b[row]) - self.o[a]) * self.inv[a];
-        let (tnx, tny, tnz) = (slab(self.near[0], 0), slab(self.near[1], 1), slab(self.near[2], 2));
-        let (tfx, tfy, tfz) = (slab(self.far[0], 0), slab(self.far[1], 1), slab(self.far[2], 2));
-        // Vector min / max (one instruction each, the `fast_` forms): no operand is NaN for a
-        // finite ray (empty lanes give infinities), where they equal f32::min / max.
-        let tnear = tnx.fast_max(tny).fast_max(tnz).fast_max(f32x8::ZERO);
-        let tfar = tfx.fast_min(tfy).fast_min(tfz) * f32x8::splat(SLAB_WIDEN);
-        let hit = tnear.simd_le(tfar) & tnear.simd_le(f32x8::splat(t_max));
-        (tnear.to_array(), hit.to_bitmask())
+        let near = std::array::from_fn(|a| slab(self.near[a], a));
+        let far = std::array::from_fn(|a| slab(self.far[a], a));
+        let (tnear, hit) = slab_hits(near, far, f32x8::splat(t_max));
+        (tnear.to_array(), hit)
     }
+}
+
+/// The wide slab test's last step, shared by the single-ray and packet traversals: from the
+/// per-axis distances at which a ray meets eight boxes' near (`near`) and far (`far`) sides,
+/// the entry distances (clamped at 0) and the mask of boxes entered within `limit`, lane by
+/// lane: [`slab_entry`]'s arithmetic, the exit widened by [`SLAB_WIDEN`]. Vector min / max
+/// (one instruction each, the `fast_` forms): no operand is NaN for a finite ray (empty
+/// lanes give infinities), where they equal f32::min / max.
+#[inline(always)]
+pub(super) fn slab_hits(near: [f32x8; 3], far: [f32x8; 3], limit: f32x8) -> (f32x8, u32) {
+    let tnear = near[0].fast_max(near[1]).fast_max(near[2]).fast_max(f32x8::ZERO);
+    let tfar = far[0].fast_min(far[1]).fast_min(far[2]) * f32x8::splat(SLAB_WIDEN);
+    (tnear, (tnear.simd_le(tfar) & tnear.simd_le(limit)).to_bitmask())
 }
 
 /// Collapses the binary tree into wide nodes: each wide node adopts its binary node's
@@ -1005,6 +1014,7 @@ fn sah_split(
 mod tests {
     use super::*;
     use crate::accel::triangle::{TriRay, intersect_triangle};
+    use crate::accel::triangle_bounds;
     use crate::math::sampling::{hash4, unit_f32};
 
     fn random_triangles(n: usize, seed: u64) -> Vec<[Vec3; 3]> {
@@ -1022,16 +1032,10 @@ mod tests {
             .collect()
     }
 
-    fn bounds(tris: &[[Vec3; 3]]) -> Vec<Aabb> {
-        tris.iter()
-            .map(|t| Aabb::from_point(t[0]).grow(t[1]).grow(t[2]))
-            .collect()
-    }
-
     #[test]
     fn closest_and_any_hit_match_brute_force() {
         let tris = random_triangles(3000, 11);
-        let bvh = Bvh::build(&bounds(&tris));
+        let bvh = Bvh::build(&triangle_bounds(&tris));
         let mut k = 1000u32;
         let mut r = || {
             k += 1;
@@ -1069,8 +1073,8 @@ mod tests {
     #[test]
     fn build_is_deterministic_and_covers_every_primitive() {
         let tris = random_triangles(20000, 3);
-        let a = Bvh::build(&bounds(&tris));
-        let b = Bvh::build(&bounds(&tris));
+        let a = Bvh::build(&triangle_bounds(&tris));
+        let b = Bvh::build(&triangle_bounds(&tris));
         assert_eq!(a.nodes, b.nodes);
         assert_eq!(a.order, b.order);
         let mut seen = a.order.clone();
@@ -1081,7 +1085,7 @@ mod tests {
     #[test]
     fn parallel_build_matches_single_thread_and_leaves_are_small() {
         // Above PARALLEL_BINNING, so the root bins in parallel chunks too.
-        let b = bounds(&random_triangles(40000, 9));
+        let b = triangle_bounds(&random_triangles(40000, 9));
         let one = rayon::ThreadPoolBuilder::new().num_threads(1).build().expect("pool");
         let two = rayon::ThreadPoolBuilder::new().num_threads(2).build().expect("pool");
         let a = one.install(|| Bvh::build(&b));
@@ -1156,7 +1160,7 @@ mod tests {
         // stacks on ordinary trees and compare with the path each tree takes.
         for (n, seed) in [(2000, 21), (40, 22)] {
             let tris = random_triangles(n, seed);
-            let own = Bvh::build(&bounds(&tris));
+            let own = Bvh::build(&triangle_bounds(&tris));
             assert!(own.stack_need <= SMALL_STACK);
             let tiny = own.stack_need <= TINY_STACK;
             assert_eq!(tiny, n == 40, "the small tree takes the tiny stack, the other not");
@@ -1178,7 +1182,7 @@ mod tests {
         for n in [1usize, 2, 5, 8] {
             let tris = random_triangles(n, 30 + n as u64);
             // A high node cost keeps up to 8 primitives in one leaf.
-            let own = Bvh::build_with_cost(&bounds(&tris), 100.0);
+            let own = Bvh::build_with_cost(&triangle_bounds(&tris), 100.0);
             assert!(own.single_leaf.is_some(), "{n} triangles make one leaf");
             let mut walked = own.clone();
             walked.single_leaf = None;
@@ -1186,7 +1190,11 @@ mod tests {
             assert!(hits > 100, "{n} triangles: {hits} hits");
         }
         // Deeper trees never take the shortcut.
-        assert!(Bvh::build(&bounds(&random_triangles(100, 3))).single_leaf.is_none());
+        assert!(
+            Bvh::build(&triangle_bounds(&random_triangles(100, 3)))
+                .single_leaf
+                .is_none()
+        );
     }
 
     #[test]
@@ -1204,7 +1212,7 @@ mod tests {
                 }
             }
         }
-        let bvh = Bvh::build(&bounds(&tris));
+        let bvh = Bvh::build(&triangle_bounds(&tris));
         let mut seen = bvh.order.clone();
         seen.sort_unstable();
         assert_eq!(seen, (0..2000).collect::<Vec<u32>>());
@@ -1224,7 +1232,7 @@ mod tests {
     #[test]
     fn empty_and_non_finite_boxes_are_left_out() {
         let tris = random_triangles(10000, 4);
-        let mut b = bounds(&tris);
+        let mut b = triangle_bounds(&tris);
         let bad = [7usize, 4096, 4097, 9999];
         b[7].min.x = f32::NAN;
         b[4096] = Aabb::EMPTY;
@@ -1242,7 +1250,7 @@ mod tests {
     fn identical_primitives_do_not_recurse_forever() {
         let t = [Vec3::ZERO, Vec3::X, Vec3::Y];
         let tris = vec![t; 1000];
-        let bvh = Bvh::build(&bounds(&tris));
+        let bvh = Bvh::build(&triangle_bounds(&tris));
         assert_eq!(bvh.order.len(), 1000);
     }
 }

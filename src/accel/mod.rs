@@ -10,6 +10,21 @@ pub mod triangle;
 pub use aabb::Aabb;
 pub use bvh::{Bvh, BvhNode};
 
+use glam::Vec3;
+use rayon::prelude::*;
+
+/// Work items per rayon task in a build's per-triangle and per-leaf loops: smaller meshes
+/// (most of a scene's objects) are done in one task.
+pub(crate) const BUILD_CHUNK: usize = 4096;
+
+/// Each triangle's bounding box, in parallel, in order.
+pub fn triangle_bounds(tris: &[[Vec3; 3]]) -> Vec<Aabb> {
+    tris.par_iter()
+        .with_min_len(BUILD_CHUNK)
+        .map(|t| Aabb::from_point(t[0]).grow(t[1]).grow(t[2]))
+        .collect()
+}
+
 /// The indices of `mask`'s set bits, lowest first: the lanes a vector pass left to the
 /// scalar code.
 #[inline(always)]

@@ -24,8 +24,8 @@
 //! bits for any thread count and any progressive schedule. That needs ties settled by a rule
 //! no visiting order can change.
 
-use super::aabb::{RayBoxPrecomp, SLAB_WIDEN};
-use super::bvh::{Bvh, LEAF_BIT, WIDTH, WideNode, with_stack};
+use super::aabb::RayBoxPrecomp;
+use super::bvh::{Bvh, LEAF_BIT, WIDTH, WideNode, slab_hits, with_stack};
 use super::set_bits;
 use glam::Vec3;
 use wide::f32x8;
@@ -138,18 +138,10 @@ impl<'a> RayPacket<'a> {
                 p.fast_max(q).fast_max(r.fast_max(s)),
             )
         };
-        let low = |row: usize, a: usize| range(row, a).0;
-        let high = |row: usize, a: usize| range(row, a).1;
-        let tnear = low(self.near[0], 0)
-            .fast_max(low(self.near[1], 1))
-            .fast_max(low(self.near[2], 2))
-            .fast_max(f32x8::ZERO);
-        let tfar = high(self.far[0], 0)
-            .fast_min(high(self.far[1], 1))
-            .fast_min(high(self.far[2], 2))
-            * f32x8::splat(SLAB_WIDEN);
-        let hit = tnear.simd_le(tfar) & tnear.simd_le(f32x8::splat(t_hi));
-        (tnear.to_array(), hit.to_bitmask())
+        let near = std::array::from_fn(|a| range(self.near[a], a).0);
+        let far = std::array::from_fn(|a| range(self.far[a], a).1);
+        let (tnear, hit) = slab_hits(near, far, f32x8::splat(t_hi));
+        (tnear.to_array(), hit)
     }
 
     /// The rays of chunk `c` that enter the box (`lo`, `hi`) within their limits `tm`: each
@@ -160,15 +152,9 @@ impl<'a> RayPacket<'a> {
         let slab = |a: usize, row: usize| {
             (f32x8::splat(side(a, row)) - f32x8::from(self.o8[c][a])) * f32x8::from(self.inv8[c][a])
         };
-        let tnear = slab(0, self.near[0])
-            .fast_max(slab(1, self.near[1]))
-            .fast_max(slab(2, self.near[2]))
-            .fast_max(f32x8::ZERO);
-        let tfar = slab(0, self.far[0])
-            .fast_min(slab(1, self.far[1]))
-            .fast_min(slab(2, self.far[2]))
-            * f32x8::splat(SLAB_WIDEN);
-        (tnear.simd_le(tfar) & tnear.simd_le(tm)).to_bitmask()
+        let near = std::array::from_fn(|a| slab(a, self.near[a]));
+        let far = std::array::from_fn(|a| slab(a, self.far[a]));
+        slab_hits(near, far, tm).1
     }
 }
 
@@ -356,7 +342,6 @@ impl Bvh {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::accel::Aabb;
     use crate::accel::triangle::{TriRay, intersect_triangle};
     use crate::accel::unit_stream;
 
@@ -388,11 +373,7 @@ mod tests {
     }
 
     fn tree(tris: &[[Vec3; 3]], cost: f32) -> Bvh {
-        let b: Vec<Aabb> = tris
-            .iter()
-            .map(|t| Aabb::from_point(t[0]).grow(t[1]).grow(t[2]))
-            .collect();
-        Bvh::build_with_cost(&b, cost)
+        Bvh::build_with_cost(&crate::accel::triangle_bounds(tris), cost)
     }
 
     /// Each ray alone: its closest hit (distance bits, primitive) through the tree.

@@ -8,7 +8,7 @@
 //! transform edit rebuilds only the top level (the mesh BLAS come from a [`BlasCache`]).
 
 use super::hit_filter::{HitFilter, InstanceRules};
-use super::instance::{BlasCache, Instance, MeshBlas, leaf_blocks, mesh_traversal_cost, triangle_bounds};
+use super::instance::{BlasCache, Instance, MeshBlas, leaf_blocks, mesh_traversal_cost};
 use super::obj::ObjMesh;
 use super::transform::Transform;
 use crate::accel::aabb::{RayBoxPrecomp, slab_entry};
@@ -17,7 +17,7 @@ use crate::accel::sphere::{SphereLanes, intersect_sphere, sphere_hit_point};
 use crate::accel::triangle::{
     TriBlock, TriHit, TriRay, hit_point, intersect_block, intersect_block_where, occludes_block, occludes_block_where,
 };
-use crate::accel::{Aabb, Bvh, set_bits};
+use crate::accel::{Aabb, Bvh, set_bits, triangle_bounds};
 use crate::math::Ray;
 use crate::scene_desc::NormalWeighting;
 use glam::{Mat3, Vec2, Vec3};

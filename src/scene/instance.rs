@@ -18,7 +18,7 @@ use super::obj::ObjMesh;
 use super::transform::Transform;
 use crate::accel::bvh::TRAVERSAL_COST;
 use crate::accel::triangle::{BLOCK_LANES, TriBlock};
-use crate::accel::{Aabb, Bvh};
+use crate::accel::{Aabb, BUILD_CHUNK, Bvh, triangle_bounds};
 use crate::math::float::gamma;
 use crate::scene_desc::NormalWeighting;
 use glam::{Affine3A, Mat3, Vec2, Vec3, Vec3A};
@@ -335,10 +335,6 @@ impl BlasCache {
     }
 }
 
-/// Work items per rayon task in the build's per-triangle and per-leaf loops: smaller meshes
-/// (most of a scene's objects) are done in one task.
-const BUILD_CHUNK: usize = 4096;
-
 /// One [`TriBlock`] per leaf of `bvh`, `triangle(slot)` giving the triangle in each slot;
 /// in parallel, in leaf order.
 pub fn leaf_blocks(bvh: &Bvh, triangle: impl Fn(u32) -> [Vec3; 3] + Sync) -> Vec<TriBlock> {
@@ -354,13 +350,5 @@ pub fn leaf_blocks(bvh: &Bvh, triangle: impl Fn(u32) -> [Vec3; 3] + Sync) -> Vec
             }
             TriBlock::new(&tris[..n])
         })
-        .collect()
-}
-
-/// Each triangle's bounding box, in parallel, in order.
-pub fn triangle_bounds(tris: &[[Vec3; 3]]) -> Vec<Aabb> {
-    tris.par_iter()
-        .with_min_len(BUILD_CHUNK)
-        .map(|t| Aabb::from_point(t[0]).grow(t[1]).grow(t[2]))
         .collect()
 }
