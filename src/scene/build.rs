@@ -9,6 +9,7 @@ use super::geometry::{Geometry, ObjectShape};
 use super::gltf::{GltfModel, is_gltf_path, load_gltf_file};
 use super::hit_filter::HitFilter;
 use super::instance::BlasCache;
+use super::light::QuadLight;
 use super::material::Cutout;
 use super::obj::{ObjLimits, ObjMesh, load_obj_bytes, load_obj_file_with};
 use super::texture::{Texture, TextureMap, TextureRead, load_radiance_image};
@@ -1082,12 +1083,7 @@ fn validate_lights(desc: &SceneDesc, src: &SceneSource, origin: DVec3) -> Result
                             "edge_u and edge_v must span a non-zero area (not parallel, not zero)",
                         ));
                     }
-                    Light::Quad {
-                        center,
-                        edge_u,
-                        edge_v,
-                        intensity: tint * intensity,
-                    }
+                    Light::Quad(QuadLight::new(center, edge_u, edge_v, tint * intensity))
                 }
             }
             LightKind::Point => {

@@ -20,14 +20,62 @@ pub enum Light {
     Directional { direction: Vec3, irradiance: Vec3 },
     /// A uniformly emitting sphere: `intensity` as for a point light at `center`.
     Sphere { center: Vec3, radius: f32, intensity: Vec3 },
-    /// A one-sided rectangle `center +- edge_u / 2 +- edge_v / 2`, emitting toward
-    /// `edge_u x edge_v` with radiant intensity `intensity` along that normal.
-    Quad {
-        center: Vec3,
-        edge_u: Vec3,
-        edge_v: Vec3,
-        intensity: Vec3,
-    },
+    /// A one-sided rectangle ([`QuadLight`]).
+    Quad(QuadLight),
+}
+
+/// A one-sided rectangle `center +- edge_u / 2 +- edge_v / 2`, emitting toward
+/// `edge_u x edge_v` with radiant intensity `intensity` along that normal. What sampling and
+/// ray tests derive from the edges alone (normal, area, inverse squared edge lengths) is
+/// computed once here: a path tests every ray it traces against each quad light.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct QuadLight {
+    center: Vec3,
+    edge_u: Vec3,
+    edge_v: Vec3,
+    pub intensity: Vec3,
+    /// `edge_u x edge_v`: the emitting side, its length the area.
+    normal: Vec3,
+    unit_normal: Vec3,
+    area: f32,
+    /// The dual basis of the edges in the quad's plane: a point `center + a edge_u + b edge_v`
+    /// has `a` and `b` as its dot products with these (edges need not be perpendicular).
+    dual: [Vec3; 2],
+}
+
+impl QuadLight {
+    /// The quad; `edge_u x edge_v` must be non-zero and finite (the scene builder checks).
+    pub fn new(center: Vec3, edge_u: Vec3, edge_v: Vec3, intensity: Vec3) -> Self {
+        let normal = edge_u.cross(edge_v);
+        Self {
+            center,
+            edge_u,
+            edge_v,
+            intensity,
+            normal,
+            unit_normal: normal.normalize_or_zero(),
+            area: normal.length(),
+            dual: [(edge_v.cross(normal), edge_u), (normal.cross(edge_u), edge_v)].map(|(w, e)| w / e.dot(w)),
+        }
+    }
+
+    /// Where `o + t d` crosses the quad in `(0, t_max)`, and whether from the front.
+    #[inline]
+    fn intersect(&self, o: Vec3, d: Vec3, t_max: f32) -> Option<(f32, bool)> {
+        let denom = self.normal.dot(d);
+        // A ray parallel to the plane (denom 0) gets an infinite or NaN t: no crossing.
+        let t = self.normal.dot(self.center - o) / denom;
+        if !(t > 0.0 && t < t_max) {
+            return None;
+        }
+        let x = o + t * d - self.center;
+        // Coordinates along the edges, in [-1/2, 1/2] inside.
+        let (a, b) = (x.dot(self.dual[0]), x.dot(self.dual[1]));
+        if a.abs() > 0.5 || b.abs() > 0.5 {
+            return None;
+        }
+        Some((t, denom < 0.0))
+    }
 }
 
 /// What a light delivers to a point: the unit direction toward the light, the irradiance at
@@ -77,9 +125,9 @@ impl Light {
     #[inline]
     pub fn emission(&self) -> Vec3 {
         match *self {
-            Light::Point { intensity, .. } | Light::Sphere { intensity, .. } | Light::Quad { intensity, .. } => {
-                intensity
-            }
+            Light::Point { intensity, .. }
+            | Light::Sphere { intensity, .. }
+            | Light::Quad(QuadLight { intensity, .. }) => intensity,
             Light::Directional { irradiance, .. } => irradiance,
         }
     }
@@ -87,9 +135,9 @@ impl Light {
     /// The same light with another [`Light::emission`].
     pub fn with_emission(mut self, e: Vec3) -> Light {
         match &mut self {
-            Light::Point { intensity, .. } | Light::Sphere { intensity, .. } | Light::Quad { intensity, .. } => {
-                *intensity = e
-            }
+            Light::Point { intensity, .. }
+            | Light::Sphere { intensity, .. }
+            | Light::Quad(QuadLight { intensity, .. }) => *intensity = e,
             Light::Directional { irradiance, .. } => *irradiance = e,
         }
         self
@@ -97,7 +145,7 @@ impl Light {
 
     /// Whether the light has area (its samples need random numbers).
     pub fn is_area(&self) -> bool {
-        matches!(self, Light::Sphere { .. } | Light::Quad { .. })
+        matches!(self, Light::Sphere { .. } | Light::Quad(_))
     }
 
     /// The closest point in `(0, t_max)` where `ray` meets the light's surface (sphere and
@@ -117,30 +165,9 @@ impl Light {
                     radiance: intensity / (std::f32::consts::PI * radius * radius),
                 })
             }
-            Light::Quad {
-                center,
-                edge_u,
-                edge_v,
-                intensity,
-            } => {
-                let n = edge_u.cross(edge_v);
-                let denom = n.dot(d);
-                if denom == 0.0 {
-                    return None;
-                }
-                let t = n.dot(center - o) / denom;
-                if !(t > 0.0 && t < t_max) {
-                    return None;
-                }
-                let x = o + t * d - center;
-                // Coordinates along the edges, in [-1/2, 1/2] inside.
-                let a = x.dot(edge_u) / edge_u.length_squared();
-                let b = x.dot(edge_v) / edge_v.length_squared();
-                if a.abs() > 0.5 || b.abs() > 0.5 {
-                    return None;
-                }
-                let front = denom < 0.0;
-                let radiance = if front { intensity / n.length() } else { Vec3::ZERO };
+            Light::Quad(q) => {
+                let (t, front) = q.intersect(o, d, t_max)?;
+                let radiance = if front { q.intensity / q.area } else { Vec3::ZERO };
                 Some(LightHit { t, radiance })
             }
             _ => None,
@@ -155,11 +182,9 @@ impl Light {
             Light::Sphere { center, radius, .. } if radius > 0.0 => {
                 crate::math::warp::sphere_cone_pdf(p, center, radius)
             }
-            Light::Quad { edge_u, edge_v, .. } => {
-                let n = edge_u.cross(edge_v);
-                let area = n.length();
-                let cos_l = -(n / area).dot(wi);
-                if cos_l <= 0.0 { 0.0 } else { t * t / (area * cos_l) }
+            Light::Quad(q) => {
+                let cos_l = -q.unit_normal.dot(wi);
+                if cos_l <= 0.0 { 0.0 } else { t * t / (q.area * cos_l) }
             }
             _ => 0.0,
         }
@@ -191,12 +216,7 @@ impl Light {
                 radius,
                 intensity,
             } => sample_sphere(p, center, radius, intensity, u),
-            Light::Quad {
-                center,
-                edge_u,
-                edge_v,
-                intensity,
-            } => sample_quad(p, center, edge_u, edge_v, intensity, u),
+            Light::Quad(ref q) => sample_quad(p, q, u),
         }
     }
 }
@@ -220,15 +240,8 @@ fn sample_sphere(p: Vec3, center: Vec3, radius: f32, intensity: Vec3, u: (f32, f
 
 /// Uniform area sampling of the quad, converted to solid angle.
 #[inline]
-fn sample_quad(
-    p: Vec3,
-    center: Vec3,
-    edge_u: Vec3,
-    edge_v: Vec3,
-    intensity: Vec3,
-    u: (f32, f32),
-) -> Option<LightSample> {
-    let x = center + (u.0 - 0.5) * edge_u + (u.1 - 0.5) * edge_v;
+fn sample_quad(p: Vec3, q: &QuadLight, u: (f32, f32)) -> Option<LightSample> {
+    let x = q.center + (u.0 - 0.5) * q.edge_u + (u.1 - 0.5) * q.edge_v;
     let to = x - p;
     let d2 = to.length_squared();
     if d2 <= 0.0 || !d2.is_finite() {
@@ -236,14 +249,12 @@ fn sample_quad(
     }
     let distance = d2.sqrt();
     let wi = to / distance;
-    let n = edge_u.cross(edge_v).normalize_or_zero();
-    let cos_l = -n.dot(wi);
+    let cos_l = -q.unit_normal.dot(wi);
     if cos_l <= 0.0 {
         return None;
     }
     // L_e * A * cos_l / d^2 with L_e = I / A.
-    let area = edge_u.cross(edge_v).length();
-    Some(LightSample::new(wi, intensity, cos_l / d2, distance).with_pdf(d2 / (area * cos_l)))
+    Some(LightSample::new(wi, q.intensity, cos_l / d2, distance).with_pdf(d2 / (q.area * cos_l)))
 }
 
 #[cfg(test)]
@@ -288,14 +299,55 @@ mod tests {
         assert!(light.sample(c, (0.5, 0.5)).is_none(), "inside the light");
     }
 
+    /// A ray toward each of the quad's own sample points (a parallelogram's: the edges are
+    /// not perpendicular) meets the quad there, with `I / A` from the front, nothing from the back; rays just past its edges, parallel to it or
+    /// stopped short of it miss; and the density of the hit is the sample's.
+    #[test]
+    fn quad_rays_find_the_quads_own_samples() {
+        let (c, eu, ev) = (
+            Vec3::new(0.3, 2.0, -0.4),
+            Vec3::new(0.8, 0.0, 0.3),
+            Vec3::new(-0.2, -0.1, 0.9),
+        );
+        let q = Light::Quad(QuadLight::new(c, eu, ev, Vec3::splat(6.0)));
+        let area = eu.cross(ev).length();
+        for (i, p) in [Vec3::new(0.1, 0.0, 0.2), Vec3::new(-1.0, -0.5, 0.7)]
+            .into_iter()
+            .enumerate()
+        {
+            for k in 0..64 {
+                let u = ((k % 8) as f32 / 8.0 + 0.06, (k / 8) as f32 / 8.0 + 0.03);
+                let s = q.sample(p, u).expect("lit from below");
+                let h = q.intersect(p, s.wi, f32::INFINITY).expect("the ray meets the quad");
+                assert!((h.t - s.distance).abs() < 1e-5 * s.distance, "point {i}, sample {k}");
+                assert!((h.radiance - Vec3::splat(6.0 / area)).abs().max_element() < 1e-5);
+                assert!((q.pdf(p, s.wi, h.t) - s.pdf).abs() < 1e-4 * s.pdf);
+                assert!(q.intersect(p, s.wi, 0.99 * s.distance).is_none(), "stopped short");
+                // From the far side, through the same point: seen from the back.
+                let behind = p + s.wi * (2.0 * s.distance);
+                let back = q.intersect(behind, -s.wi, f32::INFINITY).expect("the back is hit too");
+                assert_eq!(back.radiance, Vec3::ZERO);
+            }
+        }
+        let o = Vec3::new(0.0, 0.0, 0.0);
+        let corner = c + 0.5 * eu + 0.5 * ev;
+        let past = (corner + 0.01 * eu.normalize() - o).normalize();
+        assert!(q.intersect(o, past, f32::INFINITY).is_none(), "past the edge");
+        // Parallel to the plane, in it and off it.
+        let off = 0.1 * eu.cross(ev).normalize();
+        for start in [c - eu, c - eu + off] {
+            assert!(q.intersect(start, eu.normalize(), f32::INFINITY).is_none(), "parallel");
+        }
+    }
+
     #[test]
     fn quad_is_one_sided_and_falls_off_with_cos_over_r2() {
-        let q = Light::Quad {
-            center: Vec3::new(0.0, 2.0, 0.0),
-            edge_u: Vec3::new(1e-3, 0.0, 0.0),
-            edge_v: Vec3::new(0.0, 0.0, 1e-3),
-            intensity: Vec3::splat(8.0),
-        };
+        let q = Light::Quad(QuadLight::new(
+            Vec3::new(0.0, 2.0, 0.0),
+            Vec3::new(1e-3, 0.0, 0.0),
+            Vec3::new(0.0, 0.0, 1e-3),
+            Vec3::splat(8.0),
+        ));
         // edge_u x edge_v = (1e-3, 0, 0) x (0, 0, 1e-3) points down (-y): it lights below.
         let s = q.sample(Vec3::ZERO, (0.5, 0.5)).expect("lit from below");
         assert!((s.irradiance.x - 8.0 / 4.0).abs() < 1e-4);

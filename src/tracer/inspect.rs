@@ -557,7 +557,7 @@ fn light_kind(l: &Light) -> &'static str {
         Light::Point { .. } => "point",
         Light::Directional { .. } => "directional",
         Light::Sphere { .. } => "sphere",
-        Light::Quad { .. } => "quad",
+        Light::Quad(_) => "quad",
     }
 }
 
