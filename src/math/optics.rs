@@ -20,7 +20,14 @@ pub fn reflect(wo: Vec3, n: Vec3) -> Vec3 {
 pub fn refract(wo: Vec3, n: Vec3, eta: f32) -> Option<Vec3> {
     let cos_i = n.dot(wo).clamp(0.0, 1.0);
     let cos_t = transmitted_cos(cos_i, eta)?;
-    Some((-wo / eta + (cos_i / eta - cos_t) * n).normalize())
+    Some(refracted(wo, n, eta, cos_i, cos_t))
+}
+
+/// [`refract`]'s direction from the incidence and transmitted cosines (`cos_i` clamped to
+/// [0, 1], `cos_t` from [`snell_fresnel`]).
+#[inline]
+pub fn refracted(wo: Vec3, n: Vec3, eta: f32, cos_i: f32, cos_t: f32) -> Vec3 {
+    (-wo / eta + (cos_i / eta - cos_t) * n).normalize()
 }
 
 /// The cosine of the transmitted angle, or None on total internal reflection. Evaluated in
@@ -29,12 +36,17 @@ pub fn refract(wo: Vec3, n: Vec3, eta: f32) -> Option<Vec3> {
 /// reflectance is steepest (the stress suite measured R + T off by 0.03 there).
 #[inline]
 fn transmitted_cos(cos_i: f32, eta: f32) -> Option<f32> {
-    let c = cos_i as f64;
-    let sin2_t = (1.0 - c) * (1.0 + c) / (eta as f64 * eta as f64);
+    transmitted_cos_f64(cos_i as f64, eta as f64).map(|c| c as f32)
+}
+
+/// [`transmitted_cos`] in f64, for an incidence cosine in [0, 1].
+#[inline]
+fn transmitted_cos_f64(c: f64, eta: f64) -> Option<f64> {
+    let sin2_t = (1.0 - c) * (1.0 + c) / (eta * eta);
     if sin2_t >= 1.0 {
         return None;
     }
-    Some((1.0 - sin2_t).sqrt() as f32)
+    Some((1.0 - sin2_t).sqrt())
 }
 
 /// Exact Fresnel reflectance of a smooth dielectric for incidence cosine `cos_i` (>= 0) and
@@ -42,16 +54,20 @@ fn transmitted_cos(cos_i: f32, eta: f32) -> Option<f32> {
 /// f64 for the reason given at `transmitted_cos`.
 #[inline]
 pub fn fresnel_dielectric(cos_i: f32, eta: f32) -> f32 {
+    snell_fresnel(cos_i, eta).map_or(1.0, |(_, f)| f)
+}
+
+/// Snell's law and the Fresnel reflectance at once, sharing their square root: the
+/// transmitted cosine (None under total internal reflection) and the reflectance, the very
+/// values [`refract`] and [`fresnel_dielectric`] compute for `cos_i` (clamped to [0, 1]).
+#[inline]
+pub fn snell_fresnel(cos_i: f32, eta: f32) -> Option<(f32, f32)> {
     let c = cos_i.clamp(0.0, 1.0) as f64;
     let eta = eta as f64;
-    let sin2_t = (1.0 - c) * (1.0 + c) / (eta * eta);
-    if sin2_t >= 1.0 {
-        return 1.0;
-    }
-    let cos_t = (1.0 - sin2_t).sqrt();
+    let cos_t = transmitted_cos_f64(c, eta)?;
     let r_parl = (eta * c - cos_t) / (eta * c + cos_t);
     let r_perp = (c - eta * cos_t) / (c + eta * cos_t);
-    (0.5 * (r_parl * r_parl + r_perp * r_perp)) as f32
+    Some((cos_t as f32, (0.5 * (r_parl * r_parl + r_perp * r_perp)) as f32))
 }
 
 /// The hemispherical average of the dielectric Fresnel reflectance for relative index `eta`
@@ -113,6 +129,25 @@ mod tests {
             // n1 sin(theta_i) = n2 sin(theta_t), with t pointing into the lower half-space.
             assert!(t.y < 0.0);
             assert!((th.sin() - 1.5 * t.x.abs()).abs() < 1e-5);
+        }
+    }
+
+    /// The shared computation gives exactly what the separate ones give: the same
+    /// transmitted direction (through `refracted`), the same reflectance, and TIR together.
+    #[test]
+    fn snell_fresnel_is_refract_and_fresnel_bit_for_bit() {
+        let n = Vec3::new(0.2, 0.9, -0.1).normalize();
+        for eta in [1.5f32, 1.0 / 1.5, 1.33, 1.0 / 2.4, 1.0] {
+            for k in 0..=2000 {
+                let th = (k as f32 * 0.045).to_radians();
+                let tangent = n.cross(Vec3::X).normalize();
+                let wo = (th.cos() * n + th.sin() * tangent).normalize();
+                let cos_i = n.dot(wo);
+                let split = snell_fresnel(cos_i, eta);
+                assert_eq!(split.map_or(1.0, |(_, f)| f), fresnel_dielectric(cos_i, eta));
+                let wt = split.map(|(cos_t, _)| refracted(wo, n, eta, cos_i.clamp(0.0, 1.0), cos_t));
+                assert_eq!(wt, refract(wo, n, eta), "eta {eta}, theta {th}");
+            }
         }
     }
 

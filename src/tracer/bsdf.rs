@@ -17,7 +17,7 @@
 //! leaving by which side of `ng` the ray arrived on. A reflection lobe gives nothing below
 //! the geometric surface, whatever the shading normal says.
 
-use super::integrator::{reflected_direction, transmitted_direction};
+use super::integrator::{dielectric_split, reflected_direction};
 use crate::math::microfacet::{ggx_d, sample_visible_normal, smith_g1, visible_reflection_pdf};
 use crate::math::optics::{fresnel_dielectric, fresnel_diffuse_reflectance, reflect};
 use crate::math::warp::{Frame, ONE_MINUS_EPSILON, cosine_hemisphere_pdf, square_to_cosine_hemisphere};
@@ -82,7 +82,10 @@ impl<'a> Bsdf<'a> {
     pub fn new(m: &'a Material, s: &SurfacePoint<'a>, n: Vec3, ng: Vec3, outside: bool) -> Self {
         let local = m.local_weight();
         let total = local + m.reflectivity + m.transparency;
-        let (p_local, p_mirror) = if total > 0.0 {
+        let (p_local, p_mirror) = if m.reflectivity == 0.0 && m.transparency == 0.0 {
+            // Most materials: the local lobe alone (what the divisions below give).
+            (1.0, 0.0)
+        } else if total > 0.0 {
             (local / total, m.reflectivity / total)
         } else {
             (1.0, 0.0)
@@ -93,7 +96,16 @@ impl<'a> Bsdf<'a> {
             alpha: s.alpha,
             metallic: s.metallic,
             coat: s.coat,
-            frame: Frame::new(n),
+            // Only the local lobe works in the shading frame; mirror and glass need `n`.
+            frame: if p_local > 0.0 {
+                Frame::new(n)
+            } else {
+                Frame {
+                    s: Vec3::ZERO,
+                    t: Vec3::ZERO,
+                    n,
+                }
+            },
             ng,
             outside,
             p_local,
@@ -134,6 +146,15 @@ impl<'a> Bsdf<'a> {
         if self.p_local <= 0.0 || wi.dot(self.ng) <= 0.0 {
             return (Vec3::ZERO, 0.0);
         }
+        if self.m.kind == MaterialKind::Lambert {
+            // Only the cosines to the normal matter (the local z of `to_local`, bit for bit).
+            let (cos_o, cos_i) = (wo.dot(self.frame.n), wi.dot(self.frame.n));
+            if cos_o <= 0.0 || cos_i <= 0.0 {
+                return (Vec3::ZERO, 0.0);
+            }
+            let (f, pdf) = (self.albedo * (FRAC_1_PI * cos_i), cosine_hemisphere_pdf(cos_i));
+            return (f * self.m.local_weight(), pdf * self.p_local);
+        }
         let (wo_l, wi_l) = (self.frame.to_local(wo), self.frame.to_local(wi));
         if wo_l.z <= 0.0 || wi_l.z <= 0.0 {
             return (Vec3::ZERO, 0.0);
@@ -146,7 +167,13 @@ impl<'a> Bsdf<'a> {
     /// normal: what Whitted shading multiplies a light's irradiance by.
     #[inline]
     pub fn local_brdf(&self, wo: Vec3, wi: Vec3) -> Vec3 {
-        let (wo_l, wi_l) = (self.frame.to_local(wo), self.frame.to_local(wi));
+        // Whitted asks even where the local lobe has no weight (its result then scaled by 0).
+        let frame = if self.p_local > 0.0 {
+            self.frame
+        } else {
+            Frame::new(self.frame.n)
+        };
+        let (wo_l, wi_l) = (frame.to_local(wo), frame.to_local(wi));
         if wo_l.z <= 0.0 || wi_l.z <= 0.0 {
             return Vec3::ZERO;
         }
@@ -186,13 +213,7 @@ impl<'a> Bsdf<'a> {
         let scale = m.transparency / p_dielectric;
         let remapped = ((u_lobe - self.p_local - self.p_mirror) / p_dielectric).clamp(0.0, ONE_MINUS_EPSILON);
         let eta = if self.outside { m.ior } else { 1.0 / m.ior };
-        let cos_i = n.dot(wo).max(0.0);
-        let (wt, _) = transmitted_direction(wo, n, self.ng, eta);
-        let f = match wt {
-            None => 1.0,
-            Some(_) if m.fresnel => fresnel_dielectric(cos_i, eta),
-            Some(_) => 0.0,
-        };
+        let (wt, _, f) = dielectric_split(wo, n, self.ng, eta, m.fresnel);
         match wt {
             Some(wt) if remapped >= f => Some(BsdfSample {
                 wi: wt,
@@ -322,7 +343,20 @@ impl<'a> Bsdf<'a> {
         }
         let smooth = |wi_l: Vec3| self.smooth_sample(wo_l, wi_l);
         match m.kind {
-            MaterialKind::Lambert => smooth(square_to_cosine_hemisphere(u)),
+            MaterialKind::Lambert => {
+                // `f cos / pdf` is the albedo: the cosines and 1/pi cancel, so no evaluation.
+                let wi_l = square_to_cosine_hemisphere(u);
+                if wi_l.z <= 0.0 || self.albedo.max_element() <= 0.0 {
+                    return None;
+                }
+                Some(BsdfSample {
+                    wi: self.frame.to_world(wi_l),
+                    weight: self.albedo,
+                    pdf: cosine_hemisphere_pdf(wi_l.z),
+                    delta: false,
+                    eta: 1.0,
+                })
+            }
             MaterialKind::BlinnPhong => {
                 if u_lobe < self.blinn_specular_probability() {
                     let s = m.shininess;

@@ -7,7 +7,7 @@
 //! reflection). Refracted radiance is scaled by `1 / eta^2` (radiance compression across the
 //! interface, as in pbrt and Mitsuba); through a closed object the factors cancel.
 
-use super::optics::{fresnel_dielectric, reflect, refract};
+use super::optics::{fresnel_dielectric, reflect, refract, refracted, snell_fresnel};
 use super::radiance::{FACTORED_LIGHTS, PrimaryRadiance, Radiance};
 use super::shading::{blinn_phong_lobe, brdf_at, specular_brdf};
 use super::stats::RayCounters;
@@ -459,13 +459,8 @@ impl<'a> Tracer<'a> {
     ) -> Radiance {
         let eta = if entering { m.ior } else { 1.0 / m.ior };
         let cos_i = n.dot(wo).max(0.0);
-        let (wt, fixed) = transmitted_direction(wo, n, ng, eta);
+        let (wt, fixed, f) = dielectric_split(wo, n, ng, eta, m.fresnel);
         c.wrong_side_fixes += fixed as u64;
-        let f = match wt {
-            None => 1.0,
-            Some(_) if m.fresnel => fresnel_dielectric(cos_i, eta),
-            Some(_) => 0.0,
-        };
         if R::ACTIVE {
             rec.dielectric(&DielectricRecord {
                 eta,
@@ -801,8 +796,33 @@ pub fn reflected_direction(wo: Vec3, n: Vec3, ng: Vec3) -> (Vec3, bool) {
 /// back out of the geometric surface, in which case it is refracted about `ng`, which cannot.
 #[inline(always)]
 pub fn transmitted_direction(wo: Vec3, n: Vec3, ng: Vec3, eta: f32) -> (Option<Vec3>, bool) {
-    match refract(wo, n, eta) {
+    bent_if_needed(refract(wo, n, eta), wo, ng, eta)
+}
+
+/// [`transmitted_direction`] from the refraction about `n`.
+#[inline(always)]
+fn bent_if_needed(wt: Option<Vec3>, wo: Vec3, ng: Vec3, eta: f32) -> (Option<Vec3>, bool) {
+    match wt {
         Some(t) if t.dot(ng) >= 0.0 => (refract(wo, ng, eta).filter(|t| t.dot(ng) < 0.0), true),
         wt => (wt, false),
     }
+}
+
+/// A smooth dielectric seen from `wo` with relative index `eta`: the transmitted direction
+/// and whether it was bent ([`transmitted_direction`]), and the share reflected: 1 under
+/// total internal reflection, else the Fresnel reflectance about `n` (0 with `fresnel` off).
+/// Snell's cosine is computed once for both.
+#[inline(always)]
+pub fn dielectric_split(wo: Vec3, n: Vec3, ng: Vec3, eta: f32, fresnel: bool) -> (Option<Vec3>, bool, f32) {
+    let cos_i = n.dot(wo).clamp(0.0, 1.0);
+    let Some((cos_t, f)) = snell_fresnel(cos_i, eta) else {
+        return (None, false, 1.0);
+    };
+    let (wt, bent) = bent_if_needed(Some(refracted(wo, n, eta, cos_i, cos_t)), wo, ng, eta);
+    let f = match wt {
+        None => 1.0,
+        Some(_) if fresnel => f,
+        Some(_) => 0.0,
+    };
+    (wt, bent, f)
 }
