@@ -6,6 +6,9 @@
 //! for it; then the seconds Glint needs to reach that same error, found by rendering at
 //! doubling sample counts and interpolating log-log between the two that bracket it. Both run
 //! in this process's run, on this machine, with every core (Glint on `THREADS` threads).
+//! Glint is measured twice: sampling every pixel uniformly (as Mitsuba does), and with its
+//! adaptive sampling at a threshold set from the target alone (half the per-pixel relative
+//! error whose square is Mitsuba's relMSE), rendering at doubling maximum sample counts.
 //!
 //! Mitsuba is run through `scripts/mitsuba_path_refs.py --timing` with the Python named by
 //! `GLINT_MITSUBA_PYTHON` (default `target/mitsuba-venv/bin/python`; see the script for its
@@ -15,8 +18,9 @@
 //!
 //! Validation: every Glint render is finite, its error falls as samples double, and at 1024
 //! spp it is below Mitsuba's 256-spp error (a Glint that converged to something else would
-//! never get there, and the bench fails). Writes `target/bench/path_vs_mitsuba.csv` (every
-//! render) and `target/bench/path_vs_mitsuba.json` (the table).
+//! never get there, and the bench fails), in both modes. Writes
+//! `target/bench/path_vs_mitsuba.csv` (every render) and `target/bench/path_vs_mitsuba.json`
+//! (the table).
 
 use glint::compare::Image;
 use glint::scene::{SceneBuilder, SceneSource};
@@ -98,17 +102,66 @@ fn mitsuba_figures(root: &Path) -> (Vec<(f64, f64)>, bool) {
     (figures, false)
 }
 
+fn opts() -> RenderOptions {
+    RenderOptions {
+        threads: THREADS,
+        ..Default::default()
+    }
+}
+
+/// The seconds and mean samples per pixel `render` (given a sample count, returning the mean
+/// samples per pixel taken, the seconds and the relMSE) needs to reach `target`: renders at
+/// 8, 16, 32, ... spp until one is below it (and at least 64 spp), interpolated log-log
+/// between the two that bracket it. Validated: the error falls, and reaches the target by
+/// [`MAX_SPP`].
+fn time_to_error(
+    name: &str,
+    threshold: f32,
+    target: f64,
+    render: &mut dyn FnMut(u32) -> (f64, f64, f64),
+) -> (f64, f64) {
+    let mut points: Vec<(f64, f64, f64)> = Vec::new();
+    let mut spp = 8;
+    while spp <= MAX_SPP {
+        let p = render(spp);
+        points.push(p);
+        if p.2 < target && spp >= 64 {
+            break;
+        }
+        spp *= 2;
+    }
+    let (_, _, last) = *points.last().expect("renders");
+    assert!(
+        points[0].2 > last,
+        "{name} (adaptive {threshold}): error did not fall with samples"
+    );
+    assert!(
+        last < target,
+        "{name} (adaptive {threshold}): Glint at {MAX_SPP} spp ({last:.2e}) never reached Mitsuba's {MITSUBA_SPP}-spp error {target:.2e}"
+    );
+    let k = points.iter().position(|p| p.2 < target).expect("a render below");
+    if k == 0 {
+        return (points[0].1, points[0].0);
+    }
+    let (a, b) = (points[k - 1], points[k]);
+    let f = (target.ln() - a.2.ln()) / (b.2.ln() - a.2.ln());
+    let lerp = |x: f64, y: f64| (x.ln() + f * (y.ln() - x.ln())).exp();
+    (lerp(a.1, b.1), lerp(a.0, b.0))
+}
+
 fn main() {
     let root = Path::new(env!("CARGO_MANIFEST_DIR"));
     let refs = root.join("tests/path_refs");
     let (mitsuba, fresh) = mitsuba_figures(root);
-    let mut csv = String::from("scene,spp,seconds,rel_mse\n");
+    let mut csv = String::from("scene,adaptive_threshold,spp,mean_spp,seconds,rel_mse\n");
     println!(
-        "{:<20} {:>12} {:>12} | {:>16} | {:>8}   (64x64, Glint on {THREADS} threads; Mitsuba {})",
+        "{:<20} {:>12} {:>12} | {:>16} | {:>8} | {:>16} | {:>8}   (64x64, Glint on {THREADS} threads; Mitsuba {})",
         "scene",
         "mitsuba s",
         "its relMSE",
         "glint s (spp)",
+        "speedup",
+        "adaptive s (spp)",
         "speedup",
         if fresh {
             "llvm_ad_rgb, this run"
@@ -116,70 +169,62 @@ fn main() {
             "figures from manifest.json"
         }
     );
-    let mut speedups = Vec::new();
+    let (mut speedups, mut adaptive_speedups) = (Vec::new(), Vec::new());
     let mut rows = Vec::new();
     for (name, &(m_seconds, m_err)) in SCENES.iter().zip(&mitsuba) {
         let file = refs.join(format!("{name}.toml"));
         let (mut desc, src) = SceneSource::read(&file).unwrap_or_else(|e| panic!("{}: {e}", file.display()));
         let reference = Image::load(&refs.join(format!("{name}_ref.exr"))).expect("reference EXR");
-        let opts = RenderOptions {
-            threads: THREADS,
-            ..Default::default()
-        };
         let mut builder = SceneBuilder::default();
         // Warm-up: the scene's caches and the thread pool, as Mitsuba's compile run.
         desc.render.spp = 1;
-        render_image(&builder.build(&desc, &src).expect("scene"), &opts, &|_| {});
-        let mut points: Vec<(u32, f64, f64)> = Vec::new();
-        let mut spp = 8;
-        while spp <= MAX_SPP {
-            desc.render.spp = spp;
-            desc.render.seed = 11;
-            let scene = builder.build(&desc, &src).expect("scene");
-            let start = Instant::now();
-            let img = render_image(&scene, &opts, &|_| {}).film.linear_image();
-            let seconds = start.elapsed().as_secs_f64();
-            assert!(img.iter().all(|c| c.is_finite()), "{name}: non-finite pixels");
-            let e = rel_mse(&img, &reference.pixels);
-            let _ = writeln!(csv, "{name},{spp},{seconds:.6},{e:.6e}");
-            points.push((spp, seconds, e));
-            if e < m_err && spp >= 64 {
-                break;
-            }
-            spp *= 2;
-        }
-        let (_, _, last) = *points.last().expect("renders");
-        assert!(points[0].2 > last, "{name}: error did not fall with samples");
-        assert!(
-            last < m_err,
-            "{name}: Glint at {MAX_SPP} spp ({last:.2e}) never reached Mitsuba's {MITSUBA_SPP}-spp error {m_err:.2e}"
-        );
-        // Log-log interpolation between the renders that bracket Mitsuba's error.
-        let k = points.iter().position(|p| p.2 < m_err).expect("a render below");
-        let (s, t) = if k == 0 {
-            (points[0].0 as f64, points[0].1)
-        } else {
-            let (a, b) = (points[k - 1], points[k]);
-            let f = (m_err.ln() - a.2.ln()) / (b.2.ln() - a.2.ln());
-            let lerp = |x: f64, y: f64| (x.ln() + f * (y.ln() - x.ln())).exp();
-            (lerp(a.0 as f64, b.0 as f64), lerp(a.1, b.1))
+        render_image(&builder.build(&desc, &src).expect("scene"), &opts(), &|_| {});
+        let mut run = |threshold: f32, csv: &mut String| {
+            desc.render.adaptive_threshold = threshold;
+            let (t, spp) = time_to_error(name, threshold, m_err, &mut |spp| {
+                desc.render.spp = spp;
+                desc.render.seed = 11;
+                let scene = builder.build(&desc, &src).expect("scene");
+                let start = Instant::now();
+                let out = render_image(&scene, &opts(), &|_| {});
+                let seconds = start.elapsed().as_secs_f64();
+                let img = out.film.linear_image();
+                assert!(img.iter().all(|c| c.is_finite()), "{name}: non-finite pixels");
+                let e = rel_mse(&img, &reference.pixels);
+                let mean_spp = out.film.sample_counts().1 as f64 / img.len() as f64;
+                let _ = writeln!(csv, "{name},{threshold},{spp},{mean_spp:.2},{seconds:.6},{e:.6e}");
+                (mean_spp, seconds, e)
+            });
+            (t, spp)
         };
+        let (t, s) = run(0.0, &mut csv);
+        // Adaptive sampling asks each pixel for a relative error; half the one whose square
+        // is Mitsuba's relMSE leaves room for the pixels that stop early by chance.
+        let threshold = (m_err.sqrt() / 2.0) as f32;
+        let (ta, sa) = run(threshold, &mut csv);
         speedups.push(m_seconds / t);
+        adaptive_speedups.push(m_seconds / ta);
         rows.push(json!({ "scene": name, "mitsuba_seconds": m_seconds, "mitsuba_rel_mse": m_err,
             "mitsuba_spp": MITSUBA_SPP, "glint_seconds": t, "glint_spp": s, "speedup": m_seconds / t,
+            "adaptive_threshold": threshold, "glint_adaptive_seconds": ta, "glint_adaptive_spp": sa,
+            "adaptive_speedup": m_seconds / ta,
             "glint_threads": THREADS, "mitsuba_source": if fresh { "llvm_ad_rgb, this run" } else { "manifest.json" } }));
         println!(
-            "{name:<20} {m_seconds:>12.3} {m_err:>12.2e} | {:>16} | {:>7.2}x",
+            "{name:<20} {m_seconds:>12.3} {m_err:>12.2e} | {:>16} | {:>7.2}x | {:>16} | {:>7.2}x",
             format!("{t:.3} ({s:.0})"),
-            m_seconds / t
+            m_seconds / t,
+            format!("{ta:.3} ({sa:.0})"),
+            m_seconds / ta
         );
     }
-    let geo = (speedups.iter().map(|s| s.ln()).sum::<f64>() / speedups.len() as f64).exp();
-    println!("geometric mean speedup over Mitsuba: {geo:.2}x");
+    let geo_mean = |v: &[f64]| (v.iter().map(|s| s.ln()).sum::<f64>() / v.len() as f64).exp();
+    let (geo, geo_adaptive) = (geo_mean(&speedups), geo_mean(&adaptive_speedups));
+    println!("geometric mean speedup over Mitsuba: {geo:.2}x uniform, {geo_adaptive:.2}x adaptive");
     let dir = root.join("target/bench");
     std::fs::create_dir_all(&dir).expect("target/bench");
     std::fs::write(dir.join("path_vs_mitsuba.csv"), csv).expect("csv");
-    let summary = json!({ "rows": rows, "geometric_mean_speedup": geo });
+    let summary = json!({ "rows": rows, "geometric_mean_speedup": geo,
+        "geometric_mean_adaptive_speedup": geo_adaptive });
     std::fs::write(
         dir.join("path_vs_mitsuba.json"),
         serde_json::to_string_pretty(&summary).expect("json"),

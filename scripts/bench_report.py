@@ -127,11 +127,14 @@ def interactive(d):
 
 def path_vs_mitsuba(d):
     rows = [[r["scene"], f(r["mitsuba_seconds"], 3), f"{r['mitsuba_rel_mse']:.2e}",
-             f"{r['glint_seconds']:.3f} ({r['glint_spp']:.0f})", ratio(r["speedup"])] for r in d["rows"]]
-    rows.append(["geometric mean", "", "", "", f"**{ratio(d['geometric_mean_speedup'])}**"])
+             f"{r['glint_seconds']:.3f} ({r['glint_spp']:.0f})", ratio(r["speedup"]),
+             f"{r['glint_adaptive_seconds']:.3f} ({r['glint_adaptive_spp']:.0f}; {r['adaptive_threshold']:.3f})",
+             ratio(r["adaptive_speedup"])] for r in d["rows"]]
+    rows.append(["geometric mean", "", "", "", f"**{ratio(d['geometric_mean_speedup'])}**", "",
+                 f"**{ratio(d['geometric_mean_adaptive_speedup'])}**"])
     src = d["rows"][0]["mitsuba_source"] if d["rows"] else ""
-    return table(["scene", f"Mitsuba 256 spp: s ({src})", "its relMSE", "Glint: s to that error (spp)",
-                  "Glint faster by"], rows)
+    return table(["scene", f"Mitsuba 256 spp: s ({src})", "its relMSE", "Glint uniform: s to that error (spp)",
+                  "faster by", "Glint adaptive: s (mean spp; threshold)", "faster by"], rows)
 
 
 def convergence(d):
