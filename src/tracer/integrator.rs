@@ -371,7 +371,10 @@ impl<'a> Tracer<'a> {
                 p.albedo = m.albedo;
                 &mut p.diffuse
             });
-        if local_w > 0.0 || !self.skips.zero_weight_branches {
+        // Without lights or emitters there is no direct light to gather (what `direct` gives
+        // is zero): no shadow origin to lift off the mesh, no surface values to look up.
+        let lit = !scene.lights.is_empty() || !scene.emitters.is_empty();
+        if lit && (local_w > 0.0 || !self.skips.zero_weight_branches) {
             let shadow_from = self.shadow_origin(&hit, &si, ng);
             l = self
                 .direct(&si, shadow_from, m, n, ng, wo, depth, c, rec, diffuse.as_deref_mut())

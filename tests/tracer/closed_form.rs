@@ -265,3 +265,43 @@ material = "m"
     // The peak lies up and to the right of centre, toward the light.
     assert!(wx > w / 2 && wy < h / 2);
 }
+
+/// Without lights or emitters a surface shows only what it reflects: a half-mirror sphere
+/// against a uniform background is exactly half the background wherever it is seen (its
+/// diffuse half gathers nothing), and the background shows as it is elsewhere.
+#[test]
+fn without_lights_only_reflections_and_the_background_show() {
+    let background = Vec3::new(0.25, 0.5, 1.0);
+    let text = r#"
+[camera]
+position = [0.0, 0.0, 5.0]
+look_at = [0.0, 0.0, 0.0]
+vfov_deg = 30.0
+[render]
+width = 24
+height = 24
+spp = 4
+max_depth = 2
+background = [0.25, 0.5, 1.0]
+[[materials]]
+name = "half_mirror"
+albedo = [0.9, 0.6, 0.3]
+reflectivity = 0.5
+[[objects]]
+kind = "sphere"
+center = [0.0, 0.0, 0.0]
+radius = 1.0
+material = "half_mirror"
+"#;
+    let scene = scene_from(text, &scratch("closed_form_unlit"));
+    assert!(scene.lights.is_empty() && scene.emitters.is_empty());
+    let img = render(&scene, 2);
+    // The centre pixels see only the sphere (it spans about 9 of the 24 pixels each way),
+    // the corners only the background.
+    for (x, y) in [(11, 11), (12, 12), (10, 13)] {
+        assert_eq!(img[y * 24 + x], background * 0.5, "pixel ({x}, {y})");
+    }
+    for (x, y) in [(0, 0), (23, 0), (0, 23), (23, 23)] {
+        assert_eq!(img[y * 24 + x], background, "pixel ({x}, {y})");
+    }
+}
