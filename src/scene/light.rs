@@ -20,14 +20,15 @@ pub enum Light {
     Directional { direction: Vec3, irradiance: Vec3 },
     /// A uniformly emitting sphere: `intensity` as for a point light at `center`.
     Sphere { center: Vec3, radius: f32, intensity: Vec3 },
-    /// A one-sided rectangle ([`QuadLight`]).
+    /// A one-sided quad ([`QuadLight`]).
     Quad(QuadLight),
 }
 
-/// A one-sided rectangle `center +- edge_u / 2 +- edge_v / 2`, emitting toward
-/// `edge_u x edge_v` with radiant intensity `intensity` along that normal. What sampling and
-/// ray tests derive from the edges alone (normal, area, inverse squared edge lengths) is
-/// computed once here: a path tests every ray it traces against each quad light.
+/// A one-sided quad `center +- edge_u / 2 +- edge_v / 2` (a parallelogram; a rectangle when
+/// the edges are perpendicular), emitting toward `edge_u x edge_v` with radiant intensity
+/// `intensity` along that normal. What sampling and ray tests derive from the edges alone
+/// (normal, area, the edges' dual basis) is computed once here: a path tests every ray it
+/// traces against each quad light.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct QuadLight {
     center: Vec3,
