@@ -16,7 +16,7 @@
 //! `tests/path_refs/manifest.json` (measured when the references were made; not the same run,
 //! and the table says so).
 //!
-//! Validation: every Glint render is finite, its error falls as samples double, and at 1024
+//! Validation: every Glint render is finite, its error falls as samples double, and by 2048
 //! spp it is below Mitsuba's 256-spp error (a Glint that converged to something else would
 //! never get there, and the bench fails), in both modes. Writes
 //! `target/bench/path_vs_mitsuba.csv` (every render) and `target/bench/path_vs_mitsuba.json`
@@ -181,7 +181,7 @@ fn main() {
         render_image(&builder.build(&desc, &src).expect("scene"), &opts(), &|_| {});
         let mut run = |threshold: f32, csv: &mut String| {
             desc.render.adaptive_threshold = threshold;
-            let (t, spp) = time_to_error(name, threshold, m_err, &mut |spp| {
+            time_to_error(name, threshold, m_err, &mut |spp| {
                 desc.render.spp = spp;
                 desc.render.seed = 11;
                 let scene = builder.build(&desc, &src).expect("scene");
@@ -194,8 +194,7 @@ fn main() {
                 let mean_spp = out.film.sample_counts().1 as f64 / img.len() as f64;
                 let _ = writeln!(csv, "{name},{threshold},{spp},{mean_spp:.2},{seconds:.6},{e:.6e}");
                 (mean_spp, seconds, e)
-            });
-            (t, spp)
+            })
         };
         let (t, s) = run(0.0, &mut csv);
         // Adaptive sampling asks each pixel for a relative error; half the one whose square

@@ -301,8 +301,9 @@ mod tests {
     }
 
     /// A ray toward each of the quad's own sample points (a parallelogram's: the edges are
-    /// not perpendicular) meets the quad there, with `I / A` from the front, nothing from the back; rays just past its edges, parallel to it or
-    /// stopped short of it miss; and the density of the hit is the sample's.
+    /// not perpendicular) meets the quad there, with `I / A` from the front and nothing from
+    /// the back; rays just past its edges, parallel to it or stopped short of it miss; and
+    /// the density of the hit is the sample's.
     #[test]
     fn quad_rays_find_the_quads_own_samples() {
         let (c, eu, ev) = (

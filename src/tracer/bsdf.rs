@@ -146,20 +146,20 @@ impl<'a> Bsdf<'a> {
         if self.p_local <= 0.0 || wi.dot(self.ng) <= 0.0 {
             return (Vec3::ZERO, 0.0);
         }
-        if self.m.kind == MaterialKind::Lambert {
+        let (f, pdf) = if self.m.kind == MaterialKind::Lambert {
             // Only the cosines to the normal matter (the local z of `to_local`, bit for bit).
             let (cos_o, cos_i) = (wo.dot(self.frame.n), wi.dot(self.frame.n));
             if cos_o <= 0.0 || cos_i <= 0.0 {
                 return (Vec3::ZERO, 0.0);
             }
-            let (f, pdf) = (self.albedo * (FRAC_1_PI * cos_i), cosine_hemisphere_pdf(cos_i));
-            return (f * self.m.local_weight(), pdf * self.p_local);
-        }
-        let (wo_l, wi_l) = (self.frame.to_local(wo), self.frame.to_local(wi));
-        if wo_l.z <= 0.0 || wi_l.z <= 0.0 {
-            return (Vec3::ZERO, 0.0);
-        }
-        let (f, pdf) = self.local_eval(wo_l, wi_l);
+            self.lambert_eval(cos_i)
+        } else {
+            let (wo_l, wi_l) = (self.frame.to_local(wo), self.frame.to_local(wi));
+            if wo_l.z <= 0.0 || wi_l.z <= 0.0 {
+                return (Vec3::ZERO, 0.0);
+            }
+            self.local_eval(wo_l, wi_l)
+        };
         (f * self.m.local_weight(), pdf * self.p_local)
     }
 
@@ -233,12 +233,18 @@ impl<'a> Bsdf<'a> {
         }
     }
 
+    /// Lambert's `f * cos` and density for the incident cosine `cos_i` (> 0).
+    #[inline]
+    fn lambert_eval(&self, cos_i: f32) -> (Vec3, f32) {
+        (self.albedo * (FRAC_1_PI * cos_i), cosine_hemisphere_pdf(cos_i))
+    }
+
     /// The local lobe's `f * cos` and density, in the shading frame (both above it).
     #[inline]
     fn local_eval(&self, wo: Vec3, wi: Vec3) -> (Vec3, f32) {
         let m = self.m;
         match m.kind {
-            MaterialKind::Lambert => (self.albedo * (FRAC_1_PI * wi.z), cosine_hemisphere_pdf(wi.z)),
+            MaterialKind::Lambert => self.lambert_eval(wi.z),
             MaterialKind::BlinnPhong => {
                 let h = (wo + wi).normalize_or_zero();
                 let ps = self.blinn_specular_probability();

@@ -794,15 +794,9 @@ pub fn reflected_direction(wo: Vec3, n: Vec3, ng: Vec3) -> (Vec3, bool) {
     (if wg.dot(ng) > 0.0 { wg.normalize() } else { ng }, true)
 }
 
-/// The refracted direction through the shading normal `n` (None under total internal
-/// reflection), and whether it had to be bent: smooth normals can send the transmitted ray
-/// back out of the geometric surface, in which case it is refracted about `ng`, which cannot.
-#[inline(always)]
-pub fn transmitted_direction(wo: Vec3, n: Vec3, ng: Vec3, eta: f32) -> (Option<Vec3>, bool) {
-    bent_if_needed(refract(wo, n, eta), wo, ng, eta)
-}
-
-/// [`transmitted_direction`] from the refraction about `n`.
+/// The refraction `wt` about the shading normal, and whether it had to be bent: smooth
+/// normals can send the transmitted ray back out of the geometric surface, in which case it
+/// is refracted about `ng`, which cannot (None under total internal reflection either way).
 #[inline(always)]
 fn bent_if_needed(wt: Option<Vec3>, wo: Vec3, ng: Vec3, eta: f32) -> (Option<Vec3>, bool) {
     match wt {
@@ -812,7 +806,8 @@ fn bent_if_needed(wt: Option<Vec3>, wo: Vec3, ng: Vec3, eta: f32) -> (Option<Vec
 }
 
 /// A smooth dielectric seen from `wo` with relative index `eta`: the transmitted direction
-/// and whether it was bent ([`transmitted_direction`]), and the share reflected: 1 under
+/// through the shading normal `n` and whether it had to be bent about `ng`
+/// ([`bent_if_needed`]), and the share reflected: 1 under
 /// total internal reflection, else the Fresnel reflectance about `n` (0 with `fresnel` off).
 /// Snell's cosine is computed once for both.
 #[inline(always)]

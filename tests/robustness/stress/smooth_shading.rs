@@ -10,7 +10,7 @@ use glam::Vec3;
 use glint::math::Ray;
 use glint::scene::Scene;
 use glint::scene::geometry::TraversalCost;
-use glint::tracer::integrator::{reflected_direction, transmitted_direction};
+use glint::tracer::integrator::{dielectric_split, reflected_direction};
 use glint::tracer::{RayCounters, Tracer, render_image};
 use serde_json::json;
 
@@ -93,7 +93,7 @@ fn secondary_rays_never_leave_on_the_wrong_side() {
                 still_wrong += 1;
             }
             for eta in [1.5f32, 1.0 / 1.5] {
-                let (wt, fixed) = transmitted_direction(wo, n, ng, eta);
+                let (wt, fixed, _) = dielectric_split(wo, n, ng, eta, true);
                 refr_fix += fixed as u64;
                 if let Some(wt) = wt {
                     refr_n += 1;
